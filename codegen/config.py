@@ -1,0 +1,405 @@
+"""Typed, validated scenario configuration, read from TOML.
+
+This is the edge: every key is checked here (unknown keys, types, ranges), and
+the rest of the pipeline only sees frozen dataclasses. Errors are
+:class:`ConfigError`, whose message names the file, the key and the value.
+"""
+
+from __future__ import annotations
+
+import difflib
+import enum
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
+from codegen.robot import Robot
+from codegen.robots import ROBOTS
+from codegen.spec import Structure
+
+
+class ConfigError(ValueError):
+    """A config file that cannot be used; the message is one line naming file and key."""
+
+
+class Discretization(enum.Enum):
+    """How the continuous PID is turned into the discrete law the C code runs."""
+
+    TUSTIN = "tustin"
+    ZOH = "zoh"
+
+
+@dataclass(frozen=True)
+class PID:
+    """Per sigma joint: tau = kp u + ki/s u + kd s/(tf s + 1) u on u = -e6.
+
+    Gains left as ``None`` are tuned for ``settling_time`` on the linearised sigma
+    loop, with the fast poles ``pole_ratio`` times the dominant one (see
+    :mod:`runtime.tuning`).
+    """
+
+    kp: tuple[float, ...] | None
+    ki: tuple[float, ...] | None
+    kd: tuple[float, ...] | None
+    tf: tuple[float, ...]
+    settling_time: float | None
+    pole_ratio: float
+    discretization: Discretization
+
+    @property
+    def order(self) -> int:
+        return 2 * len(self.tf)
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """A discrete LTI force controller xc+ = A xc + B u, tau_sigma = C xc + D u, on u = -e6."""
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+
+    @property
+    def order(self) -> int:
+        return self.A.shape[0]
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """q^d_j(t) = offset + amplitude sin(omega t + phase), for one alpha joint (0-based)."""
+
+    joint: int
+    offset: float
+    amplitude: float
+    omega: float
+    phase: float
+
+
+@dataclass(frozen=True)
+class PiecewiseLinear:
+    """lambda^d_i(t) through the knots (t, value), held constant outside them."""
+
+    t: tuple[float, ...]
+    value: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Fixed-step settings: the controller samples every ``control_period``, the plant
+    takes ``substeps`` RK4 steps in between."""
+
+    t_end: float
+    control_period: float
+    substeps: int
+    baumgarte: tuple[float, float]
+    metrics_from: float
+
+    @property
+    def n_steps(self) -> int:
+        return int(round(self.t_end / self.control_period))
+
+    @property
+    def h(self) -> float:
+        return self.control_period / self.substeps
+
+
+@dataclass(frozen=True)
+class Control:
+    """Gains of (18)-(24) and (47); vectors have one entry per alpha (or sigma) joint."""
+
+    K1: tuple[float, ...]
+    K2: tuple[float, ...]
+    K3: tuple[float, ...]
+    K4: tuple[float, ...]
+    K5: tuple[float, ...]
+    eps: tuple[float, float, float]
+    Q1: np.ndarray
+    rho: np.ndarray  # 3 x len(RHO_SIGNALS) coefficients
+
+
+@dataclass(frozen=True)
+class Config:
+    """A whole scenario: plant, model, controller, references, start and simulation."""
+
+    path: Path
+    robot: Robot
+    sigma: tuple[int, ...]
+    plant: tuple[float, ...]
+    mismatch: float
+    seed: int
+    control: Control
+    force: PID | StateSpace
+    q_d: tuple[Sinusoid, ...]
+    lambda_d: tuple[PiecewiseLinear, ...]
+    q_sigma_guess: tuple[float, ...]
+    simulation: Simulation
+
+    @property
+    def alpha(self) -> tuple[int, ...]:
+        return tuple(j for j in range(self.robot.n) if j not in self.sigma)
+
+    @property
+    def structure(self) -> Structure:
+        return Structure(robot=self.robot.name, sigma=self.sigma, n_xc=self.force.order)
+
+
+class _Table:
+    """One TOML table being read: typed getters that name the file and key on error."""
+
+    def __init__(self, data: Any, path: Path, where: str):
+        self.path, self.where = path, where
+        if not isinstance(data, dict):
+            self.fail("", f"must be a table, got {type(data).__name__}")
+        self.data: dict = data
+        self.used: set[str] = set()
+
+    def fail(self, key: str, why: str) -> None:
+        name = f"{self.where}.{key}" if self.where and key else (self.where or key)
+        raise ConfigError(f"{self.path.name}: [{name}] {why}" if name else f"{self.path.name}: {why}")
+
+    def has(self, key: str) -> bool:
+        return key in self.data
+
+    def raw(self, key: str, default: Any = ...) -> Any:
+        self.used.add(key)
+        if key not in self.data:
+            if default is ...:
+                self.fail(key, "is missing")
+            return default
+        return self.data[key]
+
+    def table(self, key: str, default: Any = ...) -> "_Table":
+        return _Table(self.raw(key, default), self.path, f"{self.where}.{key}" if self.where else key)
+
+    def number(self, key: str, default: Any = ..., *, positive: bool = False,
+               nonnegative: bool = False, value: Any = ...) -> float:
+        v = self.raw(key, default) if value is ... else value
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(key, f"must be a number, got {v!r}")
+        if not math.isfinite(v):
+            self.fail(key, f"must be finite, got {v!r}")
+        if positive and v <= 0:
+            self.fail(key, f"must be > 0, got {v!r}")
+        if nonnegative and v < 0:
+            self.fail(key, f"must be >= 0, got {v!r}")
+        return float(v)
+
+    def integer(self, key: str, default: Any = ..., *, minimum: int | None = None) -> int:
+        v = self.raw(key, default)
+        if isinstance(v, bool) or not isinstance(v, int):
+            self.fail(key, f"must be an integer, got {v!r}")
+        if minimum is not None and v < minimum:
+            self.fail(key, f"must be >= {minimum}, got {v!r}")
+        return v
+
+    def vector(self, key: str, size: int, default: Any = ..., *, positive: bool = False) -> tuple[float, ...]:
+        """A list of ``size`` numbers; a scalar is broadcast."""
+        v = self.raw(key, default)
+        items = v if isinstance(v, list) else [v] * size
+        if len(items) != size:
+            self.fail(key, f"must have {size} entries, got {len(items)}")
+        return tuple(self.number(key, positive=positive, value=x) for x in items)
+
+    def matrix(self, key: str, rows: int, cols: int, default: Any = ...) -> np.ndarray:
+        v = self.raw(key, default)
+        if not isinstance(v, list) or len(v) != rows or any(
+                not isinstance(r, list) or len(r) != cols for r in v):
+            self.fail(key, f"must be a {rows} x {cols} list of rows, got {v!r}")
+        return np.array([[self.number(key, value=x) for x in r] for r in v], dtype=float)
+
+    def choice(self, key: str, enum_type: type[enum.Enum], default: Any = ...) -> Any:
+        v = self.raw(key, default)
+        options = [e.value for e in enum_type]
+        if v not in options:
+            self.fail(key, f"must be one of {options}, got {v!r}")
+        return enum_type(v)
+
+    def done(self) -> None:
+        """Reject keys that nothing read, with a did-you-mean hint."""
+        for key in self.data:
+            if key not in self.used:
+                hint = difflib.get_close_matches(key, sorted(self.used), n=1)
+                self.fail(key, "is not a known key" + (f" (did you mean '{hint[0]}'?)" if hint else ""))
+
+
+def _joints(t: _Table, key: str, n: int, count: int) -> tuple[int, ...]:
+    """1-based joint indices in the file, 0-based and sorted inside."""
+    v = t.raw(key)
+    if not isinstance(v, list) or len(v) != count or any(
+            isinstance(j, bool) or not isinstance(j, int) for j in v):
+        t.fail(key, f"must be a list of {count} joint indices (1-based), got {v!r}")
+    if any(not 1 <= j <= n for j in v) or len(set(v)) != len(v):
+        t.fail(key, f"joint indices must be distinct and in 1..{n}, got {v!r}")
+    return tuple(sorted(j - 1 for j in v))
+
+
+def _rho(t: _Table, i: int) -> np.ndarray:
+    """rho_i: a constant, or a table of coefficients on the allowed signal norms."""
+    key = f"rho{i + 1}"
+    row = np.zeros(len(RHO_SIGNALS))
+    v = t.raw(key)
+    if isinstance(v, dict):
+        sub = t.table(key)
+        for s in RHO_ALLOWED[i]:
+            row[RHO_SIGNALS.index(s)] = sub.number(s, 0.0, nonnegative=True)
+        sub.done()
+    else:
+        row[0] = t.number(key, nonnegative=True)
+    return row
+
+
+def _control(t: _Table, na: int, m: int) -> Control:
+    Q1 = t.matrix("Q1", 2 * na, 2 * na, np.eye(2 * na).tolist())
+    if not np.allclose(Q1, Q1.T, rtol=0, atol=1e-14) or np.linalg.eigvalsh(Q1).min() <= 0:
+        t.fail("Q1", "must be symmetric positive definite")
+    return Control(
+        K1=t.vector("K1", na, positive=True), K2=t.vector("K2", na, positive=True),
+        K3=t.vector("K3", na, positive=True), K4=t.vector("K4", na, positive=True),
+        K5=t.vector("K5", m, positive=True),
+        eps=t.vector("eps", 3, positive=True),  # type: ignore[arg-type]
+        Q1=Q1, rho=np.vstack([_rho(t, i) for i in range(3)]),
+    )
+
+
+def _force(t: _Table, m: int) -> PID | StateSpace:
+    kind = t.raw("type")
+    if kind == "pid":
+        gains = {k: t.vector(k, m, None) if t.has(k) else None for k in ("kp", "ki", "kd")}
+        settling = t.number("settling_time", None, positive=True) if t.has("settling_time") else None
+        given = [k for k, v in gains.items() if v is not None]
+        if settling is None and len(given) != 3:
+            t.fail("settling_time", "is needed unless kp, ki and kd are all given")
+        if settling is not None and given:
+            t.fail(given[0], "cannot be combined with settling_time (which tunes it)")
+        pid = PID(kp=gains["kp"], ki=gains["ki"], kd=gains["kd"],
+                  tf=t.vector("tf", m, positive=True), settling_time=settling,
+                  pole_ratio=t.number("pole_ratio", 5.0, positive=True),
+                  discretization=t.choice("discretization", Discretization, "tustin"))
+        t.done()
+        return pid
+    if kind == "state_space":
+        A = np.array(t.raw("A"), dtype=float, ndmin=2)
+        nxc = A.shape[0]
+        ss = StateSpace(A=t.matrix("A", nxc, nxc), B=t.matrix("B", nxc, m),
+                        C=t.matrix("C", m, nxc), D=t.matrix("D", m, m))
+        t.done()
+        return ss
+    t.fail("type", f"must be 'pid' or 'state_space', got {kind!r}")
+    raise AssertionError
+
+
+def _reference(t: _Table, alpha: tuple[int, ...], m: int, n: int, t_end: float) -> tuple[tuple[Sinusoid, ...], tuple[PiecewiseLinear, ...]]:
+    qs = t.raw("q")
+    if not isinstance(qs, list) or len(qs) != len(alpha):
+        t.fail("q", f"must be a list of {len(alpha)} tables, one per position joint")
+    q_d = []
+    for i, raw in enumerate(qs):
+        s = _Table(raw, t.path, f"reference.q[{i}]")
+        j = s.integer("joint", minimum=1) - 1
+        if j not in alpha:
+            s.fail("joint", f"must be a position-controlled joint {[a + 1 for a in alpha]}, got {j + 1}")
+        q_d.append(Sinusoid(joint=j, offset=s.number("offset"), amplitude=s.number("amplitude", 0.0),
+                            omega=s.number("omega", 0.0), phase=s.number("phase", 0.0)))
+        s.done()
+    if sorted(s.joint for s in q_d) != list(alpha):
+        t.fail("q", f"must give each position joint {[a + 1 for a in alpha]} once")
+    ls = t.raw("lambda")
+    if not isinstance(ls, list) or len(ls) != m:
+        t.fail("lambda", f"must be a list of {m} tables, one per constraint")
+    lam_d = []
+    for i, raw in enumerate(ls):
+        s = _Table(raw, t.path, f"reference.lambda[{i}]")
+        times = s.raw("t")
+        values = s.raw("value")
+        if not isinstance(times, list) or not isinstance(values, list) or len(times) != len(values) or not times:
+            s.fail("t", "t and value must be lists of equal, non-zero length")
+        tt = tuple(s.number("t", value=x) for x in times)
+        if any(b <= a for a, b in zip(tt, tt[1:])):
+            s.fail("t", f"must be strictly increasing, got {list(tt)}")
+        lam_d.append(PiecewiseLinear(t=tt, value=tuple(s.number("value", value=x) for x in values)))
+        s.done()
+    t.done()
+    return tuple(q_d), tuple(lam_d)
+
+
+def _simulation(t: _Table) -> Simulation:
+    sim = Simulation(
+        t_end=t.number("t_end", positive=True),
+        control_period=t.number("control_period", 1e-4, positive=True),
+        substeps=t.integer("substeps", 1, minimum=1),
+        baumgarte=t.vector("baumgarte", 2, [20.0, 20.0]),  # type: ignore[arg-type]
+        metrics_from=t.number("metrics_from", 3.0, nonnegative=True),
+    )
+    if sim.baumgarte[0] < 0:
+        t.fail("baumgarte", f"damping must be >= 0, got {sim.baumgarte[0]!r}")
+    ratio = sim.t_end / sim.control_period
+    if abs(ratio - round(ratio)) > 1e-9 * ratio:
+        t.fail("t_end", f"must be a whole number of control periods ({sim.control_period!r}), got {sim.t_end!r}")
+    if sim.metrics_from >= sim.t_end:
+        t.fail("metrics_from", f"must be before t_end={sim.t_end!r}, got {sim.metrics_from!r}")
+    t.done()
+    return sim
+
+
+def parse(data: dict, path: Path) -> Config:
+    """Validate a parsed TOML document; see :func:`load_config`."""
+    top = _Table(data, path, "")
+    name = top.raw("robot")
+    if name not in ROBOTS:
+        top.fail("robot", f"must be one of {sorted(ROBOTS)}, got {name!r}")
+    robot = ROBOTS[name]
+    n, m = robot.n, robot.m
+
+    plant_t = top.table("plant")
+    plant = tuple(plant_t.number(k, positive=k not in ("c5", "c6"), nonnegative=True)
+                  for k in robot.param_names)
+    plant_t.done()
+
+    model_t = top.table("model")
+    mismatch = model_t.number("mismatch", nonnegative=True)
+    if mismatch >= 1:
+        model_t.fail("mismatch", f"must be < 1 (a fraction), got {mismatch!r}")
+    seed = model_t.integer("seed", minimum=0)
+    model_t.done()
+
+    ctrl_t = top.table("control")
+    sigma = _joints(ctrl_t, "sigma", n, m)
+    control = _control(ctrl_t, n - m, m)
+    ctrl_t.done()
+
+    force = _force(top.table("force"), m)
+    sim = _simulation(top.table("simulation"))
+    alpha = tuple(j for j in range(n) if j not in sigma)
+    q_d, lam_d = _reference(top.table("reference"), alpha, m, n, sim.t_end)
+
+    init_t = top.table("initial")
+    q_sigma_guess = init_t.vector("q_sigma_guess", m)
+    init_t.done()
+    top.done()
+    return Config(path=path, robot=robot, sigma=sigma, plant=plant, mismatch=mismatch, seed=seed,
+                  control=control, force=force, q_d=q_d, lambda_d=lam_d, q_sigma_guess=q_sigma_guess,
+                  simulation=sim)
+
+
+def load_config(path: str | Path) -> Config:
+    """Read and validate a scenario TOML file.
+
+    Raises
+    ------
+    ConfigError
+        With a one-line message naming the file and the key.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path.name}: not valid TOML: {exc}") from None
+    return parse(data, path)

@@ -1,0 +1,133 @@
+"""Symbolic dynamics of a constrained flexible-joint robot, eqs. (1)-(3), (8)-(12).
+
+Every function takes a :class:`~codegen.robot.Robot` and symbolic arguments and
+returns CasADi SX expressions. The same functions build the true plant (with
+the plant's parameter vector) and the controller's model (with the model's).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from codegen.robot import Robot
+
+
+def constraint_jacobian(robot: Robot, q: ca.SX, p: ca.SX) -> ca.SX:
+    """J(q) = (dphi/dq)^T, n x m, by AD (3)."""
+    return ca.jacobian(robot.constraint(q, p), q).T
+
+
+def jdot_t_dq(robot: Robot, q: ca.SX, dq: ca.SX, p: ca.SX) -> ca.SX:
+    """J'^T q', the velocity term of phi'' = J^T q'' + J'^T q' (10), by AD."""
+    J = constraint_jacobian(robot, q, p)
+    # dq is a symbol independent of q, so d/dq (J^T dq) . dq = (d/dt J^T) dq.
+    return ca.jtimes(J.T @ dq, q, dq)
+
+
+def split(v: ca.SX, idx: tuple[int, ...]) -> ca.SX:
+    """Rows ``idx`` of ``v`` (the subscript nu in Z_nu)."""
+    return v[list(idx), :]
+
+
+def block(Z: ca.SX, rows: tuple[int, ...], cols: tuple[int, ...]) -> ca.SX:
+    """Z_{rows, cols}."""
+    return Z[list(rows), list(cols)]
+
+
+@dataclass(frozen=True)
+class Split:
+    """The joint split: alpha position-controlled, sigma force-controlled (0-based)."""
+
+    alpha: tuple[int, ...]
+    sigma: tuple[int, ...]
+
+    @classmethod
+    def from_sigma(cls, n: int, sigma: tuple[int, ...]) -> "Split":
+        alpha = tuple(j for j in range(n) if j not in sigma)
+        return cls(alpha=alpha, sigma=tuple(sigma))
+
+
+def augmented_accelerations(robot: Robot, q, dq, theta, p, baumgarte) -> tuple[ca.SX, ca.SX]:
+    """q'' and lambda from (1) and phi'' = 0, index-reduced with Baumgarte terms.
+
+    Solves [M J; J^T 0] [q''; lambda] = [-h - K (q - theta); -J'^T q' - 2 a J^T q' - b^2 phi],
+    with ``baumgarte = (a, b)``. On the constraint manifold the extra terms vanish.
+    """
+    M = robot.mass_matrix(q, p)
+    h = robot.bias(q, dq, p)
+    K = ca.diag(robot.stiffness(p))
+    J = constraint_jacobian(robot, q, p)
+    phi = robot.constraint(q, p)
+    a, b = baumgarte[0], baumgarte[1]
+    n, m = robot.n, robot.m
+    A = ca.blockcat([[M, J], [J.T, ca.SX(m, m)]])
+    rhs = ca.vertcat(-h - K @ (q - theta),
+                     -jdot_t_dq(robot, q, dq, p) - 2 * a * (J.T @ dq) - b**2 * phi)
+    sol = ca.solve(A, rhs)
+    return sol[:n], sol[n:]
+
+
+def motor_accelerations(robot: Robot, q, theta, dtheta, tau, p) -> ca.SX:
+    """theta'' from T theta'' + F theta' - K (q - theta) = tau (2)."""
+    T = robot.motor_inertia(p)
+    F = robot.motor_friction(p)
+    K = robot.stiffness(p)
+    return (tau - F * dtheta + K * (q - theta)) / T
+
+
+def plant_rhs(robot: Robot, x, tau, p, baumgarte) -> ca.SX:
+    """x' for the state x = [q; q'; theta; theta'] of (1)-(3)."""
+    n = robot.n
+    q, dq, theta, dtheta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+    ddq, _ = augmented_accelerations(robot, q, dq, theta, p, baumgarte)
+    ddtheta = motor_accelerations(robot, q, theta, dtheta, tau, p)
+    return ca.vertcat(dq, ddq, dtheta, ddtheta)
+
+
+def rk4(f, x, dt) -> ca.SX:
+    """One classical Runge-Kutta step of x' = f(x)."""
+    k1 = f(x)
+    k2 = f(x + dt / 2 * k1)
+    k3 = f(x + dt / 2 * k2)
+    k4 = f(x + dt * k3)
+    return x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+def sigma_accelerations(robot: Robot, sp: Split, q, dq, ddq_alpha, p) -> ca.SX:
+    """q''_sigma = -J_sigma^-T (J'^T q' + J_alpha^T q''_alpha) (11)."""
+    J = constraint_jacobian(robot, q, p)
+    J_s, J_a = split(J, sp.sigma), split(J, sp.alpha)
+    return -ca.solve(J_s.T, jdot_t_dq(robot, q, dq, p) + J_a.T @ ddq_alpha)
+
+
+def contact_force(robot: Robot, sp: Split, q, ddq, dq, theta, p) -> ca.SX:
+    """lambda = -J_sigma^-1 [M_sigma q'' + h_sigma + K_sigma sigma (q_sigma - theta_sigma)] (8)."""
+    M = robot.mass_matrix(q, p)
+    h = robot.bias(q, dq, p)
+    K = robot.stiffness(p)
+    J_s = split(constraint_jacobian(robot, q, p), sp.sigma)
+    s = list(sp.sigma)
+    return -ca.solve(J_s, M[s, :] @ ddq + h[s] + K[s] * (q[s] - theta[s]))
+
+
+def D_and_g(robot: Robot, sp: Split, q, dq, theta_sigma, p) -> tuple[ca.SX, ca.SX]:
+    """D(q) and g(q, q', theta_sigma) of the reduced position dynamics (12)."""
+    a, s = sp.alpha, sp.sigma
+    M = robot.mass_matrix(q, p)
+    h = robot.bias(q, dq, p)
+    K = robot.stiffness(p)
+    J = constraint_jacobian(robot, q, p)
+    J_s, J_a = split(J, s), split(J, a)
+    Jdq = jdot_t_dq(robot, q, dq, p)
+    M_aa, M_as = block(M, a, a), block(M, a, s)
+    M_sa, M_ss = block(M, s, a), block(M, s, s)
+    K_aa_inv = ca.diag(1 / split(K, a))
+    # J_sigma^-T J_alpha^T and J_sigma^-T J'^T q' appear twice each.
+    JsT_JaT = ca.solve(J_s.T, J_a.T)
+    JsT_Jdq = ca.solve(J_s.T, Jdq)
+    D = K_aa_inv @ (M_aa - M_as @ JsT_JaT - J_a @ ca.solve(J_s, M_sa - M_ss @ JsT_JaT))
+    inner = -M_ss @ JsT_Jdq + split(h, s) + split(K, s) * (split(q, s) - theta_sigma)
+    g = K_aa_inv @ (-M_as @ JsT_Jdq + split(h, a) - J_a @ ca.solve(J_s, inner)) + split(q, a)
+    return D, g

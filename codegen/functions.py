@@ -1,0 +1,144 @@
+"""CasADi Functions for one structure: the controller and the plant, ready to emit.
+
+Each function's arguments are flat dense column vectors whose layouts are in
+:mod:`codegen.layout`, so that the C boundary is a handful of double arrays.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+
+from codegen import layout as L
+from codegen.control import Gains, Measurement, Reference, control_law
+from codegen.dynamics import (Split, augmented_accelerations, constraint_jacobian,
+                              plant_rhs, rk4)
+from codegen.robot import Robot
+from codegen.robots import ROBOTS
+from codegen.spec import Structure
+
+
+@dataclass(frozen=True)
+class Model:
+    """A structure resolved into its robot, split and layouts."""
+
+    structure: Structure
+    robot: Robot
+    split: Split
+    control: L.Layout
+    simulation: L.Layout
+    measurement: L.Layout
+    reference: L.Layout
+    diagnostics: L.Layout
+    log: L.Layout
+
+    @classmethod
+    def of(cls, structure: Structure) -> "Model":
+        robot = ROBOTS[structure.robot]
+        n, m = robot.n, robot.m
+        return cls(structure=structure, robot=robot,
+                   split=Split.from_sigma(n, structure.sigma),
+                   control=L.control_layout(n, m, structure.n_xc),
+                   simulation=L.simulation_layout(),
+                   measurement=L.measurement_layout(n, m),
+                   reference=L.reference_layout(n, m),
+                   diagnostics=L.diagnostics_layout(n, m),
+                   log=L.log_layout(n, m))
+
+    @property
+    def n_x(self) -> int:
+        return 4 * self.robot.n
+
+
+def _views(v: ca.SX, layout: L.Layout) -> list[ca.SX]:
+    return [v[b.offset:b.stop] for b in layout.blocks]
+
+
+def _function(name: str, inputs: dict[str, ca.SX], outputs: dict[str, ca.SX]) -> ca.Function:
+    # cse merges the repeated solves and trigonometry that the equation-by-equation
+    # construction leaves behind.
+    # Dense outputs keep the C boundary plain arrays, whatever structural zeros AD found.
+    return ca.Function(name, list(inputs.values()), [ca.densify(v) for v in outputs.values()],
+                       list(inputs), list(outputs), {"cse": True})
+
+
+def controller(model: Model) -> ca.Function:
+    """One sample of the control law: (meas, ref, xc, p_model, p_ctrl) -> (tau, xc_next, diag)."""
+    r, s = model.robot, model.structure
+    meas = ca.SX.sym("meas", model.measurement.size)
+    ref = ca.SX.sym("ref", model.reference.size)
+    xc = ca.SX.sym("xc", s.n_xc)
+    p_model = ca.SX.sym("p_model", r.n_p)
+    p_ctrl = ca.SX.sym("p_ctrl", model.control.size)
+    out = control_law(r, model.split, Measurement(*_views(meas, model.measurement)),
+                      Reference(*_views(ref, model.reference)), xc, p_model,
+                      Gains.unpack(p_ctrl, model.control))
+    diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6)
+    return _function(f"{s.name}_controller",
+                     {"meas": meas, "ref": ref, "xc": xc, "p_model": p_model, "p_ctrl": p_ctrl},
+                     {"tau": out.tau, "xc_next": out.xc_next, "diag": diag})
+
+
+def plant_step(model: Model) -> ca.Function:
+    """One RK4 substep of the true plant with tau held: (x, tau, p_plant, p_sim) -> x_next."""
+    r = model.robot
+    x = ca.SX.sym("x", model.n_x)
+    tau = ca.SX.sym("tau", r.n)
+    p = ca.SX.sym("p_plant", r.n_p)
+    p_sim = ca.SX.sym("p_sim", model.simulation.size)
+    dt, baum = _views(p_sim, model.simulation)
+    # AD needs purely symbolic arguments, so the RK4 stages call the rhs as a Function.
+    rhs = ca.Function("rhs", [x, tau, p, p_sim], [plant_rhs(r, x, tau, p, baum)])
+    x_next = rk4(lambda xx: rhs(xx, tau, p, p_sim), x, dt)
+    return _function(f"{model.structure.name}_plant_step",
+                     {"x": x, "tau": tau, "p_plant": p, "p_sim": p_sim}, {"x_next": x_next})
+
+
+def plant_output(model: Model) -> ca.Function:
+    """The contact force and the true residual at a state: (x, p_plant, p_sim) -> (lambda, phi)."""
+    r = model.robot
+    n = r.n
+    x = ca.SX.sym("x", model.n_x)
+    p = ca.SX.sym("p_plant", r.n_p)
+    p_sim = ca.SX.sym("p_sim", model.simulation.size)
+    _, baum = _views(p_sim, model.simulation)
+    _, lam = augmented_accelerations(r, x[:n], x[n:2 * n], x[2 * n:3 * n], p, baum)
+    return _function(f"{model.structure.name}_plant_output",
+                     {"x": x, "p_plant": p, "p_sim": p_sim},
+                     {"lambda": lam, "phi": r.constraint(x[:n], p)})
+
+
+def constraint(model: Model) -> ca.Function:
+    """phi(q) and J(q) for building consistent initial conditions: (q, p) -> (phi, J)."""
+    r = model.robot
+    q = ca.SX.sym("q", r.n)
+    p = ca.SX.sym("p", r.n_p)
+    return _function(f"{model.structure.name}_constraint", {"q": q, "p": p},
+                     {"phi": r.constraint(q, p), "J": constraint_jacobian(r, q, p)})
+
+
+def static_theta(model: Model) -> ca.Function:
+    """theta balancing (1) with q'' = 0: theta = q + K^-1 (h(q, q') + J lambda), (q, dq, lambda, p) -> theta."""
+    r = model.robot
+    q = ca.SX.sym("q", r.n)
+    dq = ca.SX.sym("dq", r.n)
+    lam = ca.SX.sym("lambda", r.m)
+    p = ca.SX.sym("p", r.n_p)
+    theta = q + (r.bias(q, dq, p) + constraint_jacobian(r, q, p) @ lam) / r.stiffness(p)
+    return _function(f"{model.structure.name}_static_theta",
+                     {"q": q, "dq": dq, "lambda": lam, "p": p}, {"theta": theta})
+
+
+def joint_diagonals(model: Model) -> ca.Function:
+    """Diagonals of K, T and F, for tuning the linear sigma loop: p -> (K, T, F)."""
+    r = model.robot
+    p = ca.SX.sym("p", r.n_p)
+    return _function(f"{model.structure.name}_joint_diagonals", {"p": p},
+                     {"K": r.stiffness(p), "T": r.motor_inertia(p), "F": r.motor_friction(p)})
+
+
+def all_functions(model: Model) -> tuple[ca.Function, ...]:
+    """Every function the library exports, in emission order."""
+    return (controller(model), plant_step(model), plant_output(model),
+            constraint(model), static_theta(model), joint_diagonals(model))

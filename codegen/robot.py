@@ -1,0 +1,68 @@
+"""The robot description that the model (1)-(3) is built from.
+
+A robot is plain data plus symbolic functions of its parameter vector ``p``.
+Everything numeric enters through ``p``, so one generated library serves any
+parameter draw: the true plant and the controller's model are the same robot
+evaluated at two parameter vectors.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi as ca
+
+MassMatrix = Callable[[ca.SX, ca.SX], ca.SX]
+Bias = Callable[[ca.SX, ca.SX, ca.SX], ca.SX]
+Diagonal = Callable[[ca.SX], ca.SX]
+Constraint = Callable[[ca.SX, ca.SX], ca.SX]
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A constrained flexible-joint robot, eqs. (1)-(3).
+
+    Parameters
+    ----------
+    name : str
+        Identifier used in configs and generated symbol names.
+    n, m : int
+        Number of joints and of independent constraints, ``m < n``.
+    param_names : tuple of str
+        Names of the entries of the parameter vector ``p``, in order.
+    uncertain : tuple of str
+        The subset of ``param_names`` the model may get wrong.
+    mass_matrix : callable ``(q, p) -> M``
+        Link mass matrix M(q), n x n, symmetric positive definite.
+    bias : callable ``(q, dq, p) -> h``
+        Centrifugal, Coriolis, gravity and link friction torques h(q, q'), n x 1.
+    stiffness, motor_inertia, motor_friction : callable ``p -> vector``
+        Diagonals of K, T and F, each n x 1.
+    constraint : callable ``(q, p) -> phi``
+        Contact constraint phi(q), m x 1; J = (dphi/dq)^T is derived by AD.
+    """
+
+    name: str
+    n: int
+    m: int
+    param_names: tuple[str, ...]
+    uncertain: tuple[str, ...]
+    mass_matrix: MassMatrix
+    bias: Bias
+    stiffness: Diagonal
+    motor_inertia: Diagonal
+    motor_friction: Diagonal
+    constraint: Constraint
+
+    def __post_init__(self) -> None:
+        if not 0 < self.m < self.n:
+            raise ValueError(f"robot {self.name}: need 0 < m < n, got n={self.n}, m={self.m}")
+        unknown = set(self.uncertain) - set(self.param_names)
+        if unknown:
+            raise ValueError(f"robot {self.name}: uncertain parameters not in param_names: {sorted(unknown)}")
+
+    @property
+    def n_p(self) -> int:
+        """Length of the parameter vector."""
+        return len(self.param_names)

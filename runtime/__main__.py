@@ -1,0 +1,86 @@
+"""Command line: ``python -m runtime simulate CONFIG --out DIR``.
+
+Errors a user can fix (config, library, initial state) print one line and exit
+with status 2; ``--debug`` shows the traceback instead.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from codegen.config import ConfigError, load_config
+from runtime.figure import draw
+from runtime.initial import InitialStateError
+from runtime.library import Library, LibraryError
+from runtime.outputs import run_record, write_csv, write_json
+from runtime.simulate import simulate
+from runtime.tuning import settling_time
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    lib = Library(config.structure)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    print(f"simulating {config.path.name}: {config.simulation.n_steps} samples of "
+          f"{config.simulation.control_period:g} s in {lib.path.name} ...", flush=True)
+    result = simulate(config, lib)
+    elapsed = time.perf_counter() - start
+    write_csv(result, out / "trajectory.csv")
+    record = run_record(result, lib.path, lib.manifest.model_hash)
+    record["wall_time_s"] = elapsed
+    write_json(record, out / "run.json")
+    write_json(result.metrics, out / "metrics.json")
+    if not args.no_figure:
+        draw(result, out / "figure.png")
+    m = result.metrics
+    print(f"{result.status_text} in {elapsed:.2f} s; after {config.simulation.metrics_from:g} s: "
+          f"position error max {m['position_error_max']:.3g} rad, force error rms "
+          f"{m['force_error_rms']:.3g} ({m['force_error_rms_relative']:.2%} of peak), "
+          f"residual max {m['constraint_residual_max']:.2g}; wrote {out}/")
+    return 0 if result.ok else 1
+
+
+def _tune_force(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    result = simulate(config)
+    res = result.resolved
+    if res.loops is None:
+        print(f"{config.path.name}: the force controller has fixed gains; nothing is tuned")
+        return 0
+    for j, loop, g in zip(config.sigma, res.loops, res.pid):
+        print(f"joint {j + 1}: loop gamma/(T s^2 + F s + K) with T={loop.T:.4g}, F={loop.F:.4g}, "
+              f"K={loop.K:.4g}, gamma={loop.gamma:.4g}")
+        print(f"  PID kp={g.kp:.6g} ki={g.ki:.6g} kd={g.kd:.6g} tf={g.tf:g}: "
+              f"2 % settling time {settling_time(loop, g):.3f} s")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m runtime", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("simulate", help="simulate a config with its generated library")
+    p.add_argument("config")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    p.set_defaults(run=_simulate)
+    p = sub.add_parser("tune-force", help="show the force PID tuning of a config")
+    p.add_argument("config")
+    p.set_defaults(run=_tune_force)
+    args = parser.parse_args(argv)
+    try:
+        return args.run(args)
+    except (ConfigError, LibraryError, InitialStateError, ValueError) as exc:
+        if args.debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

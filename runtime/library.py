@@ -1,0 +1,164 @@
+"""Load a generated shared library and call its functions through ctypes.
+
+The library is found by its structure name in ``build/``; the manifest beside
+the C sources in ``generated/`` gives its layouts. A library whose stamped hash
+differs from what the current generator would produce is refused.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from codegen.layout import Layout
+from codegen.spec import Structure, model_hash
+
+ROOT = Path(__file__).resolve().parent.parent
+GENERATED = ROOT / "generated"
+BUILD = ROOT / "build"
+
+_real_p = ctypes.POINTER(ctypes.c_double)
+
+
+class LibraryError(RuntimeError):
+    """A generated library that is missing, stale or does not match the config."""
+
+
+def _ptr(a: np.ndarray) -> ctypes.Array | ctypes._Pointer:
+    return a.ctypes.data_as(_real_p)
+
+
+class CasadiFunction:
+    """One generated CasADi function with preallocated argument and work buffers.
+
+    Calling it copies the inputs into owned buffers and returns views of owned
+    output buffers, so a real-time loop does no allocation per call.
+    """
+
+    def __init__(self, lib: ctypes.CDLL, name: str):
+        self.name = name
+        self._f = getattr(lib, name)
+        self._f.restype = ctypes.c_int
+        n_in = getattr(lib, f"{name}_n_in")
+        n_out = getattr(lib, f"{name}_n_out")
+        n_in.restype = n_out.restype = ctypes.c_longlong
+        sparsity = getattr(lib, f"{name}_sparsity_in"), getattr(lib, f"{name}_sparsity_out")
+        for s in sparsity:
+            s.restype = ctypes.POINTER(ctypes.c_longlong)
+            s.argtypes = [ctypes.c_longlong]
+
+        def dense_size(sp) -> int:
+            rows, cols = sp[0], sp[1]
+            return int(rows * cols)
+
+        self.inputs = [np.zeros(dense_size(sparsity[0](i))) for i in range(n_in())]
+        self.outputs = [np.zeros(dense_size(sparsity[1](i))) for i in range(n_out())]
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        getattr(lib, f"{name}_work")(*[ctypes.byref(s) for s in sizes])
+        sz_arg, sz_res, sz_iw, sz_w = (max(s.value, 1) for s in sizes)
+        self._iw = np.zeros(sz_iw, dtype=np.int64)
+        self._w = np.zeros(sz_w)
+        self._arg = (_real_p * sz_arg)(*[_ptr(a) for a in self.inputs])
+        self._res = (_real_p * sz_res)(*[_ptr(a) for a in self.outputs])
+        self._iw_p = self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong))
+        self._w_p = _ptr(self._w)
+
+    def __call__(self, *args: np.ndarray) -> list[np.ndarray]:
+        for buf, a in zip(self.inputs, args, strict=True):
+            buf[:] = np.ravel(a, order="F")
+        if self._f(self._arg, self._res, self._iw_p, self._w_p, 0):
+            raise LibraryError(f"{self.name} returned an evaluation error")
+        return self.outputs
+
+
+@dataclass(frozen=True)
+class Manifest:
+    """What the generator wrote beside the C code: dimensions and layouts."""
+
+    name: str
+    model_hash: str
+    n: int
+    m: int
+    n_x: int
+    n_xc: int
+    alpha: tuple[int, ...]
+    sigma: tuple[int, ...]
+    param_names: tuple[str, ...]
+    layouts: dict[str, Layout]
+
+    @classmethod
+    def read(cls, path: Path) -> "Manifest":
+        d = json.loads(path.read_text())
+        return cls(name=d["name"], model_hash=d["model_hash"], n=d["n"], m=d["m"], n_x=d["n_x"],
+                   n_xc=d["n_xc"], alpha=tuple(d["alpha"]), sigma=tuple(d["sigma"]),
+                   param_names=tuple(d["param_names"]),
+                   layouts={k: Layout.from_json(v) for k, v in d["layouts"].items()})
+
+
+class Library:
+    """A loaded generated library for one structure."""
+
+    def __init__(self, structure: Structure, generated: Path = GENERATED, build: Path = BUILD):
+        name = structure.name
+        manifest_path = generated / f"{name}.json"
+        so_path = build / f"lib{name}.so"
+        if not manifest_path.exists():
+            raise LibraryError(f"no generated code for {name} in {generated}: run `make generate`")
+        self.manifest = Manifest.read(manifest_path)
+        expected = model_hash(structure)
+        if self.manifest.model_hash != expected:
+            raise LibraryError(f"{manifest_path.name} was generated for model {self.manifest.model_hash}, "
+                               f"the current generator gives {expected}: run `make generate`")
+        if not so_path.exists():
+            raise LibraryError(f"{so_path} is missing: run `make build`")
+        try:
+            self._lib = ctypes.CDLL(str(so_path))
+        except OSError as exc:
+            raise LibraryError(f"cannot load {so_path} ({exc}): run `make build`") from None
+        stamp = getattr(self._lib, f"{name}_model_hash")
+        stamp.restype = ctypes.c_char_p
+        if stamp().decode() != expected:
+            raise LibraryError(f"{so_path.name} was built for model {stamp().decode()}, "
+                               f"not {expected}: run `make generate build`")
+        self.name = name
+        self.controller = CasadiFunction(self._lib, f"{name}_controller")
+        self.plant_step = CasadiFunction(self._lib, f"{name}_plant_step")
+        self.plant_output = CasadiFunction(self._lib, f"{name}_plant_output")
+        self.constraint = CasadiFunction(self._lib, f"{name}_constraint")
+        self.static_theta = CasadiFunction(self._lib, f"{name}_static_theta")
+        self.joint_diagonals = CasadiFunction(self._lib, f"{name}_joint_diagonals")
+        self._simulate = getattr(self._lib, f"{name}_simulate")
+        self._simulate.restype = ctypes.c_int
+        self.path = so_path
+
+    def simulate(self, n_steps: int, substeps: int, x0: np.ndarray, xc0: np.ndarray,
+                 ref: np.ndarray, p_plant: np.ndarray, p_model: np.ndarray,
+                 p_ctrl: np.ndarray, p_sim: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+        """Run the closed loop for ``n_steps`` samples inside C, in one call.
+
+        Returns
+        -------
+        status : int
+            0, or the driver's status bits (see ``*_loop.h``).
+        log : ndarray, shape (n_done, NLOG)
+            Rows actually completed; a stopped run keeps what it computed.
+        x, xc : ndarray
+            The final plant and force-controller states.
+        """
+        mf = self.manifest
+        n_log = mf.layouts["log"].size
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (x0, xc0, ref, p_plant, p_model, p_ctrl, p_sim)]
+        if arrays[2].shape != (n_steps, mf.layouts["reference"].size):
+            raise ValueError(f"ref must have shape ({n_steps}, {mf.layouts['reference'].size}), got {arrays[2].shape}")
+        log = np.full((n_steps, n_log), np.nan)
+        x = np.zeros(mf.n_x)
+        xc = np.zeros(max(mf.n_xc, 1))
+        n_done = ctypes.c_longlong()
+        status = self._simulate(ctypes.c_longlong(n_steps), ctypes.c_longlong(substeps),
+                                *[_ptr(a) for a in arrays], _ptr(log), _ptr(x), _ptr(xc),
+                                ctypes.byref(n_done))
+        return status, log[:n_done.value], x, xc[:mf.n_xc]

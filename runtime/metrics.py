@@ -1,0 +1,42 @@
+"""Tracking metrics of a run, measured after the transient (``metrics_from``)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from runtime.simulate import SimulationResult
+
+
+def _max(a: np.ndarray) -> float:
+    return float(np.max(np.abs(a))) if a.size else float("nan")
+
+
+def _rms(a: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(a**2))) if a.size else float("nan")
+
+
+def metrics(result: "SimulationResult") -> dict[str, float]:
+    """Position and force errors, residual and torque peak from ``metrics_from`` on.
+
+    Position errors are over every alpha joint (rad); force errors over every
+    constraint, in the units of lambda; ``force_error_rms_relative`` divides by
+    the peak |lambda^d| of the whole reference.
+    """
+    cfg = result.config
+    keep = result.t >= cfg.simulation.metrics_from
+    e_pos = result["q"][:, list(cfg.alpha)][keep] - result["qd"][keep]
+    e_force = result["lambda"][keep] - result["lambda_d"][keep]
+    peak = max(max(abs(v) for v in p.value) for p in cfg.lambda_d)
+    return {
+        "position_error_max": _max(e_pos),
+        "position_error_rms": _rms(e_pos),
+        "force_error_max": _max(e_force),
+        "force_error_rms": _rms(e_force),
+        "force_error_rms_relative": _rms(e_force) / peak if peak else float("nan"),
+        "constraint_residual_max": _max(result["phi"][keep]),
+        "tau_max": _max(result["tau"][keep]),
+        "samples": int(np.count_nonzero(keep)),
+    }

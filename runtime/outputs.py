@@ -1,0 +1,116 @@
+"""Write a run's public outputs: trajectory.csv, run.json, metrics.json, figure.png.
+
+Every file is written to a temporary name in the same directory and renamed
+into place, so an interrupted run never leaves a half-written file that looks whole.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import tempfile
+from contextlib import contextmanager
+from importlib import metadata
+from pathlib import Path
+from typing import Iterator
+
+import numpy as np
+
+from runtime.simulate import SimulationResult
+
+
+@contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """A temporary path that replaces ``path`` only if the block completes."""
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def csv_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
+    """The public trajectory.csv columns, in order, with their data."""
+    cfg = result.config
+    n, m = cfg.robot.n, cfg.robot.m
+    cols: list[tuple[str, np.ndarray]] = [("t", result.t)]
+    for name, key, count in (("q", "q", n), ("dq", "dq", n), ("theta", "theta", n),
+                             ("dtheta", "dtheta", n), ("lambda", "lambda", m), ("tau", "tau", n)):
+        cols += [(f"{name}{i + 1}", result[key][:, i]) for i in range(count)]
+    for key in ("qd", "dqd", "ddqd"):
+        cols += [(f"{key}{j + 1}", result[key][:, i]) for i, j in enumerate(cfg.alpha)]
+    cols += [(f"lambda_d{i + 1}", result["lambda_d"][:, i]) for i in range(m)]
+    cols += [(f"rho{i + 1}", result["rho"][:, i]) for i in range(3)]
+    cols += [(f"phi{i + 1}", result["phi"][:, i]) for i in range(m)]
+    # Beyond the public columns: the desired motor angles of (18) and (47).
+    cols += [(f"thetad{i + 1}", result["theta_d"][:, i]) for i in range(n)]
+    return cols
+
+
+def write_csv(result: SimulationResult, path: Path) -> None:
+    cols = csv_columns(result)
+    data = np.column_stack([c for _, c in cols])
+    with atomic_path(path) as tmp:
+        np.savetxt(tmp, data, delimiter=",", header=",".join(n for n, _ in cols),
+                   comments="", fmt="%.12g")
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for pkg in ("casadi", "numpy", "scipy", "control", "matplotlib", "fjr-codegen"):
+        try:
+            out[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            out[pkg] = "not installed"
+    return out
+
+
+def run_record(result: SimulationResult, library_path: Path, model_hash: str) -> dict:
+    """Everything resolved for a run: parameters, split, gains, settings, versions."""
+    cfg, res = result.config, result.resolved
+    c, sim = cfg.control, cfg.simulation
+    names = cfg.robot.param_names
+    force: dict = {"A": res.force[0].tolist(), "B": res.force[1].tolist(),
+                   "C": res.force[2].tolist(), "D": res.force[3].tolist()}
+    if res.pid is not None:
+        force["pid"] = [g._asdict() for g in res.pid]
+        force["settling_time"] = getattr(cfg.force, "settling_time", None)
+        force["pole_ratio"] = getattr(cfg.force, "pole_ratio", None)
+        force["discretization"] = cfg.force.discretization.value
+    if res.loops is not None:
+        force["linear_loops"] = [vars(lp) for lp in res.loops]
+    return {
+        "config": str(cfg.path),
+        "robot": cfg.robot.name,
+        "status": result.status_text,
+        "samples": len(result.t),
+        "plant": dict(zip(names, map(float, res.p_plant))),
+        "model": dict(zip(names, map(float, res.p_model))),
+        "mismatch": cfg.mismatch,
+        "seed": cfg.seed,
+        "alpha": [j + 1 for j in cfg.alpha],
+        "sigma": [j + 1 for j in cfg.sigma],
+        "K1": list(c.K1), "K2": list(c.K2), "K3": list(c.K3), "K4": list(c.K4), "K5": list(c.K5),
+        "eps": list(c.eps),
+        "rho": {f"rho{i + 1}": dict(zip(("const", "r1", "e3", "e4", "dq"), map(float, c.rho[i])))
+                for i in range(3)},
+        "Q1": c.Q1.tolist(),
+        "P1": res.P1.tolist(),
+        "force_controller": force,
+        "simulation": {"t_end": sim.t_end, "control_period": sim.control_period,
+                       "substeps": sim.substeps, "plant_step": sim.h,
+                       "baumgarte": list(sim.baumgarte), "metrics_from": sim.metrics_from,
+                       "integrator": "RK4, index-reduced [M J; J^T 0] with Baumgarte terms"},
+        "initial_state": result.x0.tolist(),
+        "library": {"path": str(library_path), "model_hash": model_hash},
+        "versions": _versions(),
+    }
+
+
+def write_json(obj: dict, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(obj, indent=2, default=float) + "\n")

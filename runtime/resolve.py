@@ -1,0 +1,99 @@
+"""Turn a config into the numeric vectors the generated functions take.
+
+Here the numbers left implicit in a config become explicit: the model's
+parameter draw, P1 from the Lyapunov equation (21), and the force
+controller's discrete matrices (tuned for a settling time if asked).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import solve_continuous_lyapunov
+
+from codegen.config import PID, Config, StateSpace
+from codegen.layout import Layout
+from runtime.library import Library
+from runtime.tuning import PIDGains, SigmaLoop, discretize_pids, tune_for_settling
+
+
+def model_parameters(config: Config) -> np.ndarray:
+    """The controller's parameters: each uncertain one off by +-mismatch, sign drawn from the seed."""
+    names = config.robot.param_names
+    signs = np.random.default_rng(config.seed).choice([-1.0, 1.0], size=len(config.robot.uncertain))
+    factor = dict(zip(config.robot.uncertain, 1 + config.mismatch * signs))
+    return np.array([v * factor.get(k, 1.0) for k, v in zip(names, config.plant)])
+
+
+def A1(K1: np.ndarray, K2: np.ndarray) -> np.ndarray:
+    """A1 = [0 I; -K1 -K2] (21)."""
+    na = len(K1)
+    return np.block([[np.zeros((na, na)), np.eye(na)], [-np.diag(K1), -np.diag(K2)]])
+
+
+def P1(K1: np.ndarray, K2: np.ndarray, Q1: np.ndarray) -> np.ndarray:
+    """P1 solving A1^T P1 + P1 A1 = -Q1 (21)."""
+    P = solve_continuous_lyapunov(A1(K1, K2).T, -Q1)
+    return (P + P.T) / 2
+
+
+def pack(layout: Layout, **blocks: np.ndarray) -> np.ndarray:
+    """A flat vector from named blocks, column-major within each block."""
+    if set(blocks) != set(layout.names()):
+        raise ValueError(f"blocks {sorted(blocks)} do not match layout {list(layout.names())}")
+    v = np.zeros(layout.size)
+    for b in layout.blocks:
+        a = np.asarray(blocks[b.name], dtype=float).reshape(b.shape, order="F")
+        v[b.offset:b.stop] = a.ravel(order="F")
+    return v
+
+
+def sigma_loops(config: Config, lib: Library, p_model: np.ndarray, q0: np.ndarray) -> list[SigmaLoop]:
+    """The linearised sigma loops at the start, from model values (see :mod:`runtime.tuning`)."""
+    mf = lib.manifest
+    J = lib.constraint(q0, p_model)[1].reshape(mf.n, mf.m, order="F")
+    J_s_inv = np.linalg.inv(J[list(config.sigma), :])
+    K, T, F = (v.copy() for v in lib.joint_diagonals(p_model))
+    # d e6 / d theta_sigma = I - K5 J_sigma^-1 K_sigma sigma; its diagonal per channel.
+    return [SigmaLoop(T=T[j], F=F[j], K=K[j], gamma=1.0 - config.control.K5[i] * J_s_inv[i, i] * K[j])
+            for i, j in enumerate(config.sigma)]
+
+
+@dataclass(frozen=True)
+class Resolved:
+    """Every number the generated code will see, plus what produced them."""
+
+    p_plant: np.ndarray
+    p_model: np.ndarray
+    p_ctrl: np.ndarray
+    p_sim: np.ndarray
+    P1: np.ndarray
+    force: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+    pid: tuple[PIDGains, ...] | None
+    loops: tuple[SigmaLoop, ...] | None
+
+
+def resolve(config: Config, lib: Library, q0: np.ndarray) -> Resolved:
+    """All parameter vectors for ``config`` (``q0`` is the start, used for PID tuning)."""
+    c, sim = config.control, config.simulation
+    p_plant = np.array(config.plant)
+    p_model = model_parameters(config)
+    P = P1(np.array(c.K1), np.array(c.K2), c.Q1)
+    pid = loops = None
+    if isinstance(config.force, StateSpace):
+        force = (config.force.A, config.force.B, config.force.C, config.force.D)
+    else:
+        f: PID = config.force
+        if f.settling_time is not None:
+            loops = tuple(sigma_loops(config, lib, p_model, q0))
+            pid = tuple(tune_for_settling(lp, f.settling_time, tf, f.pole_ratio) for lp, tf in zip(loops, f.tf))
+        else:
+            pid = tuple(PIDGains(*g) for g in zip(f.kp, f.ki, f.kd, f.tf))
+        force = discretize_pids(list(pid), sim.control_period, f.discretization.value)
+    layouts = lib.manifest.layouts
+    p_ctrl = pack(layouts["control"], K1=c.K1, K2=c.K2, K3=c.K3, K4=c.K4, K5=c.K5, eps=c.eps,
+                  rho=c.rho, P1=P, Ac=force[0], Bc=force[1], Cc=force[2], Dc=force[3])
+    p_sim = pack(layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
+    return Resolved(p_plant=p_plant, p_model=p_model, p_ctrl=p_ctrl, p_sim=p_sim, P1=P,
+                    force=force, pid=pid, loops=loops)

@@ -1,0 +1,140 @@
+"""Design of the force PID on the linear sigma loop, and its discretisation.
+
+Section 4 of the paper leaves the force controller open: any linear law that
+keeps e6 bounded for plant (7) will do, and the simulations use a PID with a
+filtered derivative tuned for a 2 s settling time. Linearising the sigma loop:
+
+- plant (7): T theta'' + F theta' + K theta = tau + K q_sigma, with q_sigma
+  fixed by the constraint, not by theta_sigma;
+- by (8) and (47), e6 = theta_sigma - K5 (lambda - lambda^d) - q_sigma moves with
+  theta_sigma by gamma = 1 - K5 K / J_sigma (one sigma joint, model values).
+
+So the loop the PID really closes is ``C(s) gamma / (T s^2 + F s + K)``, not
+(7) alone with theta^d_sigma as an exogenous reference: gamma is about 1e3 in
+the paper scenario. The gains place the closed-loop poles at -w and -ratio w
+(double; the fourth is the derivative filter's), and w is chosen so the 2 %
+settling time of the closed loop's step response, measured by python-control,
+is the target.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import control
+import numpy as np
+from scipy.optimize import brentq
+from scipy.signal import cont2discrete
+
+
+class PIDGains(NamedTuple):
+    """One sigma channel: C(s) = kp + ki/s + kd s / (tf s + 1)."""
+
+    kp: float
+    ki: float
+    kd: float
+    tf: float
+
+
+@dataclass(frozen=True)
+class SigmaLoop:
+    """The linear loop of one sigma joint, from the model: gamma / (T s^2 + F s + K)."""
+
+    T: float
+    F: float
+    K: float
+    gamma: float
+
+    def plant(self) -> control.TransferFunction:
+        return control.tf([self.gamma], [self.T, self.F, self.K])
+
+
+def pid_transfer_function(g: PIDGains) -> control.TransferFunction:
+    s = control.tf("s")
+    return g.kp + g.ki / s + g.kd * s / (g.tf * s + 1)
+
+
+def settling_time(loop: SigmaLoop, gains: PIDGains, horizon: float = 10.0) -> float:
+    """2 % settling time of the closed sigma loop's step response (NaN if not within ``horizon`` s)."""
+    closed = control.feedback(pid_transfer_function(gains) * loop.plant(), 1)
+    t = np.linspace(0.0, horizon, 10001)
+    return float(control.step_info(closed, T=t, SettlingTimeThreshold=0.02)["SettlingTime"])
+
+
+def dominant_pole_gains(loop: SigmaLoop, w: float, ratio: float, tf: float) -> PIDGains:
+    """Gains placing closed-loop poles at -w and a double pole at -ratio w; the filter keeps the fourth.
+
+    The closed loop's characteristic polynomial is
+    s (tf s + 1)(T s^2 + F s + K) + g [(kp tf + kd) s^2 + (kp + ki tf) s + ki].
+    Matching it to tf T (s + p)(s + w)(s + ratio w)^2 fixes p by the s^3 term
+    and leaves three equations linear in (kp, ki, kd).
+    """
+    T, F, K, g = loop.T, loop.F, loop.K, loop.gamma
+    c = ratio
+    # (s + w)(s + c w)^2 = s^3 + a2 s^2 + a1 s + a0
+    a2, a1, a0 = (1 + 2 * c) * w, (c**2 + 2 * c) * w**2, c**2 * w**3
+    p = (T + tf * F) / (tf * T) - a2
+    c2 = tf * T * (a1 + p * a2) - F - tf * K   # = g (kp tf + kd)
+    c1 = tf * T * (a0 + p * a1) - K            # = g (kp + ki tf)
+    c0 = tf * T * p * a0                       # = g ki
+    ki = c0 / g
+    kp = c1 / g - ki * tf
+    kd = c2 / g - kp * tf
+    return PIDGains(kp=kp, ki=ki, kd=kd, tf=tf)
+
+
+def tune_for_settling(loop: SigmaLoop, target: float, tf: float, ratio: float = 5.0) -> PIDGains:
+    """PID gains whose closed sigma loop settles (2 %) in ``target`` seconds.
+
+    The dominant pole -w sets the settling time; the pair at -ratio w is what
+    rejects the disturbances the constraint feeds into (7) (a larger ratio
+    gives a larger integral gain for the same settling time).
+
+    Raises
+    ------
+    ValueError
+        If no design with gains of the loop's sign reaches the target.
+    """
+    if loop.gamma == 0 or not np.isfinite(loop.gamma):
+        raise ValueError(f"sigma loop gain gamma={loop.gamma!r}: K5 K / J_sigma = 1, the force loop is not controllable")
+
+    def design(w: float) -> PIDGains:
+        return dominant_pole_gains(loop, w, ratio, tf)
+
+    def mismatch(w: float) -> float:
+        return settling_time(loop, design(w)) - target
+
+    # A dominant real pole at -w settles (2 %) in about 4 / w. Search around that
+    # for designs whose gains have the loop's sign (otherwise a closed-loop zero
+    # lies in the right half-plane), then refine the first bracket of the target.
+    w0 = 4.0 / target
+    grid = [w for w in np.geomspace(w0 / 4, 4 * w0, 25)
+            if min(np.sign(loop.gamma) * np.array(design(w)[:3])) > 0]
+    prev = None
+    for w in grid:
+        v = mismatch(w)
+        if prev is not None and prev[1] * v <= 0:
+            return design(brentq(mismatch, prev[0], w, xtol=1e-8))
+        prev = (w, v)
+    raise ValueError(f"no PID with tf={tf} and pole ratio {ratio} settles the sigma loop in {target} s "
+                     f"(gamma={loop.gamma:.4g})")
+
+
+def discretize_pids(gains: list[PIDGains], dt: float, method: str) -> tuple[np.ndarray, ...]:
+    """Block-diagonal discrete (A, B, C, D) for the sigma channels, two states each.
+
+    Per channel the continuous realisation is x1' = u (integral) and
+    x2' = (u - x2) / tf (derivative filter), with y = ki x1 - kd/tf x2 + (kp + kd/tf) u.
+    """
+    m = len(gains)
+    A, B, C, D = (np.zeros(s) for s in ((2 * m, 2 * m), (2 * m, m), (m, 2 * m), (m, m)))
+    for i, g in enumerate(gains):
+        a = np.array([[0.0, 0.0], [0.0, -1.0 / g.tf]])
+        b = np.array([[1.0], [1.0 / g.tf]])
+        c = np.array([[g.ki, -g.kd / g.tf]])
+        d = np.array([[g.kp + g.kd / g.tf]])
+        ad, bd, cd, dd, _ = cont2discrete((a, b, c, d), dt, method={"tustin": "bilinear", "zoh": "zoh"}[method])
+        s = slice(2 * i, 2 * i + 2)
+        A[s, s], B[s, i:i + 1], C[i:i + 1, s], D[i, i] = ad, bd, cd, dd[0, 0]
+    return A, B, C, D
