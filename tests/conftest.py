@@ -1,0 +1,85 @@
+"""Shared fixtures: the shipped paper config, its library, and random inputs in the envelope."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.config import load_config
+from codegen.functions import Model
+from runtime.library import Library
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "configs" / "paper_fig4.toml"
+
+
+@pytest.fixture(scope="session")
+def config():
+    return load_config(PAPER)
+
+
+@pytest.fixture(scope="session")
+def lib(config):
+    return Library(config.structure)
+
+
+@pytest.fixture(scope="session")
+def model(config):
+    return Model.of(config.structure)
+
+
+@pytest.fixture(scope="session")
+def paper_result(config, lib):
+    from runtime.simulate import simulate
+    return simulate(config, lib)
+
+
+class Envelope:
+    """Random inputs around the paper scenario's working envelope."""
+
+    def __init__(self, config, seed: int = 0):
+        self.rng = np.random.default_rng(seed)
+        self.plant = np.array(config.plant)
+
+    def params(self) -> np.ndarray:
+        return self.plant * self.rng.uniform(0.8, 1.2, self.plant.size)
+
+    def state(self) -> np.ndarray:
+        q = np.array([self.rng.uniform(0.2, 0.6), self.rng.uniform(1.5, 2.1)])
+        dq = self.rng.uniform(-1, 1, 2)
+        theta = q + self.rng.uniform(-0.6, 0.6, 2)
+        dtheta = self.rng.uniform(-2, 2, 2)
+        return np.concatenate([q, dq, theta, dtheta])
+
+    def measurement(self) -> np.ndarray:
+        return np.concatenate([self.state(), [self.rng.uniform(0, 15)]])
+
+    def reference(self) -> np.ndarray:
+        return np.array([self.rng.uniform(0.3, 0.5), self.rng.uniform(-0.2, 0.2),
+                         self.rng.uniform(-0.2, 0.2), self.rng.uniform(2, 12)])
+
+    def p_ctrl(self, layout) -> np.ndarray:
+        from runtime.resolve import P1, pack
+        r = self.rng
+        K1, K2 = r.uniform(2, 20, 1), r.uniform(2, 20, 1)
+        A = r.normal(size=(2, 2))
+        Q1 = A @ A.T + np.eye(2)
+        rho = np.zeros((3, 5))
+        rho[:, 0] = r.uniform(0, 20, 3)
+        rho[0, [1, 4]] = r.uniform(0, 2, 2)
+        rho[1, [1, 2, 4]] = r.uniform(0, 2, 3)
+        rho[2, 1:] = r.uniform(0, 2, 4)
+        return pack(layout, K1=K1, K2=K2, K3=r.uniform(2, 20, 1), K4=r.uniform(2, 20, 1),
+                    K5=r.uniform(1, 100, 1), eps=r.uniform(0.05, 1, 3), rho=rho, P1=P1(K1, K2, Q1),
+                    Ac=r.uniform(-1, 1, (2, 2)), Bc=r.uniform(-1, 1, (2, 1)),
+                    Cc=r.uniform(-1, 1, (1, 2)), Dc=r.uniform(-1, 1, (1, 1)))
+
+    def p_sim(self) -> np.ndarray:
+        return np.array([self.rng.uniform(1e-5, 1e-3), self.rng.uniform(0, 30), self.rng.uniform(0, 30)])
+
+
+@pytest.fixture
+def envelope(config):
+    return Envelope(config)

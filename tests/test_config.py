@@ -1,0 +1,89 @@
+"""Config validation: every bad input gives one line naming the file and the key."""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+
+import pytest
+
+from codegen.config import ConfigError, load_config, parse
+from conftest import PAPER
+
+BASE = tomllib.loads(PAPER.read_text())
+
+
+def _with(path_value):
+    data = copy.deepcopy(BASE)
+    for path, value in path_value:
+        node = data
+        *head, last = path
+        for k in head:
+            node = node[k]
+        if value is None:
+            del node[last]
+        else:
+            node[last] = value
+    return data
+
+
+BAD = [
+    ([(("plant", "m1"), -1.0)], r"\[plant.m1\] must be > 0"),
+    ([(("plant", "k2"), 0.0)], r"\[plant.k2\] must be > 0"),
+    ([(("plant", "l1"), "long")], r"\[plant.l1\] must be a number"),
+    ([(("plant", "mass1"), 1.0)], r"\[plant.mass1\] is not a known key"),
+    ([(("plant", "a"), None)], r"\[plant.a\] is missing"),
+    ([(("control", "K1"), -8.0)], r"\[control.K1\] must be > 0"),
+    ([(("control", "K2"), [1.0, 2.0])], r"\[control.K2\] must have 1 entries"),
+    ([(("control", "eps"), [0.1, 0.0, 0.1])], r"\[control.eps\] must be > 0"),
+    ([(("control", "Q1"), [[1.0, 2.0], [2.0, 1.0]])], r"\[control.Q1\] must be symmetric positive definite"),
+    ([(("control", "sigma"), [3])], r"\[control.sigma\] joint indices must be distinct and in 1..2"),
+    ([(("control", "sigma"), [1, 2])], r"\[control.sigma\] must be a list of 1 joint"),
+    ([(("control", "rho1"), {"const": 1.0, "e3": 1.0})], r"\[control.rho1.e3\] is not a known key"),
+    ([(("control", "rho3"), -1.0)], r"\[control.rho3\] must be >= 0"),
+    ([(("control", "KK5"), 1.0)], r"did you mean 'K5'"),
+    ([(("simulation", "control_period"), 0.0)], r"\[simulation.control_period\] must be > 0"),
+    ([(("simulation", "substeps"), 0)], r"\[simulation.substeps\] must be >= 1"),
+    ([(("simulation", "t_end"), 10.00005)], r"\[simulation.t_end\] must be a whole number of control periods"),
+    ([(("simulation", "tend"), 1.0)], r"did you mean 't_end'"),
+    ([(("model", "mismatch"), 1.5)], r"\[model.mismatch\] must be < 1"),
+    ([(("model", "seed"), 1.5)], r"\[model.seed\] must be an integer"),
+    ([(("force", "type"), "lqr")], r"\[force.type\] must be 'pid' or 'state_space'"),
+    ([(("force", "kp"), 1.0)], r"\[force.kp\] cannot be combined with settling_time"),
+    ([(("force", "settling_time"), None)], r"\[force.settling_time\] is needed"),
+    ([(("force", "discretization"), "euler")], r"\[force.discretization\] must be one of"),
+    ([(("reference", "q"), [{"joint": 2, "offset": 0.4}])], r"must be a position-controlled joint \[1\]"),
+    ([(("reference", "lambda"), [{"t": [0.0, 0.0], "value": [1.0, 2.0]}])], r"must be strictly increasing"),
+    ([(("robot",), "three_link")], r"\[robot\] must be one of \['paper_two_link'\]"),
+]
+
+
+@pytest.mark.parametrize("changes,message", BAD)
+def test_bad_config_is_rejected_with_key_and_file(changes, message):
+    with pytest.raises(ConfigError, match=message) as info:
+        parse(_with(changes), PAPER)
+    text = str(info.value)
+    assert text.startswith("paper_fig4.toml: ")
+    assert "\n" not in text
+
+
+def test_shipped_config_loads():
+    cfg = load_config(PAPER)
+    assert cfg.sigma == (1,) and cfg.alpha == (0,)
+    assert cfg.control.K1 == (8.0,) and cfg.control.K4 == (10.0,)
+    assert cfg.mismatch == 0.10
+
+
+def test_missing_and_malformed_files(tmp_path):
+    with pytest.raises(ConfigError, match="no such config file"):
+        load_config(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("robot = \n")
+    with pytest.raises(ConfigError, match="bad.toml: not valid TOML"):
+        load_config(bad)
+
+
+def test_explicit_state_space_force_controller():
+    data = _with([(("force",), {"type": "state_space", "A": [[0.5]], "B": [[1.0]], "C": [[0.1]], "D": [[0.2]]})])
+    cfg = parse(data, PAPER)
+    assert cfg.structure.n_xc == 1

@@ -1,0 +1,87 @@
+"""codegen.dynamics against the paper's closed forms and against each other: (1), (8), (11), (12)."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import paper_numpy as ref
+from codegen import dynamics as dyn
+from codegen.robots.paper_two_link import ROBOT
+
+q_s, dq_s, th_s = ca.SX.sym("q", 2), ca.SX.sym("dq", 2), ca.SX.sym("theta", 2)
+p_s = ca.SX.sym("p", 18)
+baum = ca.DM([0.0, 0.0])
+
+
+def _f(*outs):
+    return ca.Function("f", [q_s, dq_s, th_s, p_s], list(outs))
+
+
+@pytest.fixture
+def samples(envelope):
+    return [(envelope.state(), envelope.params()) for _ in range(100)]
+
+
+def test_jacobian_and_velocity_term_by_ad_match_hand(samples):
+    f = _f(dyn.constraint_jacobian(ROBOT, q_s, p_s), dyn.jdot_t_dq(ROBOT, q_s, dq_s, p_s))
+    for x, p in samples:
+        J, Jd = (np.array(v) for v in f(x[:2], x[2:4], x[4:6], p))
+        np.testing.assert_allclose(J, ref.J(x[:2], p), rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(Jd.ravel(), ref.Jdot_t_dq(x[:2], x[2:4], p), rtol=1e-13, atol=1e-13)
+
+
+def test_augmented_solve_satisfies_1_and_constraint(samples):
+    ddq, lam = dyn.augmented_accelerations(ROBOT, q_s, dq_s, th_s, p_s, baum)
+    f = _f(ddq, lam)
+    for x, p in samples:
+        q, dq, th = x[:2], x[2:4], x[4:6]
+        a, l = (np.array(v).ravel() for v in f(q, dq, th, p))
+        M, h = ref.M_h(q, dq, p)
+        K, _, _ = ref.KTF(p)
+        Jm = ref.J(q, p)
+        np.testing.assert_allclose(M @ a + h + K * (q - th) + Jm @ l, 0, atol=1e-10)   # (1)
+        np.testing.assert_allclose(Jm.T @ a + ref.Jdot_t_dq(q, dq, p), 0, atol=1e-10)  # phi'' = 0
+
+
+@pytest.mark.parametrize("sigma", [(1,), (0,)])
+def test_reduced_dynamics_8_11_12_agree_with_the_full_model(samples, sigma):
+    """On the true motion, (12) holds, and (8), (11) recover lambda and q''_sigma."""
+    sp = dyn.Split.from_sigma(2, sigma)
+    a, s = list(sp.alpha), list(sp.sigma)
+    ddq, lam = dyn.augmented_accelerations(ROBOT, q_s, dq_s, th_s, p_s, baum)
+    D, g = dyn.D_and_g(ROBOT, sp, q_s, dq_s, th_s[s], p_s)
+    ddq_s = dyn.sigma_accelerations(ROBOT, sp, q_s, dq_s, ddq[a], p_s)
+    lam8 = dyn.contact_force(ROBOT, sp, q_s, ddq, dq_s, th_s, p_s)
+    f = _f(ddq, lam, D, g, ddq_s, lam8)
+    for x, p in samples:
+        q, dq, th = x[:2], x[2:4], x[4:6]
+        A, L, Dv, gv, As, L8 = (np.array(v) for v in f(q, dq, th, p))
+        np.testing.assert_allclose(Dv @ A[a] + gv, th[a].reshape(-1, 1), rtol=1e-9, atol=1e-9)  # (12)
+        np.testing.assert_allclose(As, A[s], rtol=1e-9, atol=1e-9)                               # (11)
+        np.testing.assert_allclose(L8, L, rtol=1e-9, atol=1e-9)                                  # (8)
+        Dn, gn = ref.D_g(q, dq, th[s], p, a, s)
+        np.testing.assert_allclose(Dv, Dn, rtol=1e-12)
+        np.testing.assert_allclose(gv.ravel(), gn, rtol=1e-12, atol=1e-12)
+
+
+def test_rk4_converges_at_fourth_order():
+    """Halving h divides the one-interval error of the plant integration by about 2^4 (global)."""
+    x = ca.SX.sym("x", 8)
+    tau = ca.DM([-5.0, -8.0])
+    p = ca.DM([1, 1, 1 / 12, 1 / 12, 1, 1, 0.5, 0.5, 9.81, 10, 10, 0.5, 0.5, 0.1, 0.1, 1.2, 0.1, 0.1])
+    rhs = ca.Function("rhs", [x], [dyn.plant_rhs(ROBOT, x, tau, p, ca.DM([0, 0]))])
+    x0 = np.array([0.4, 1.796448, 0.1, 0.0572781, -0.4, 1.1, 0.1, 0.05])
+
+    def integrate(steps):
+        h = 0.2 / steps
+        xx = ca.DM(x0)
+        for _ in range(steps):
+            xx = dyn.rk4(rhs, xx, h)
+        return np.array(xx).ravel()
+
+    exact = integrate(512)
+    errs = [np.max(np.abs(integrate(k) - exact)) for k in (8, 16, 32)]
+    orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
+    assert np.all(orders > 3.7), orders

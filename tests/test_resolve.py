@@ -1,0 +1,52 @@
+"""Numbers resolved from a config: the model draw, P1 of (21), and the packed vectors."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from runtime.resolve import A1, P1, model_parameters, pack
+
+
+@pytest.mark.parametrize("K1,K2", [([8.0], [16.0]), ([3.0, 40.0], [1.0, 7.0])])
+def test_P1_solves_the_lyapunov_equation(K1, K2):
+    na = len(K1)
+    rng = np.random.default_rng(1)
+    B = rng.normal(size=(2 * na, 2 * na))
+    Q1 = B @ B.T + np.eye(2 * na)
+    P = P1(np.array(K1), np.array(K2), Q1)
+    A = A1(np.array(K1), np.array(K2))
+    assert np.max(np.abs(A.T @ P + P @ A + Q1)) <= 1e-12 * max(1, np.max(np.abs(Q1)))
+    assert np.allclose(P, P.T, atol=0)
+    assert np.linalg.eigvalsh(P).min() > 0
+
+
+def test_model_is_off_by_exactly_the_mismatch_on_the_uncertain_parameters(config):
+    model = model_parameters(config)
+    plant = np.array(config.plant)
+    ratio = dict(zip(config.robot.param_names, model / plant))
+    for name in config.robot.param_names:
+        if name in config.robot.uncertain:
+            assert abs(ratio[name] - 1) == pytest.approx(config.mismatch, rel=1e-12)
+        else:
+            assert ratio[name] == 1.0
+
+
+def test_mismatch_signs_depend_on_the_seed(config):
+    draws = {tuple(np.sign(model_parameters(dataclasses.replace(config, seed=s)) - config.plant))
+             for s in range(6)}
+    assert len(draws) == 6
+
+
+def test_pack_is_column_major_and_rejects_missing_blocks(model):
+    layout = model.control
+    blocks = {b.name: np.arange(b.size, dtype=float).reshape(b.shape, order="F") for b in layout.blocks}
+    blocks["P1"] = np.array([[1.0, 2.0], [3.0, 4.0]])
+    v = pack(layout, **blocks)
+    b = layout["P1"]
+    assert v[b.offset:b.stop].tolist() == [1.0, 3.0, 2.0, 4.0]
+    del blocks["K5"]
+    with pytest.raises(ValueError, match="K5"):
+        pack(layout, **blocks)

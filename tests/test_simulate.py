@@ -1,0 +1,89 @@
+"""The closed loop of the paper scenario: accuracy targets, drift, and the C loop against a Python loop."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from runtime.simulate import simulate
+
+SEEDS = [0, 2, 3, 4, 5, 6]
+
+
+def _check_targets(result):
+    m = result.metrics
+    peak = max(abs(v) for p in result.config.lambda_d for v in p.value)
+    assert result.ok, result.status_text
+    assert all(np.all(np.isfinite(v)) for v in result.signals.values())
+    assert m["position_error_max"] <= 5e-3
+    assert m["force_error_rms"] <= 0.03 * peak
+    assert m["constraint_residual_max"] <= 1e-8
+
+
+def test_paper_scenario_meets_the_targets(paper_result):
+    _check_targets(paper_result)
+    assert len(paper_result.t) == 100001
+    assert paper_result.t[-1] == pytest.approx(10.0)
+
+
+def test_constraint_drift_stays_below_1e_8_over_the_whole_run(paper_result):
+    assert np.max(np.abs(paper_result["phi"])) <= 1e-8
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_targets_hold_for_other_mismatch_draws(config, lib, seed):
+    _check_targets(simulate(dataclasses.replace(config, seed=seed), lib))
+
+
+def test_tracking_actually_happens(paper_result):
+    """The targets are not met by accident: q1 moves by its full amplitude and lambda follows its ramps."""
+    q1 = paper_result["q"][:, 0]
+    assert np.ptp(q1) > 0.19
+    lam = paper_result["lambda"][:, 0]
+    t = paper_result.t
+    assert lam[np.searchsorted(t, 5.0)] == pytest.approx(10.0, abs=0.5)
+    assert lam[np.searchsorted(t, 9.5)] == pytest.approx(7.0, abs=0.5)
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, substeps):
+    """Zero-order hold, substeps and logging of the C driver, step by step from Python."""
+    cfg = dataclasses.replace(config, simulation=dataclasses.replace(
+        config.simulation, t_end=0.02, substeps=substeps))
+    result = simulate(cfg, lib)
+    res = result.resolved
+    x, xc = result.x0.copy(), np.zeros(2)
+    ref = np.column_stack([result[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])
+    for k in range(len(result.t)):
+        lam, phi = (v.copy() for v in lib.plant_output(x, res.p_plant, res.p_sim))
+        meas = np.concatenate([x, lam])
+        tau, xc_next, _ = (v.copy() for v in lib.controller(meas, ref[k], xc, res.p_model, res.p_ctrl))
+        np.testing.assert_array_equal(result["q"][k], x[:2])
+        np.testing.assert_array_equal(result["lambda"][k], lam)
+        np.testing.assert_array_equal(result["tau"][k], tau)
+        np.testing.assert_array_equal(result["phi"][k], phi)
+        xc = xc_next
+        for _ in range(substeps):
+            x = lib.plant_step(x, tau, res.p_plant, res.p_sim)[0].copy()
+
+
+def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model):
+    """0.05 s of the whole loop, controller and plant both in plain NumPy from the paper."""
+    import paper_numpy as ref
+    from test_control import _gains
+
+    cfg = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.05))
+    result = simulate(cfg, lib)
+    res = result.resolved
+    gains = _gains(res.p_ctrl, model.control)
+    h, a, b = res.p_sim
+    x, xc = result.x0.copy(), np.zeros(2)
+    for k in range(len(result.t)):
+        _, lam = ref.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
+        r = np.array([result[key][k, 0] for key in ("qd", "dqd", "ddqd", "lambda_d")])
+        tau, xc, *_ = ref.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains)
+        np.testing.assert_allclose(result["q"][k], x[:2], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(result["tau"][k], tau, rtol=1e-8, atol=1e-8)
+        x = ref.plant_rk4(x, tau, res.p_plant, h, a, b)
