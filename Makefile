@@ -3,11 +3,9 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 CC ?= gcc
-# Strict C99 for everything we compile. CasADi's generated functions keep unused
-# iw/w/mem parameters by design, so only that warning is relaxed, and only for them.
+# The firmware gate: strict C99, no warnings, no silent double promotion.
 CFLAGS ?= -O2
-STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -fPIC
-CASADI_RELAX := -Wno-unused-parameter
+STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wshadow -Wvla -Wdouble-promotion -Wfloat-conversion
 
 CONFIGS := $(wildcard configs/*.toml)
 NAMES := $(patsubst generated/%.json,%,$(wildcard generated/*.json))
@@ -33,9 +31,9 @@ build: $(LIBS)
 
 build/%.o: generated/%.c generated/*.h
 	@mkdir -p build
-	$(CC) $(STRICT) $(if $(filter %_loop.c,$<),,$(CASADI_RELAX)) $(CFLAGS) -Igenerated -c $< -o $@
+	$(CC) $(STRICT) $(CFLAGS) -fPIC -Igenerated -c $< -o $@
 
-build/lib%.so: build/%.o build/%_loop.o
+build/lib%.so: build/%.o build/%_api.o
 	$(CC) -shared -o $@ $^ -lm
 
 demo: $(VENV)/.installed

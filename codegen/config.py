@@ -121,6 +121,16 @@ class Control:
     eps: tuple[float, float, float]
     Q1: np.ndarray
     rho: np.ndarray  # 3 x len(RHO_SIGNALS) coefficients
+    tau_max: tuple[float, ...]  # per joint, 0 = no limit
+
+
+@dataclass(frozen=True)
+class Guards:
+    """Thresholds at which a control step is refused (see the README's failure modes)."""
+
+    det_J_sigma_min: float
+    det_D_min: float
+    phi_max: float  # 0 = off
 
 
 @dataclass(frozen=True)
@@ -134,6 +144,7 @@ class Config:
     mismatch: float
     seed: int
     control: Control
+    guards: Guards
     force: PID | StateSpace
     q_d: tuple[Sinusoid, ...]
     lambda_d: tuple[PiecewiseLinear, ...]
@@ -198,13 +209,14 @@ class _Table:
             self.fail(key, f"must be >= {minimum}, got {v!r}")
         return v
 
-    def vector(self, key: str, size: int, default: Any = ..., *, positive: bool = False) -> tuple[float, ...]:
+    def vector(self, key: str, size: int, default: Any = ..., *, positive: bool = False,
+               nonnegative: bool = False) -> tuple[float, ...]:
         """A list of ``size`` numbers; a scalar is broadcast."""
         v = self.raw(key, default)
         items = v if isinstance(v, list) else [v] * size
         if len(items) != size:
             self.fail(key, f"must have {size} entries, got {len(items)}")
-        return tuple(self.number(key, positive=positive, value=x) for x in items)
+        return tuple(self.number(key, positive=positive, nonnegative=nonnegative, value=x) for x in items)
 
     def matrix(self, key: str, rows: int, cols: int, default: Any = ...) -> np.ndarray:
         v = self.raw(key, default)
@@ -254,6 +266,14 @@ def _rho(t: _Table, i: int) -> np.ndarray:
     return row
 
 
+def _guards(t: _Table) -> Guards:
+    g = Guards(det_J_sigma_min=t.number("det_J_sigma_min", 1e-3, nonnegative=True),
+               det_D_min=t.number("det_D_min", 1e-6, nonnegative=True),
+               phi_max=t.number("phi_max", 0.0, nonnegative=True))
+    t.done()
+    return g
+
+
 def _control(t: _Table, na: int, m: int) -> Control:
     Q1 = t.matrix("Q1", 2 * na, 2 * na, np.eye(2 * na).tolist())
     if not np.allclose(Q1, Q1.T, rtol=0, atol=1e-14) or np.linalg.eigvalsh(Q1).min() <= 0:
@@ -264,6 +284,7 @@ def _control(t: _Table, na: int, m: int) -> Control:
         K5=t.vector("K5", m, positive=True),
         eps=t.vector("eps", 3, positive=True),  # type: ignore[arg-type]
         Q1=Q1, rho=np.vstack([_rho(t, i) for i in range(3)]),
+        tau_max=t.vector("tau_max", na + m, 0.0, nonnegative=True),
     )
 
 
@@ -373,6 +394,7 @@ def parse(data: dict, path: Path) -> Config:
     control = _control(ctrl_t, n - m, m)
     ctrl_t.done()
 
+    guards = _guards(top.table("guards", {}))
     force = _force(top.table("force"), m)
     sim = _simulation(top.table("simulation"))
     alpha = tuple(j for j in range(n) if j not in sigma)
@@ -383,7 +405,7 @@ def parse(data: dict, path: Path) -> Config:
     init_t.done()
     top.done()
     return Config(path=path, robot=robot, sigma=sigma, plant=plant, mismatch=mismatch, seed=seed,
-                  control=control, force=force, q_d=q_d, lambda_d=lam_d, q_sigma_guess=q_sigma_guess,
+                  control=control, guards=guards, force=force, q_d=q_d, lambda_d=lam_d, q_sigma_guess=q_sigma_guess,
                   simulation=sim)
 
 

@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import casadi as ca
 
-from codegen.dynamics import D_and_g, Split, split
+from codegen.dynamics import D_and_g, Split, constraint_jacobian, split
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS, Layout
 from codegen.robot import Robot
 
@@ -32,6 +32,8 @@ class Gains:
     Bc: ca.SX
     Cc: ca.SX
     Dc: ca.SX
+    guard: ca.SX
+    tau_max: ca.SX
 
     @classmethod
     def unpack(cls, p_ctrl: ca.SX, layout: Layout) -> "Gains":
@@ -101,10 +103,39 @@ class Reference(NamedTuple):
     lambda_d: ca.SX
 
 
+# Status bits. The generated law sets the guard bits; the C API adds the others.
+NONFINITE_INPUT = 1
+NONFINITE_OUTPUT = 2
+J_SIGMA_SINGULAR = 4      # Assumption 2
+D_SINGULAR = 8            # Assumption 3
+CONSTRAINT_RESIDUAL = 16
+TAU_SATURATED = 32        # not fatal: the torque was clipped
+EVAL_FAILED = 64
+NONFINITE_STATE = 128     # simulation only: the plant state went non-finite
+
+
+def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX:
+    """Bits for a near-singular J_sigma or D and a large model residual, from p_ctrl thresholds."""
+    det_J = ca.fabs(ca.det(J_sigma))
+    det_D = ca.fabs(ca.det(D_hat))
+    phi_off = ca.mmax(ca.fabs(phi_hat))
+    # Comparisons are 0/1; products rather than && or ?: keep the C free of
+    # float-to-bool conversions (clang -Wfloat-conversion).
+    return (J_SIGMA_SINGULAR * (det_J < G.guard[0]) + D_SINGULAR * (det_D < G.guard[1])
+            + CONSTRAINT_RESIDUAL * (G.guard[2] > 0) * (phi_off > G.guard[2]))
+
+
+def saturate(tau: ca.SX, tau_max: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Clip each torque to +-tau_max (inf for no limit); the flag says whether any was clipped."""
+    clipped = ca.fmin(ca.fmax(tau, -tau_max), tau_max)
+    return clipped, TAU_SATURATED * (ca.sum1(ca.fabs(tau) > tau_max) > 0)
+
+
 @dataclass(frozen=True)
 class ControlOutput:
     """What one sample of the control law produces."""
 
+    flags: ca.SX
     tau: ca.SX
     xc_next: ca.SX
     theta_d: ca.SX
@@ -150,8 +181,11 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     tau = ca.SX(robot.n, 1)
     tau[list(a)] = tau_a
     tau[list(s)] = tau_s
+    tau, saturated = saturate(tau, G.tau_max)
     theta_d = ca.SX(robot.n, 1)
     theta_d[list(a)] = th_d_a
     theta_d[list(s)] = th_d_s
-    return ControlOutput(tau=tau, xc_next=xc_next, theta_d=theta_d,
+    J_s = split(constraint_jacobian(robot, q, p_model), s)
+    flags = guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + saturated
+    return ControlOutput(flags=flags, tau=tau, xc_next=xc_next, theta_d=theta_d,
                          rho=ca.vertcat(rho1, rho2, rho3), beta=beta_, e5=e5, e6=e6)

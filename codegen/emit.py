@@ -1,10 +1,12 @@
-"""Emit C for one structure: CasADi's functions, the loop driver and a manifest.
+"""Emit C for one structure: CasADi's functions, the controller API and a manifest.
 
 Output, for a structure named ``P`` (see :attr:`codegen.spec.Structure.name`):
 
-- ``P.c``, ``P.h``: the CasADi functions (controller, plant_step, plant_output,
-  constraint, static_theta);
-- ``P_loop.c``, ``P_loop.h``: the N-step closed loop in one call, and the dimensions;
+- ``fjr_real.h``: the precision switch (``-DFJR_FLOAT``), shared by all structures;
+- ``P.c``, ``P.h``: the CasADi functions (controller, plant_rk4, plant_output,
+  constraint, static_theta, joint_diagonals), made precision-clean;
+- ``P_api.c``, ``P_api.h``: the firmware API (structs, init, step, plant) and
+  the N-sample simulation loop in one call;
 - ``P.json``: the manifest the runtime loads by (layouts, sizes, hash).
 
 Everything is deterministic: the same sources and CasADi version give the same bytes.
@@ -13,6 +15,7 @@ Everything is deterministic: the same sources and CasADi version give the same b
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 from string import Template
 
@@ -22,6 +25,42 @@ from codegen.functions import Model, all_functions
 from codegen.spec import Structure, model_hash
 
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
+
+# libm functions CasADi's SX code generation may call; FJR_MATH picks the float variant.
+_LIBM = ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
+         "exp", "log", "sqrt", "pow", "fabs", "floor", "ceil", "fmin", "fmax", "fmod", "erf")
+_CALL = re.compile(r"(?<![\w.])(" + "|".join(_LIBM) + r")\(")
+# Floating literals as CasADi prints them ("2.", "1.5e-01"); integers are left alone.
+_LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
+# A function definition on one line: "[qualifiers] type name(params) {".
+_DEFINITION = re.compile(r"^(?!\s)([\w \*]+?\b\w+)\(([^()]*)\)\s*\{\s*$")
+
+
+def _mark_parameters_used(line: str) -> str:
+    """Append ``(void)p;`` for every named parameter, so -Wextra finds none unused."""
+    m = _DEFINITION.match(line)
+    if not m or m.group(2).strip() in ("", "void"):
+        return line
+    names = [re.findall(r"\w+", p)[-1] for p in m.group(2).split(",")]
+    return line + " " + " ".join(f"(void){n};" for n in names)
+
+
+def precision_clean(source: str) -> str:
+    """CasADi's C made to build as float or double without any double promotion.
+
+    Math calls become ``FJR_MATH(sin)(...)``, floating literals ``FJR_R(...)``,
+    and unused parameters are marked used. ``fjr_real.h`` is included first so
+    that it, not CasADi's default, defines ``casadi_real``.
+    """
+    out = []
+    for line in source.splitlines():
+        if line.lstrip().startswith(("#", "/*", "*")):
+            out.append(line)
+            continue
+        line = _CALL.sub(lambda mm: f"FJR_MATH({mm.group(1)})(", line)
+        line = _LITERAL.sub(lambda mm: f"FJR_R({mm.group(1)})", line)
+        out.append(_mark_parameters_used(line))
+    return '#include "fjr_real.h"\n' + "\n".join(out) + "\n"
 
 
 def _banner(model: Model, digest: str, functions: tuple[ca.Function, ...], what: str) -> str:
@@ -56,7 +95,8 @@ def _manifest(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> 
                     ("control", "simulation", "measurement", "reference", "diagnostics", "log")},
         "functions": {f.name(): {"n_instructions": f.n_instructions(),
                                  "in": [f.name_in(i) for i in range(f.n_in())],
-                                 "out": [f.name_out(i) for i in range(f.n_out())]}
+                                 "out": [f.name_out(i) for i in range(f.n_out())],
+                                 "sz_w": f.sz_w()}
                       for f in functions},
     }
 
@@ -64,9 +104,9 @@ def _manifest(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> 
 def _substitutions(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> dict[str, str]:
     r, s = model.robot, model.structure
     return {
-        "P": s.name, "PU": s.name.upper(), "GUARD": s.name.upper() + "_LOOP_H", "HASH": digest,
-        "N": str(r.n), "M": str(r.m), "NX": str(model.n_x), "NXC": str(s.n_xc), "NP": str(r.n_p),
-        "NCTRL": str(model.control.size), "NSIM": str(model.simulation.size),
+        "P": s.name, "PU": s.name.upper(), "GUARD": s.name.upper() + "_API_H", "HASH": digest,
+        "N": str(r.n), "M": str(r.m), "NA": str(r.n - r.m), "NX": str(model.n_x), "NXC": str(s.n_xc),
+        "NP": str(r.n_p), "NCTRL": str(model.control.size), "NSIM": str(model.simulation.size),
         "NMEAS": str(model.measurement.size), "NREF": str(model.reference.size),
         "NDIAG": str(model.diagnostics.size), "NLOG": str(model.log.size),
         "SZ_ARG": str(max(f.sz_arg() for f in functions)),
@@ -90,22 +130,26 @@ def generate(structure: Structure, out_dir: Path) -> list[Path]:
     functions = all_functions(model)
     name = structure.name
 
+    real_h = out_dir / "fjr_real.h"
+    real_h.write_text("/* Copied from codegen/templates/fjr_real.h by `make generate`. DO NOT EDIT. */\n"
+                      + (_TEMPLATES / "fjr_real.h").read_text())
+    written = [real_h]
+
     cg = ca.CodeGenerator(name, {"with_header": True})
     for f in functions:
         cg.add(f)
     cg.generate(str(out_dir) + "/")
-    written = []
     for suffix in (".c", ".h"):
         path = out_dir / f"{name}{suffix}"
         path.write_text(_banner(model, digest, functions, "CasADi functions of the control law and plant.")
-                        + path.read_text())
+                        + precision_clean(path.read_text()))
         written.append(path)
 
     subs = _substitutions(model, digest, functions)
-    for template in ("loop.c", "loop.h"):
+    for template in ("api.c", "api.h"):
         path = out_dir / f"{name}_{template}"
         body = Template((_TEMPLATES / template).read_text()).substitute(subs)
-        path.write_text(_banner(model, digest, functions, f"Closed-loop driver, from codegen/templates/{template}.")
+        path.write_text(_banner(model, digest, functions, f"Controller API, from codegen/templates/{template}.")
                         + body)
         written.append(path)
 

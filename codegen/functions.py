@@ -64,7 +64,7 @@ def _function(name: str, inputs: dict[str, ca.SX], outputs: dict[str, ca.SX]) ->
 
 
 def controller(model: Model) -> ca.Function:
-    """One sample of the control law: (meas, ref, xc, p_model, p_ctrl) -> (tau, xc_next, diag)."""
+    """One sample of the control law: (meas, ref, xc, p_model, p_ctrl) -> (tau, xc_next, diag, flags)."""
     r, s = model.robot, model.structure
     meas = ca.SX.sym("meas", model.measurement.size)
     ref = ca.SX.sym("ref", model.reference.size)
@@ -77,10 +77,10 @@ def controller(model: Model) -> ca.Function:
     diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6)
     return _function(f"{s.name}_controller",
                      {"meas": meas, "ref": ref, "xc": xc, "p_model": p_model, "p_ctrl": p_ctrl},
-                     {"tau": out.tau, "xc_next": out.xc_next, "diag": diag})
+                     {"tau": out.tau, "xc_next": out.xc_next, "diag": diag, "flags": out.flags})
 
 
-def plant_step(model: Model) -> ca.Function:
+def plant_rk4(model: Model) -> ca.Function:
     """One RK4 substep of the true plant with tau held: (x, tau, p_plant, p_sim) -> x_next."""
     r = model.robot
     x = ca.SX.sym("x", model.n_x)
@@ -91,7 +91,7 @@ def plant_step(model: Model) -> ca.Function:
     # AD needs purely symbolic arguments, so the RK4 stages call the rhs as a Function.
     rhs = ca.Function("rhs", [x, tau, p, p_sim], [plant_rhs(r, x, tau, p, baum)])
     x_next = rk4(lambda xx: rhs(xx, tau, p, p_sim), x, dt)
-    return _function(f"{model.structure.name}_plant_step",
+    return _function(f"{model.structure.name}_plant_rk4",
                      {"x": x, "tau": tau, "p_plant": p, "p_sim": p_sim}, {"x_next": x_next})
 
 
@@ -140,5 +140,5 @@ def joint_diagonals(model: Model) -> ca.Function:
 
 def all_functions(model: Model) -> tuple[ca.Function, ...]:
     """Every function the library exports, in emission order."""
-    return (controller(model), plant_step(model), plant_output(model),
+    return (controller(model), plant_rk4(model), plant_output(model),
             constraint(model), static_theta(model), joint_diagonals(model))

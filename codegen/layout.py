@@ -70,13 +70,19 @@ RHO_SIGNALS = ("const", "r1", "e3", "e4", "dq")
 RHO_ALLOWED = (("const", "r1", "dq"), ("const", "r1", "e3", "dq"), RHO_SIGNALS)
 
 
+# Guard thresholds in p_ctrl: |det J_sigma| and |det D| below which the step is
+# refused (Assumptions 2 and 3), and |phi_model(q)| above which it is refused (0: off).
+GUARDS = ("det_J_sigma_min", "det_D_min", "phi_max")
+
+
 def control_layout(n: int, m: int, n_xc: int) -> Layout:
-    """Gains, bounds, P1 and force-controller matrices, in p_ctrl order."""
+    """Gains, bounds, P1, force-controller matrices, guards and torque limits, in p_ctrl order."""
     na = n - m
     return Layout.of(
         ("K1", (na, 1)), ("K2", (na, 1)), ("K3", (na, 1)), ("K4", (na, 1)), ("K5", (m, 1)),
         ("eps", (3, 1)), ("rho", (3, len(RHO_SIGNALS))), ("P1", (2 * na, 2 * na)),
         ("Ac", (n_xc, n_xc)), ("Bc", (n_xc, m)), ("Cc", (m, n_xc)), ("Dc", (m, m)),
+        ("guard", (len(GUARDS), 1)), ("tau_max", (n, 1)),
     )
 
 

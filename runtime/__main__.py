@@ -16,8 +16,21 @@ from runtime.figure import draw
 from runtime.initial import InitialStateError
 from runtime.library import Library, LibraryError
 from runtime.outputs import run_record, write_csv, write_json
-from runtime.simulate import simulate
+from runtime.errors import ControllerFault
+from runtime.simulate import SimulationInterrupted, SimulationResult, simulate
 from runtime.tuning import settling_time
+
+
+def _write(result: SimulationResult, out: Path, lib: Library, figure: bool, why: str | None,
+           elapsed: float) -> None:
+    write_csv(result, out / "trajectory.csv")
+    record = run_record(result, lib.path, lib.manifest.model_hash)
+    record["wall_time_s"] = elapsed
+    record["stopped"] = why
+    write_json(record, out / "run.json")
+    write_json(result.metrics, out / "metrics.json")
+    if figure and len(result.t) > 1:
+        draw(result, out / "figure.png")
 
 
 def _simulate(args: argparse.Namespace) -> int:
@@ -28,21 +41,29 @@ def _simulate(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     print(f"simulating {config.path.name}: {config.simulation.n_steps} samples of "
           f"{config.simulation.control_period:g} s in {lib.path.name} ...", flush=True)
-    result = simulate(config, lib)
+    try:
+        result = simulate(config, lib, progress=_progress if sys.stderr.isatty() else None)
+    except ControllerFault as fault:
+        _write(fault.result, out, lib, not args.no_figure, str(fault), time.perf_counter() - start)
+        print(f"error: {fault}; wrote the {len(fault.result.t)} samples before it to {out}/", file=sys.stderr)
+        return 1
+    except SimulationInterrupted as stop:
+        _write(stop.result, out, lib, not args.no_figure, "interrupted (Ctrl-C)", time.perf_counter() - start)
+        print(f"interrupted: saved the {len(stop.result.t)} samples computed so far to {out}/", file=sys.stderr)
+        return 130
     elapsed = time.perf_counter() - start
-    write_csv(result, out / "trajectory.csv")
-    record = run_record(result, lib.path, lib.manifest.model_hash)
-    record["wall_time_s"] = elapsed
-    write_json(record, out / "run.json")
-    write_json(result.metrics, out / "metrics.json")
-    if not args.no_figure:
-        draw(result, out / "figure.png")
+    _write(result, out, lib, not args.no_figure, None, elapsed)
     m = result.metrics
     print(f"{result.status_text} in {elapsed:.2f} s; after {config.simulation.metrics_from:g} s: "
           f"position error max {m['position_error_max']:.3g} rad, force error rms "
           f"{m['force_error_rms']:.3g} ({m['force_error_rms_relative']:.2%} of peak), "
           f"residual max {m['constraint_residual_max']:.2g}; wrote {out}/")
-    return 0 if result.ok else 1
+    return 0
+
+
+def _progress(done: int, total: int) -> None:
+    print(f"\r  {done}/{total} samples ({done / total:.0%})", end="\n" if done == total else "",
+          file=sys.stderr, flush=True)
 
 
 def _tune_force(args: argparse.Namespace) -> int:

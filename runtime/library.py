@@ -126,7 +126,7 @@ class Library:
                                f"not {expected}: run `make generate build`")
         self.name = name
         self.controller = CasadiFunction(self._lib, f"{name}_controller")
-        self.plant_step = CasadiFunction(self._lib, f"{name}_plant_step")
+        self.plant_rk4 = CasadiFunction(self._lib, f"{name}_plant_rk4")
         self.plant_output = CasadiFunction(self._lib, f"{name}_plant_output")
         self.constraint = CasadiFunction(self._lib, f"{name}_constraint")
         self.static_theta = CasadiFunction(self._lib, f"{name}_static_theta")
@@ -137,15 +137,18 @@ class Library:
 
     def simulate(self, n_steps: int, substeps: int, x0: np.ndarray, xc0: np.ndarray,
                  ref: np.ndarray, p_plant: np.ndarray, p_model: np.ndarray,
-                 p_ctrl: np.ndarray, p_sim: np.ndarray) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+                 p_ctrl: np.ndarray, p_sim: np.ndarray
+                 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Run the closed loop for ``n_steps`` samples inside C, in one call.
 
         Returns
         -------
         status : int
-            0, or the driver's status bits (see ``*_loop.h``).
+            The union of all status bits seen (see ``*_api.h``); fatal ones stop the run.
         log : ndarray, shape (n_done, NLOG)
             Rows actually completed; a stopped run keeps what it computed.
+        row_status : ndarray of int, shape (n_done,)
+            Each logged sample's controller status.
         x, xc : ndarray
             The final plant and force-controller states.
         """
@@ -157,8 +160,10 @@ class Library:
         log = np.full((n_steps, n_log), np.nan)
         x = np.zeros(mf.n_x)
         xc = np.zeros(max(mf.n_xc, 1))
+        row_status = np.zeros(n_steps, dtype=np.intc)
         n_done = ctypes.c_longlong()
         status = self._simulate(ctypes.c_longlong(n_steps), ctypes.c_longlong(substeps),
                                 *[_ptr(a) for a in arrays], _ptr(log), _ptr(x), _ptr(xc),
-                                ctypes.byref(n_done))
-        return status, log[:n_done.value], x, xc[:mf.n_xc]
+                                ctypes.byref(n_done), row_status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        k = n_done.value
+        return status, log[:k], row_status[:k], x, xc[:mf.n_xc]

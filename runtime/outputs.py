@@ -54,8 +54,10 @@ def csv_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
     cols += [(f"lambda_d{i + 1}", result["lambda_d"][:, i]) for i in range(m)]
     cols += [(f"rho{i + 1}", result["rho"][:, i]) for i in range(3)]
     cols += [(f"phi{i + 1}", result["phi"][:, i]) for i in range(m)]
-    # Beyond the public columns: the desired motor angles of (18) and (47).
+    # Beyond the public columns: the desired motor angles of (18) and (47), and
+    # each sample's status bits (0 = ok; see the README's failure modes).
     cols += [(f"thetad{i + 1}", result["theta_d"][:, i]) for i in range(n)]
+    cols += [("status", result.row_status)]
     return cols
 
 
@@ -95,7 +97,9 @@ def run_record(result: SimulationResult, library_path: Path, model_hash: str) ->
         "config": str(cfg.path),
         "robot": cfg.robot.name,
         "status": result.status_text,
+        "status_bits": int(result.status),
         "samples": len(result.t),
+        "t_last": float(result.t[-1]) if len(result.t) else None,
         "plant": dict(zip(names, map(float, res.p_plant))),
         "model": dict(zip(names, map(float, res.p_model))),
         "mismatch": cfg.mismatch,

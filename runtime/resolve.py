@@ -92,8 +92,11 @@ def resolve(config: Config, lib: Library, q0: np.ndarray) -> Resolved:
             pid = tuple(PIDGains(*g) for g in zip(f.kp, f.ki, f.kd, f.tf))
         force = discretize_pids(list(pid), sim.control_period, f.discretization.value)
     layouts = lib.manifest.layouts
+    g = config.guards
     p_ctrl = pack(layouts["control"], K1=c.K1, K2=c.K2, K3=c.K3, K4=c.K4, K5=c.K5, eps=c.eps,
-                  rho=c.rho, P1=P, Ac=force[0], Bc=force[1], Cc=force[2], Dc=force[3])
+                  rho=c.rho, P1=P, Ac=force[0], Bc=force[1], Cc=force[2], Dc=force[3],
+                  guard=[g.det_J_sigma_min, g.det_D_min, g.phi_max],
+                  tau_max=[v if v > 0 else np.inf for v in c.tau_max])
     p_sim = pack(layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
     return Resolved(p_plant=p_plant, p_model=p_model, p_ctrl=p_ctrl, p_sim=p_sim, P1=P,
                     force=force, pid=pid, loops=loops)

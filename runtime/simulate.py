@@ -3,18 +3,27 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
 from codegen.config import Config
+from runtime.errors import FATAL, describe, fault_for
 from runtime.initial import consistent_initial_state
 from runtime.library import Library
 from runtime.metrics import metrics
 from runtime.references import reference_array
 from runtime.resolve import Resolved, resolve
 
-STATUS_TEXT = {1: "a generated function failed", 2: "the controller produced a non-finite torque",
-               4: "the plant state went non-finite"}
+CHUNK = 20_000  # samples per C call: short enough for Ctrl-C and progress, long enough to be free
+
+
+class SimulationInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a run; ``result`` holds every sample computed before it."""
+
+    def __init__(self, result: "SimulationResult"):
+        super().__init__(f"interrupted at t={result.t[-1] if len(result.t) else 0:.6g} s")
+        self.result = result
 
 
 @dataclass(frozen=True)
@@ -31,6 +40,7 @@ class SimulationResult:
     t: np.ndarray
     signals: dict[str, np.ndarray]
     status: int
+    row_status: np.ndarray
     resolved: Resolved
     x0: np.ndarray
     metrics: dict[str, float] = field(default_factory=dict)
@@ -40,15 +50,17 @@ class SimulationResult:
 
     @property
     def ok(self) -> bool:
-        return self.status == 0
+        """No fatal status: the run reached t_end (torque saturation is not fatal)."""
+        return not self.status & FATAL
 
     @property
     def status_text(self) -> str:
-        return "ok" if self.ok else "; ".join(v for k, v in STATUS_TEXT.items() if self.status & k)
+        return describe(self.status)
 
 
-def simulate(config: Config, lib: Library | None = None) -> SimulationResult:
-    """Simulate ``config`` with its generated library, entirely inside one C call.
+def simulate(config: Config, lib: Library | None = None,
+             progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+    """Simulate ``config`` with its generated library; the loop runs inside C.
 
     Parameters
     ----------
@@ -56,6 +68,15 @@ def simulate(config: Config, lib: Library | None = None) -> SimulationResult:
         From :func:`runtime.load_config`.
     lib : Library, optional
         A loaded library for ``config.structure``; loaded from ``build/`` if omitted.
+    progress : callable ``(done, total)``, optional
+        Called after each chunk of samples.
+
+    Raises
+    ------
+    runtime.errors.ControllerFault
+        On a fatal status; its ``result`` holds the run up to and including that sample.
+    SimulationInterrupted
+        On Ctrl-C; its ``result`` holds the samples computed so far.
     """
     lib = lib or Library(config.structure)
     sim = config.simulation
@@ -64,20 +85,49 @@ def simulate(config: Config, lib: Library | None = None) -> SimulationResult:
     ref = reference_array(config, t)
     layouts = lib.manifest.layouts
     r = layouts["reference"]
-    na = len(config.alpha)
     x0 = consistent_initial_state(
         lib, np.array(config.plant), q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
         dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop],
         q_sigma_guess=np.array(config.q_sigma_guess),
         lambda0=ref[0, r["lambda_d"].offset:r["lambda_d"].stop])
     res = resolve(config, lib, x0[:config.robot.n])
-    status, log, _, _ = lib.simulate(n_samples, sim.substeps, x0, np.zeros(lib.manifest.n_xc), ref,
-                                     res.p_plant, res.p_model, res.p_ctrl, res.p_sim)
+    logs, statuses, status = [], [], 0
+    x, xc = x0, np.zeros(lib.manifest.n_xc)
+    interrupted = False
+    try:
+        for start in range(0, n_samples, CHUNK):
+            stop = min(start + CHUNK, n_samples)
+            status, log, row_status, x, xc = lib.simulate(
+                stop - start, sim.substeps, x, xc, ref[start:stop],
+                res.p_plant, res.p_model, res.p_ctrl, res.p_sim)
+            logs.append(log)
+            statuses.append(row_status)
+            if progress:
+                progress(stop, n_samples)
+            if status & FATAL:
+                break
+    except KeyboardInterrupt:
+        interrupted = True
+    log = np.concatenate(logs) if logs else np.zeros((0, layouts["log"].size))
+    row_status = np.concatenate(statuses) if statuses else np.zeros(0, dtype=np.intc)
     done = len(log)
     signals = {b.name: log[:, b.offset:b.stop] for b in layouts["log"].blocks}
     signals.update({b.name: ref[:done, b.offset:b.stop] for b in r.blocks})
-    assert signals["qd"].shape[1] == na
-    result = SimulationResult(config=config, t=t[:done], signals=signals, status=status,
-                              resolved=res, x0=x0)
+    result = SimulationResult(config=config, t=t[:done], signals=signals,
+                              status=int(np.bitwise_or.reduce(row_status)) | status if done else status,
+                              row_status=row_status, resolved=res, x0=x0)
     result.metrics.update(metrics(result))
+    if interrupted:
+        raise SimulationInterrupted(result)
+    fault = fault_for(result.status, t=float(result.t[-1]) if done else 0.0,
+                      values=_last_values(result), result=result)
+    if fault is not None:
+        raise fault
     return result
+
+
+def _last_values(result: SimulationResult) -> str:
+    if not len(result.t):
+        return ""
+    return (f"q={np.round(result['q'][-1], 6).tolist()}, theta={np.round(result['theta'][-1], 6).tolist()}, "
+            f"lambda={np.round(result['lambda'][-1], 6).tolist()}")

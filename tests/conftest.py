@@ -74,7 +74,9 @@ class Envelope:
         return pack(layout, K1=K1, K2=K2, K3=r.uniform(2, 20, 1), K4=r.uniform(2, 20, 1),
                     K5=r.uniform(1, 100, 1), eps=r.uniform(0.05, 1, 3), rho=rho, P1=P1(K1, K2, Q1),
                     Ac=r.uniform(-1, 1, (2, 2)), Bc=r.uniform(-1, 1, (2, 1)),
-                    Cc=r.uniform(-1, 1, (1, 2)), Dc=r.uniform(-1, 1, (1, 1)))
+                    Cc=r.uniform(-1, 1, (1, 2)), Dc=r.uniform(-1, 1, (1, 1)),
+                    guard=[r.uniform(0, 1e-3), r.uniform(0, 1e-6), r.choice([0.0, r.uniform(0.05, 1.0)])],
+                    tau_max=np.where(r.random(2) < 0.5, np.inf, r.uniform(5, 50, 2)))
 
     def p_sim(self) -> np.ndarray:
         return np.array([self.rng.uniform(1e-5, 1e-3), self.rng.uniform(0, 30), self.rng.uniform(0, 30)])

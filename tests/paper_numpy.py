@@ -74,7 +74,10 @@ def D_g(q, dq, theta_s, p, a, s):
 
 
 def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,)):
-    """One sample of the law; ``gains`` is a dict of K1..K5, eps, rho (3x5), P1, Ac, Bc, Cc, Dc."""
+    """One sample of the law; ``gains`` is a dict of K1..K5, eps, rho (3x5), P1, Ac, Bc, Cc, Dc, guard, tau_max.
+
+    Returns tau, xc_next, theta_d, rho, beta, e5, e6 and the guard/saturation status bits.
+    """
     a, s = list(a), list(s)
     n = 2
     q, dq, th, dth, lam = meas[:n], meas[n:2 * n], meas[2 * n:3 * n], meas[3 * n:4 * n], meas[4 * n:]
@@ -105,9 +108,16 @@ def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,)):
     xc_next = G["Ac"] @ xc + G["Bc"] @ u
     tau = np.zeros(n)
     tau[a], tau[s] = tau_a, tau_s
+    limit = G["tau_max"]  # inf: no limit
+    saturated = bool(np.any(np.abs(tau) > limit))
+    tau = np.clip(tau, -limit, limit)
     theta_d = np.zeros(n)
     theta_d[a], theta_d[s] = th_d_a, th_d_s
-    return tau, xc_next, theta_d, np.array([rho1, rho2, rho3]), beta, e5, e6
+    det_J_min, det_D_min, phi_max = G["guard"]
+    resid = np.max(np.abs(phi(q, p_model)))
+    flags = (4 * (abs(np.linalg.det(J(q, p_model)[s, :])) < det_J_min) + 8 * (abs(np.linalg.det(D)) < det_D_min)
+             + 16 * (phi_max > 0 and resid > phi_max) + 32 * saturated)
+    return tau, xc_next, theta_d, np.array([rho1, rho2, rho3]), beta, e5, e6, float(flags)
 
 
 def augmented(q, dq, theta, p, a=0.0, b=0.0):

@@ -80,12 +80,3 @@ def test_every_exported_symbol_is_prefixed(lib, config):
     assert symbols, "nm found no exported symbols"
     stray = [s for s in symbols if not s.startswith(config.structure.name + "_")]
     assert not stray, f"unprefixed exports: {stray}"
-
-
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
-def test_loop_driver_compiles_strictly(tmp_path, config):
-    """The hand-written driver has no unused parameters to excuse: no relaxations at all."""
-    src = GENERATED / f"{config.structure.name}_loop.c"
-    subprocess.run(["gcc", "-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wshadow",
-                    "-Wvla", "-I", str(GENERATED), "-c", str(src), "-o", str(tmp_path / "loop.o")],
-                   check=True)

@@ -10,7 +10,7 @@ from codegen.functions import Model, controller
 from codegen.spec import Structure
 
 
-VECTORS = {"K1", "K2", "K3", "K4", "K5", "eps"}
+VECTORS = {"K1", "K2", "K3", "K4", "K5", "eps", "guard", "tau_max"}
 
 
 def _gains(p_ctrl, layout):
@@ -32,9 +32,9 @@ def test_compiled_controller_matches_numpy(lib, model, envelope):
     for _ in range(500):
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
         p_model, p_ctrl = envelope.params(), envelope.p_ctrl(layout)
-        tau, xc_next, d = (o.copy() for o in lib.controller(meas, r, xc, p_model, p_ctrl))
+        tau, xc_next, d, flags = (o.copy() for o in lib.controller(meas, r, xc, p_model, p_ctrl))
         want = ref.controller(meas, r, xc, p_model, _gains(p_ctrl, layout))
-        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in diag.blocks)
+        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in diag.blocks) + (flags,)
         _compare(got, want)
 
 
@@ -46,9 +46,9 @@ def test_symbolic_controller_matches_numpy_for_the_other_split(config, envelope)
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
         meas[:2] = [envelope.rng.uniform(0.2, 0.6), envelope.rng.uniform(1.5, 2.1)]
         p_model, p_ctrl = envelope.params(), envelope.p_ctrl(m.control)
-        tau, xc_next, d = (np.array(o).ravel() for o in f(meas, r, xc, p_model, p_ctrl))
+        tau, xc_next, d, flags = (np.array(o).ravel() for o in f(meas, r, xc, p_model, p_ctrl))
         want = ref.controller(meas, r, xc, p_model, _gains(p_ctrl, m.control), a=(1,), s=(0,))
-        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks)
+        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks) + (flags,)
         _compare(got, want)
 
 

@@ -42,13 +42,13 @@ def test_library_stamped_with_another_hash_is_refused(tmp_path, config):
     name = config.structure.name
     src = tmp_path / "src"
     shutil.copytree(GENERATED, src)
-    header = src / f"{name}_loop.h"
+    header = src / f"{name}_api.h"
     real = json.loads((GENERATED / f"{name}.json").read_text())["model_hash"]
     header.write_text(header.read_text().replace(real, "feedfacefeedface"))
     build = tmp_path / "build"
     build.mkdir()
     subprocess.run(["gcc", "-shared", "-fPIC", "-O0", "-I", str(src), str(src / f"{name}.c"),
-                    str(src / f"{name}_loop.c"), "-o", str(build / f"lib{name}.so"), "-lm"], check=True)
+                    str(src / f"{name}_api.c"), "-o", str(build / f"lib{name}.so"), "-lm"], check=True)
     with pytest.raises(LibraryError, match="built for model feedfacefeedface"):
         Library(config.structure, generated=GENERATED, build=build)
 

@@ -59,14 +59,14 @@ def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, subst
     for k in range(len(result.t)):
         lam, phi = (v.copy() for v in lib.plant_output(x, res.p_plant, res.p_sim))
         meas = np.concatenate([x, lam])
-        tau, xc_next, _ = (v.copy() for v in lib.controller(meas, ref[k], xc, res.p_model, res.p_ctrl))
+        tau, xc_next, _, _ = (v.copy() for v in lib.controller(meas, ref[k], xc, res.p_model, res.p_ctrl))
         np.testing.assert_array_equal(result["q"][k], x[:2])
         np.testing.assert_array_equal(result["lambda"][k], lam)
         np.testing.assert_array_equal(result["tau"][k], tau)
         np.testing.assert_array_equal(result["phi"][k], phi)
         xc = xc_next
         for _ in range(substeps):
-            x = lib.plant_step(x, tau, res.p_plant, res.p_sim)[0].copy()
+            x = lib.plant_rk4(x, tau, res.p_plant, res.p_sim)[0].copy()
 
 
 def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model):

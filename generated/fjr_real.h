@@ -1,0 +1,21 @@
+/* Copied from codegen/templates/fjr_real.h by `make generate`. DO NOT EDIT. */
+/* Precision of all generated code, chosen by one macro: define FJR_FLOAT for a
+ * single-precision build (float arithmetic and float libm only), leave it
+ * undefined for double. Generated math calls go through FJR_MATH and literals
+ * through FJR_R so that neither promotes to double. */
+#ifndef FJR_REAL_H
+#define FJR_REAL_H
+
+#include <math.h>
+
+#ifdef FJR_FLOAT
+#define casadi_real float
+#define FJR_MATH(fn) fn##f
+#else
+#define casadi_real double
+#define FJR_MATH(fn) fn
+#endif
+
+#define FJR_R(x) ((casadi_real)(x))
+
+#endif
