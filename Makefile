@@ -9,9 +9,17 @@ STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wshadow -Wvla -Wdouble-promo
 
 CONFIGS := $(wildcard configs/*.toml)
 NAMES := $(patsubst generated/%.json,%,$(wildcard generated/*.json))
-LIBS := $(patsubst %,build/lib%.so,$(NAMES))
+LIBS := $(patsubst %,build/lib%.so,$(NAMES)) $(patsubst %,build/lib%_float.so,$(NAMES))
 
-.PHONY: all venv generate build demo test test-slow clean
+FW := examples/firmware
+FW_SCENARIO := $(FW)/paper_fig4_scenario.h
+FW_SRC := $(FW)/main.c $(wildcard generated/*.c)
+# Cortex-M4F: single-precision hardware float, so the float build must call no double code.
+ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
+ARM_EABI_CC ?= arm-none-eabi-gcc
+ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
+
+.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision
 
 all: build
 
@@ -23,9 +31,12 @@ $(VENV)/.installed: pyproject.toml
 
 venv: $(VENV)/.installed
 
-# Regenerate the committed C from the shipped configs (deterministic).
+# Regenerate the committed C from the shipped configs (deterministic), then the
+# firmware example's scenario header, which needs the built library.
 generate: $(VENV)/.installed
 	$(PY) -m codegen --out generated $(CONFIGS)
+	$(MAKE) build
+	$(PY) -m runtime export-scenario configs/paper_fig4.toml --out $(FW_SCENARIO)
 
 build: $(LIBS)
 
@@ -34,6 +45,13 @@ build/%.o: generated/%.c generated/*.h
 	$(CC) $(STRICT) $(CFLAGS) -fPIC -Igenerated -c $< -o $@
 
 build/lib%.so: build/%.o build/%_api.o
+	$(CC) -shared -o $@ $^ -lm
+
+build/float/%.o: generated/%.c generated/*.h
+	@mkdir -p build/float
+	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -Igenerated -c $< -o $@
+
+build/lib%_float.so: build/float/%.o build/float/%_api.o
 	$(CC) -shared -o $@ $^ -lm
 
 demo: $(VENV)/.installed
@@ -48,6 +66,44 @@ test: $(VENV)/.installed
 test-slow: $(VENV)/.installed
 	$(MAKE) build
 	$(PY) -m pytest -m slow -q
+
+# The C-only example on the host, in double and in float.
+firmware: build/firmware/paper_fig4 build/firmware/paper_fig4_float
+
+build/firmware/paper_fig4: $(FW_SRC) generated/*.h $(FW_SCENARIO)
+	@mkdir -p build/firmware
+	$(CC) $(STRICT) $(CFLAGS) -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
+
+# The float controller against the double one on the paper trajectory (figure and figures).
+precision: $(VENV)/.installed
+	$(MAKE) build
+	$(PY) -m runtime precision configs/paper_fig4.toml --out out/precision
+
+build/firmware/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO)
+	@mkdir -p build/firmware
+	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
+
+# Cross builds: the controller for Cortex-M4F (size and stack report), and the
+# example for ARM Linux, to run under qemu-arm.
+firmware-arm: build/arm/m4f.txt build/arm/paper_fig4 build/arm/paper_fig4_float
+
+build/arm/m4f.txt: $(wildcard generated/*.c) generated/*.h
+	@mkdir -p build/arm/m4f
+	cd build/arm/m4f && $(ARM_EABI_CC) $(ARM_M4) $(STRICT) -O2 -DFJR_FLOAT -ffunction-sections \
+	  -fdata-sections -fstack-usage -I../../../generated -c $(addprefix ../../../,$(wildcard generated/*.c))
+	{ echo "# arm-none-eabi-size (Cortex-M4F, float)"; $(ARM_EABI_CC:gcc=size) build/arm/m4f/*.o; \
+	  echo "# stack per function, bytes (gcc -fstack-usage; functions using none omitted)"; \
+	  cat build/arm/m4f/*.su | awk -F'\t' '$$2 > 0 {n = split($$1, a, ":"); print a[n] "\t" $$2}' | sort -k2 -n -r; \
+	  echo "# undefined symbols"; $(ARM_EABI_CC:gcc=nm) -u --format=just-symbols build/arm/m4f/*.o | sort -u; } > $@
+	@cat $@
+
+build/arm/paper_fig4: $(FW_SRC) generated/*.h $(FW_SCENARIO)
+	@mkdir -p build/arm
+	$(ARM_LINUX_CC) $(STRICT) -O2 -static -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
+
+build/arm/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO)
+	@mkdir -p build/arm
+	$(ARM_LINUX_CC) $(STRICT) -O2 -static -DFJR_FLOAT -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
 
 clean:
 	rm -rf build out

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 5f579440fc48e0c6
+ * Model hash: 6e1edf0140aec6e5
  * SX operations: controller 280, plant_rk4 554, plant_output 122, constraint 20, static_theta 59, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
@@ -24,7 +24,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "5f579440fc48e0c6"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "6e1edf0140aec6e5"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -38,6 +38,8 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_NDIAG 8  /* diagnostics [theta_d; rho; beta; e5; e6] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NLOG 20    /* one simulation log row: meas, tau, diag, true phi */
 #define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 63    /* largest work array of any generated function */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2    /* offset of rho (3) in diag */
 
 /* Status bits returned by fjr_paper_two_link_s2_c2_step (and fjr_paper_two_link_s2_c2_simulate). */
 #define FJR_PAPER_TWO_LINK_S2_C2_OK 0

@@ -7,6 +7,7 @@ with status 2; ``--debug`` shows the traceback instead.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -15,7 +16,8 @@ from codegen.config import ConfigError, load_config
 from runtime.figure import draw
 from runtime.initial import InitialStateError
 from runtime.library import Library, LibraryError
-from runtime.outputs import run_record, write_csv, write_json
+from runtime.firmware import scenario_header
+from runtime.outputs import atomic_path, run_record, write_csv, write_json
 from runtime.errors import ControllerFault
 from runtime.simulate import SimulationInterrupted, SimulationResult, simulate
 from runtime.tuning import settling_time
@@ -81,6 +83,37 @@ def _tune_force(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_scenario(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    lib = Library(config.structure)
+    short = dataclasses.replace(config, simulation=dataclasses.replace(
+        config.simulation, t_end=config.simulation.control_period))
+    text = scenario_header(config, lib, simulate(short, lib))
+    out = Path(args.out)
+    with atomic_path(out) as tmp:
+        tmp.write_text(text)
+    print(f"wrote {out}")
+    return 0
+
+
+def _precision(args: argparse.Namespace) -> int:
+    from runtime import precision
+
+    config = load_config(args.config)
+    double = Library(config.structure)
+    single = Library(config.structure, precision="float")
+    p = precision.controller_precision(simulate(config, double), double, single)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    s = precision.summary(p, config.simulation.metrics_from)
+    write_json(s, out / "precision.json")
+    precision.draw(p, out / "precision.png")
+    for k, v in s.items():
+        print(f"{k}: {v:.3g}")
+    print(f"wrote {out}/precision.json and precision.png")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m runtime", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -93,6 +126,14 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("tune-force", help="show the force PID tuning of a config")
     p.add_argument("config")
     p.set_defaults(run=_tune_force)
+    p = sub.add_parser("export-scenario", help="write a config's resolved numbers as a C header")
+    p.add_argument("config")
+    p.add_argument("--out", required=True, help="header file to write")
+    p.set_defaults(run=_export_scenario)
+    p = sub.add_parser("precision", help="compare the float and double controller builds")
+    p.add_argument("config")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(run=_precision)
     args = parser.parse_args(argv)
     try:
         return args.run(args)

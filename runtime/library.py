@@ -21,7 +21,8 @@ ROOT = Path(__file__).resolve().parent.parent
 GENERATED = ROOT / "generated"
 BUILD = ROOT / "build"
 
-_real_p = ctypes.POINTER(ctypes.c_double)
+# The two builds of every library: casadi_real as double (the default) or float (-DFJR_FLOAT).
+PRECISIONS = {"double": (np.float64, ""), "float": (np.float32, "_float")}
 
 
 class LibraryError(RuntimeError):
@@ -29,7 +30,7 @@ class LibraryError(RuntimeError):
 
 
 def _ptr(a: np.ndarray) -> ctypes.Array | ctypes._Pointer:
-    return a.ctypes.data_as(_real_p)
+    return a.ctypes.data_as(ctypes.POINTER(np.ctypeslib.as_ctypes_type(a.dtype)))
 
 
 class CasadiFunction:
@@ -39,8 +40,9 @@ class CasadiFunction:
     output buffers, so a real-time loop does no allocation per call.
     """
 
-    def __init__(self, lib: ctypes.CDLL, name: str):
+    def __init__(self, lib: ctypes.CDLL, name: str, dtype: type = np.float64):
         self.name = name
+        c_real_p = ctypes.POINTER(np.ctypeslib.as_ctypes_type(dtype))
         self._f = getattr(lib, name)
         self._f.restype = ctypes.c_int
         n_in = getattr(lib, f"{name}_n_in")
@@ -55,15 +57,15 @@ class CasadiFunction:
             rows, cols = sp[0], sp[1]
             return int(rows * cols)
 
-        self.inputs = [np.zeros(dense_size(sparsity[0](i))) for i in range(n_in())]
-        self.outputs = [np.zeros(dense_size(sparsity[1](i))) for i in range(n_out())]
+        self.inputs = [np.zeros(dense_size(sparsity[0](i)), dtype) for i in range(n_in())]
+        self.outputs = [np.zeros(dense_size(sparsity[1](i)), dtype) for i in range(n_out())]
         sizes = [ctypes.c_longlong() for _ in range(4)]
         getattr(lib, f"{name}_work")(*[ctypes.byref(s) for s in sizes])
         sz_arg, sz_res, sz_iw, sz_w = (max(s.value, 1) for s in sizes)
         self._iw = np.zeros(sz_iw, dtype=np.int64)
-        self._w = np.zeros(sz_w)
-        self._arg = (_real_p * sz_arg)(*[_ptr(a) for a in self.inputs])
-        self._res = (_real_p * sz_res)(*[_ptr(a) for a in self.outputs])
+        self._w = np.zeros(sz_w, dtype)
+        self._arg = (c_real_p * sz_arg)(*[_ptr(a) for a in self.inputs])
+        self._res = (c_real_p * sz_res)(*[_ptr(a) for a in self.outputs])
         self._iw_p = self._iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong))
         self._w_p = _ptr(self._w)
 
@@ -102,10 +104,15 @@ class Manifest:
 class Library:
     """A loaded generated library for one structure."""
 
-    def __init__(self, structure: Structure, generated: Path = GENERATED, build: Path = BUILD):
+    def __init__(self, structure: Structure, generated: Path = GENERATED, build: Path = BUILD,
+                 precision: str = "double"):
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
+        dtype, suffix = PRECISIONS[precision]
+        self.precision, self.dtype = precision, dtype
         name = structure.name
         manifest_path = generated / f"{name}.json"
-        so_path = build / f"lib{name}.so"
+        so_path = build / f"lib{name}{suffix}.so"
         if not manifest_path.exists():
             raise LibraryError(f"no generated code for {name} in {generated}: run `make generate`")
         self.manifest = Manifest.read(manifest_path)
@@ -125,12 +132,9 @@ class Library:
             raise LibraryError(f"{so_path.name} was built for model {stamp().decode()}, "
                                f"not {expected}: run `make generate build`")
         self.name = name
-        self.controller = CasadiFunction(self._lib, f"{name}_controller")
-        self.plant_rk4 = CasadiFunction(self._lib, f"{name}_plant_rk4")
-        self.plant_output = CasadiFunction(self._lib, f"{name}_plant_output")
-        self.constraint = CasadiFunction(self._lib, f"{name}_constraint")
-        self.static_theta = CasadiFunction(self._lib, f"{name}_static_theta")
-        self.joint_diagonals = CasadiFunction(self._lib, f"{name}_joint_diagonals")
+        for short in ("controller", "plant_rk4", "plant_output", "constraint", "static_theta",
+                      "joint_diagonals"):
+            setattr(self, short, CasadiFunction(self._lib, f"{name}_{short}", dtype))
         self._simulate = getattr(self._lib, f"{name}_simulate")
         self._simulate.restype = ctypes.c_int
         self.path = so_path
@@ -154,12 +158,12 @@ class Library:
         """
         mf = self.manifest
         n_log = mf.layouts["log"].size
-        arrays = [np.ascontiguousarray(a, dtype=float) for a in (x0, xc0, ref, p_plant, p_model, p_ctrl, p_sim)]
+        arrays = [np.ascontiguousarray(a, dtype=self.dtype) for a in (x0, xc0, ref, p_plant, p_model, p_ctrl, p_sim)]
         if arrays[2].shape != (n_steps, mf.layouts["reference"].size):
             raise ValueError(f"ref must have shape ({n_steps}, {mf.layouts['reference'].size}), got {arrays[2].shape}")
-        log = np.full((n_steps, n_log), np.nan)
-        x = np.zeros(mf.n_x)
-        xc = np.zeros(max(mf.n_xc, 1))
+        log = np.full((n_steps, n_log), np.nan, dtype=self.dtype)
+        x = np.zeros(mf.n_x, self.dtype)
+        xc = np.zeros(max(mf.n_xc, 1), self.dtype)
         row_status = np.zeros(n_steps, dtype=np.intc)
         n_done = ctypes.c_longlong()
         status = self._simulate(ctypes.c_longlong(n_steps), ctypes.c_longlong(substeps),

@@ -31,6 +31,8 @@ extern "C" {
 #define ${PU}_NDIAG ${NDIAG}  /* diagnostics [theta_d; rho; beta; e5; e6] */
 #define ${PU}_NLOG ${NLOG}    /* one simulation log row: meas, tau, diag, true phi */
 #define ${PU}_SZ_W ${SZ_W}    /* largest work array of any generated function */
+#define ${PU}_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
+#define ${PU}_DIAG_RHO ${N}    /* offset of rho (3) in diag */
 
 /* Status bits returned by ${P}_step (and ${P}_simulate). */
 #define ${PU}_OK 0

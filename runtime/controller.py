@@ -1,0 +1,71 @@
+"""The per-sample controller for real-time use from Python: one ctypes call per step.
+
+It calls the generated ``P_step`` (the same function a firmware build calls)
+on buffers allocated once, so a step allocates nothing and does no packing
+beyond copying the caller's arrays in.
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from runtime.errors import FATAL, fault_for
+from runtime.library import Library
+
+
+class Controller:
+    """One controller instance with its own force-controller state.
+
+    Parameters
+    ----------
+    lib : Library
+        The loaded generated library.
+    p_model, p_ctrl : array_like
+        Model parameters and the packed controller vector (see ``runtime.resolve``).
+
+    Examples
+    --------
+    >>> ctrl = Controller(lib, res.p_model, res.p_ctrl)      # doctest: +SKIP
+    >>> tau = ctrl.step(meas, ref)                          # doctest: +SKIP
+    """
+
+    def __init__(self, lib: Library, p_model: np.ndarray, p_ctrl: np.ndarray):
+        mf = lib.manifest
+        self._lib = lib
+        lay = mf.layouts
+        self.params = np.concatenate([np.asarray(p_model, lib.dtype), np.asarray(p_ctrl, lib.dtype)])
+        if self.params.size != mf.layouts["control"].size + len(mf.param_names):
+            raise ValueError(f"p_model and p_ctrl must have {len(mf.param_names)} and "
+                             f"{lay['control'].size} entries")
+        self.meas = np.zeros(lay["measurement"].size, lib.dtype)
+        self.ref = np.zeros(lay["reference"].size, lib.dtype)
+        self.state = np.zeros(max(mf.n_xc, 1), lib.dtype)
+        self.tau = np.zeros(mf.n, lib.dtype)
+        self.diag = np.zeros(lay["diagnostics"].size, lib.dtype)
+        self.status = 0
+        f = getattr(lib._lib, f"{lib.name}_step")
+        f.restype = ctypes.c_int
+        self._call = f
+        self._args = [a.ctypes.data_as(ctypes.c_void_p)
+                      for a in (self.params, self.meas, self.ref, self.state, self.tau, self.diag)]
+
+    def reset(self) -> None:
+        """Zero the force-controller state (``P_init``)."""
+        self.state[:] = 0
+
+    def step(self, meas: np.ndarray, ref: np.ndarray, t: float | None = None) -> np.ndarray:
+        """tau for one sample; a view of an internal buffer, valid until the next call.
+
+        Raises
+        ------
+        runtime.errors.ControllerFault
+            On a fatal status; ``tau`` is then the safe output (zero).
+        """
+        self.meas[:] = meas
+        self.ref[:] = ref
+        self.status = self._call(*self._args)
+        if self.status & FATAL:
+            raise fault_for(self.status, t, f"meas={np.round(self.meas, 6).tolist()}")
+        return self.tau

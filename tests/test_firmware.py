@@ -1,0 +1,147 @@
+"""Firmware-grade C: compile gates, the C-only example, ARM cross builds and qemu parity.
+
+Tests that need a toolchain this machine lacks skip with the Debian package to
+install; `.ci/run` installs all of them, so CI runs every one.
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import PAPER, ROOT
+from runtime.controller import Controller
+from runtime.library import GENERATED
+
+STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wvla",
+          "-Wdouble-promotion", "-Wfloat-conversion"]
+# Closed-loop float against double (or float on two machines): the trajectories, not
+# tau, whose float rounding the robust gains amplify (see the README's precision section).
+FLOAT_TOL = {"q1": 1e-4, "q2": 1e-4, "lambda1": 1e-2}
+
+
+def need(tool: str, package: str):
+    return pytest.mark.skipif(shutil.which(tool) is None, reason=f"{tool} missing: apt-get install {package}")
+
+
+def make(*targets: str) -> None:
+    subprocess.run(["make", "-s", *targets], cwd=ROOT, check=True, capture_output=True)
+
+
+def read_csv(text_or_path) -> np.ndarray:
+    return np.genfromtxt(text_or_path, delimiter=",", names=True)
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("cc", ["gcc", pytest.param("clang", marks=need("clang", "clang"))])
+def test_generated_c_compiles_without_a_warning(tmp_path, cc, precision):
+    if shutil.which(cc) is None:
+        pytest.skip(f"{cc} missing: apt-get install {cc}")
+    flags = STRICT + (["-DFJR_FLOAT"] if precision == "float" else [])
+    for src in sorted(GENERATED.glob("*.c")):
+        proc = subprocess.run([cc, *flags, "-O2", "-I", str(GENERATED), "-c", str(src), "-o",
+                               str(tmp_path / (src.stem + ".o"))], capture_output=True, text=True)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+
+
+@pytest.fixture(scope="module")
+def host_runs():
+    make("firmware")
+    out = {}
+    for name in ("paper_fig4", "paper_fig4_float"):
+        proc = subprocess.run([str(ROOT / "build" / "firmware" / name)], capture_output=True, text=True, check=True)
+        out[name] = proc.stdout
+    return out
+
+
+@pytest.fixture(scope="module")
+def python_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("py")
+    subprocess.run([sys.executable, "-m", "runtime", "simulate", str(PAPER), "--out", str(out), "--no-figure"],
+                   cwd=ROOT, check=True, capture_output=True)
+    return read_csv(out / "trajectory.csv")
+
+
+def test_host_example_matches_the_python_runtime(host_runs, python_run, tmp_path):
+    (tmp_path / "c.csv").write_text(host_runs["paper_fig4"])
+    c = read_csv(tmp_path / "c.csv")
+    assert c.dtype.names == python_run.dtype.names
+    assert len(c) == len(python_run) == 100001
+    for col in ("tau1", "tau2"):
+        rel = np.max(np.abs(c[col] - python_run[col])) / np.max(np.abs(python_run[col]))
+        assert rel <= 1e-9, (col, rel)
+
+
+def test_float_example_tracks_like_the_double_one(host_runs, tmp_path):
+    (tmp_path / "d.csv").write_text(host_runs["paper_fig4"])
+    (tmp_path / "f.csv").write_text(host_runs["paper_fig4_float"])
+    d, f = read_csv(tmp_path / "d.csv"), read_csv(tmp_path / "f.csv")
+    for col, tol in FLOAT_TOL.items():
+        assert np.max(np.abs(f[col] - d[col])) <= tol, col
+    late = f["t"] >= 3
+    assert np.max(np.abs(f["q1"] - f["qd1"])[late]) <= 5e-3
+    assert np.sqrt(np.mean((f["lambda1"] - f["lambda_d1"])[late] ** 2)) <= 0.03 * 10.0
+
+
+def test_no_heap_no_io_in_the_generated_objects(tmp_path):
+    """Only libm and memcpy/memset are called: no malloc, printf or other libc."""
+    allowed = {"memcpy", "memset", "sin", "cos", "sqrt", "fabs", "fmin", "fmax", "tan", "atan2", "exp", "log",
+               "pow", "sincos", "__stack_chk_fail"}
+    for src in sorted(GENERATED.glob("*.c")):
+        obj = tmp_path / (src.stem + ".o")
+        subprocess.run(["gcc", *STRICT, "-O2", "-I", str(GENERATED), "-c", str(src), "-o", str(obj)], check=True)
+        undefined = subprocess.run(["nm", "-u", "--format=just-symbols", str(obj)], capture_output=True,
+                                   text=True, check=True).stdout.split()
+        prefix = src.stem.removesuffix("_api")
+        stray = [s for s in undefined if s not in allowed and not s.startswith(prefix)]
+        assert not stray, (src.name, stray)
+
+
+def test_two_controller_instances_are_independent(lib, paper_result):
+    """Interleaving two instances on different inputs gives what each gives alone."""
+    res = paper_result.resolved
+    meas = np.column_stack([paper_result[k] for k in ("q", "dq", "theta", "dtheta", "lambda")])
+    ref = np.column_stack([paper_result[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])
+    alone_a, alone_b = Controller(lib, res.p_model, res.p_ctrl), Controller(lib, res.p_model, res.p_ctrl)
+    a, b = Controller(lib, res.p_model, res.p_ctrl), Controller(lib, res.p_model, res.p_ctrl)
+    ka, kb = range(0, 3000), range(50000, 53000)
+    want_a = [alone_a.step(meas[k], ref[k]).copy() for k in ka]
+    want_b = [alone_b.step(meas[k], ref[k]).copy() for k in kb]
+    for i, (i_a, i_b) in enumerate(zip(ka, kb)):
+        np.testing.assert_array_equal(a.step(meas[i_a], ref[i_a]), want_a[i])
+        np.testing.assert_array_equal(b.step(meas[i_b], ref[i_b]), want_b[i])
+
+
+@need("arm-none-eabi-gcc", "gcc-arm-none-eabi")
+def test_cortex_m4f_float_build_calls_no_double_code():
+    make("firmware-arm")
+    report = (ROOT / "build" / "arm" / "m4f.txt").read_text()
+    undefined = report.split("# undefined symbols")[1].split()
+    assert not [s for s in undefined if s.startswith("__aeabi_d")], undefined
+    double_libm = {"sin", "cos", "tan", "sqrt", "fabs", "fmin", "fmax", "exp", "log", "pow", "atan2"}
+    assert not double_libm & set(undefined), undefined
+    assert "sinf" in undefined and "cosf" in undefined
+    assert "_step\t" in report  # the stack report lists the step function
+
+
+@need("qemu-arm", "qemu-user")
+@need("arm-linux-gnueabihf-gcc", "gcc-arm-linux-gnueabihf")
+@pytest.mark.parametrize("name", ["paper_fig4", "paper_fig4_float"])
+def test_arm_linux_build_under_qemu_matches_x86(host_runs, tmp_path, name):
+    make("firmware-arm")
+    proc = subprocess.run(["qemu-arm", str(ROOT / "build" / "arm" / name)], capture_output=True, text=True, check=True)
+    (tmp_path / "arm.csv").write_text(proc.stdout)
+    (tmp_path / "x86.csv").write_text(host_runs[name])
+    arm, x86 = read_csv(tmp_path / "arm.csv"), read_csv(tmp_path / "x86.csv")
+    assert arm.dtype.names == x86.dtype.names and len(arm) == len(x86)
+    if name.endswith("float"):
+        for col, tol in FLOAT_TOL.items():
+            assert np.max(np.abs(arm[col] - x86[col])) <= tol, col
+    else:
+        for col in ("tau1", "tau2"):
+            assert np.max(np.abs(arm[col] - x86[col])) <= 1e-9 * np.max(np.abs(x86[col])), col
