@@ -145,3 +145,15 @@ def test_arm_linux_build_under_qemu_matches_x86(host_runs, tmp_path, name):
     else:
         for col in ("tau1", "tau2"):
             assert np.max(np.abs(arm[col] - x86[col])) <= 1e-9 * np.max(np.abs(x86[col])), col
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_readme_integration_example_compiles(tmp_path, precision):
+    text = (ROOT / "README.md").read_text()
+    block = text.split("```c\n", 1)[1].split("```", 1)[0]
+    src = tmp_path / "tick.c"
+    src.write_text(block)
+    flags = STRICT + (["-DFJR_FLOAT"] if precision == "float" else [])
+    proc = subprocess.run(["gcc", *flags, "-I", str(GENERATED), "-c", str(src), "-o", str(tmp_path / "tick.o")],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
