@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 6e1edf0140aec6e5
+ * Model hash: 393f8d4b431a057e
  * SX operations: controller 280, plant_rk4 554, plant_output 122, constraint 20, static_theta 59, joint_diagonals 12
  */
 #include <string.h>

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 6e1edf0140aec6e5
+ * Model hash: 393f8d4b431a057e
  * SX operations: controller 280, plant_rk4 554, plant_output 122, constraint 20, static_theta 59, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
@@ -17,6 +17,8 @@
 #ifndef FJR_PAPER_TWO_LINK_S2_C2_API_H
 #define FJR_PAPER_TWO_LINK_S2_C2_API_H
 
+#include <stddef.h>
+
 #include "fjr_real.h"
 #include "fjr_paper_two_link_s2_c2.h"
 
@@ -24,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "6e1edf0140aec6e5"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "393f8d4b431a057e"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */

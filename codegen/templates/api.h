@@ -10,6 +10,8 @@
 #ifndef ${GUARD}
 #define ${GUARD}
 
+#include <stddef.h>
+
 #include "fjr_real.h"
 #include "${P}.h"
 
