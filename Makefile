@@ -19,7 +19,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision
+.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness
 
 all: build
 
@@ -40,9 +40,16 @@ generate: $(VENV)/.installed
 
 build: $(LIBS)
 
+# What the runtime checks against generated/ before loading (runtime/library.py: source_digest).
+digest = $(shell cat $(addprefix generated/$(1),.c _api.c .h _api.h) generated/fjr_real.h | sha256sum | cut -c1-16)
+
 build/%.o: generated/%.c generated/*.h
 	@mkdir -p build
 	$(CC) $(STRICT) $(CFLAGS) -fPIC -Igenerated -c $< -o $@
+
+build/%_api.o: generated/%_api.c generated/*.h
+	@mkdir -p build
+	$(CC) $(STRICT) $(CFLAGS) -fPIC -Igenerated -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
 
 build/lib%.so: build/%.o build/%_api.o
 	$(CC) -shared -o $@ $^ -lm
@@ -50,6 +57,10 @@ build/lib%.so: build/%.o build/%_api.o
 build/float/%.o: generated/%.c generated/*.h
 	@mkdir -p build/float
 	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -Igenerated -c $< -o $@
+
+build/float/%_api.o: generated/%_api.c generated/*.h
+	@mkdir -p build/float
+	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -Igenerated -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
 
 build/lib%_float.so: build/float/%.o build/float/%_api.o
 	$(CC) -shared -o $@ $^ -lm
@@ -104,6 +115,19 @@ build/arm/paper_fig4: $(FW_SRC) generated/*.h $(FW_SCENARIO)
 build/arm/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO)
 	@mkdir -p build/arm
 	$(ARM_LINUX_CC) $(STRICT) -O2 -static -DFJR_FLOAT -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
+
+# Memory-safety harness (tests/test_harness.py runs it under valgrind and sanitizers).
+HARNESS_SRC := tests/c/harness.c $(wildcard generated/*.c)
+harness: build/harness/harness build/harness/harness_asan
+
+build/harness/harness: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO)
+	@mkdir -p build/harness
+	$(CC) $(STRICT) -O1 -g -Igenerated -I$(FW) $(HARNESS_SRC) -o $@ -lm
+
+build/harness/harness_asan: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO)
+	@mkdir -p build/harness
+	$(CC) $(STRICT) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer \
+	  -Igenerated -I$(FW) $(HARNESS_SRC) -o $@ -lm
 
 clean:
 	rm -rf build out

@@ -181,7 +181,8 @@ class _Table:
         self.used.add(key)
         if key not in self.data:
             if default is ...:
-                self.fail(key, "is missing")
+                typo = difflib.get_close_matches(key, [k for k in self.data if k not in self.used], n=1)
+                self.fail(key, "is missing" + (f" (is '{typo[0]}' a typo for it?)" if typo else ""))
             return default
         return self.data[key]
 

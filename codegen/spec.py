@@ -41,11 +41,16 @@ class Structure:
         return f"{PREFIX}_{self.robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
 
 
+# Generator sources that cannot change the emitted C (config parsing, the CLI).
+_NOT_EMITTING = {"config.py", "__main__.py"}
+
+
 def _codegen_digest() -> str:
     """Digest of the generator's own sources: a change to them is a change to the C."""
     h = hashlib.sha256()
     for path in sorted(_CODEGEN_DIR.rglob("*")):
-        if path.is_file() and path.suffix in (".py", ".c", ".h") and "__pycache__" not in path.parts:
+        if (path.is_file() and path.suffix in (".py", ".c", ".h") and "__pycache__" not in path.parts
+                and path.relative_to(_CODEGEN_DIR).as_posix() not in _NOT_EMITTING):
             h.update(path.relative_to(_CODEGEN_DIR).as_posix().encode())
             h.update(path.read_bytes())
     return h.hexdigest()

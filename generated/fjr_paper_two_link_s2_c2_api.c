@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 393f8d4b431a057e
+ * Model hash: 1be5bc4dba77a346
  * SX operations: controller 280, plant_rk4 554, plant_output 122, constraint 20, static_theta 59, joint_diagonals 12
  */
 #include <string.h>
@@ -13,7 +13,15 @@
 #define SZ_RES 4
 #define SZ_IW 0
 
+/* The build stamps a digest of the C sources it compiled (see the Makefile), so
+ * the runtime can refuse a library built from sources other than generated/. */
+#ifndef FJR_SOURCE_DIGEST
+#define FJR_SOURCE_DIGEST "unstamped"
+#endif
+
 const char *fjr_paper_two_link_s2_c2_model_hash(void) { return FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH; }
+
+const char *fjr_paper_two_link_s2_c2_source_digest(void) { return FJR_SOURCE_DIGEST; }
 
 static int all_finite(const casadi_real *v, int n) {
   int i;

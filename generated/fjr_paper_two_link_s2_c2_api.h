@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 393f8d4b431a057e
+ * Model hash: 1be5bc4dba77a346
  * SX operations: controller 280, plant_rk4 554, plant_output 122, constraint 20, static_theta 59, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "393f8d4b431a057e"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "1be5bc4dba77a346"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -83,6 +83,9 @@ typedef struct {
 
 /* The model hash this code was generated for (checked by the runtime). */
 const char *fjr_paper_two_link_s2_c2_model_hash(void);
+
+/* Digest of the sources the library was built from ("unstamped" outside the Makefile). */
+const char *fjr_paper_two_link_s2_c2_source_digest(void);
 
 /* Zero the force-controller state. */
 void fjr_paper_two_link_s2_c2_init(fjr_paper_two_link_s2_c2_state *state);

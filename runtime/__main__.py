@@ -142,6 +142,11 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        if args.debug:
+            raise
+        print("interrupted before any sample was computed; nothing written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

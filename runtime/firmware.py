@@ -48,7 +48,7 @@ def scenario_header(config: Config, lib: Library, result: SimulationResult) -> s
         f"#define SC_N {PU}_N\n#define SC_M {PU}_M\n#define SC_NA {PU}_NA\n#define SC_NX {PU}_NX\n",
         f"#define SC_NP {PU}_NP\n#define SC_NCTRL {PU}_NCTRL\n#define SC_NSIM {PU}_NSIM\n",
         f"#define SC_NDIAG {PU}_NDIAG\n#define SC_DIAG_THETA_D {PU}_DIAG_THETA_D\n#define SC_DIAG_RHO {PU}_DIAG_RHO\n",
-        f"#define SC_FATAL {PU}_FATAL\n#define SC_MODEL_HASH {PU}_MODEL_HASH\n",
+        f"#define SC_FATAL {PU}_FATAL\n#define SC_MODEL_HASH {PU}_MODEL_HASH\n#define SC_SZ_W {PU}_SZ_W\n",
         f"#define SC_N_SAMPLES {sim.n_steps + 1}LL\n#define SC_SUBSTEPS {sim.substeps}\n",
         f"#define SC_CONTROL_PERIOD {_c(sim.control_period)}\n#define SC_KNOTS {knots}\n\n",
         f'static const char SC_CSV_HEADER[] = "{header}";\n',

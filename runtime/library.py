@@ -8,6 +8,7 @@ differs from what the current generator would produce is refused.
 from __future__ import annotations
 
 import ctypes
+import hashlib
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +28,12 @@ PRECISIONS = {"double": (np.float64, ""), "float": (np.float32, "_float")}
 
 class LibraryError(RuntimeError):
     """A generated library that is missing, stale or does not match the config."""
+
+
+def source_digest(name: str, generated: Path = GENERATED) -> str:
+    """Digest of a structure's C sources, as the Makefile stamps it into the library."""
+    files = [f"{name}.c", f"{name}_api.c", f"{name}.h", f"{name}_api.h", "fjr_real.h"]
+    return hashlib.sha256(b"".join((generated / f).read_bytes() for f in files)).hexdigest()[:16]
 
 
 def _ptr(a: np.ndarray) -> ctypes.Array | ctypes._Pointer:
@@ -131,6 +138,11 @@ class Library:
         if stamp().decode() != expected:
             raise LibraryError(f"{so_path.name} was built for model {stamp().decode()}, "
                                f"not {expected}: run `make generate build`")
+        built_from = getattr(self._lib, f"{name}_source_digest")
+        built_from.restype = ctypes.c_char_p
+        if built_from().decode() != source_digest(name, generated):
+            raise LibraryError(f"{so_path.name} was built from C sources that differ from {generated}: "
+                               "run `make build`")
         self.name = name
         for short in ("controller", "plant_rk4", "plant_output", "constraint", "static_theta",
                       "joint_diagonals"):

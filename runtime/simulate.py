@@ -15,7 +15,9 @@ from runtime.metrics import metrics
 from runtime.references import reference_array
 from runtime.resolve import Resolved, resolve
 
-CHUNK = 20_000  # samples per C call: short enough for Ctrl-C and progress, long enough to be free
+# Plant substeps per C call: a few milliseconds, so Ctrl-C and progress act
+# quickly and an interrupt loses at most one chunk, while the calls stay free.
+CHUNK_WORK = 20_000
 
 
 class SimulationInterrupted(KeyboardInterrupt):
@@ -95,8 +97,9 @@ def simulate(config: Config, lib: Library | None = None,
     x, xc = x0, np.zeros(lib.manifest.n_xc)
     interrupted = False
     try:
-        for start in range(0, n_samples, CHUNK):
-            stop = min(start + CHUNK, n_samples)
+        chunk = max(1, CHUNK_WORK // sim.substeps)
+        for start in range(0, n_samples, chunk):
+            stop = min(start + chunk, n_samples)
             status, log, row_status, x, xc = lib.simulate(
                 stop - start, sim.substeps, x, xc, ref[start:stop],
                 res.p_plant, res.p_model, res.p_ctrl, res.p_sim)

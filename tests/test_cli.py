@@ -75,3 +75,84 @@ def test_tune_force_reports_the_settling_time():
     proc = _run("tune-force", str(PAPER))
     assert proc.returncode == 0, proc.stderr
     assert "2 % settling time 2.00" in proc.stdout
+
+
+def _config(tmp_path, old_new, name="case.toml"):
+    text = PAPER.read_text()
+    for old, new in old_new:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+BAD_CONFIGS = [
+    ([("m1 = 1.0 ", "m1 = -1.0 ")], "[plant.m1] must be > 0, got -1.0"),
+    ([("k1 = 10.0 ", "k1 = 0.0 ")], "[plant.k1] must be > 0, got 0.0"),
+    ([("eps = [0.1, 0.1, 0.1]", "eps = [0.1, -0.1, 0.1]")], "[control.eps] must be > 0, got -0.1"),
+    ([("Q1 = [[1.0, 0.0], [0.0, 1.0]]", "Q1 = [[1.0, 0.0], [0.0, -1.0]]")], "[control.Q1] must be symmetric positive definite"),
+    ([("control_period = 1e-4", "control_period = -1e-4")], "[simulation.control_period] must be > 0"),
+    ([("sigma = [2]", "sigma = [3]")], "[control.sigma] joint indices must be distinct and in 1..2"),
+    ([("sigma = [2]", "sigma = [1, 2]")], "[control.sigma] must be a list of 1 joint indices"),
+    ([("K5 = 50.0", "K55 = 50.0")], "[control.K5] is missing (is 'K55' a typo for it?)"),
+    ([("seed = 1", "seed = 1\nsed = 2")], "[model.sed] is not a known key (did you mean 'seed'?)"),
+    ([("t_end = 10.0", "t_end = \"ten\"")], "[simulation.t_end] must be a number, got 'ten'"),
+    ([("offset = 0.4", "offset = -0.6")], "out of reach"),
+]
+
+
+@pytest.mark.parametrize("changes,message", BAD_CONFIGS)
+def test_bad_configs_through_the_cli(tmp_path, changes, message):
+    proc = _run("simulate", str(_config(tmp_path, changes)), "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
+    assert message in lines[0]
+    assert "case.toml" in lines[0] or "out of reach" in message
+    assert not (tmp_path / "o" / "trajectory.csv").exists()
+
+
+def test_missing_config_file(tmp_path):
+    proc = _run("simulate", str(tmp_path / "none.toml"), "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2 and "no such config file" in proc.stderr
+
+
+def test_run_toward_the_assumption_2_singularity_stops_and_keeps_the_trajectory(tmp_path):
+    """q1 -> 0.2 brings q1 + q2 to pi/2, where J_sigma = l2 cos(q1 + q2) vanishes."""
+    cfg = _config(tmp_path, [("offset = 0.4, amplitude = 0.1, omega = 1.0",
+                              "offset = 0.33, amplitude = 0.13, omega = 1.0"),
+                             ("[simulation]", "[guards]\ndet_J_sigma_min = 0.02\n\n[simulation]")])
+    out = tmp_path / "o"
+    proc = _run("simulate", str(cfg), "--out", str(out), "--no-figure")
+    assert proc.returncode == 1, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    assert "J_sigma near singular (Assumption 2) at t=" in lines[0]
+    data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    assert 1000 < len(data) < 100001
+    status = data["status"].astype(int)
+    assert status[-1] & 4 and not np.any(status[:-1] & 4)
+    assert np.all(np.isfinite(data["tau1"]))
+    run = json.loads((out / "run.json").read_text())
+    assert "Assumption 2" in run["stopped"] and run["samples"] == len(data)
+
+
+def test_ctrl_c_saves_the_partial_run(tmp_path):
+    import signal
+    import time
+
+    cfg = _config(tmp_path, [("substeps = 1", "substeps = 400")])
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "runtime", "simulate", str(cfg), "--out", str(out),
+                             "--no-figure"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().startswith("simulating")
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted: saved the" in err and "Traceback" not in err
+    data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    assert 0 < len(data) < 100001
+    assert np.all(np.isfinite(data["tau1"]))
+    assert json.loads((out / "run.json").read_text())["stopped"] == "interrupted (Ctrl-C)"

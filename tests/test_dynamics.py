@@ -85,3 +85,29 @@ def test_rk4_converges_at_fourth_order():
     errs = [np.max(np.abs(integrate(k) - exact)) for k in (8, 16, 32)]
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > 3.7), orders
+
+
+def test_passive_plant_conserves_energy(lib):
+    """tau = 0, no friction, no Baumgarte: |E - E0| <= 1e-5 max(E0, 1) over 1 s at the shipped step."""
+    p = np.array([1, 1, 1 / 12, 1 / 12, 1, 1, 0.5, 0.5, 9.81, 10, 10, 0.5, 0.5, 0.0, 0.0, 1.2, 0.0, 0.0])
+    p_sim = np.array([1e-4, 0.0, 0.0])
+
+    def energy(x):
+        q, dq, th, dth = x[:2], x[2:4], x[4:6], x[6:]
+        M, _ = ref.M_h(q, np.zeros(2), p)
+        K, T, _ = ref.KTF(p)
+        c3, c4 = 9.81 * (0.5 + 1.0), 9.81 * 0.5
+        V = c3 * np.cos(q[0]) + c4 * np.cos(q[0] + q[1])
+        return 0.5 * dq @ M @ dq + 0.5 * dth @ (T * dth) + 0.5 * (q - th) @ (K * (q - th)) + V
+
+    q = np.array([0.4, 1.796448])
+    J = ref.J(q, p)
+    dq = np.array([0.3, -0.3 * J[0, 0] / J[1, 0]])  # tangent to the wall
+    x = np.concatenate([q, dq, q + 0.1, [0.5, -0.2]])
+    e0 = energy(x)
+    worst = 0.0
+    for _ in range(10000):
+        x = lib.plant_rk4(x, np.zeros(2), p, p_sim)[0].copy()
+        worst = max(worst, abs(energy(x) - e0))
+    assert worst <= 1e-5 * max(abs(e0), 1.0), worst
+    assert worst > 0  # the check is live: the energy is computed from the integrated state

@@ -66,3 +66,23 @@ def test_structure_change_changes_the_hash(config):
     from codegen.spec import model_hash
     other = dataclasses.replace(config.structure, sigma=(0,))
     assert model_hash(other) != model_hash(config.structure)
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
+def test_library_built_from_edited_sources_is_refused(tmp_path, config):
+    """Same model hash, but the C differs from generated/ (a hand edit): refused, naming the fix."""
+    from runtime.library import source_digest
+
+    name = config.structure.name
+    src = tmp_path / "src"
+    shutil.copytree(GENERATED, src)
+    with open(src / f"{name}.c", "a") as f:
+        f.write("/* a hand edit */\n")
+    build = tmp_path / "build"
+    build.mkdir()
+    stamp = f'-DFJR_SOURCE_DIGEST="{source_digest(name, src)}"'
+    subprocess.run(["gcc", "-shared", "-fPIC", "-O0", stamp, "-I", str(src), str(src / f"{name}.c"),
+                    str(src / f"{name}_api.c"), "-o", str(build / f"lib{name}.so"), "-lm"], check=True)
+    with pytest.raises(LibraryError, match="differ from .* run `make build`"):
+        Library(config.structure, generated=GENERATED, build=build)
+    Library(config.structure, generated=src, build=build)  # and it loads beside its own sources

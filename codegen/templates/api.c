@@ -6,7 +6,15 @@
 #define SZ_RES ${SZ_RES}
 #define SZ_IW ${SZ_IW}
 
+/* The build stamps a digest of the C sources it compiled (see the Makefile), so
+ * the runtime can refuse a library built from sources other than generated/. */
+#ifndef FJR_SOURCE_DIGEST
+#define FJR_SOURCE_DIGEST "unstamped"
+#endif
+
 const char *${P}_model_hash(void) { return ${PU}_MODEL_HASH; }
+
+const char *${P}_source_digest(void) { return FJR_SOURCE_DIGEST; }
 
 static int all_finite(const casadi_real *v, int n) {
   int i;

@@ -77,6 +77,9 @@ typedef struct {
 /* The model hash this code was generated for (checked by the runtime). */
 const char *${P}_model_hash(void);
 
+/* Digest of the sources the library was built from ("unstamped" outside the Makefile). */
+const char *${P}_source_digest(void);
+
 /* Zero the force-controller state. */
 void ${P}_init(${P}_state *state);
 

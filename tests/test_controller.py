@@ -1,0 +1,129 @@
+"""The per-sample controller (the firmware's P_step): properties over the envelope, faults, singularity."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import paper_numpy as ref
+from codegen import control as bits
+from runtime import errors
+from runtime.controller import Controller
+from runtime.resolve import model_parameters
+
+FIELDS = ("q1", "q2", "dq1", "dq2", "theta1", "theta2", "dtheta1", "dtheta2", "lambda1",
+          "qd1", "dqd1", "ddqd1", "lambda_d1")
+
+
+def _in_envelope():
+    """Measurements and references near the paper trajectory, on the elbow branch."""
+    return st.tuples(
+        st.floats(0.25, 0.55), st.floats(1.6, 2.0), st.floats(-0.5, 0.5), st.floats(-0.5, 0.5),
+        st.floats(-0.7, 0.2), st.floats(0.7, 1.6), st.floats(-1, 1), st.floats(-1, 1), st.floats(2, 12),
+        st.floats(0.3, 0.5), st.floats(-0.1, 0.1), st.floats(-0.1, 0.1), st.floats(5, 10))
+
+
+@pytest.fixture(scope="module")
+def resolved(paper_result):
+    return paper_result.resolved
+
+
+@settings(max_examples=300, deadline=None)
+@given(values=_in_envelope(), seed=st.integers(0, 2**16))
+def test_in_envelope_inputs_give_finite_ok_outputs_equal_to_sx(lib, model, config, resolved, values, seed):
+    from codegen.functions import controller
+    sx = _sx_controller(model, controller)
+    p_model = model_parameters(dataclasses.replace(config, seed=seed))
+    ctrl = Controller(lib, p_model, resolved.p_ctrl)
+    v = np.array(values)
+    tau = ctrl.step(v[:9], v[9:]).copy()
+    assert ctrl.status == 0
+    assert np.all(np.isfinite(tau))
+    want = np.array(sx(v[:9], v[9:], np.zeros(2), p_model, resolved.p_ctrl)[0]).ravel()
+    np.testing.assert_allclose(tau, want, rtol=1e-12, atol=1e-12 * max(1, np.max(np.abs(want))))
+
+
+_SX = {}
+
+
+def _sx_controller(model, build):
+    if "f" not in _SX:
+        _SX["f"] = build(model)
+    return _SX["f"]
+
+
+@settings(max_examples=200, deadline=None)
+@given(values=_in_envelope(), field=st.sampled_from(range(len(FIELDS))),
+       bad=st.sampled_from([np.nan, np.inf, -np.inf]))
+def test_a_non_finite_field_gives_the_flag_and_a_finite_safe_output(lib, resolved, values, field, bad):
+    ctrl = Controller(lib, resolved.p_model, resolved.p_ctrl)
+    v = np.array(values)
+    v[field] = bad
+    with pytest.raises(errors.NonFiniteInput, match="non-finite input"):
+        ctrl.step(v[:9], v[9:])
+    assert ctrl.status & bits.NONFINITE_INPUT
+    assert np.array_equal(ctrl.tau, np.zeros(2))
+
+
+def test_state_is_not_advanced_on_a_fatal_step(lib, resolved, paper_result):
+    ctrl = Controller(lib, resolved.p_model, resolved.p_ctrl)
+    meas = np.concatenate([paper_result[k][100] for k in ("q", "dq", "theta", "dtheta", "lambda")])
+    r = np.concatenate([paper_result[k][100] for k in ("qd", "dqd", "ddqd", "lambda_d")])
+    ctrl.step(meas, r)
+    before = ctrl.state.copy()
+    bad = meas.copy()
+    bad[0] = np.nan
+    with pytest.raises(errors.NonFiniteInput):
+        ctrl.step(bad, r)
+    np.testing.assert_array_equal(ctrl.state, before)
+
+
+def test_singularity_sweep_flags_before_the_output_degrades(lib, model, resolved, config):
+    """|J_sigma| from 1e-2 to exactly 0: the Assumption 2 flag is up before the C output and an
+    independent NumPy evaluation disagree by 1e-6 relative."""
+    from test_control import _gains
+
+    p_model = resolved.p_model
+    value = dict(zip(config.robot.param_names, p_model))
+    l2 = value["l2"]
+    gains = _gains(resolved.p_ctrl, model.control)
+    threshold = config.guards.det_J_sigma_min
+    flagged_at = None
+    for j_sigma in list(np.geomspace(1e-2, 1e-15, 60)) + [0.0]:
+        s = np.arccos(-j_sigma / l2)  # q1 + q2 with l2 cos(q1 + q2) = -j_sigma
+        q = np.array([0.3, s - 0.3])
+        meas = np.array([q[0], q[1], 0.05, -0.02, -0.4, 1.1, 0.0, 0.0, 6.0])
+        r = np.array([0.31, 0.0, 0.0, 6.0])
+        ctrl = Controller(lib, p_model, resolved.p_ctrl)
+        try:
+            tau = ctrl.step(meas, r).copy()
+        except errors.JSigmaSingular as exc:
+            assert "Assumption 2" in str(exc)
+            assert np.all(np.isfinite(ctrl.tau)) and not np.any(ctrl.tau)
+            flagged_at = flagged_at or j_sigma
+            continue
+        assert flagged_at is None, "flag dropped again closer to the singularity"
+        want = ref.controller(meas, r, np.zeros(2), p_model, gains)[0]
+        assert np.max(np.abs(tau - want)) <= 1e-6 * np.max(np.abs(want)), j_sigma
+    assert flagged_at is not None and flagged_at <= threshold * 1.0001
+
+
+def test_D_guard_and_saturation_flags(lib, resolved, model, paper_result):
+    from runtime.resolve import pack
+    from test_control import _gains
+
+    g = _gains(resolved.p_ctrl, model.control)
+    meas = np.concatenate([paper_result[k][50000] for k in ("q", "dq", "theta", "dtheta", "lambda")])
+    r = np.concatenate([paper_result[k][50000] for k in ("qd", "dqd", "ddqd", "lambda_d")])
+    strict = dict(g, guard=np.array([1e-3, 1e6, 0.0]))
+    with pytest.raises(errors.DSingular, match="Assumption 3"):
+        Controller(lib, resolved.p_model, pack(model.control, **strict)).step(meas, r)
+    limited = dict(g, tau_max=np.array([1.0, np.inf]))
+    ctrl = Controller(lib, resolved.p_model, pack(model.control, **limited))
+    tau = ctrl.step(meas, r)
+    assert ctrl.status == bits.TAU_SATURATED
+    assert abs(tau[0]) == 1.0
