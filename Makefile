@@ -4,7 +4,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 CC ?= gcc
 # The firmware gate: strict C99, no warnings, no silent double promotion.
-CFLAGS ?= -O2
+CFLAGS ?= -O3
 STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wshadow -Wvla -Wdouble-promotion -Wfloat-conversion
 
 CONFIGS := $(wildcard configs/*.toml)
@@ -19,7 +19,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness
+.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench
 
 all: build
 
@@ -115,6 +115,15 @@ build/arm/paper_fig4: $(FW_SRC) generated/*.h $(FW_SCENARIO)
 build/arm/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO)
 	@mkdir -p build/arm
 	$(ARM_LINUX_CC) $(STRICT) -O2 -static -DFJR_FLOAT -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
+
+# Benchmarks: not part of `make test` (see bench/run.py and the README's Performance section).
+bench: $(VENV)/.installed
+	$(MAKE) build
+	$(PY) -m bench.run
+
+build/bench/timing: bench/c/timing.c $(wildcard generated/*.c) generated/*.h $(FW_SCENARIO)
+	@mkdir -p build/bench
+	$(CC) $(STRICT) $(CFLAGS) -Igenerated -I$(FW) bench/c/timing.c $(wildcard generated/*.c) -o $@ -lm
 
 # Memory-safety harness (tests/test_harness.py runs it under valgrind and sanitizers).
 HARNESS_SRC := tests/c/harness.c $(wildcard generated/*.c)

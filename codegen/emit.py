@@ -32,6 +32,10 @@ _LIBM = ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "
 _CALL = re.compile(r"(?<![\w.])(" + "|".join(_LIBM) + r")\(")
 # Floating literals as CasADi prints them ("2.", "1.5e-01"); integers are left alone.
 _LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
+# CasADi guards every element read and write against NULL buffers; our callers
+# (the API and the runtime) always pass every buffer, so the guards only cost.
+_GUARDED_READ = re.compile(r"(arg\[\d+\])\? \1(\[\d+\]) : 0")
+_GUARDED_WRITE = re.compile(r"if \((res\[\d+\])!=0\) ")
 # A function definition on one line: "[qualifiers] type name(params) {".
 _DEFINITION = re.compile(r"^(?!\s)([\w \*]+?\b\w+)\(([^()]*)\)\s*\{\s*$")
 
@@ -50,13 +54,16 @@ def precision_clean(source: str) -> str:
 
     Math calls become ``FJR_MATH(sin)(...)``, floating literals ``FJR_R(...)``,
     and unused parameters are marked used. ``fjr_real.h`` is included first so
-    that it, not CasADi's default, defines ``casadi_real``.
+    that it, not CasADi's default, defines ``casadi_real``. The NULL guards on
+    argument reads and result writes are removed: every buffer is required.
     """
     out = []
     for line in source.splitlines():
         if line.lstrip().startswith(("#", "/*", "*")):
             out.append(line)
             continue
+        line = _GUARDED_READ.sub(r"\1\2", line)
+        line = _GUARDED_WRITE.sub("", line)
         line = _CALL.sub(lambda mm: f"FJR_MATH({mm.group(1)})(", line)
         line = _LITERAL.sub(lambda mm: f"FJR_R({mm.group(1)})", line)
         out.append(_mark_parameters_used(line))

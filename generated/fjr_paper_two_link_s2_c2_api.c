@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 1be5bc4dba77a346
- * SX operations: controller 280, plant_rk4 554, plant_output 122, constraint 20, static_theta 59, joint_diagonals 12
+ * Model hash: 4e62bb73138d0cff
+ * SX operations: controller 299, plant_rk4 630, plant_output 141, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <string.h>
 

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 1be5bc4dba77a346
- * SX operations: controller 280, plant_rk4 554, plant_output 122, constraint 20, static_theta 59, joint_diagonals 12
+ * Model hash: 4e62bb73138d0cff
+ * SX operations: controller 299, plant_rk4 630, plant_output 141, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "1be5bc4dba77a346"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "4e62bb73138d0cff"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -39,7 +39,7 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_NREF 4    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NDIAG 8  /* diagnostics [theta_d; rho; beta; e5; e6] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NLOG 20    /* one simulation log row: meas, tau, diag, true phi */
-#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 63    /* largest work array of any generated function */
+#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 67    /* largest work array of any generated function */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2    /* offset of rho (3) in diag */
 

@@ -41,6 +41,16 @@ def _unpack(p: ca.SX) -> Params:
     return Params(*ca.vertsplit(p))
 
 
+def _sin_cos_12(q: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """sin(q1+q2) and cos(q1+q2) by the angle-sum identities.
+
+    The generated code then needs the sines and cosines of q1 and q2 only: one
+    libm sincos fewer per evaluation, in the controller and in each RK4 stage.
+    """
+    s1, c1, s2, c2 = ca.sin(q[0]), ca.cos(q[0]), ca.sin(q[1]), ca.cos(q[1])
+    return s1 * c2 + c1 * s2, c1 * c2 - s1 * s2
+
+
 def coefficients(p: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
     """c0 ... c4 below eq. (54)."""
     s = _unpack(p)
@@ -64,9 +74,10 @@ def bias(q: ca.SX, dq: ca.SX, p: ca.SX) -> ca.SX:
     """h1, h2 of eqs. (50)-(51)."""
     s = _unpack(p)
     c0, _, _, c3, c4 = coefficients(p)
+    s12, _ = _sin_cos_12(q)
     h1 = (-c0 * ca.sin(q[1]) * dq[1] * (2 * dq[0] + dq[1])
-          - c3 * ca.sin(q[0]) - c4 * ca.sin(q[0] + q[1]) + s.c5 * dq[0])
-    h2 = c0 * ca.sin(q[1]) * dq[0] ** 2 - c4 * ca.sin(q[0] + q[1]) + s.c6 * dq[1]
+          - c3 * ca.sin(q[0]) - c4 * s12 + s.c5 * dq[0])
+    h2 = c0 * ca.sin(q[1]) * dq[0] ** 2 - c4 * s12 + s.c6 * dq[1]
     return ca.vertcat(h1, h2)
 
 
@@ -91,7 +102,8 @@ def motor_friction(p: ca.SX) -> ca.SX:
 def constraint(q: ca.SX, p: ca.SX) -> ca.SX:
     """phi(q) = l1 sin q1 + l2 sin(q1+q2) - a, eq. (54)."""
     s = _unpack(p)
-    return s.l1 * ca.sin(q[0]) + s.l2 * ca.sin(q[0] + q[1]) - s.a
+    s12, _ = _sin_cos_12(q)
+    return s.l1 * ca.sin(q[0]) + s.l2 * s12 - s.a
 
 
 ROBOT = Robot(

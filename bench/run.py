@@ -1,0 +1,272 @@
+"""`make bench`: the generated path against the alternatives, side by side, in one run.
+
+Every closed-loop variant simulates the same samples of the paper scenario
+from the same start, and the trajectories are checked against each other
+before any time is reported. Times are the median and min over repeats; the
+ratios to our generated loop are what carry over to another machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from codegen.config import load_config
+from codegen.functions import Model, controller, plant_output, plant_rk4
+from runtime.controller import Controller
+from runtime.library import BUILD, Library
+from runtime.simulate import simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "configs" / "paper_fig4.toml"
+
+
+def _load_reference():
+    """The plain NumPy implementation written from the paper (tests/paper_numpy.py)."""
+    spec = importlib.util.spec_from_file_location("paper_numpy", ROOT / "tests" / "paper_numpy.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def timed(fn, repeats: int) -> tuple[list[float], object]:
+    times, out = [], None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t0)
+    return times, out
+
+
+def closed_loop_step(model: Model) -> ca.Function:
+    """The symbolic closed-loop sample (measure, control, one RK4 substep) as one SX Function."""
+    ctrl, out, rk4 = controller(model), plant_output(model), plant_rk4(model)
+    n_x, n_xc = model.n_x, model.structure.n_xc
+    xa = ca.SX.sym("xa", n_x + n_xc)
+    ref = ca.SX.sym("ref", model.reference.size)
+    p_plant = ca.SX.sym("p_plant", model.robot.n_p)
+    p_model = ca.SX.sym("p_model", model.robot.n_p)
+    p_ctrl = ca.SX.sym("p_ctrl", model.control.size)
+    p_sim = ca.SX.sym("p_sim", model.simulation.size)
+    x, xc = xa[:n_x], xa[n_x:]
+    lam, _ = out(x, p_plant, p_sim)
+    tau, xc_next, _, _ = ctrl(ca.vertcat(x, lam), ref, xc, p_model, p_ctrl)
+    x_next = rk4(x, tau, p_plant, p_sim)
+    return ca.Function("closed_loop_step", [xa, ref, p_plant, p_model, p_ctrl, p_sim],
+                       [ca.vertcat(x_next, xc_next)], {"cse": True})
+
+
+def numpy_rk4_loop(ref_mod, x0, refs, res, gains):
+    h, a, b = res.p_sim
+    x, xc = x0.copy(), np.zeros(2)
+    xs = np.zeros((len(refs), x0.size))
+    for k, r in enumerate(refs):
+        xs[k] = x
+        _, lam = ref_mod.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
+        tau, xc, *_ = ref_mod.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains)
+        x = ref_mod.plant_rk4(x, tau, res.p_plant, h, a, b)
+    return xs
+
+
+def solve_ivp_loop(ref_mod, x0, refs, res, gains, rtol, atol):
+    """The controller at its sample times, the plant by RK45 between them (zero-order hold)."""
+    h, a, b = res.p_sim
+    K, T, F = ref_mod.KTF(res.p_plant)
+    x, xc = x0.copy(), np.zeros(2)
+    xs = np.zeros((len(refs), x0.size))
+    for k, r in enumerate(refs):
+        xs[k] = x
+        _, lam = ref_mod.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
+        tau, xc, *_ = ref_mod.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains)
+
+        def f(_t, y, tau=tau):
+            q, dq, th, dth = y[:2], y[2:4], y[4:6], y[6:]
+            ddq, _ = ref_mod.augmented(q, dq, th, res.p_plant, a, b)
+            return np.concatenate([dq, ddq, dth, (tau - F * dth + K * (q - th)) / T])
+
+        x = solve_ivp(f, (0.0, h), x, method="RK45", rtol=rtol, atol=atol).y[:, -1]
+    return xs
+
+
+def c_harness(name: str) -> dict:
+    subprocess.run(["make", "-s", "build/bench/timing"], cwd=ROOT, check=True)
+    out = subprocess.run([str(BUILD / "bench" / "timing")], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout)
+
+
+def machine() -> dict:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import os
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "casadi": ca.__version__, "numpy": np.__version__, "platform": platform.platform()}
+
+
+def stats(times: list[float], per: int) -> dict:
+    t = np.array(times) / per
+    return {"median_s": float(np.median(t)), "min_s": float(np.min(t)), "repeats": len(times)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.run", description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=2000, help="closed-loop samples per variant (default 2000)")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results.json"))
+    args = ap.parse_args(argv)
+    N = args.samples
+
+    config = load_config(PAPER)
+    lib = Library(config.structure)
+    model = Model.of(config.structure)
+    ref_mod = _load_reference()
+    full = simulate(config, lib)
+    res, x0 = full.resolved, full.x0
+    refs = np.column_stack([full[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])[:N]
+    lay = model.control
+    gains = {b.name: res.p_ctrl[b.offset:b.stop].reshape(b.shape, order="F") for b in lay.blocks}
+    gains = {k: v.ravel() if k in ("K1", "K2", "K3", "K4", "K5", "eps", "guard", "tau_max") else v
+             for k, v in gains.items()}
+    results: dict = {"machine": machine(), "samples": N, "closed_loop": {}, "control_law": {}, "parity": {}}
+    print(f"bench: {N} closed-loop samples of {config.path.name} per variant; machine: {results['machine']['cpu']}",
+          flush=True)
+
+    # (a) our generated loop, one C call.
+    def run_a():
+        return lib.simulate(N, 1, x0, np.zeros(2), refs, res.p_plant, res.p_model, res.p_ctrl, res.p_sim)
+    t_a, out_a = timed(run_a, 30)
+    n_x = model.n_x
+    x_a = out_a[1][:, :n_x]
+    results["closed_loop"]["a_generated_c_loop"] = stats(t_a, N)
+
+    # (b) CasADi's VM, the same symbolic step in a mapaccum.
+    step = closed_loop_step(model)
+    acc = step.mapaccum(N)
+    xa0 = np.concatenate([x0, np.zeros(2)])
+    rep = [ca.repmat(ca.DM(v), 1, N) for v in (res.p_plant, res.p_model, res.p_ctrl, res.p_sim)]
+    t_b, out_b = timed(lambda: acc(xa0, refs.T, *rep), 3)
+    x_b = np.hstack([xa0[:, None], np.array(out_b)[:, :-1]])[:n_x].T
+    results["closed_loop"]["b_casadi_vm_mapaccum"] = stats(t_b, N)
+
+    # (c) a Python loop calling the CasADi Function once per step.
+    def run_c():
+        xa = ca.DM(xa0)
+        xs = np.zeros((N, n_x))
+        for k in range(N):
+            xs[k] = np.array(xa[:n_x]).ravel()
+            xa = step(xa, refs[k], res.p_plant, res.p_model, res.p_ctrl, res.p_sim)
+        return xs
+    t_c, x_c = timed(run_c, 2)
+    results["closed_loop"]["c_python_loop_casadi_function"] = stats(t_c, N)
+
+    # (d) plain NumPy from the paper: fixed-step RK4, and solve_ivp RK45 between samples.
+    t_d1, x_d1 = timed(lambda: numpy_rk4_loop(ref_mod, x0, refs, res, gains), 1)
+    results["closed_loop"]["d1_numpy_rk4"] = stats(t_d1, N)
+    n_ivp = min(N, 500)
+    t_d2, x_d2 = timed(lambda: solve_ivp_loop(ref_mod, x0, refs[:n_ivp], res, gains, 1e-10, 1e-12), 1)
+    results["closed_loop"]["d2_scipy_solve_ivp_rk45"] = dict(stats(t_d2, n_ivp), samples=n_ivp)
+
+    n = model.robot.n
+    others = {"b": x_b, "c": x_c, "d1": x_d1, "d2": x_d2}
+    parity, limits = {}, {}
+    for k, x in others.items():
+        rows = len(x)
+        parity[f"a_vs_{k}_max_abs_dq"] = float(np.max(np.abs(x_a[:rows, :n] - x[:, :n])))
+        parity[f"a_vs_{k}_max_abs_dx"] = float(np.max(np.abs(x_a[:rows] - x)))
+        # solve_ivp takes adaptive RK45 steps inside each sample; the rest use the same RK4.
+        limits[f"a_vs_{k}_max_abs_dq"] = 1e-6 if k == "d2" else 1e-9
+        limits[f"a_vs_{k}_max_abs_dx"] = 1e-5 if k == "d2" else 1e-8
+    results["parity"] = {k: {"value": v, "limit": limits[k], "ok": v <= limits[k]} for k, v in parity.items()}
+
+    # Control law per call.
+    c = c_harness(lib.name)
+    results["control_law"]["c_harness"] = c["control_law"]
+    results["closed_loop_c_harness"] = c["closed_loop_sample"]
+    meas = np.column_stack([full[k] for k in ("q", "dq", "theta", "dtheta", "lambda")])
+    ctrl = Controller(lib, res.p_model, res.p_ctrl)
+    M = 20000
+    t_rt, _ = timed(lambda: [ctrl.step(meas[k], refs[k % N]) for k in range(M)], 5)
+    results["control_law"]["python_realtime_api"] = stats(t_rt, M)
+    ext = ca.external(f"{lib.name}_controller", str(lib.path))
+    xc = np.zeros(2)
+    M_ext = 5000
+    t_ext, _ = timed(lambda: [ext(meas[k], refs[k % N], xc, res.p_model, res.p_ctrl) for k in range(M_ext)], 3)
+    results["control_law"]["casadi_external"] = stats(t_ext, M_ext)
+
+    # Scaling over the structures available (the paper arm; n-link chains once they exist).
+    results["scaling"] = scaling(config)
+
+    a = results["closed_loop"]["a_generated_c_loop"]["median_s"]
+    for v in results["closed_loop"].values():
+        v["ratio_to_a"] = v["median_s"] / a
+    rt = results["control_law"]["python_realtime_api"]["median_s"]
+    results["control_law"]["casadi_external"]["ratio_to_python_realtime"] = \
+        results["control_law"]["casadi_external"]["median_s"] / rt
+    Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
+    print_table(results)
+    print(f"wrote {args.out}")
+    return 0 if all(p["ok"] for p in results["parity"].values()) else 1
+
+
+def scaling(config) -> list[dict]:
+    from codegen.emit import generate
+    import tempfile
+    rows = []
+    for structure in [config.structure]:
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            generate(structure, Path(d))
+            t_gen = time.perf_counter() - t0
+            m = Model.of(structure)
+            ops = {f.name().removeprefix(structure.name + "_"): f.n_instructions()
+                   for f in (controller(m), plant_rk4(m))}
+        lib_path = BUILD / f"lib{structure.name}.so"
+        rows.append({"structure": structure.name, "n": m.robot.n, "codegen_s": t_gen, "ops": ops,
+                     "library_bytes": lib_path.stat().st_size})
+    return rows
+
+
+def print_table(r: dict) -> None:
+    print()
+    print(f"{'closed loop, per sample':<40}{'median':>12}{'min':>12}{'x (a)':>10}")
+    for name, v in r["closed_loop"].items():
+        print(f"{name:<40}{v['median_s'] * 1e6:>10.3f}us{v['min_s'] * 1e6:>10.3f}us{v['ratio_to_a']:>10.1f}")
+    h = r["closed_loop_c_harness"]
+    print(f"{'  C harness, one sample timed alone':<40}{h['median_ns'] / 1e3:>10.3f}us{h['min_ns'] / 1e3:>10.3f}us"
+          f"   p99 {h['p99_ns']:.0f} ns")
+    print()
+    print(f"{'control law, per call':<40}{'median':>12}{'min':>12}")
+    c = r["control_law"]["c_harness"]
+    print(f"{'C harness (1e6 calls)':<40}{c['median_ns']:>10.1f}ns{c['min_ns']:>10.1f}ns"
+          f"   p99 {c['p99_ns']:.0f} ns, max {c['max_ns']:.0f} ns")
+    for name in ("python_realtime_api", "casadi_external"):
+        v = r["control_law"][name]
+        print(f"{name:<40}{v['median_s'] * 1e6:>10.3f}us{v['min_s'] * 1e6:>10.3f}us")
+    print(f"casadi.external / realtime API: {r['control_law']['casadi_external']['ratio_to_python_realtime']:.1f}x")
+    print()
+    print("parity against (a), max |dq| and max |dx| over the whole state:")
+    for k, v in r["parity"].items():
+        print(f"  {k:<28}{v['value']:.3g}  (limit {v['limit']:g}) {'ok' if v['ok'] else 'FAIL'}")
+    print()
+    print("scaling:")
+    for row in r["scaling"]:
+        print(f"  {row['structure']}: n={row['n']}, codegen {row['codegen_s']:.2f} s, ops {row['ops']}, "
+              f"library {row['library_bytes']} B")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
