@@ -8,12 +8,18 @@ CFLAGS ?= -O3
 STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wshadow -Wvla -Wdouble-promotion -Wfloat-conversion
 
 CONFIGS := $(wildcard configs/*.toml)
-NAMES := $(patsubst generated/%.json,%,$(wildcard generated/*.json))
-LIBS := $(patsubst %,build/lib%.so,$(NAMES)) $(patsubst %,build/lib%_float.so,$(NAMES))
+# Where `build` reads C and writes libraries; the runtime points these at its
+# cache to build a structure that has no committed code (runtime/library.py).
+GEN ?= generated
+BUILD ?= build
+NAMES := $(patsubst $(GEN)/%.json,%,$(wildcard $(GEN)/*.json))
+LIBS := $(patsubst %,$(BUILD)/lib%.so,$(NAMES)) $(patsubst %,$(BUILD)/lib%_float.so,$(NAMES))
 
 FW := examples/firmware
 FW_SCENARIO := $(FW)/paper_fig4_scenario.h
-FW_SRC := $(FW)/main.c $(wildcard generated/*.c)
+PAPER := fjr_paper_two_link_s2_c2
+PAPER_SRC := generated/$(PAPER).c generated/$(PAPER)_api.c
+FW_SRC := $(FW)/main.c $(PAPER_SRC)
 # Cortex-M4F: single-precision hardware float, so the float build must call no double code.
 ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
@@ -41,28 +47,28 @@ generate: $(VENV)/.installed
 build: $(LIBS)
 
 # What the runtime checks against generated/ before loading (runtime/library.py: source_digest).
-digest = $(shell cat $(addprefix generated/$(1),.c _api.c .h _api.h) generated/fjr_real.h | sha256sum | cut -c1-16)
+digest = $(shell cat $(addprefix $(GEN)/$(1),.c _api.c .h _api.h) $(GEN)/fjr_real.h | sha256sum | cut -c1-16)
 
-build/%.o: generated/%.c generated/*.h
-	@mkdir -p build
-	$(CC) $(STRICT) $(CFLAGS) -fPIC -Igenerated -c $< -o $@
+$(BUILD)/%.o: $(GEN)/%.c $(GEN)/*.h
+	@mkdir -p $(BUILD)
+	$(CC) $(STRICT) $(CFLAGS) -fPIC -I$(GEN) -c $< -o $@
 
-build/%_api.o: generated/%_api.c generated/*.h
-	@mkdir -p build
-	$(CC) $(STRICT) $(CFLAGS) -fPIC -Igenerated -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
+$(BUILD)/%_api.o: $(GEN)/%_api.c $(GEN)/*.h
+	@mkdir -p $(BUILD)
+	$(CC) $(STRICT) $(CFLAGS) -fPIC -I$(GEN) -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
 
-build/lib%.so: build/%.o build/%_api.o
+$(BUILD)/lib%.so: $(BUILD)/%.o $(BUILD)/%_api.o
 	$(CC) -shared -o $@ $^ -lm
 
-build/float/%.o: generated/%.c generated/*.h
-	@mkdir -p build/float
-	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -Igenerated -c $< -o $@
+$(BUILD)/float/%.o: $(GEN)/%.c $(GEN)/*.h
+	@mkdir -p $(BUILD)/float
+	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -I$(GEN) -c $< -o $@
 
-build/float/%_api.o: generated/%_api.c generated/*.h
-	@mkdir -p build/float
-	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -Igenerated -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
+$(BUILD)/float/%_api.o: $(GEN)/%_api.c $(GEN)/*.h
+	@mkdir -p $(BUILD)/float
+	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -I$(GEN) -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
 
-build/lib%_float.so: build/float/%.o build/float/%_api.o
+$(BUILD)/lib%_float.so: $(BUILD)/float/%.o $(BUILD)/float/%_api.o
 	$(CC) -shared -o $@ $^ -lm
 
 demo: $(VENV)/.installed
@@ -98,10 +104,10 @@ build/firmware/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO)
 # example for ARM Linux, to run under qemu-arm.
 firmware-arm: build/arm/m4f.txt build/arm/paper_fig4 build/arm/paper_fig4_float
 
-build/arm/m4f.txt: $(wildcard generated/*.c) generated/*.h
+build/arm/m4f.txt: $(PAPER_SRC) generated/*.h
 	@mkdir -p build/arm/m4f
 	cd build/arm/m4f && $(ARM_EABI_CC) $(ARM_M4) $(STRICT) -O2 -DFJR_FLOAT -ffunction-sections \
-	  -fdata-sections -fstack-usage -I../../../generated -c $(addprefix ../../../,$(wildcard generated/*.c))
+	  -fdata-sections -fstack-usage -I../../../generated -c $(addprefix ../../../,$(PAPER_SRC))
 	{ echo "# arm-none-eabi-size (Cortex-M4F, float)"; $(ARM_EABI_CC:gcc=size) build/arm/m4f/*.o; \
 	  echo "# stack per function, bytes (gcc -fstack-usage; functions using none omitted)"; \
 	  cat build/arm/m4f/*.su | awk -F'\t' '$$2 > 0 {n = split($$1, a, ":"); print a[n] "\t" $$2}' | sort -k2 -n -r; \
@@ -121,12 +127,12 @@ bench: $(VENV)/.installed
 	$(MAKE) build
 	$(PY) -m bench.run
 
-build/bench/timing: bench/c/timing.c $(wildcard generated/*.c) generated/*.h $(FW_SCENARIO)
+build/bench/timing: bench/c/timing.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO)
 	@mkdir -p build/bench
-	$(CC) $(STRICT) $(CFLAGS) -Igenerated -I$(FW) bench/c/timing.c $(wildcard generated/*.c) -o $@ -lm
+	$(CC) $(STRICT) $(CFLAGS) -Igenerated -I$(FW) bench/c/timing.c $(PAPER_SRC) -o $@ -lm
 
 # Memory-safety harness (tests/test_harness.py runs it under valgrind and sanitizers).
-HARNESS_SRC := tests/c/harness.c $(wildcard generated/*.c)
+HARNESS_SRC := tests/c/harness.c $(PAPER_SRC)
 harness: build/harness/harness build/harness/harness_asan
 
 build/harness/harness: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO)

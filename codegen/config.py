@@ -20,6 +20,7 @@ import numpy as np
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
 from codegen.robot import Robot
 from codegen.robots import ROBOTS
+from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES, planar_chain
 from codegen.spec import Structure
 
 
@@ -139,6 +140,7 @@ class Config:
 
     path: Path
     robot: Robot
+    surfaces: tuple[str, ...]  # planar chains only
     sigma: tuple[int, ...]
     plant: tuple[float, ...]
     mismatch: float
@@ -157,7 +159,9 @@ class Config:
 
     @property
     def structure(self) -> Structure:
-        return Structure(robot=self.robot.name, sigma=self.sigma, n_xc=self.force.order)
+        planar = self.robot.name == "planar"
+        return Structure(robot=self.robot.name, sigma=self.sigma, n_xc=self.force.order,
+                         n_links=self.robot.n if planar else 0, surfaces=self.surfaces)
 
 
 class _Table:
@@ -369,19 +373,55 @@ def _simulation(t: _Table) -> Simulation:
     return sim
 
 
+def _planar_plant(t: _Table) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]:
+    """[plant] of a planar chain: g, and lists of links, joints and surfaces."""
+    links, joints, surfaces = (t.raw(k) for k in ("links", "joints", "surfaces"))
+    for key, v in (("links", links), ("joints", joints), ("surfaces", surfaces)):
+        if not isinstance(v, list) or not v:
+            t.fail(key, "must be a non-empty list of tables")
+    if len(joints) != len(links):
+        t.fail("joints", f"must have one entry per link ({len(links)}), got {len(joints)}")
+    n = len(links)
+    values: dict[str, float] = {"g": t.number("g", positive=True)}
+    for key, rows, names in (("links", links, LINK_PARAMS), ("joints", joints, JOINT_PARAMS)):
+        for j, row in enumerate(rows, 1):
+            r = _Table(row, t.path, f"plant.{key}[{j - 1}]")
+            for p in names:
+                # link friction may be zero; everything else is a physical size
+                values[f"{p}{j}"] = r.number(p, positive=p != "c", nonnegative=True)
+            r.done()
+    kinds = []
+    for k, row in enumerate(surfaces, 1):
+        r = _Table(row, t.path, f"plant.surfaces[{k - 1}]")
+        kind = r.raw("type")
+        if kind not in SURFACES:
+            r.fail("type", f"must be one of {sorted(SURFACES)}, got {kind!r}")
+        for p in SURFACES[kind].params:
+            values[f"s{k}_{p}"] = r.number(p, positive=p == "r")
+        r.done()
+        kinds.append(kind)
+    if len(kinds) >= n:
+        t.fail("surfaces", f"need fewer constraints than joints (m < n = {n}), got {len(kinds)}")
+    t.done()
+    robot = planar_chain(n, tuple(kinds))
+    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names)
+
+
 def parse(data: dict, path: Path) -> Config:
     """Validate a parsed TOML document; see :func:`load_config`."""
     top = _Table(data, path, "")
     name = top.raw("robot")
-    if name not in ROBOTS:
-        top.fail("robot", f"must be one of {sorted(ROBOTS)}, got {name!r}")
-    robot = ROBOTS[name]
+    if name != "planar" and name not in ROBOTS:
+        top.fail("robot", f"must be 'planar' or one of {sorted(ROBOTS)}, got {name!r}")
+    if name == "planar":
+        robot, surfaces, plant = _planar_plant(top.table("plant"))
+    else:
+        robot, surfaces = ROBOTS[name], ()
+        plant_t = top.table("plant")
+        plant = tuple(plant_t.number(k, positive=k not in ("c5", "c6"), nonnegative=True)
+                      for k in robot.param_names)
+        plant_t.done()
     n, m = robot.n, robot.m
-
-    plant_t = top.table("plant")
-    plant = tuple(plant_t.number(k, positive=k not in ("c5", "c6"), nonnegative=True)
-                  for k in robot.param_names)
-    plant_t.done()
 
     model_t = top.table("model")
     mismatch = model_t.number("mismatch", nonnegative=True)
@@ -405,7 +445,7 @@ def parse(data: dict, path: Path) -> Config:
     q_sigma_guess = init_t.vector("q_sigma_guess", m)
     init_t.done()
     top.done()
-    return Config(path=path, robot=robot, sigma=sigma, plant=plant, mismatch=mismatch, seed=seed,
+    return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, plant=plant, mismatch=mismatch, seed=seed,
                   control=control, guards=guards, force=force, q_d=q_d, lambda_d=lam_d, q_sigma_guess=q_sigma_guess,
                   simulation=sim)
 

@@ -112,6 +112,8 @@ CONSTRAINT_RESIDUAL = 16
 TAU_SATURATED = 32        # not fatal: the torque was clipped
 EVAL_FAILED = 64
 NONFINITE_STATE = 128     # simulation only: the plant state went non-finite
+PLANT_J_SIGMA_SINGULAR = 256  # simulation only: the true plant's J_sigma (Assumption 2)
+PLANT_D_SINGULAR = 512        # simulation only: the true plant's D (Assumption 3)
 
 
 def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX:

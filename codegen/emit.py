@@ -120,6 +120,7 @@ def _substitutions(model: Model, digest: str, functions: tuple[ca.Function, ...]
         "SZ_RES": str(max(f.sz_res() for f in functions)),
         "SZ_IW": str(max(f.sz_iw() for f in functions)),
         "SZ_W": str(max(f.sz_w() for f in functions)),
+        "GUARD_OFFSET": str(model.control["guard"].offset),
     }
 
 

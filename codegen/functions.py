@@ -12,10 +12,10 @@ import casadi as ca
 
 from codegen import layout as L
 from codegen.control import Gains, Measurement, Reference, control_law
-from codegen.dynamics import (Split, augmented_accelerations, constraint_jacobian,
+from codegen.dynamics import (D_and_g, Split, augmented_accelerations, constraint_jacobian,
                               plant_rhs, rk4)
 from codegen.robot import Robot
-from codegen.robots import ROBOTS
+from codegen.robots import robot_for
 from codegen.spec import Structure
 
 
@@ -35,7 +35,7 @@ class Model:
 
     @classmethod
     def of(cls, structure: Structure) -> "Model":
-        robot = ROBOTS[structure.robot]
+        robot = robot_for(structure.robot, structure.n_links, structure.surfaces)
         n, m = robot.n, robot.m
         return cls(structure=structure, robot=robot,
                    split=Split.from_sigma(n, structure.sigma),
@@ -96,17 +96,25 @@ def plant_rk4(model: Model) -> ca.Function:
 
 
 def plant_output(model: Model) -> ca.Function:
-    """The contact force and the true residual at a state: (x, p_plant, p_sim) -> (lambda, phi)."""
+    """What the true plant shows at a state: (x, p_plant, p_sim) -> (lambda, phi, guard).
+
+    ``guard`` is (|det J_sigma|, |det D|) of the *true* plant, which the
+    simulation monitors for Assumptions 2 and 3 (the controller only sees its model's).
+    """
     r = model.robot
     n = r.n
     x = ca.SX.sym("x", model.n_x)
     p = ca.SX.sym("p_plant", r.n_p)
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
     _, baum = _views(p_sim, model.simulation)
-    _, lam = augmented_accelerations(r, x[:n], x[n:2 * n], x[2 * n:3 * n], p, baum)
+    q, dq, theta = x[:n], x[n:2 * n], x[2 * n:3 * n]
+    _, lam = augmented_accelerations(r, q, dq, theta, p, baum)
+    J_s = constraint_jacobian(r, q, p)[list(model.split.sigma), :]
+    D, _ = D_and_g(r, model.split, q, dq, theta[list(model.split.sigma)], p)
+    guard = ca.vertcat(ca.fabs(ca.det(J_s)), ca.fabs(ca.det(D)))
     return _function(f"{model.structure.name}_plant_output",
                      {"x": x, "p_plant": p, "p_sim": p_sim},
-                     {"lambda": lam, "phi": r.constraint(x[:n], p)})
+                     {"lambda": lam, "phi": r.constraint(q, p), "guard": guard})
 
 
 def constraint(model: Model) -> ca.Function:

@@ -24,21 +24,27 @@ class Structure:
     Parameters
     ----------
     robot : str
-        Name of a robot in :data:`codegen.robots.ROBOTS`.
+        ``"planar"`` (built by :func:`codegen.robots.planar.planar_chain`), or
+        the name of a fixed robot in :data:`codegen.robots.ROBOTS`.
     sigma : tuple of int
         Force-controlled joints, 0-based, sorted, ``m`` of them.
     n_xc : int
         Order of the discrete force controller (2 per sigma joint for a PID).
+    n_links, surfaces : int, tuple of str
+        For ``"planar"``: the number of links and the contact surfaces, in order.
     """
 
     robot: str
     sigma: tuple[int, ...]
     n_xc: int
+    n_links: int = 0
+    surfaces: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
-        """C symbol prefix, e.g. ``fjr_paper_two_link_s2`` (sigma 1-based)."""
-        return f"{PREFIX}_{self.robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
+        """C symbol prefix, e.g. ``fjr_paper_two_link_s2_c2`` or ``fjr_planar3_line_s3_c2`` (sigma 1-based)."""
+        robot = self.robot if self.robot != "planar" else f"planar{self.n_links}_{'_'.join(self.surfaces)}"
+        return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
 
 
 # Generator sources that cannot change the emitted C (config parsing, the CLI).
@@ -58,5 +64,9 @@ def _codegen_digest() -> str:
 
 def model_hash(structure: Structure) -> str:
     """Hash stamped into the generated C and checked by the runtime before loading."""
-    payload = {"structure": asdict(structure), "casadi": ca.__version__, "codegen": _codegen_digest()}
+    fields = asdict(structure)
+    if structure.robot != "planar":
+        # Keep the fixed robots' hashes as they were before planar chains existed.
+        del fields["n_links"], fields["surfaces"]
+    payload = {"structure": fields, "casadi": ca.__version__, "codegen": _codegen_digest()}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 4e62bb73138d0cff
- * SX operations: controller 299, plant_rk4 630, plant_output 141, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 3489b28da3b1dbbc
+ * SX operations: controller 299, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <string.h>
 
@@ -102,12 +102,12 @@ int fjr_paper_two_link_s2_c2_step(const fjr_paper_two_link_s2_c2_params *params,
 }
 
 int fjr_paper_two_link_s2_c2_plant_measure(const fjr_paper_two_link_s2_c2_plant_params *pp, const fjr_paper_two_link_s2_c2_plant_state *x,
-                       fjr_paper_two_link_s2_c2_measurement *meas, casadi_real *phi) {
+                       fjr_paper_two_link_s2_c2_measurement *meas, casadi_real *phi, casadi_real *guard) {
   const casadi_real *arg[SZ_ARG];
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[FJR_PAPER_TWO_LINK_S2_C2_SZ_W > 0 ? FJR_PAPER_TWO_LINK_S2_C2_SZ_W : 1];
-  casadi_real v[FJR_PAPER_TWO_LINK_S2_C2_NX];
+  casadi_real v[FJR_PAPER_TWO_LINK_S2_C2_NX], unused_guard[2];
 
   pack_state(x, v);
   memcpy(meas->q, x->q, sizeof x->q);
@@ -115,7 +115,7 @@ int fjr_paper_two_link_s2_c2_plant_measure(const fjr_paper_two_link_s2_c2_plant_
   memcpy(meas->theta, x->theta, sizeof x->theta);
   memcpy(meas->dtheta, x->dtheta, sizeof x->dtheta);
   arg[0] = v; arg[1] = pp->p_plant; arg[2] = pp->p_sim;
-  res[0] = meas->lambda; res[1] = phi;
+  res[0] = meas->lambda; res[1] = phi; res[2] = guard ? guard : unused_guard;
   return fjr_paper_two_link_s2_c2_plant_output(arg, res, iw, w, 0) ? FJR_PAPER_TWO_LINK_S2_C2_EVAL_FAILED : FJR_PAPER_TWO_LINK_S2_C2_OK;
 }
 
@@ -146,7 +146,8 @@ int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps,
   fjr_paper_two_link_s2_c2_state state;
   fjr_paper_two_link_s2_c2_measurement meas;
   fjr_paper_two_link_s2_c2_reference r;
-  casadi_real tau[FJR_PAPER_TWO_LINK_S2_C2_N], diag[FJR_PAPER_TWO_LINK_S2_C2_NDIAG], phi[FJR_PAPER_TWO_LINK_S2_C2_M];
+  casadi_real tau[FJR_PAPER_TWO_LINK_S2_C2_N], diag[FJR_PAPER_TWO_LINK_S2_C2_NDIAG], phi[FJR_PAPER_TWO_LINK_S2_C2_M], guard[2];
+  const casadi_real *limits = p_ctrl + FJR_PAPER_TWO_LINK_S2_C2_GUARD_OFFSET;
   long long k, j;
   int status = FJR_PAPER_TWO_LINK_S2_C2_OK, worst = FJR_PAPER_TWO_LINK_S2_C2_OK;
 
@@ -161,7 +162,7 @@ int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps,
     casadi_real *row = log + k * FJR_PAPER_TWO_LINK_S2_C2_NLOG;
     const casadi_real *rk = ref + k * FJR_PAPER_TWO_LINK_S2_C2_NREF;
 
-    status = fjr_paper_two_link_s2_c2_plant_measure(&pp, &x, &meas, phi);
+    status = fjr_paper_two_link_s2_c2_plant_measure(&pp, &x, &meas, phi, guard);
     if (status) break;
     memcpy(r.qd, rk, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NA);
     memcpy(r.dqd, rk + FJR_PAPER_TWO_LINK_S2_C2_NA, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NA);
@@ -169,6 +170,9 @@ int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps,
     memcpy(r.lambda_d, rk + 3 * FJR_PAPER_TWO_LINK_S2_C2_NA, sizeof r.lambda_d);
     memset(diag, 0, sizeof diag);
     status = fjr_paper_two_link_s2_c2_step(&params, &meas, &r, &state, tau, diag);
+    /* The same thresholds as the controller's guards, on the true plant. */
+    if (guard[0] < limits[0]) status |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR;
+    if (guard[1] < limits[1]) status |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR;
     pack_measurement(&meas, row);
     memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_NMEAS, tau, sizeof tau);
     memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_NMEAS + FJR_PAPER_TWO_LINK_S2_C2_N, diag, sizeof diag);

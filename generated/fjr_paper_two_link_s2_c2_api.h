@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 4e62bb73138d0cff
- * SX operations: controller 299, plant_rk4 630, plant_output 141, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 3489b28da3b1dbbc
+ * SX operations: controller 299, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "4e62bb73138d0cff"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "3489b28da3b1dbbc"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -53,7 +53,10 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_TAU_SATURATED 32        /* warning: a torque was clipped to its limit */
 #define FJR_PAPER_TWO_LINK_S2_C2_EVAL_FAILED 64          /* fatal: a generated function returned an error */
 #define FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
-#define FJR_PAPER_TWO_LINK_S2_C2_FATAL (0xFF & ~FJR_PAPER_TWO_LINK_S2_C2_TAU_SATURATED)
+#define FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
+#define FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
+#define FJR_PAPER_TWO_LINK_S2_C2_FATAL (0x3FF & ~FJR_PAPER_TWO_LINK_S2_C2_TAU_SATURATED)
+#define FJR_PAPER_TWO_LINK_S2_C2_GUARD_OFFSET 36  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 
 typedef struct {
   casadi_real p_model[FJR_PAPER_TWO_LINK_S2_C2_NP];    /* the controller's robot parameters */
@@ -97,9 +100,10 @@ int fjr_paper_two_link_s2_c2_step(const fjr_paper_two_link_s2_c2_params *params,
               const fjr_paper_two_link_s2_c2_reference *ref, fjr_paper_two_link_s2_c2_state *state, casadi_real *tau,
               casadi_real *diag);
 
-/* What the plant's sensors report at a state: the measurement and the true phi (m). */
+/* What the plant's sensors report at a state: the measurement, the true phi (m)
+ * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
 int fjr_paper_two_link_s2_c2_plant_measure(const fjr_paper_two_link_s2_c2_plant_params *pp, const fjr_paper_two_link_s2_c2_plant_state *x,
-                       fjr_paper_two_link_s2_c2_measurement *meas, casadi_real *phi);
+                       fjr_paper_two_link_s2_c2_measurement *meas, casadi_real *phi, casadi_real *guard);
 
 /* One RK4 substep of the true plant with tau held. */
 int fjr_paper_two_link_s2_c2_plant_step(const fjr_paper_two_link_s2_c2_plant_params *pp, const casadi_real *tau, fjr_paper_two_link_s2_c2_plant_state *x);

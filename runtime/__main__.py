@@ -15,7 +15,7 @@ from pathlib import Path
 from codegen.config import ConfigError, load_config
 from runtime.figure import draw
 from runtime.initial import InitialStateError
-from runtime.library import Library, LibraryError
+from runtime.library import Library, LibraryError, load
 from runtime.firmware import scenario_header
 from runtime.outputs import atomic_path, run_record, write_csv, write_json
 from runtime.errors import ControllerFault
@@ -37,7 +37,7 @@ def _write(result: SimulationResult, out: Path, lib: Library, figure: bool, why:
 
 def _simulate(args: argparse.Namespace) -> int:
     config = load_config(args.config)
-    lib = Library(config.structure)
+    lib = load(config.structure)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
@@ -85,7 +85,7 @@ def _tune_force(args: argparse.Namespace) -> int:
 
 def _export_scenario(args: argparse.Namespace) -> int:
     config = load_config(args.config)
-    lib = Library(config.structure)
+    lib = load(config.structure)
     short = dataclasses.replace(config, simulation=dataclasses.replace(
         config.simulation, t_end=config.simulation.control_period))
     text = scenario_header(config, lib, simulate(short, lib))
@@ -100,8 +100,8 @@ def _precision(args: argparse.Namespace) -> int:
     from runtime import precision
 
     config = load_config(args.config)
-    double = Library(config.structure)
-    single = Library(config.structure, precision="float")
+    double = load(config.structure)
+    single = load(config.structure, precision="float")
     p = precision.controller_precision(simulate(config, double), double, single)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -53,6 +53,16 @@ class EvalFailed(ControllerFault):
     fix = "rebuild with `make build`"
 
 
+class PlantJSigmaSingular(ControllerFault):
+    condition = "the true plant's J_sigma near singular (Assumption 2)"
+    fix = "choose another sigma (`python -m runtime select-joints`), or keep the motion away from here"
+
+
+class PlantDSingular(ControllerFault):
+    condition = "the true plant's D near singular (Assumption 3)"
+    fix = "choose another sigma (`python -m runtime select-joints`), or place the robot differently"
+
+
 class NonFiniteState(ControllerFault):
     condition = "the plant state went non-finite (the simulation diverged)"
     fix = "reduce [simulation] control_period, or the gains rho^2/eps"
@@ -64,6 +74,8 @@ FAULTS: tuple[tuple[int, type[ControllerFault]], ...] = (
     (bits.J_SIGMA_SINGULAR, JSigmaSingular),
     (bits.D_SINGULAR, DSingular),
     (bits.CONSTRAINT_RESIDUAL, ConstraintResidual),
+    (bits.PLANT_J_SIGMA_SINGULAR, PlantJSigmaSingular),
+    (bits.PLANT_D_SINGULAR, PlantDSingular),
     (bits.NONFINITE_OUTPUT, NonFiniteOutput),
     (bits.EVAL_FAILED, EvalFailed),
     (bits.NONFINITE_STATE, NonFiniteState),
@@ -72,7 +84,8 @@ FATAL = sum(b for b, _ in FAULTS)
 STATUS_NAMES = {bits.NONFINITE_INPUT: "non_finite_input", bits.NONFINITE_OUTPUT: "non_finite_output",
                 bits.J_SIGMA_SINGULAR: "j_sigma_singular", bits.D_SINGULAR: "d_singular",
                 bits.CONSTRAINT_RESIDUAL: "constraint_residual", bits.TAU_SATURATED: "tau_saturated",
-                bits.EVAL_FAILED: "eval_failed", bits.NONFINITE_STATE: "non_finite_state"}
+                bits.EVAL_FAILED: "eval_failed", bits.NONFINITE_STATE: "non_finite_state",
+                bits.PLANT_J_SIGMA_SINGULAR: "plant_j_sigma_singular", bits.PLANT_D_SINGULAR: "plant_d_singular"}
 
 
 def describe(status: int) -> str:

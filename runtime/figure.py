@@ -20,21 +20,84 @@ def wall_distance(result: SimulationResult) -> np.ndarray:
     return a + result["phi"][:, 0]
 
 
+def _panel(ax, t, title, unit, *curves):
+    for y, label, style in curves:
+        ax.plot(t, y, style, label=label, lw=1.2)
+    ax.set_title(title, fontsize=10)
+    ax.set_ylabel(unit)
+    if len(curves) > 1:
+        ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+
+
+def _torque_scale(ax, t, tau):
+    """The first samples carry the start-up torque spike; show the tracking scale."""
+    keep = t >= min(0.5, t[-1])
+    lo, hi = np.min(tau[keep]), np.max(tau[keep])
+    pad = 0.1 * (hi - lo + 1e-9)
+    ax.set_ylim(lo - pad, hi + pad)
+
+
+def _save(fig, cfg, path: Path) -> None:
+    fig.suptitle(f"{cfg.path.name}: robust position/force control, {cfg.mismatch:.0%} model mismatch "
+                 f"(seed {cfg.seed}), generated C", fontsize=12)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
 def draw(result: SimulationResult, path: Path) -> None:
-    """Write the Fig. 4 panels for a two-link run, with tracking errors on a log scale."""
+    """Fig. 4's panels for the paper's arm; a row per joint for any other robot."""
+    if result.config.robot.name == "paper_two_link":
+        _fig4(result, path)
+    else:
+        _per_joint(result, path)
+
+
+def _per_joint(result: SimulationResult, path: Path) -> None:
+    """Per joint: q (and q^d), theta and theta^d, tau; then per constraint lambda and the errors."""
+    t, cfg = result.t, result.config
+    n, m = cfg.robot.n, cfg.robot.m
+    fig, axes = plt.subplots(n + 1, 3, figsize=(13, 2.6 * (n + 1)), sharex=True)
+    q, th, thd, tau = result["q"], result["theta"], result["theta_d"], result["tau"]
+    for j in range(n):
+        role = "position" if j in cfg.alpha else "force"
+        curves = [(q[:, j], f"$q_{j + 1}$", "-")]
+        if j in cfg.alpha:
+            curves.append((result["qd"][:, cfg.alpha.index(j)], f"$q_{j + 1}^d$", "--"))
+        _panel(axes[j, 0], t, f"joint {j + 1} ({role}): $q_{j + 1}$", "rad", *curves)
+        _panel(axes[j, 1], t, rf"$\theta_{j + 1}$ and $\theta_{j + 1}^d$", "rad",
+               (th[:, j], rf"$\theta_{j + 1}$", "-"), (thd[:, j], rf"$\theta_{j + 1}^d$", "--"))
+        _panel(axes[j, 2], t, rf"$\tau_{j + 1}$", "N m", (tau[:, j], "", "-"))
+        _torque_scale(axes[j, 2], t, tau[:, j:j + 1])
+    _panel(axes[n, 0], t, r"$\lambda$ and $\lambda^d$", "N",
+           *[(result["lambda"][:, i], rf"$\lambda_{i + 1}$", "-") for i in range(m)],
+           *[(result["lambda_d"][:, i], rf"$\lambda_{i + 1}^d$", "--") for i in range(m)])
+    e_pos = np.abs(q[:, list(cfg.alpha)] - result["qd"])
+    _panel(axes[n, 1], t, "position errors $|q_\\alpha - q_\\alpha^d|$", "rad",
+           *[(e_pos[:, i], f"joint {j + 1}", "-") for i, j in enumerate(cfg.alpha)])
+    _panel(axes[n, 2], t, r"force error $|\lambda - \lambda^d|$ and residual $|\varphi|$", "",
+           *[(np.abs(result["lambda"][:, i] - result["lambda_d"][:, i]), rf"$\lambda_{i + 1}$ (N)", "-")
+             for i in range(m)],
+           *[(np.abs(result["phi"][:, i]), rf"$\varphi_{i + 1}$", ":") for i in range(m)])
+    for a_ in (axes[n, 1], axes[n, 2]):
+        a_.set_yscale("log")
+        a_.axvline(cfg.simulation.metrics_from, color="grey", lw=0.8, ls=":")
+    for a_ in axes[-1]:
+        a_.set_xlabel("t (s)")
+    _save(fig, cfg, path)
+
+
+def _fig4(result: SimulationResult, path: Path) -> None:
+    """Write the Fig. 4 panels for the two-link run, with tracking errors on a log scale."""
     t = result.t
     cfg = result.config
     fig, axes = plt.subplots(4, 3, figsize=(13, 11), sharex=True)
     ax = axes.ravel()
 
     def panel(i, title, unit, *curves):
-        for y, label, style in curves:
-            ax[i].plot(t, y, style, label=label, lw=1.2)
-        ax[i].set_title(title, fontsize=10)
-        ax[i].set_ylabel(unit)
-        if len(curves) > 1:
-            ax[i].legend(fontsize=8, loc="best")
-        ax[i].grid(alpha=0.3)
+        _panel(ax[i], t, title, unit, *curves)
 
     q, th, thd = result["q"], result["theta"], result["theta_d"]
     j = cfg.alpha[0]
@@ -61,17 +124,8 @@ def draw(result: SimulationResult, path: Path) -> None:
     for i in (8, 9, 10):
         ax[i].set_yscale("log")
         ax[i].axvline(cfg.simulation.metrics_from, color="grey", lw=0.8, ls=":")
-    # The first samples carry the start-up torque spike; show the tracking scale.
     for i in (5, 6):
-        keep = t >= min(0.5, t[-1])
-        lo, hi = np.min(result["tau"][keep]), np.max(result["tau"][keep])
-        pad = 0.1 * (hi - lo + 1e-9)
-        ax[i].set_ylim(lo - pad, hi + pad)
+        _torque_scale(ax[i], t, result["tau"])
     for a_ in axes[-1]:
         a_.set_xlabel("t (s)")
-    fig.suptitle(f"{cfg.path.name}: robust position/force control, {cfg.mismatch:.0%} model mismatch "
-                 f"(seed {cfg.seed}), generated C", fontsize=12)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    _save(fig, cfg, path)

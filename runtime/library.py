@@ -10,6 +10,9 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import json
+import subprocess
+import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -183,3 +186,38 @@ class Library:
                                 ctypes.byref(n_done), row_status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
         k = n_done.value
         return status, log[:k], row_status[:k], x, xc[:mf.n_xc]
+
+
+CACHE = BUILD / "cache"
+
+
+def load(structure: Structure, precision: str = "double", say=None) -> Library:
+    """The library for ``structure``: the committed one, or one generated and built on demand.
+
+    A structure with no code in ``generated/`` (a new robot or split) is
+    generated into ``build/cache/<model hash>/`` and compiled there with the
+    Makefile's own rules, once; later calls reuse it.
+
+    Parameters
+    ----------
+    say : callable, optional
+        Receives one-line progress messages (default: print to stderr).
+    """
+    if (GENERATED / f"{structure.name}.json").exists():
+        return Library(structure, precision=precision)
+    from codegen.emit import generate  # only needed when there is nothing committed
+
+    say = say or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    where = CACHE / model_hash(structure)
+    gen, lib_dir = where / "gen", where / "lib"
+    suffix = PRECISIONS[precision][1] if precision in PRECISIONS else ""
+    if not (lib_dir / f"lib{structure.name}{suffix}.so").exists():
+        start = time.perf_counter()
+        say(f"no generated code for {structure.name}: generating and compiling it into {where} ...")
+        generate(structure, gen)
+        proc = subprocess.run(["make", "-s", "-C", str(ROOT), "build", f"GEN={gen}", f"BUILD={lib_dir}"],
+                              capture_output=True, text=True)
+        if proc.returncode:
+            raise LibraryError(f"compiling {structure.name} failed: {proc.stderr.strip().splitlines()[-1:]}")
+        say(f"built {structure.name} in {time.perf_counter() - start:.1f} s")
+    return Library(structure, generated=gen, build=lib_dir, precision=precision)

@@ -10,7 +10,7 @@ import numpy as np
 from codegen.config import Config
 from runtime.errors import FATAL, describe, fault_for
 from runtime.initial import consistent_initial_state
-from runtime.library import Library
+from runtime.library import Library, load
 from runtime.metrics import metrics
 from runtime.references import reference_array
 from runtime.resolve import Resolved, resolve
@@ -69,7 +69,8 @@ def simulate(config: Config, lib: Library | None = None,
     config : Config
         From :func:`runtime.load_config`.
     lib : Library, optional
-        A loaded library for ``config.structure``; loaded from ``build/`` if omitted.
+        A loaded library for ``config.structure``; by default the committed one,
+        or one generated and built on first use (:func:`runtime.library.load`).
     progress : callable ``(done, total)``, optional
         Called after each chunk of samples.
 
@@ -80,7 +81,7 @@ def simulate(config: Config, lib: Library | None = None,
     SimulationInterrupted
         On Ctrl-C; its ``result`` holds the samples computed so far.
     """
-    lib = lib or Library(config.structure)
+    lib = lib or load(config.structure)
     sim = config.simulation
     n_samples = sim.n_steps + 1
     t = np.arange(n_samples) * sim.control_period

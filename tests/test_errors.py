@@ -16,6 +16,8 @@ from runtime import errors
     (bits.CONSTRAINT_RESIDUAL, errors.ConstraintResidual, "residual"),
     (bits.EVAL_FAILED, errors.EvalFailed, "generated function"),
     (bits.NONFINITE_STATE, errors.NonFiniteState, "diverged"),
+    (bits.PLANT_J_SIGMA_SINGULAR, errors.PlantJSigmaSingular, "true plant's J_sigma"),
+    (bits.PLANT_D_SINGULAR, errors.PlantDSingular, "true plant's D"),
 ])
 def test_each_fatal_bit_has_its_exception(bit, cls, words):
     fault = errors.fault_for(bit | bits.TAU_SATURATED, t=1.25, values="q=[0.1]")
@@ -35,5 +37,6 @@ def test_bits_agree_with_the_generated_header(config):
     header = (GENERATED / f"{config.structure.name}_api.h").read_text()
     prefix = config.structure.name.upper()
     for name in ("NONFINITE_INPUT", "NONFINITE_OUTPUT", "J_SIGMA_SINGULAR", "D_SINGULAR",
-                 "CONSTRAINT_RESIDUAL", "TAU_SATURATED", "EVAL_FAILED", "NONFINITE_STATE"):
+                 "CONSTRAINT_RESIDUAL", "TAU_SATURATED", "EVAL_FAILED", "NONFINITE_STATE",
+                 "PLANT_J_SIGMA_SINGULAR", "PLANT_D_SINGULAR"):
         assert f"#define {prefix}_{name} {getattr(bits, name)} " in header

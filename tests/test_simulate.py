@@ -57,7 +57,7 @@ def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, subst
     x, xc = result.x0.copy(), np.zeros(2)
     ref = np.column_stack([result[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])
     for k in range(len(result.t)):
-        lam, phi = (v.copy() for v in lib.plant_output(x, res.p_plant, res.p_sim))
+        lam, phi, _ = (v.copy() for v in lib.plant_output(x, res.p_plant, res.p_sim))
         meas = np.concatenate([x, lam])
         tau, xc_next, _, _ = (v.copy() for v in lib.controller(meas, ref[k], xc, res.p_model, res.p_ctrl))
         np.testing.assert_array_equal(result["q"][k], x[:2])

@@ -70,7 +70,7 @@ int main(void) {
     ref.dqd[0] = SC_QD_AMPLITUDE[0] * FJR_MATH(cos)(tt);
     ref.ddqd[0] = -SC_QD_AMPLITUDE[0] * FJR_MATH(sin)(tt);
     ref.lambda_d[0] = SC_LD_VALUE[0];
-    SC(plant_measure)(&pp, &x, &meas, phi);
+    SC(plant_measure)(&pp, &x, &meas, phi, NULL);
     t0 = now_ns();
     SC(step)(&params, &meas, &ref, &state, tau, NULL);
     t[k] = now_ns() - t0;
@@ -86,7 +86,7 @@ int main(void) {
   for (k = 0; k < CALLS; ++k) {
     if (k % 100000 == 0) { x = x0; SC(init)(&state); }
     t0 = now_ns();
-    SC(plant_measure)(&pp, &x, &meas, phi);
+    SC(plant_measure)(&pp, &x, &meas, phi, NULL);
     SC(step)(&params, &meas, &ref, &state, tau, NULL);
     SC(plant_step)(&pp, tau, &x);
     t[k] = now_ns() - t0;

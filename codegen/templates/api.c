@@ -95,12 +95,12 @@ int ${P}_step(const ${P}_params *params, const ${P}_measurement *meas,
 }
 
 int ${P}_plant_measure(const ${P}_plant_params *pp, const ${P}_plant_state *x,
-                       ${P}_measurement *meas, casadi_real *phi) {
+                       ${P}_measurement *meas, casadi_real *phi, casadi_real *guard) {
   const casadi_real *arg[SZ_ARG];
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[${PU}_SZ_W > 0 ? ${PU}_SZ_W : 1];
-  casadi_real v[${PU}_NX];
+  casadi_real v[${PU}_NX], unused_guard[2];
 
   pack_state(x, v);
   memcpy(meas->q, x->q, sizeof x->q);
@@ -108,7 +108,7 @@ int ${P}_plant_measure(const ${P}_plant_params *pp, const ${P}_plant_state *x,
   memcpy(meas->theta, x->theta, sizeof x->theta);
   memcpy(meas->dtheta, x->dtheta, sizeof x->dtheta);
   arg[0] = v; arg[1] = pp->p_plant; arg[2] = pp->p_sim;
-  res[0] = meas->lambda; res[1] = phi;
+  res[0] = meas->lambda; res[1] = phi; res[2] = guard ? guard : unused_guard;
   return ${P}_plant_output(arg, res, iw, w, 0) ? ${PU}_EVAL_FAILED : ${PU}_OK;
 }
 
@@ -139,7 +139,8 @@ int ${P}_simulate(long long n_steps, long long substeps,
   ${P}_state state;
   ${P}_measurement meas;
   ${P}_reference r;
-  casadi_real tau[${PU}_N], diag[${PU}_NDIAG], phi[${PU}_M];
+  casadi_real tau[${PU}_N], diag[${PU}_NDIAG], phi[${PU}_M], guard[2];
+  const casadi_real *limits = p_ctrl + ${PU}_GUARD_OFFSET;
   long long k, j;
   int status = ${PU}_OK, worst = ${PU}_OK;
 
@@ -154,7 +155,7 @@ int ${P}_simulate(long long n_steps, long long substeps,
     casadi_real *row = log + k * ${PU}_NLOG;
     const casadi_real *rk = ref + k * ${PU}_NREF;
 
-    status = ${P}_plant_measure(&pp, &x, &meas, phi);
+    status = ${P}_plant_measure(&pp, &x, &meas, phi, guard);
     if (status) break;
     memcpy(r.qd, rk, sizeof(casadi_real) * ${PU}_NA);
     memcpy(r.dqd, rk + ${PU}_NA, sizeof(casadi_real) * ${PU}_NA);
@@ -162,6 +163,9 @@ int ${P}_simulate(long long n_steps, long long substeps,
     memcpy(r.lambda_d, rk + 3 * ${PU}_NA, sizeof r.lambda_d);
     memset(diag, 0, sizeof diag);
     status = ${P}_step(&params, &meas, &r, &state, tau, diag);
+    /* The same thresholds as the controller's guards, on the true plant. */
+    if (guard[0] < limits[0]) status |= ${PU}_PLANT_J_SIGMA_SINGULAR;
+    if (guard[1] < limits[1]) status |= ${PU}_PLANT_D_SINGULAR;
     pack_measurement(&meas, row);
     memcpy(row + ${PU}_NMEAS, tau, sizeof tau);
     memcpy(row + ${PU}_NMEAS + ${PU}_N, diag, sizeof diag);

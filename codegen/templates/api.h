@@ -46,7 +46,10 @@ extern "C" {
 #define ${PU}_TAU_SATURATED 32        /* warning: a torque was clipped to its limit */
 #define ${PU}_EVAL_FAILED 64          /* fatal: a generated function returned an error */
 #define ${PU}_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
-#define ${PU}_FATAL (0xFF & ~${PU}_TAU_SATURATED)
+#define ${PU}_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
+#define ${PU}_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
+#define ${PU}_FATAL (0x3FF & ~${PU}_TAU_SATURATED)
+#define ${PU}_GUARD_OFFSET ${GUARD_OFFSET}  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 
 typedef struct {
   casadi_real p_model[${PU}_NP];    /* the controller's robot parameters */
@@ -90,9 +93,10 @@ int ${P}_step(const ${P}_params *params, const ${P}_measurement *meas,
               const ${P}_reference *ref, ${P}_state *state, casadi_real *tau,
               casadi_real *diag);
 
-/* What the plant's sensors report at a state: the measurement and the true phi (m). */
+/* What the plant's sensors report at a state: the measurement, the true phi (m)
+ * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
 int ${P}_plant_measure(const ${P}_plant_params *pp, const ${P}_plant_state *x,
-                       ${P}_measurement *meas, casadi_real *phi);
+                       ${P}_measurement *meas, casadi_real *phi, casadi_real *guard);
 
 /* One RK4 substep of the true plant with tau held. */
 int ${P}_plant_step(const ${P}_plant_params *pp, const casadi_real *tau, ${P}_plant_state *x);

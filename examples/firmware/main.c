@@ -77,7 +77,7 @@ int main(void) {
   for (k = 0; k < SC_N_SAMPLES; ++k) {
     casadi_real t = (casadi_real)k * SC_CONTROL_PERIOD;
     reference(t, &ref);
-    if (SC(plant_measure)(&pp, &x, &meas, phi)) return 1;
+    if (SC(plant_measure)(&pp, &x, &meas, phi, NULL)) return 1;
     status = SC(step)(&params, &meas, &ref, &state, tau, diag);
     printf(FMT, (double)t);
     put(meas.q, SC_N); put(meas.dq, SC_N); put(meas.theta, SC_N); put(meas.dtheta, SC_N);

@@ -69,7 +69,7 @@ int main(void) {
     ref.v.dqd[0] = SC_QD_AMPLITUDE[0] * FJR_MATH(cos)(t);
     ref.v.ddqd[0] = -SC_QD_AMPLITUDE[0] * FJR_MATH(sin)(t);
     ref.v.lambda_d[0] = SC_LD_VALUE[0];
-    if (SC(plant_measure)(&pp.v, &x.v, &meas.v, phi.v)) return 4;
+    if (SC(plant_measure)(&pp.v, &x.v, &meas.v, phi.v, NULL)) return 4;
     status = SC(step)(&params.v, &meas.v, &ref.v, &state.v, tau.v, diag.v);
     if (status & SC_FATAL) {
       fprintf(stderr, "fatal status %d at sample %ld\n", status, k);
