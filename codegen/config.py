@@ -382,7 +382,7 @@ def _planar_plant(t: _Table) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]
     if len(joints) != len(links):
         t.fail("joints", f"must have one entry per link ({len(links)}), got {len(joints)}")
     n = len(links)
-    values: dict[str, float] = {"g": t.number("g", positive=True)}
+    values: dict[str, float] = {"g": t.number("g", nonnegative=True)}  # 0: a horizontal plane
     for key, rows, names in (("links", links, LINK_PARAMS), ("joints", joints, JOINT_PARAMS)):
         for j, row in enumerate(rows, 1):
             r = _Table(row, t.path, f"plant.{key}[{j - 1}]")

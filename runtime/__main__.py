@@ -114,6 +114,16 @@ def _precision(args: argparse.Namespace) -> int:
     return 0
 
 
+def _select_joints(args: argparse.Namespace) -> int:
+    from runtime import selection
+
+    config = load_config(args.config)
+    table, best = selection.report(config, selection.evaluate(config, load(config.structure)))
+    print(f"{config.path.name}: candidate force-controlled joints along the desired motion")
+    print(table)
+    return 0 if best == config.sigma else 3
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m runtime", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -130,6 +140,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("config")
     p.add_argument("--out", required=True, help="header file to write")
     p.set_defaults(run=_export_scenario)
+    p = sub.add_parser("select-joints", help="score every choice of force-controlled joints")
+    p.add_argument("config")
+    p.set_defaults(run=_select_joints)
     p = sub.add_parser("precision", help="compare the float and double controller builds")
     p.add_argument("config")
     p.add_argument("--out", required=True, help="output directory")

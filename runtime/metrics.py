@@ -23,13 +23,18 @@ def metrics(result: "SimulationResult") -> dict[str, float]:
 
     Position errors are over every alpha joint (rad); force errors over every
     constraint, in the units of lambda; ``force_error_rms_relative`` divides by
-    the peak |lambda^d| of the whole reference.
+    the peak |lambda^d| of the whole reference. Per-joint and per-constraint
+    figures follow (``position_error_max_q<j>``, ``force_error_rms_relative_<i>``,
+    each relative to that constraint's own peak).
     """
     cfg = result.config
     keep = result.t >= cfg.simulation.metrics_from
     e_pos = result["q"][:, list(cfg.alpha)][keep] - result["qd"][keep]
     e_force = result["lambda"][keep] - result["lambda_d"][keep]
     peak = max(max(abs(v) for v in p.value) for p in cfg.lambda_d)
+    per_joint = {f"position_error_max_q{j + 1}": _max(e_pos[:, i]) for i, j in enumerate(cfg.alpha)}
+    per_constraint = {f"force_error_rms_relative_{i + 1}": _rms(e_force[:, i]) / max(abs(v) for v in p.value)
+                      for i, p in enumerate(cfg.lambda_d)}
     return {
         "position_error_max": _max(e_pos),
         "position_error_rms": _rms(e_pos),
@@ -39,4 +44,6 @@ def metrics(result: "SimulationResult") -> dict[str, float]:
         "constraint_residual_max": _max(result["phi"][keep]),
         "tau_max": _max(result["tau"][keep]),
         "samples": int(np.count_nonzero(keep)),
+        **per_joint,
+        **per_constraint,
     }

@@ -49,9 +49,12 @@ def test_compiled_matches_sx(index, lib, model, envelope):
             assert np.max(np.abs(out - ref)) <= 1e-12 * scale, (f.name(), f.name_out(j), k)
 
 
-def test_generated_is_up_to_date(tmp_path, config):
+@pytest.mark.parametrize("name", ["paper_fig4", "three_link_wall", "three_link_wall_normal", "four_link_arc"])
+def test_generated_is_up_to_date(tmp_path, name):
     """A fresh generation equals the committed generated/ byte for byte (CasADi is pinned)."""
-    generate(config.structure, tmp_path)
+    from codegen.config import load_config
+    from conftest import ROOT
+    generate(load_config(ROOT / "configs" / f"{name}.toml").structure, tmp_path)
     names = sorted(p.name for p in tmp_path.iterdir())
     _, mismatch, missing = filecmp.cmpfiles(GENERATED, tmp_path, names, shallow=False)
     assert not mismatch and not missing, f"generated/ differs in {mismatch + missing}: run `make generate`"

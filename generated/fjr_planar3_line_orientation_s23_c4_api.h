@@ -1,0 +1,126 @@
+/* GENERATED FILE - DO NOT EDIT. Regenerate with `make generate`.
+ * Controller API, from codegen/templates/api.h.
+ * Generator: codegen (this repository), CasADi 3.7.2
+ * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
+ * Model hash: d25428a6ad4da70a
+ * SX operations: controller 826, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
+ */
+/* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
+ *
+ * Call fjr_planar3_line_orientation_s23_c4_init once, then fjr_planar3_line_orientation_s23_c4_step once per control period. All memory is
+ * the caller's (the structs below) or on the stack; there is no heap, no static
+ * mutable state and no I/O, so several controllers can run side by side.
+ *
+ * Memory: each call keeps its work arrays on the stack, at most FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W
+ * casadi_real plus the packed inputs; `make firmware-arm` reports the measured
+ * stack per function (gcc -fstack-usage). */
+#ifndef FJR_PLANAR3_LINE_ORIENTATION_S23_C4_API_H
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_API_H
+
+#include <stddef.h>
+
+#include "fjr_real.h"
+#include "fjr_planar3_line_orientation_s23_c4.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "d25428a6ad4da70a"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NX 12        /* plant state [q; dq; theta; dtheta] */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXC 4      /* force-controller state */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NP 28        /* robot parameters (plant and model alike) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 70  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS 14  /* measurement [q; dq; theta; dtheta; lambda] */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NREF 5    /* reference [qd; dqd; ddqd; lambda_d] */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 11  /* diagnostics [theta_d; rho; beta; e5; e6] */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 30    /* one simulation log row: meas, tau, diag, true phi */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 151    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_RHO 3    /* offset of rho (3) in diag */
+
+/* Status bits returned by fjr_planar3_line_orientation_s23_c4_step (and fjr_planar3_line_orientation_s23_c4_simulate). */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_OK 0
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_INPUT 1       /* fatal: a measurement, reference or state is inf/NaN */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_OUTPUT 2      /* fatal: the law produced inf/NaN */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_J_SIGMA_SINGULAR 4      /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_D_SINGULAR 8            /* fatal: |det D(model)| below its threshold (Assumption 3) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONSTRAINT_RESIDUAL 16  /* fatal: |phi_model(q)| above its threshold */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_TAU_SATURATED 32        /* warning: a torque was clipped to its limit */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EVAL_FAILED 64          /* fatal: a generated function returned an error */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_FATAL (0x3FF & ~FJR_PLANAR3_LINE_ORIENTATION_S23_C4_TAU_SATURATED)
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_OFFSET 64  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+
+typedef struct {
+  casadi_real p_model[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NP];    /* the controller's robot parameters */
+  casadi_real p_ctrl[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL];  /* layout in fjr_planar3_line_orientation_s23_c4.json; tau_max = INFINITY for no limit */
+} fjr_planar3_line_orientation_s23_c4_params;
+
+typedef struct {
+  casadi_real q[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], dq[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], theta[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], dtheta[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], lambda[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M];
+} fjr_planar3_line_orientation_s23_c4_measurement;
+
+typedef struct {
+  casadi_real qd[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA], dqd[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA], ddqd[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA], lambda_d[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M];
+} fjr_planar3_line_orientation_s23_c4_reference;
+
+typedef struct {
+  casadi_real xc[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXC > 0 ? FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXC : 1];  /* force-controller state */
+} fjr_planar3_line_orientation_s23_c4_state;
+
+typedef struct {
+  casadi_real p_plant[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NP];  /* the true robot's parameters */
+  casadi_real p_sim[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NSIM];
+} fjr_planar3_line_orientation_s23_c4_plant_params;
+
+typedef struct {
+  casadi_real q[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], dq[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], theta[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], dtheta[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N];
+} fjr_planar3_line_orientation_s23_c4_plant_state;
+
+/* The model hash this code was generated for (checked by the runtime). */
+const char *fjr_planar3_line_orientation_s23_c4_model_hash(void);
+
+/* Digest of the sources the library was built from ("unstamped" outside the Makefile). */
+const char *fjr_planar3_line_orientation_s23_c4_source_digest(void);
+
+/* Zero the force-controller state. */
+void fjr_planar3_line_orientation_s23_c4_init(fjr_planar3_line_orientation_s23_c4_state *state);
+
+/* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
+ * and the state is not advanced. */
+int fjr_planar3_line_orientation_s23_c4_step(const fjr_planar3_line_orientation_s23_c4_params *params, const fjr_planar3_line_orientation_s23_c4_measurement *meas,
+              const fjr_planar3_line_orientation_s23_c4_reference *ref, fjr_planar3_line_orientation_s23_c4_state *state, casadi_real *tau,
+              casadi_real *diag);
+
+/* What the plant's sensors report at a state: the measurement, the true phi (m)
+ * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+int fjr_planar3_line_orientation_s23_c4_plant_measure(const fjr_planar3_line_orientation_s23_c4_plant_params *pp, const fjr_planar3_line_orientation_s23_c4_plant_state *x,
+                       fjr_planar3_line_orientation_s23_c4_measurement *meas, casadi_real *phi, casadi_real *guard);
+
+/* One RK4 substep of the true plant with tau held. */
+int fjr_planar3_line_orientation_s23_c4_plant_step(const fjr_planar3_line_orientation_s23_c4_plant_params *pp, const casadi_real *tau, fjr_planar3_line_orientation_s23_c4_plant_state *x);
+
+/* Simulation: n_steps samples from (x0, xc0), substeps RK4 steps per sample.
+ * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
+ * the first fatal status; *n_done counts complete rows, and the stopping
+ * sample's row is logged with its (safe) output. */
+int fjr_planar3_line_orientation_s23_c4_simulate(long long n_steps, long long substeps,
+                  const casadi_real *x0, const casadi_real *xc0, const casadi_real *ref,
+                  const casadi_real *p_plant, const casadi_real *p_model,
+                  const casadi_real *p_ctrl, const casadi_real *p_sim,
+                  casadi_real *log, casadi_real *x_out, casadi_real *xc_out,
+                  long long *n_done, int *status_log);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,126 @@
+/* GENERATED FILE - DO NOT EDIT. Regenerate with `make generate`.
+ * Controller API, from codegen/templates/api.h.
+ * Generator: codegen (this repository), CasADi 3.7.2
+ * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
+ * Model hash: 2f7d21215e6c5a57
+ * SX operations: controller 1613, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
+ */
+/* Controller and plant API for fjr_planar4_circle_s3_c2.
+ *
+ * Call fjr_planar4_circle_s3_c2_init once, then fjr_planar4_circle_s3_c2_step once per control period. All memory is
+ * the caller's (the structs below) or on the stack; there is no heap, no static
+ * mutable state and no I/O, so several controllers can run side by side.
+ *
+ * Memory: each call keeps its work arrays on the stack, at most FJR_PLANAR4_CIRCLE_S3_C2_SZ_W
+ * casadi_real plus the packed inputs; `make firmware-arm` reports the measured
+ * stack per function (gcc -fstack-usage). */
+#ifndef FJR_PLANAR4_CIRCLE_S3_C2_API_H
+#define FJR_PLANAR4_CIRCLE_S3_C2_API_H
+
+#include <stddef.h>
+
+#include "fjr_real.h"
+#include "fjr_planar4_circle_s3_c2.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "2f7d21215e6c5a57"
+#define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
+#define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NX 16        /* plant state [q; dq; theta; dtheta] */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NXC 2      /* force-controller state */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NP 36        /* robot parameters (plant and model alike) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NCTRL 83  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NMEAS 17  /* measurement [q; dq; theta; dtheta; lambda] */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NDIAG 12  /* diagnostics [theta_d; rho; beta; e5; e6] */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NLOG 34    /* one simulation log row: meas, tau, diag, true phi */
+#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 251    /* largest work array of any generated function */
+#define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
+#define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_RHO 4    /* offset of rho (3) in diag */
+
+/* Status bits returned by fjr_planar4_circle_s3_c2_step (and fjr_planar4_circle_s3_c2_simulate). */
+#define FJR_PLANAR4_CIRCLE_S3_C2_OK 0
+#define FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_INPUT 1       /* fatal: a measurement, reference or state is inf/NaN */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_OUTPUT 2      /* fatal: the law produced inf/NaN */
+#define FJR_PLANAR4_CIRCLE_S3_C2_J_SIGMA_SINGULAR 4      /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_D_SINGULAR 8            /* fatal: |det D(model)| below its threshold (Assumption 3) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_CONSTRAINT_RESIDUAL 16  /* fatal: |phi_model(q)| above its threshold */
+#define FJR_PLANAR4_CIRCLE_S3_C2_TAU_SATURATED 32        /* warning: a torque was clipped to its limit */
+#define FJR_PLANAR4_CIRCLE_S3_C2_EVAL_FAILED 64          /* fatal: a generated function returned an error */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
+#define FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_FATAL (0x3FF & ~FJR_PLANAR4_CIRCLE_S3_C2_TAU_SATURATED)
+#define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_OFFSET 76  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+
+typedef struct {
+  casadi_real p_model[FJR_PLANAR4_CIRCLE_S3_C2_NP];    /* the controller's robot parameters */
+  casadi_real p_ctrl[FJR_PLANAR4_CIRCLE_S3_C2_NCTRL];  /* layout in fjr_planar4_circle_s3_c2.json; tau_max = INFINITY for no limit */
+} fjr_planar4_circle_s3_c2_params;
+
+typedef struct {
+  casadi_real q[FJR_PLANAR4_CIRCLE_S3_C2_N], dq[FJR_PLANAR4_CIRCLE_S3_C2_N], theta[FJR_PLANAR4_CIRCLE_S3_C2_N], dtheta[FJR_PLANAR4_CIRCLE_S3_C2_N], lambda[FJR_PLANAR4_CIRCLE_S3_C2_M];
+} fjr_planar4_circle_s3_c2_measurement;
+
+typedef struct {
+  casadi_real qd[FJR_PLANAR4_CIRCLE_S3_C2_NA], dqd[FJR_PLANAR4_CIRCLE_S3_C2_NA], ddqd[FJR_PLANAR4_CIRCLE_S3_C2_NA], lambda_d[FJR_PLANAR4_CIRCLE_S3_C2_M];
+} fjr_planar4_circle_s3_c2_reference;
+
+typedef struct {
+  casadi_real xc[FJR_PLANAR4_CIRCLE_S3_C2_NXC > 0 ? FJR_PLANAR4_CIRCLE_S3_C2_NXC : 1];  /* force-controller state */
+} fjr_planar4_circle_s3_c2_state;
+
+typedef struct {
+  casadi_real p_plant[FJR_PLANAR4_CIRCLE_S3_C2_NP];  /* the true robot's parameters */
+  casadi_real p_sim[FJR_PLANAR4_CIRCLE_S3_C2_NSIM];
+} fjr_planar4_circle_s3_c2_plant_params;
+
+typedef struct {
+  casadi_real q[FJR_PLANAR4_CIRCLE_S3_C2_N], dq[FJR_PLANAR4_CIRCLE_S3_C2_N], theta[FJR_PLANAR4_CIRCLE_S3_C2_N], dtheta[FJR_PLANAR4_CIRCLE_S3_C2_N];
+} fjr_planar4_circle_s3_c2_plant_state;
+
+/* The model hash this code was generated for (checked by the runtime). */
+const char *fjr_planar4_circle_s3_c2_model_hash(void);
+
+/* Digest of the sources the library was built from ("unstamped" outside the Makefile). */
+const char *fjr_planar4_circle_s3_c2_source_digest(void);
+
+/* Zero the force-controller state. */
+void fjr_planar4_circle_s3_c2_init(fjr_planar4_circle_s3_c2_state *state);
+
+/* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
+ * and the state is not advanced. */
+int fjr_planar4_circle_s3_c2_step(const fjr_planar4_circle_s3_c2_params *params, const fjr_planar4_circle_s3_c2_measurement *meas,
+              const fjr_planar4_circle_s3_c2_reference *ref, fjr_planar4_circle_s3_c2_state *state, casadi_real *tau,
+              casadi_real *diag);
+
+/* What the plant's sensors report at a state: the measurement, the true phi (m)
+ * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+int fjr_planar4_circle_s3_c2_plant_measure(const fjr_planar4_circle_s3_c2_plant_params *pp, const fjr_planar4_circle_s3_c2_plant_state *x,
+                       fjr_planar4_circle_s3_c2_measurement *meas, casadi_real *phi, casadi_real *guard);
+
+/* One RK4 substep of the true plant with tau held. */
+int fjr_planar4_circle_s3_c2_plant_step(const fjr_planar4_circle_s3_c2_plant_params *pp, const casadi_real *tau, fjr_planar4_circle_s3_c2_plant_state *x);
+
+/* Simulation: n_steps samples from (x0, xc0), substeps RK4 steps per sample.
+ * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
+ * the first fatal status; *n_done counts complete rows, and the stopping
+ * sample's row is logged with its (safe) output. */
+int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps,
+                  const casadi_real *x0, const casadi_real *xc0, const casadi_real *ref,
+                  const casadi_real *p_plant, const casadi_real *p_model,
+                  const casadi_real *p_ctrl, const casadi_real *p_sim,
+                  casadi_real *log, casadi_real *x_out, casadi_real *xc_out,
+                  long long *n_done, int *status_log);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,116 @@
+"""The paper's joint-selection algorithm: which joints can take force control (sigma).
+
+Along the configured desired motion (q_alpha on its reference, q_sigma on the
+constraint), every candidate sigma of size m is scored by the smallest
+singular values of J_sigma (Assumption 2) and of D (Assumption 3), for the
+true plant and for the controller's model. A candidate fails where either
+comes near singular; the best maximises the product of the two worst cases.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import casadi as ca
+import numpy as np
+
+from codegen.config import Config
+from codegen.dynamics import D_and_g, Split, constraint_jacobian
+from runtime.references import reference_array
+from runtime.resolve import model_parameters
+
+SINGULAR = 1e-3  # sigma_min below which an assumption counts as failed
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """One sigma (0-based) and its worst case along the motion."""
+
+    sigma: tuple[int, ...]
+    j_min: dict[str, float]     # min over the motion of sigma_min(J_sigma), "plant" and "model"
+    d_min: dict[str, float]     # the same for D
+    j_when: float               # time of the plant's J_sigma minimum
+    d_when: float
+
+    @property
+    def score(self) -> float:
+        """Worst sigma_min(J_sigma) times worst sigma_min(D), plant or model: a candidate
+        that is good in one and marginal in the other loses to one sound in both."""
+        return min(self.j_min.values()) * min(self.d_min.values())
+
+    def failure(self) -> str | None:
+        for what, values, when, assumption in (("J_sigma", self.j_min, self.j_when, 2),
+                                               ("D", self.d_min, self.d_when, 3)):
+            worst = min(values, key=values.get)
+            if values[worst] < SINGULAR:
+                return (f"{what} near singular (Assumption {assumption}) in the {worst}: "
+                        f"sigma_min {values[worst]:.2e} near t={when:.2f} s")
+        return None
+
+
+def motion(config: Config, lib, dt: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
+    """Times and q(t) of the desired motion: q_alpha = q^d_alpha, q_sigma on phi = 0 by Newton."""
+    t = np.arange(0.0, config.simulation.t_end + dt / 2, dt)
+    ref = reference_array(config, t)
+    na = len(config.alpha)
+    p = np.array(config.plant)
+    a, s = list(config.alpha), list(config.sigma)
+    q = np.zeros(config.robot.n)
+    q[s] = config.q_sigma_guess
+    qs = np.zeros((len(t), config.robot.n))
+    for k in range(len(t)):
+        q[a] = ref[k, :na]
+        for _ in range(50):
+            phi, J = (v.copy() for v in lib.constraint(q, p))
+            if np.max(np.abs(phi)) <= 1e-13:
+                break
+            q[s] -= np.linalg.solve(J.reshape(config.robot.n, -1, order="F")[s, :].T, phi)
+        qs[k] = q
+    return t, qs
+
+
+def evaluate(config: Config, lib) -> list[Candidate]:
+    """Every sigma of size m, scored along the desired motion, best first."""
+    robot = config.robot
+    n, m = robot.n, robot.m
+    t, qs = motion(config, lib)
+    params = {"plant": np.array(config.plant), "model": model_parameters(config)}
+    q = ca.SX.sym("q", n)
+    p = ca.SX.sym("p", robot.n_p)
+    zero = ca.DM.zeros(n)
+    out = []
+    for sigma in combinations(range(n), m):
+        sp = Split.from_sigma(n, sigma)
+        J_s = constraint_jacobian(robot, q, p)[list(sigma), :]
+        D, _ = D_and_g(robot, sp, q, zero, ca.DM.zeros(m), p)
+        f = ca.Function("f", [q, p], [ca.vec(J_s), ca.vec(D)]).map(len(t))
+        j_min, d_min, j_when, d_when = {}, {}, 0.0, 0.0
+        for name, pv in params.items():
+            Jv, Dv = (np.array(v) for v in f(qs.T, ca.repmat(ca.DM(pv), 1, len(t))))
+            sj = np.array([np.linalg.svd(Jv[:, k].reshape(m, m, order="F"), compute_uv=False).min()
+                           for k in range(len(t))])
+            sd = np.array([np.linalg.svd(Dv[:, k].reshape(n - m, n - m, order="F"), compute_uv=False).min()
+                           for k in range(len(t))])
+            j_min[name], d_min[name] = float(sj.min()), float(sd.min())
+            if name == "plant":
+                j_when, d_when = float(t[sj.argmin()]), float(t[sd.argmin()])
+        out.append(Candidate(sigma=sigma, j_min=j_min, d_min=d_min, j_when=j_when, d_when=d_when))
+    return sorted(out, key=lambda c: -c.score)
+
+
+def report(config: Config, candidates: list[Candidate]) -> tuple[str, tuple[int, ...]]:
+    """The table, a verdict per candidate, and the chosen sigma (0-based)."""
+    lines = [f"{'sigma':>8} {'min sv J_s plant':>17} {'model':>9} {'min sv D plant':>15} {'model':>9}  verdict"]
+    for c in candidates:
+        why = c.failure()
+        lines.append(f"{str([j + 1 for j in c.sigma]):>8} {c.j_min['plant']:>17.3g} {c.j_min['model']:>9.3g} "
+                     f"{c.d_min['plant']:>15.3g} {c.d_min['model']:>9.3g}  {why or 'ok'}")
+    good = [c for c in candidates if c.failure() is None]
+    best = good[0].sigma if good else candidates[0].sigma
+    verdict = (f"best: sigma = {[j + 1 for j in best]} (largest product of worst-case singular values, "
+               f"{good[0].score:.3g})" if good else "no candidate keeps Assumptions 2 and 3 along this motion")
+    configured = [j + 1 for j in config.sigma]
+    match = "matches" if tuple(best) == config.sigma else "differs from"
+    lines.append(f"{verdict}; it {match} the config's sigma = {configured}")
+    return "\n".join(lines), best
