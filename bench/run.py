@@ -59,7 +59,7 @@ def closed_loop_step(model: Model) -> ca.Function:
     p_ctrl = ca.SX.sym("p_ctrl", model.control.size)
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
     x, xc = xa[:n_x], xa[n_x:]
-    lam, _ = out(x, p_plant, p_sim)
+    lam, _, _ = out(x, p_plant, p_sim)
     tau, xc_next, _, _ = ctrl(ca.vertcat(x, lam), ref, xc, p_model, p_ctrl)
     x_next = rk4(x, tau, p_plant, p_sim)
     return ca.Function("closed_loop_step", [xa, ref, p_plant, p_model, p_ctrl, p_sim],
@@ -207,8 +207,10 @@ def main(argv: list[str] | None = None) -> int:
     t_ext, _ = timed(lambda: [ext(meas[k], refs[k % N], xc, res.p_model, res.p_ctrl) for k in range(M_ext)], 3)
     results["control_law"]["casadi_external"] = stats(t_ext, M_ext)
 
-    # Scaling over the structures available (the paper arm; n-link chains once they exist).
-    results["scaling"] = scaling(config)
+    # Scaling: planar chains of n links on a wall.
+    print("scaling: generating and building n-link chains ...", flush=True)
+    results["scaling"] = scaling()
+    results["scaling_exponents"] = plot_scaling(results["scaling"], ROOT / "bench" / "scaling.png")
 
     a = results["closed_loop"]["a_generated_c_loop"]["median_s"]
     for v in results["closed_loop"].values():
@@ -222,22 +224,84 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if all(p["ok"] for p in results["parity"].values()) else 1
 
 
-def scaling(config) -> list[dict]:
-    from codegen.emit import generate
+def _chain_scenario(lib, n: int):
+    """A resting n-link chain on a wall in a horizontal plane, for timing: the loop stays finite."""
+    from runtime.initial import consistent_initial_state
+    from runtime.resolve import P1, pack
+    mf = lib.manifest
+    values = {k: 1.0 / n if k[0] in "l" else 1.0 for k in mf.param_names}
+    values.update({f"lc{j}": 0.5 / n for j in range(1, n + 1)}, g=0.0, s1_angle=0.0, s1_offset=0.6)
+    p = np.array([values[k] for k in mf.param_names])
+    na = n - 1
+    q_alpha = np.full(na, 0.3)
+    x0 = consistent_initial_state(lib, p, q_alpha, np.zeros(na), np.array([1.5]), np.array([1.0]))
+    lay = mf.layouts["control"]
+    ones = np.ones(na)
+    p_ctrl = pack(lay, K1=ones, K2=2 * ones, K3=ones, K4=ones, K5=[1.0], eps=[1.0] * 3, rho=np.zeros((3, 5)),
+                  P1=P1(ones, 2 * ones, np.eye(2 * na)), Ac=np.eye(2) * 0.5, Bc=np.ones((2, 1)),
+                  Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0], tau_max=np.full(n, np.inf))
+    ref = np.tile(np.concatenate([q_alpha, np.zeros(2 * na), [1.0]]), (1, 1))
+    return x0, p, p_ctrl, ref
+
+
+def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
+    """Codegen and build time, op counts, library size and C time per sample for n-link chains."""
     import tempfile
+
+    from codegen.emit import generate
+    from codegen.spec import Structure
+    from runtime.library import load
     rows = []
-    for structure in [config.structure]:
+    for n in sizes:
+        structure = Structure(robot="planar", sigma=(n - 1,), n_xc=2, n_links=n, surfaces=("line",))
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
             generate(structure, Path(d))
             t_gen = time.perf_counter() - t0
-            m = Model.of(structure)
-            ops = {f.name().removeprefix(structure.name + "_"): f.n_instructions()
-                   for f in (controller(m), plant_rk4(m))}
-        lib_path = BUILD / f"lib{structure.name}.so"
-        rows.append({"structure": structure.name, "n": m.robot.n, "codegen_s": t_gen, "ops": ops,
-                     "library_bytes": lib_path.stat().st_size})
+        m = Model.of(structure)
+        ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions()}
+        t0 = time.perf_counter()
+        lib = load(structure, say=lambda msg: None)
+        t_load = time.perf_counter() - t0
+        x0, p, p_ctrl, ref1 = _chain_scenario(lib, n)
+        refs = np.repeat(ref1, samples, axis=0)
+        p_sim = np.array([1e-4, 20.0, 20.0])
+        times, out = timed(lambda: lib.simulate(samples, 1, x0, np.zeros(2), refs, p, p, p_ctrl, p_sim), 7)
+        assert len(out[1]) == samples, f"n={n}: the timing loop stopped early ({out[0]})"
+        rows.append({"n": n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
+                     "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"],
+                     "library_bytes": lib.path.stat().st_size,
+                     "c_sample_median_s": float(np.median(times)) / samples,
+                     "c_sample_min_s": float(np.min(times)) / samples})
     return rows
+
+
+def plot_scaling(rows: list[dict], path: Path) -> dict:
+    """Log-log plot of ops and C time against n, with the fitted exponents."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    n = np.array([r["n"] for r in rows], dtype=float)
+    series = {"SX operations (controller + RK4 step)": np.array([r["ops_total"] for r in rows], dtype=float),
+              "C time per closed-loop sample (s)": np.array([r["c_sample_median_s"] for r in rows]),
+              "library size (bytes)": np.array([r["library_bytes"] for r in rows], dtype=float),
+              "code generation (s)": np.array([r["codegen_s"] for r in rows])}
+    fig, axes = plt.subplots(1, len(series), figsize=(16, 4))
+    slopes = {}
+    for ax, (label, y) in zip(axes, series.items()):
+        k, c = np.polyfit(np.log(n), np.log(y), 1)
+        slopes[label] = float(k)
+        ax.loglog(n, y, "o-")
+        ax.loglog(n, np.exp(c) * n**k, "--", color="grey", label=f"~ n^{k:.2f}")
+        ax.set_xlabel("links n")
+        ax.set_title(label, fontsize=9)
+        ax.legend()
+        ax.grid(alpha=0.3, which="both")
+    fig.suptitle("Planar n-link chains on a wall (m = 1): how the generated code grows")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return slopes
 
 
 def print_table(r: dict) -> None:
@@ -262,10 +326,12 @@ def print_table(r: dict) -> None:
     for k, v in r["parity"].items():
         print(f"  {k:<28}{v['value']:.3g}  (limit {v['limit']:g}) {'ok' if v['ok'] else 'FAIL'}")
     print()
-    print("scaling:")
+    print("scaling (planar chains on a wall):")
+    print(f"  {'n':>2} {'codegen':>9} {'first build':>12} {'ops ctrl+rk4':>13} {'library':>10} {'C/sample':>10}")
     for row in r["scaling"]:
-        print(f"  {row['structure']}: n={row['n']}, codegen {row['codegen_s']:.2f} s, ops {row['ops']}, "
-              f"library {row['library_bytes']} B")
+        print(f"  {row['n']:>2} {row['codegen_s']:>8.2f}s {row['first_load_s']:>11.1f}s {row['ops_total']:>13} "
+              f"{row['library_bytes']:>9}B {row['c_sample_median_s'] * 1e6:>8.2f}us")
+    print("  fitted exponents: " + ", ".join(f"{k}: n^{v:.2f}" for k, v in r["scaling_exponents"].items()))
 
 
 if __name__ == "__main__":
