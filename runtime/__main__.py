@@ -124,6 +124,35 @@ def _select_joints(args: argparse.Namespace) -> int:
     return 0 if best == config.sigma else 3
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from runtime import sweep
+
+    variants = ["robust"] + [v for v in (args.compare.split(",") if args.compare else []) if v]
+    out = Path(args.out)
+    start = time.perf_counter()
+    table = sweep.run_sweep(args.config, args.draws, args.box, args.sampler, args.seed, out, variants,
+                            args.workers, args.scheduler, args.resume, progress=sys.stderr.isatty())
+    rows = sweep.read_table(table)
+    summary = sweep.summarize(rows)
+    summary["wall_time_s"] = time.perf_counter() - start
+    write_json(summary, out / "summary.json")
+    sweep.plot(rows, out / "cdf.png")
+    robust = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
+    if robust:
+        config = load_config(args.config)
+        worst = max(robust, key=lambda r: r["position_error_max"])
+        _, lib = sweep._worker_state(str(Path(args.config).resolve()))
+        factors = sweep.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
+                                     args.seed)[worst["draw"]]
+        draw(simulate(config, lib, model=sweep.model_for(config, factors)), out / "worst_draw.png")
+    for variant, s in summary["variants"].items():
+        print(f"{variant}: {s['completed']}/{s['draws']} completed, pass rate {s['pass_rate']:.1%}; worst "
+              f"position error {s['worst_position_error_max']:.3g} rad, worst force RMS "
+              f"{s['worst_force_error_rms_relative']:.2%} of peak; failures {s['failed'] or 'none'}")
+    print(f"wrote {table}, summary.json, cdf.png and worst_draw.png in {summary['wall_time_s']:.0f} s")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m runtime", description=__doc__.splitlines()[0])
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -140,6 +169,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("config")
     p.add_argument("--out", required=True, help="header file to write")
     p.set_defaults(run=_export_scenario)
+    p = sub.add_parser("sweep", help="Monte Carlo over the uncertainty box, on Dask")
+    p.add_argument("config")
+    p.add_argument("--draws", type=int, required=True)
+    p.add_argument("--box", type=float, default=0.10, help="relative half-width of the box (default 0.10)")
+    p.add_argument("--sampler", default="random-sign", choices=["random-sign", "uniform", "lhs"])
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--compare", default="", help="baselines on the same draws: nominal")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
+    p.add_argument("--out", required=True)
+    p.set_defaults(run=_sweep)
     p = sub.add_parser("select-joints", help="score every choice of force-controlled joints")
     p.add_argument("config")
     p.set_defaults(run=_select_joints)

@@ -74,11 +74,14 @@ class Resolved:
     loops: tuple[SigmaLoop, ...] | None
 
 
-def resolve(config: Config, lib: Library, q0: np.ndarray) -> Resolved:
-    """All parameter vectors for ``config`` (``q0`` is the start, used for PID tuning)."""
+def resolve(config: Config, lib: Library, q0: np.ndarray, p_model: np.ndarray | None = None) -> Resolved:
+    """All parameter vectors for ``config`` (``q0`` is the start, used for PID tuning).
+
+    ``p_model`` replaces the config's own mismatch draw (a robustness campaign's draw).
+    """
     c, sim = config.control, config.simulation
     p_plant = np.array(config.plant)
-    p_model = model_parameters(config)
+    p_model = model_parameters(config) if p_model is None else np.asarray(p_model, dtype=float)
     P = P1(np.array(c.K1), np.array(c.K2), c.Q1)
     pid = loops = None
     if isinstance(config.force, StateSpace):

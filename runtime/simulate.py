@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -61,7 +62,9 @@ class SimulationResult:
 
 
 def simulate(config: Config, lib: Library | None = None,
-             progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+             progress: Callable[[int, int], None] | None = None, *,
+             plant: np.ndarray | None = None, model: np.ndarray | None = None,
+             controller: Resolved | None = None) -> SimulationResult:
     """Simulate ``config`` with its generated library; the loop runs inside C.
 
     Parameters
@@ -73,6 +76,11 @@ def simulate(config: Config, lib: Library | None = None,
         or one generated and built on first use (:func:`runtime.library.load`).
     progress : callable ``(done, total)``, optional
         Called after each chunk of samples.
+    plant, model : array, optional
+        True plant or model parameters replacing the config's (a robustness draw).
+    controller : Resolved, optional
+        A controller resolved before (model, gains, tuned PID), kept fixed
+        instead of being resolved from ``config`` for this plant.
 
     Raises
     ------
@@ -88,12 +96,14 @@ def simulate(config: Config, lib: Library | None = None,
     ref = reference_array(config, t)
     layouts = lib.manifest.layouts
     r = layouts["reference"]
+    p_plant = np.array(config.plant if plant is None else plant, dtype=float)
     x0 = consistent_initial_state(
-        lib, np.array(config.plant), q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
+        lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
         dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop],
         q_sigma_guess=np.array(config.q_sigma_guess),
         lambda0=ref[0, r["lambda_d"].offset:r["lambda_d"].stop])
-    res = resolve(config, lib, x0[:config.robot.n])
+    res = resolve(config, lib, x0[:config.robot.n], model) if controller is None else controller
+    res = dataclasses.replace(res, p_plant=p_plant)
     logs, statuses, status = [], [], 0
     x, xc = x0, np.zeros(lib.manifest.n_xc)
     interrupted = False

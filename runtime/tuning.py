@@ -25,7 +25,7 @@ from typing import NamedTuple
 import control
 import numpy as np
 from scipy.optimize import brentq
-from scipy.signal import cont2discrete
+from scipy.signal import cont2discrete, tf2ss
 
 
 class PIDGains(NamedTuple):
@@ -53,6 +53,32 @@ class SigmaLoop:
 def pid_transfer_function(g: PIDGains) -> control.TransferFunction:
     s = control.tf("s")
     return g.kp + g.ki / s + g.kd * s / (g.tf * s + 1)
+
+
+def _fast_settling_time(loop: SigmaLoop, g: PIDGains, horizon: float, points: int = 2001) -> float:
+    """The same 2 % settling time as :func:`settling_time`, from an exact ZOH recursion.
+
+    Used inside the root search, where python-control's step response costs
+    about 0.1 s per call; the final design is re-checked with python-control.
+    """
+    c_num = np.polyadd(np.polymul([g.kp, g.ki], [g.tf, 1]), [g.kd, 0, 0])
+    num = loop.gamma * c_num
+    den = np.polyadd(np.polymul(np.polymul([1, 0], [g.tf, 1]), [loop.T, loop.F, loop.K]), num)
+    A, B, C, D = tf2ss(num, den)
+    dt = horizon / (points - 1)
+    Ad, Bd, _, _, _ = cont2discrete((A, B, C, D), dt, method="zoh")
+    x = np.zeros(A.shape[0])
+    y = np.empty(points)
+    b = Bd[:, 0]
+    c = C[0]
+    for k in range(points):
+        y[k] = c @ x + D[0, 0]
+        x = Ad @ x + b
+    final = num[-1] / den[-1]
+    outside = np.nonzero(np.abs(y - final) > 0.02 * abs(final))[0]
+    if not np.all(np.isfinite(y)) or (outside.size and outside[-1] == points - 1):
+        return float("nan")
+    return float((outside[-1] + 1) * dt) if outside.size else 0.0
 
 
 def settling_time(loop: SigmaLoop, gains: PIDGains, horizon: float = 10.0) -> float:
@@ -103,19 +129,19 @@ def tune_for_settling(loop: SigmaLoop, target: float, tf: float, ratio: float = 
         return dominant_pole_gains(loop, w, ratio, tf)
 
     def mismatch(w: float) -> float:
-        return settling_time(loop, design(w)) - target
+        return _fast_settling_time(loop, design(w), horizon=3 * target) - target
 
     # A dominant real pole at -w settles (2 %) in about 4 / w. Search around that
     # for designs whose gains have the loop's sign (otherwise a closed-loop zero
     # lies in the right half-plane), then refine the first bracket of the target.
     w0 = 4.0 / target
-    grid = [w for w in np.geomspace(w0 / 4, 4 * w0, 25)
+    grid = [w for w in np.geomspace(w0 / 4, 4 * w0, 13)
             if min(np.sign(loop.gamma) * np.array(design(w)[:3])) > 0]
     prev = None
     for w in grid:
         v = mismatch(w)
         if prev is not None and prev[1] * v <= 0:
-            return design(brentq(mismatch, prev[0], w, xtol=1e-8))
+            return design(brentq(mismatch, prev[0], w, xtol=1e-4 * w0))
         prev = (w, v)
     raise ValueError(f"no PID with tf={tf} and pole ratio {ratio} settles the sigma loop in {target} s "
                      f"(gamma={loop.gamma:.4g})")

@@ -1,0 +1,211 @@
+"""Robustness campaigns: many model/plant mismatches drawn from the uncertainty box.
+
+As in the paper and in ``runtime simulate``, the true plant is the config's
+``[plant]`` and each draw perturbs every uncertain parameter of the
+controller's *model* within the box (the contact surface's included). The
+controller is then designed on that model as a user would: P1 from (21) and
+the force PID tuned on the model's linear sigma loop. Draws run on Dask
+(a local cluster by default, or ``--scheduler tcp://host:port``); each worker
+loads the library once. Every finished draw is appended to ``draws.csv``
+and flushed to disk, so an interrupted sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import os
+import traceback
+from functools import lru_cache
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+from scipy.stats import qmc
+
+from codegen.config import Config, load_config
+
+SAMPLERS = ("random-sign", "uniform", "lhs")
+VARIANTS = ("robust", "nominal")
+# The paper-scenario targets of the pipeline issue, after metrics_from.
+THRESHOLDS = {"position_error_max": 5e-3, "force_error_rms_relative": 0.03, "constraint_residual_max": 1e-8}
+METRICS = ("position_error_max", "position_error_rms", "force_error_max", "force_error_rms",
+           "force_error_rms_relative", "constraint_residual_max", "tau_max")
+
+
+def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: int) -> np.ndarray:
+    """Relative perturbations in [-box, box], one row per draw."""
+    if sampler not in SAMPLERS:
+        raise ValueError(f"--sampler must be one of {list(SAMPLERS)}, got {sampler!r}")
+    rng = np.random.default_rng(seed)
+    if sampler == "random-sign":
+        return box * rng.choice([-1.0, 1.0], size=(n_draws, n_params))
+    if sampler == "uniform":
+        return rng.uniform(-box, box, size=(n_draws, n_params))
+    return box * (2 * qmc.LatinHypercube(d=n_params, seed=rng).random(n_draws) - 1)
+
+
+@lru_cache(maxsize=None)
+def _worker_state(config_path: str):
+    """Per process, once: the config and its library."""
+    from runtime.library import load
+    config = load_config(config_path)
+    return config, load(config.structure, say=lambda msg: None)
+
+
+def model_for(config: Config, factors: np.ndarray) -> np.ndarray:
+    """The model parameters of one draw: plant x (1 + factor) on the uncertain ones."""
+    scale = dict(zip(config.robot.uncertain, 1.0 + np.asarray(factors)))
+    return np.array([v * scale.get(k, 1.0) for k, v in zip(config.robot.param_names, config.plant)])
+
+
+def variant_config(config: Config, variant: str) -> Config:
+    """``robust``: the config's law; ``nominal``: the same law with rho = 0 (nominal backstepping)."""
+    if variant == "nominal":
+        return dataclasses.replace(config, control=dataclasses.replace(config.control, rho=0 * config.control.rho))
+    return config
+
+
+def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str) -> dict:
+    """One closed-loop simulation of a mismatched model; failures become a row, not an exception."""
+    from runtime.errors import ControllerFault
+    from runtime.simulate import simulate
+
+    config, lib = _worker_state(config_path)
+    uncertain = config.robot.uncertain
+    row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, factors)}}
+    try:
+        result = simulate(variant_config(config, variant), lib, model=model_for(config, factors))
+        row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
+    except ControllerFault as fault:
+        m = fault.result.metrics if fault.result is not None else {}
+        row.update(status=type(fault).__name__, detail=str(fault)[:200], **{k: m.get(k, float("nan")) for k in METRICS})
+    except Exception as exc:  # noqa: BLE001 - a crashed draw is recorded, the sweep goes on
+        summary = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        row.update(status="crashed", detail=summary[:200], **{k: float("nan") for k in METRICS})
+    return row
+
+
+def columns(config: Config) -> list[str]:
+    return ["draw", "variant", "status", *METRICS, *[f"d_{k}" for k in config.robot.uncertain], "detail"]
+
+
+def _done(path: Path) -> set[tuple[int, str]]:
+    if not path.exists():
+        return set()
+    with open(path, newline="") as f:
+        return {(int(r["draw"]), r["variant"]) for r in csv.DictReader(f)}
+
+
+def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int, out: Path,
+              variants: Iterable[str] = ("robust",), workers: int | None = None,
+              scheduler: str | None = None, resume: bool = False, progress: bool = True) -> Path:
+    """Simulate every (draw, variant) not yet in ``out/draws.csv``, appending each as it finishes."""
+    from dask.distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    config = load_config(config_path)
+    variants = list(variants)
+    for v in variants:
+        if v not in VARIANTS:
+            raise ValueError(f"--compare: unknown variant {v!r}; known: {list(VARIANTS[1:])}")
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / "draws.csv"
+    meta = {"config": str(config_path), "draws": draws, "box": box, "sampler": sampler, "seed": seed,
+            "variants": variants}
+    meta_path = out / "sweep.json"
+    if resume and meta_path.exists():
+        before = json.loads(meta_path.read_text())
+        if {k: before.get(k) for k in meta} != meta:
+            raise ValueError(f"--resume: {out} holds a different sweep ({before}); use a new --out")
+    elif table.exists():
+        raise ValueError(f"{table} exists: pass --resume to continue it, or choose another --out")
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    factors = draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
+    done = _done(table)
+    todo = [(k, v) for k in range(draws) for v in variants if (k, v) not in done]
+    cols = columns(config)
+    fresh = not table.exists()
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        path = str(Path(config_path).resolve())
+        futures = [client.submit(run_draw, path, k, factors[k], v, pure=False) for k, v in todo]
+        with open(table, "a", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=cols)
+            if fresh:
+                writer.writeheader()
+            bar = tqdm(total=len(todo), disable=not progress, unit="draw", desc="sweep")
+            for future in as_completed(futures):
+                writer.writerow(future.result())
+                f.flush()
+                os.fsync(f.fileno())
+                bar.update(1)
+            bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return table
+
+
+def read_table(table: Path) -> list[dict]:
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        r["draw"] = int(r["draw"])
+        for k in METRICS:
+            r[k] = float(r[k])
+    return sorted(rows, key=lambda r: (r["draw"], r["variant"]))
+
+
+def summarize(rows: list[dict]) -> dict:
+    """Pass rates against the thresholds, per variant, and the worst draws."""
+    out = {"thresholds": THRESHOLDS, "variants": {}}
+    for variant in sorted({r["variant"] for r in rows}):
+        rs = [r for r in rows if r["variant"] == variant]
+        ok = [r for r in rs if r["status"] == "ok"]
+        passed = [r for r in ok if all(r[k] <= v for k, v in THRESHOLDS.items())]
+        worst = sorted(ok, key=lambda r: -r["position_error_max"])[:5]
+        out["variants"][variant] = {
+            "draws": len(rs),
+            "completed": len(ok),
+            "failed": {s: sum(1 for r in rs if r["status"] == s) for s in {r["status"] for r in rs} - {"ok"}},
+            "pass_rate": len(passed) / len(rs) if rs else float("nan"),
+            "pass_rate_each": {k: sum(1 for r in ok if r[k] <= v) / len(rs) for k, v in THRESHOLDS.items()},
+            "worst_position_error_max": max((r["position_error_max"] for r in ok), default=float("nan")),
+            "worst_force_error_rms_relative": max((r["force_error_rms_relative"] for r in ok), default=float("nan")),
+            "worst_draws": [{"draw": r["draw"], "position_error_max": r["position_error_max"],
+                             "force_error_rms_relative": r["force_error_rms_relative"]} for r in worst],
+        }
+    return out
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for ax, (metric, limit, unit) in zip(axes, (("position_error_max", THRESHOLDS["position_error_max"], "rad"),
+                                                ("force_error_rms_relative", THRESHOLDS["force_error_rms_relative"],
+                                                 "of peak lambda_d"))):
+        for variant in sorted({r["variant"] for r in rows}):
+            v = np.sort([r[metric] for r in rows if r["variant"] == variant and np.isfinite(r[metric])])
+            if v.size:
+                ax.semilogx(v, np.arange(1, v.size + 1) / v.size, label=f"{variant} ({v.size} draws)")
+        ax.axvline(limit, color="red", ls=":", label="target")
+        ax.set_xlabel(f"{metric} ({unit})")
+        ax.set_ylabel("fraction of draws (CDF)")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.suptitle("Robustness over the uncertainty box: one controller, many plants")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)

@@ -1,0 +1,83 @@
+"""Robustness sweeps: the samplers, Dask against a serial run, resuming, and the summary."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+
+from conftest import PAPER
+from runtime import sweep
+
+
+@pytest.mark.parametrize("sampler", sweep.SAMPLERS)
+def test_draws_stay_in_the_box_and_are_reproducible(sampler):
+    a = sweep.draw_factors(64, 16, 0.1, sampler, seed=3)
+    b = sweep.draw_factors(64, 16, 0.1, sampler, seed=3)
+    assert a.shape == (64, 16) and np.array_equal(a, b)
+    assert np.all(np.abs(a) <= 0.1 + 1e-15)
+    if sampler == "random-sign":
+        assert np.allclose(np.abs(a), 0.1)
+    if sampler == "lhs":  # one sample per stratum in every dimension
+        strata = np.floor((a + 0.1) / 0.2 * 64).astype(int)
+        assert all(len(set(strata[:, j])) == 64 for j in range(16))
+
+
+def test_unknown_sampler_is_refused():
+    with pytest.raises(ValueError, match="--sampler must be one of"):
+        sweep.draw_factors(2, 2, 0.1, "sobol", 0)
+
+
+def _rows(table):
+    with open(table, newline="") as f:
+        return sorted((r["draw"], r["variant"], r["status"], r["position_error_max"]) for r in csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def serial():
+    """The reference: each draw simulated in this process, one after another."""
+    factors = sweep.draw_factors(4, 16, 0.1, "uniform", 11)
+    return [sweep.run_draw(str(PAPER), k, factors[k], "robust") for k in range(4)]
+
+
+def test_dask_local_cluster_equals_a_serial_run(tmp_path, serial):
+    table = sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, tmp_path, ["robust"], workers=2, progress=False)
+    got = {int(r[0]): float(r[3]) for r in _rows(table)}
+    assert got == {r["draw"]: r["position_error_max"] for r in serial}
+    assert all(r["status"] == "ok" for r in serial)
+
+
+def test_resume_completes_without_recomputing_or_duplicating(tmp_path, serial):
+    out = tmp_path / "s"
+    table = sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, progress=False)
+    lines = table.read_text().splitlines()
+    table.write_text("\n".join(lines[:3]) + "\n")  # as if killed after two draws
+    with pytest.raises(ValueError, match="--resume"):
+        sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, progress=False)
+    sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, resume=True, progress=False)
+    rows = _rows(table)
+    assert len(rows) == 4 and len({r[0] for r in rows}) == 4
+    assert {int(r[0]): float(r[3]) for r in rows} == {r["draw"]: r["position_error_max"] for r in serial}
+    with pytest.raises(ValueError, match="different sweep"):
+        sweep.run_sweep(str(PAPER), 5, 0.1, "uniform", 11, out, ["robust"], workers=1, resume=True, progress=False)
+
+
+def test_summary_counts_passes_and_failures(serial):
+    rows = [dict(r) for r in serial] + [dict(serial[0], draw=9, status="JSigmaSingular", position_error_max=np.nan)]
+    s = sweep.summarize(rows)["variants"]["robust"]
+    assert s["draws"] == 5 and s["completed"] == 4 and s["failed"] == {"JSigmaSingular": 1}
+    passed = sum(all(r[k] <= v for k, v in sweep.THRESHOLDS.items()) for r in serial)
+    assert s["pass_rate"] == passed / 5
+
+
+def test_a_crashing_draw_is_recorded_not_raised(monkeypatch):
+    import sys
+    simulate_module = sys.modules["runtime.simulate"]  # the package re-exports the function under this name
+
+    def boom(*args, **kwargs):
+        raise RuntimeError("kaboom")
+
+    monkeypatch.setattr(simulate_module, "simulate", boom)
+    row = sweep.run_draw(str(PAPER), 0, np.zeros(16), "robust")
+    assert row["status"] == "crashed" and "kaboom" in row["detail"]
