@@ -124,6 +124,20 @@ def _select_joints(args: argparse.Namespace) -> int:
     return 0 if best == config.sigma else 3
 
 
+def _bounds(args: argparse.Namespace) -> int:
+    from runtime import bounds
+
+    config = load_config(args.config)
+    b = bounds.check(simulate(config, load(config.structure)))
+    print(f"{config.path.name}: the real uncertainty terms against the bounds, after "
+          f"{config.simulation.metrics_from:g} s")
+    for name, what in (("rho1", "|eta1| (20)"), ("rho2", "|theta'^d_alpha| (23)"), ("rho3", "|eta3| (25)")):
+        r = b[name]
+        print(f"  {name} vs {what:<22} held in {r['held_fraction']:.1%} of samples; worst ratio "
+              f"{r['worst_ratio']:.3g} at t={r['worst_t']:.3f} s")
+    return 0
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from runtime import sweep
 
@@ -131,7 +145,8 @@ def _sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     start = time.perf_counter()
     table = sweep.run_sweep(args.config, args.draws, args.box, args.sampler, args.seed, out, variants,
-                            args.workers, args.scheduler, args.resume, progress=sys.stderr.isatty())
+                            args.workers, args.scheduler, args.resume, progress=sys.stderr.isatty(),
+                            check_bounds=args.bounds)
     rows = sweep.read_table(table)
     summary = sweep.summarize(rows)
     summary["wall_time_s"] = time.perf_counter() - start
@@ -149,6 +164,9 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"{variant}: {s['completed']}/{s['draws']} completed, pass rate {s['pass_rate']:.1%}; worst "
               f"position error {s['worst_position_error_max']:.3g} rad, worst force RMS "
               f"{s['worst_force_error_rms_relative']:.2%} of peak; failures {s['failed'] or 'none'}")
+        for name, b in s.get("bounds", {}).items():
+            print(f"  {name}: held on {b['held_fraction_mean']:.1%} of samples (mean over draws), always held in "
+                  f"{b['draws_where_it_always_held']:.1%} of draws, worst ratio {b['worst_ratio']:.3g}")
     print(f"wrote {table}, summary.json, cdf.png and worst_draw.png in {summary['wall_time_s']:.0f} s")
     return 0
 
@@ -169,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("config")
     p.add_argument("--out", required=True, help="header file to write")
     p.set_defaults(run=_export_scenario)
+    p = sub.add_parser("bounds", help="check rho1..rho3 against the real uncertainty terms")
+    p.add_argument("config")
+    p.set_defaults(run=_bounds)
     p = sub.add_parser("sweep", help="Monte Carlo over the uncertainty box, on Dask")
     p.add_argument("config")
     p.add_argument("--draws", type=int, required=True)
@@ -179,6 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
     p.add_argument("--compare", default="", help="baselines on the same draws: nominal")
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
+    p.add_argument("--bounds", action="store_true", help="also check rho1..rho3 against the real terms")
     p.add_argument("--out", required=True)
     p.set_defaults(run=_sweep)
     p = sub.add_parser("select-joints", help="score every choice of force-controlled joints")

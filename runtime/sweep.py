@@ -67,7 +67,10 @@ def variant_config(config: Config, variant: str) -> Config:
     return config
 
 
-def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str) -> dict:
+BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3") for k in ("held", "worst"))
+
+
+def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, check_bounds: bool = False) -> dict:
     """One closed-loop simulation of a mismatched model; failures become a row, not an exception."""
     from runtime.errors import ControllerFault
     from runtime.simulate import simulate
@@ -78,6 +81,10 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str) -> 
     try:
         result = simulate(variant_config(config, variant), lib, model=model_for(config, factors))
         row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
+        if check_bounds and variant == "robust":  # rho = 0 bounds nothing
+            from runtime import bounds
+            for name, b in bounds.check(result).items():
+                row[f"{name}_held"], row[f"{name}_worst"] = b["held_fraction"], b["worst_ratio"]
     except ControllerFault as fault:
         m = fault.result.metrics if fault.result is not None else {}
         row.update(status=type(fault).__name__, detail=str(fault)[:200], **{k: m.get(k, float("nan")) for k in METRICS})
@@ -87,8 +94,9 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str) -> 
     return row
 
 
-def columns(config: Config) -> list[str]:
-    return ["draw", "variant", "status", *METRICS, *[f"d_{k}" for k in config.robot.uncertain], "detail"]
+def columns(config: Config, check_bounds: bool = False) -> list[str]:
+    return ["draw", "variant", "status", *METRICS, *(BOUND_COLUMNS if check_bounds else ()),
+            *[f"d_{k}" for k in config.robot.uncertain], "detail"]
 
 
 def _done(path: Path) -> set[tuple[int, str]]:
@@ -100,7 +108,8 @@ def _done(path: Path) -> set[tuple[int, str]]:
 
 def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int, out: Path,
               variants: Iterable[str] = ("robust",), workers: int | None = None,
-              scheduler: str | None = None, resume: bool = False, progress: bool = True) -> Path:
+              scheduler: str | None = None, resume: bool = False, progress: bool = True,
+              check_bounds: bool = False) -> Path:
     """Simulate every (draw, variant) not yet in ``out/draws.csv``, appending each as it finishes."""
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
@@ -113,7 +122,7 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     out.mkdir(parents=True, exist_ok=True)
     table = out / "draws.csv"
     meta = {"config": str(config_path), "draws": draws, "box": box, "sampler": sampler, "seed": seed,
-            "variants": variants}
+            "variants": variants, "bounds": check_bounds}
     meta_path = out / "sweep.json"
     if resume and meta_path.exists():
         before = json.loads(meta_path.read_text())
@@ -125,7 +134,7 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     factors = draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
     done = _done(table)
     todo = [(k, v) for k in range(draws) for v in variants if (k, v) not in done]
-    cols = columns(config)
+    cols = columns(config, check_bounds)
     fresh = not table.exists()
     cluster = None
     if scheduler:
@@ -136,9 +145,9 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
         client = Client(cluster)
     try:
         path = str(Path(config_path).resolve())
-        futures = [client.submit(run_draw, path, k, factors[k], v, pure=False) for k, v in todo]
+        futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, pure=False) for k, v in todo]
         with open(table, "a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=cols)
+            writer = csv.DictWriter(f, fieldnames=cols, restval="")
             if fresh:
                 writer.writeheader()
             bar = tqdm(total=len(todo), disable=not progress, unit="draw", desc="sweep")
@@ -160,8 +169,9 @@ def read_table(table: Path) -> list[dict]:
         rows = list(csv.DictReader(f))
     for r in rows:
         r["draw"] = int(r["draw"])
-        for k in METRICS:
-            r[k] = float(r[k])
+        for k in METRICS + BOUND_COLUMNS:
+            if k in r:
+                r[k] = float(r[k]) if r[k] != "" else float("nan")
     return sorted(rows, key=lambda r: (r["draw"], r["variant"]))
 
 
@@ -184,6 +194,12 @@ def summarize(rows: list[dict]) -> dict:
             "worst_draws": [{"draw": r["draw"], "position_error_max": r["position_error_max"],
                              "force_error_rms_relative": r["force_error_rms_relative"]} for r in worst],
         }
+        if ok and "rho1_held" in ok[0]:
+            out["variants"][variant]["bounds"] = {
+                name: {"held_fraction_mean": float(np.mean([r[f"{name}_held"] for r in ok])),
+                       "draws_where_it_always_held": float(np.mean([r[f"{name}_held"] == 1.0 for r in ok])),
+                       "worst_ratio": float(max(r[f"{name}_worst"] for r in ok))}
+                for name in ("rho1", "rho2", "rho3")}
     return out
 
 
