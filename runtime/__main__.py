@@ -20,6 +20,7 @@ from runtime.firmware import scenario_header
 from runtime.outputs import atomic_path, run_record, write_csv, write_json
 from runtime.errors import ControllerFault
 from runtime.simulate import SimulationInterrupted, SimulationResult, simulate
+from runtime.sweep import SAMPLERS
 from runtime.tuning import settling_time
 
 
@@ -194,7 +195,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("config")
     p.add_argument("--draws", type=int, required=True)
     p.add_argument("--box", type=float, default=0.10, help="relative half-width of the box (default 0.10)")
-    p.add_argument("--sampler", default="random-sign", choices=["random-sign", "uniform", "lhs"])
+    p.add_argument("--sampler", default="random-sign", choices=SAMPLERS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
