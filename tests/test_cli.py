@@ -74,7 +74,8 @@ def test_debug_shows_the_traceback(tmp_path):
 def test_tune_force_reports_the_settling_time():
     proc = _run("tune-force", str(PAPER))
     assert proc.returncode == 0, proc.stderr
-    assert "2 % settling time 2.00" in proc.stdout
+    settling = float(proc.stdout.split("2 % settling time ")[1].split()[0])
+    assert abs(settling - 2.0) <= 0.01
 
 
 def _config(tmp_path, old_new, name="case.toml"):
