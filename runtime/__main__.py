@@ -139,6 +139,26 @@ def _bounds(args: argparse.Namespace) -> int:
     return 0
 
 
+def _suggest_bounds(args: argparse.Namespace) -> int:
+    from runtime import sweep
+
+    out = Path(args.out)
+    s = sweep.suggest_bounds(args.config, args.draws, args.margin, args.seed, out, args.workers,
+                             progress=sys.stderr.isatty())
+    write_json({k: v for k, v in s.items() if k != "fragment"}, out / "suggest.json")
+    print(s["fragment"], end="")
+    v = s["verify"]
+    print(f"shipped rho: {s['shipped_rho']}")
+    for k, r in enumerate(s["rounds"]):
+        print(f"  round {k}: rho {r['rho']} -> largest terms {[round(t, 4) for t in r['largest_terms']]}")
+    print(f"verified on {v['draws']} fresh draws: {v['completed']} completed, pass rate {v['pass_rate']:.1%}, "
+          f"failures {v['failed'] or 'none'}")
+    for name, b in v.get("bounds", {}).items():
+        print(f"  {name}: always held in {b['draws_where_it_always_held']:.1%} of draws, worst ratio {b['worst_ratio']:.3g}")
+    print(f"wrote {out}/bounds.toml and suggest.json")
+    return 0
+
+
 def _sweep(args: argparse.Namespace) -> int:
     from runtime import sweep
 
@@ -204,6 +224,14 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--bounds", action="store_true", help="also check rho1..rho3 against the real terms")
     p.add_argument("--out", required=True)
     p.set_defaults(run=_sweep)
+    p = sub.add_parser("suggest-bounds", help="fit constant rho1..rho3 on draws, verify on fresh ones")
+    p.add_argument("config")
+    p.add_argument("--draws", type=int, required=True)
+    p.add_argument("--margin", type=float, default=0.2, help="relative margin over the largest term (default 0.2)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--out", required=True)
+    p.set_defaults(run=_suggest_bounds)
     p = sub.add_parser("select-joints", help="score every choice of force-controlled joints")
     p.add_argument("config")
     p.set_defaults(run=_select_joints)

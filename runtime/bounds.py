@@ -78,5 +78,6 @@ def check(result) -> dict:
         r_keep = ratio[keep]
         worst = int(np.argmax(np.where(keep, ratio, -np.inf)))
         out[name] = {"held_fraction": float(np.mean(r_keep <= 1.0)), "worst_ratio": float(ratio[worst]),
-                     "worst_t": float(result.t[worst]), "ratio": ratio}
+                     "worst_t": float(result.t[worst]), "ratio": ratio,
+                     "worst_term": float(np.max(np.linalg.norm(term, axis=1)[keep]))}
     return out

@@ -67,10 +67,11 @@ def variant_config(config: Config, variant: str) -> Config:
     return config
 
 
-BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3") for k in ("held", "worst"))
+BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3") for k in ("held", "worst", "term"))
 
 
-def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, check_bounds: bool = False) -> dict:
+def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, check_bounds: bool = False,
+             rho: tuple[float, float, float] | None = None) -> dict:
     """One closed-loop simulation of a mismatched model; failures become a row, not an exception."""
     from runtime.errors import ControllerFault
     from runtime.simulate import simulate
@@ -79,12 +80,18 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
     uncertain = config.robot.uncertain
     row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, factors)}}
     try:
-        result = simulate(variant_config(config, variant), lib, model=model_for(config, factors))
+        cfg = variant_config(config, variant)
+        if rho is not None:  # constant bounds under test (suggest-bounds)
+            coeffs = np.zeros_like(cfg.control.rho)
+            coeffs[:, 0] = rho
+            cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, rho=coeffs))
+        result = simulate(cfg, lib, model=model_for(config, factors))
         row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
             from runtime import bounds
             for name, b in bounds.check(result).items():
                 row[f"{name}_held"], row[f"{name}_worst"] = b["held_fraction"], b["worst_ratio"]
+                row[f"{name}_term"] = b["worst_term"]
     except ControllerFault as fault:
         m = fault.result.metrics if fault.result is not None else {}
         row.update(status=type(fault).__name__, detail=str(fault)[:200], **{k: m.get(k, float("nan")) for k in METRICS})
@@ -109,7 +116,7 @@ def _done(path: Path) -> set[tuple[int, str]]:
 def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int, out: Path,
               variants: Iterable[str] = ("robust",), workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, progress: bool = True,
-              check_bounds: bool = False) -> Path:
+              check_bounds: bool = False, rho: tuple[float, float, float] | None = None) -> Path:
     """Simulate every (draw, variant) not yet in ``out/draws.csv``, appending each as it finishes."""
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
@@ -122,7 +129,7 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     out.mkdir(parents=True, exist_ok=True)
     table = out / "draws.csv"
     meta = {"config": str(config_path), "draws": draws, "box": box, "sampler": sampler, "seed": seed,
-            "variants": variants, "bounds": check_bounds}
+            "variants": variants, "bounds": check_bounds, "rho": list(rho) if rho else None}
     meta_path = out / "sweep.json"
     if resume and meta_path.exists():
         before = json.loads(meta_path.read_text())
@@ -145,7 +152,7 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
         client = Client(cluster)
     try:
         path = str(Path(config_path).resolve())
-        futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, pure=False) for k, v in todo]
+        futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, pure=False) for k, v in todo]
         with open(table, "a", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=cols, restval="")
             if fresh:
@@ -225,3 +232,41 @@ def plot(rows: list[dict], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: Path,
+                   workers: int | None = None, progress: bool = True, rounds: int = 4) -> dict:
+    """Constant rho1..rho3 that cover the real terms with ``margin``, verified on fresh draws.
+
+    The terms depend on the bounds themselves (rho enters the law as a gain), so
+    the fit is a fixed-point iteration: simulate the fitting draws with the
+    current rho, raise each rho to (1 + margin) times the largest term seen, and
+    repeat until no term exceeds its bound (at most ``rounds`` times). The
+    result is then checked on as many fresh draws, from another seed.
+    """
+    config = load_config(config_path)
+
+    def sweep_with(rho, seed_, where):
+        table = run_sweep(config_path, draws, 0.10, "uniform", seed_, where, workers=workers, progress=progress,
+                          check_bounds=True, rho=rho, resume=(where / "sweep.json").exists())
+        return [r for r in read_table(table) if r["status"] == "ok"], read_table(table)
+
+    rho: tuple[float, float, float] | None = None
+    history = []
+    for k in range(rounds):
+        ok, _ = sweep_with(rho, seed, out / f"fit{k}")
+        if not ok:
+            raise ValueError(f"fit round {k}: no draw completed with rho={rho}; nothing to fit bounds to")
+        terms = [max(r[f"{n}_term"] for r in ok) for n in ("rho1", "rho2", "rho3")]
+        history.append({"rho": rho, "largest_terms": terms, "completed": len(ok)})
+        if rho is not None and all(t <= b for t, b in zip(terms, rho)):
+            break
+        rho = tuple(float(max(t * (1 + margin), b)) for t, b in zip(terms, rho or (0.0, 0.0, 0.0)))
+    _, rows = sweep_with(rho, seed + 1, out / "verify")
+    verify = summarize(rows)["variants"]["robust"]
+    fragment = (f"# Fitted by `python -m runtime suggest-bounds {Path(config_path).name} --draws {draws} "
+                f"--margin {margin}`:\n# {len(history)} fixed-point rounds; verified on {draws} fresh draws.\n"
+                f"[control]\nrho1 = {rho[0]:.6g}\nrho2 = {rho[1]:.6g}\nrho3 = {rho[2]:.6g}\n")
+    (out / "bounds.toml").write_text(fragment)
+    return {"rho": rho, "rounds": history, "verify": verify, "fragment": fragment,
+            "shipped_rho": config.control.rho[:, 0].tolist()}

@@ -81,3 +81,15 @@ def test_a_crashing_draw_is_recorded_not_raised(monkeypatch):
     monkeypatch.setattr(simulate_module, "simulate", boom)
     row = sweep.run_draw(str(PAPER), 0, np.zeros(16), "robust")
     assert row["status"] == "crashed" and "kaboom" in row["detail"]
+
+
+def test_suggest_bounds_fits_by_fixed_point_and_verifies_on_fresh_draws(tmp_path):
+    s = sweep.suggest_bounds(str(PAPER), 2, 0.2, 5, tmp_path, workers=2, progress=False, rounds=3)
+    rho = s["rho"]
+    assert all(r > 0 for r in rho)
+    first = s["rounds"][0]["largest_terms"]
+    assert all(b >= 1.2 * t - 1e-12 for b, t in zip(rho, first))  # the margin over what was measured
+    assert s["verify"]["draws"] == 2
+    text = (tmp_path / "bounds.toml").read_text()
+    assert "[control]" in text and f"rho1 = {rho[0]:.6g}" in text
+    assert (tmp_path / "verify" / "draws.csv").exists()
