@@ -320,7 +320,7 @@ def _force(t: _Table, m: int) -> PID | StateSpace:
     raise AssertionError
 
 
-def _reference(t: _Table, alpha: tuple[int, ...], m: int, n: int, t_end: float) -> tuple[tuple[Sinusoid, ...], tuple[PiecewiseLinear, ...]]:
+def _reference(t: _Table, alpha: tuple[int, ...], m: int) -> tuple[tuple[Sinusoid, ...], tuple[PiecewiseLinear, ...]]:
     qs = t.raw("q")
     if not isinstance(qs, list) or len(qs) != len(alpha):
         t.fail("q", f"must be a list of {len(alpha)} tables, one per position joint")
@@ -439,7 +439,7 @@ def parse(data: dict, path: Path) -> Config:
     force = _force(top.table("force"), m)
     sim = _simulation(top.table("simulation"))
     alpha = tuple(j for j in range(n) if j not in sigma)
-    q_d, lam_d = _reference(top.table("reference"), alpha, m, n, sim.t_end)
+    q_d, lam_d = _reference(top.table("reference"), alpha, m)
 
     init_t = top.table("initial")
     q_sigma_guess = init_t.vector("q_sigma_guess", m)

@@ -20,7 +20,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from codegen.dynamics import D_and_g, Split, augmented_accelerations
+from codegen.dynamics import D_and_g, augmented_accelerations
 from codegen.functions import Model
 from codegen.spec import Structure
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import filecmp
 import shutil
 import subprocess
-from pathlib import Path
 
 import casadi as ca
 import numpy as np

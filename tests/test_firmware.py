@@ -9,7 +9,6 @@ from __future__ import annotations
 import shutil
 import sys
 import subprocess
-from pathlib import Path
 
 import numpy as np
 import pytest
