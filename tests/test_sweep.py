@@ -93,3 +93,12 @@ def test_suggest_bounds_fits_by_fixed_point_and_verifies_on_fresh_draws(tmp_path
     text = (tmp_path / "bounds.toml").read_text()
     assert "[control]" in text and f"rho1 = {rho[0]:.6g}" in text
     assert (tmp_path / "verify" / "draws.csv").exists()
+
+
+@pytest.mark.slow
+def test_a_thousand_draws_meet_the_paper_targets(tmp_path):
+    """Issue 7's campaign: >= 99 % of 1,000 random-sign +-10 % draws meet the pipeline targets."""
+    table = sweep.run_sweep(str(PAPER), 1000, 0.1, "random-sign", 0, tmp_path, ["robust"], progress=False)
+    s = sweep.summarize(sweep.read_table(table))["variants"]["robust"]
+    assert s["draws"] == 1000
+    assert s["pass_rate"] >= 0.99, s
