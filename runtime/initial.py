@@ -18,6 +18,34 @@ class InitialStateError(ValueError):
     """No consistent initial state near the guess (e.g. the wall is out of reach)."""
 
 
+def on_constraint(lib: Library, p: np.ndarray, q: np.ndarray, tol: float, max_iter: int = 50,
+                  where: str = "") -> tuple[np.ndarray, np.ndarray, bool]:
+    """Newton on phi(q) = 0 over q_sigma, from ``q`` (updated in place; q_alpha is kept).
+
+    Returns
+    -------
+    q, J, converged
+        The last iterate, J(q) as n x m, and whether |phi| <= tol was reached.
+
+    Raises
+    ------
+    InitialStateError
+        If J_sigma is singular at an iterate; ``where`` says where that was.
+    """
+    mf = lib.manifest
+    s = list(mf.sigma)
+    for _ in range(max_iter):
+        phi, J = (v.copy() for v in lib.constraint(q, p))
+        J = J.reshape(mf.n, mf.m, order="F")
+        if np.max(np.abs(phi)) <= tol:
+            return q, J, True
+        J_s = J[s, :]
+        if np.linalg.cond(J_s) > 1e12:
+            raise InitialStateError(f"J_sigma is singular at q={q.round(4).tolist()}: Assumption 2 fails{where}")
+        q[s] -= np.linalg.solve(J_s.T, phi)
+    return q, J, False
+
+
 def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndarray,
                              dq_alpha: np.ndarray, q_sigma_guess: np.ndarray,
                              lambda0: np.ndarray, tol: float = 1e-14,
@@ -38,17 +66,10 @@ def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndar
     a, s = list(mf.alpha), list(mf.sigma)
     q = np.zeros(mf.n)
     q[a], q[s] = q_alpha, q_sigma_guess
-    for _ in range(max_iter):
-        phi, J = (v.copy() for v in lib.constraint(q, p_plant))
-        J = J.reshape(mf.n, mf.m, order="F")
-        if np.max(np.abs(phi)) <= tol:
-            break
-        J_s = J[s, :]
-        if np.linalg.cond(J_s) > 1e12:
-            raise InitialStateError(f"J_sigma is singular at q={q.round(4).tolist()}: "
-                                    "Assumption 2 fails at the start; change [initial] q_sigma_guess")
-        q[s] -= np.linalg.solve(J_s.T, phi)
-    else:
+    q, J, converged = on_constraint(lib, p_plant, q, tol, max_iter,
+                                    where=" at the start; change [initial] q_sigma_guess")
+    if not converged:
+        phi = lib.constraint(q, p_plant)[0]
         raise InitialStateError(f"no q on the constraint near q_alpha={np.round(q_alpha, 4).tolist()} "
                                 f"(|phi|={np.max(np.abs(phi)):.3g} after {max_iter} Newton steps): "
                                 "the contact surface is out of reach; change the reference or the wall")

@@ -17,6 +17,7 @@ import numpy as np
 
 from codegen.config import Config
 from codegen.dynamics import D_and_g, Split, constraint_jacobian
+from runtime.initial import InitialStateError, on_constraint
 from runtime.references import reference_array
 from runtime.resolve import model_parameters
 
@@ -61,11 +62,10 @@ def motion(config: Config, lib, dt: float = 0.01) -> tuple[np.ndarray, np.ndarra
     qs = np.zeros((len(t), config.robot.n))
     for k in range(len(t)):
         q[a] = ref[k, :na]
-        for _ in range(50):
-            phi, J = (v.copy() for v in lib.constraint(q, p))
-            if np.max(np.abs(phi)) <= 1e-13:
-                break
-            q[s] -= np.linalg.solve(J.reshape(config.robot.n, -1, order="F")[s, :].T, phi)
+        where = f" at t={t[k]:.2f} s of the desired motion"
+        q, _, converged = on_constraint(lib, p, q, 1e-13, where=where)
+        if not converged:
+            raise InitialStateError(f"the desired motion leaves the contact surface{where}")
         qs[k] = q
     return t, qs
 
