@@ -98,7 +98,7 @@ def solve_ivp_loop(ref_mod, x0, refs, res, gains, rtol, atol):
     return xs
 
 
-def c_harness(name: str) -> dict:
+def c_harness() -> dict:
     subprocess.run(["make", "-s", "build/bench/timing"], cwd=ROOT, check=True)
     out = subprocess.run([str(BUILD / "bench" / "timing")], capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
@@ -137,10 +137,7 @@ def main(argv: list[str] | None = None) -> int:
     full = simulate(config, lib)
     res, x0 = full.resolved, full.x0
     refs = np.column_stack([full[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])[:N]
-    lay = model.control
-    gains = {b.name: res.p_ctrl[b.offset:b.stop].reshape(b.shape, order="F") for b in lay.blocks}
-    gains = {k: v.ravel() if k in ("K1", "K2", "K3", "K4", "K5", "eps", "guard", "tau_max") else v
-             for k, v in gains.items()}
+    gains = ref_mod.gains(res.p_ctrl, model.control)
     results: dict = {"machine": machine(), "samples": N, "closed_loop": {}, "control_law": {}, "parity": {}}
     print(f"bench: {N} closed-loop samples of {config.path.name} per variant; machine: {results['machine']['cpu']}",
           flush=True)
@@ -193,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
     results["parity"] = {k: {"value": v, "limit": limits[k], "ok": v <= limits[k]} for k, v in parity.items()}
 
     # Control law per call.
-    c = c_harness(lib.name)
+    c = c_harness()
     results["control_law"]["c_harness"] = c["control_law"]
     results["closed_loop_c_harness"] = c["closed_loop_sample"]
     meas = np.column_stack([full[k] for k in ("q", "dq", "theta", "dtheta", "lambda")])

@@ -27,7 +27,7 @@ from codegen.spec import Structure
 
 @lru_cache(maxsize=None)
 def _terms(structure: Structure) -> ca.Function:
-    """(x, p_plant, p_model, baumgarte) -> (eta1 without the model's part, D q''_a + g, D^ q''_a + g^)."""
+    """(x, p_plant, p_model, baumgarte) -> eta1 = (D - D^) q''_a + g - g^, q'' from the true plant (20)."""
     model = Model.of(structure)
     r, sp = model.robot, model.split
     n = r.n

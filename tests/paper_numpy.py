@@ -146,3 +146,12 @@ def plant_rk4(x, tau, p, h, a, b):
     k3 = f(x + h / 2 * k2)
     k4 = f(x + h * k3)
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+
+
+VECTORS = {"K1", "K2", "K3", "K4", "K5", "eps", "guard", "tau_max"}
+
+
+def gains(p_ctrl, layout):
+    """The ``gains`` dict of :func:`controller` from a packed p_ctrl and its layout."""
+    blocks = {b.name: p_ctrl[b.offset:b.stop].reshape(b.shape, order="F") for b in layout.blocks}
+    return {k: v.ravel() if k in VECTORS else v for k, v in blocks.items()}

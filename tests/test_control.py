@@ -10,12 +10,6 @@ from codegen.functions import Model, controller
 from codegen.spec import Structure
 
 
-VECTORS = {"K1", "K2", "K3", "K4", "K5", "eps", "guard", "tau_max"}
-
-
-def _gains(p_ctrl, layout):
-    blocks = {b.name: p_ctrl[b.offset:b.stop].reshape(b.shape, order="F") for b in layout.blocks}
-    return {k: v.ravel() if k in VECTORS else v for k, v in blocks.items()}
 
 
 def _compare(got, want):
@@ -33,7 +27,7 @@ def test_compiled_controller_matches_numpy(lib, model, envelope):
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
         p_model, p_ctrl = envelope.params(), envelope.p_ctrl(layout)
         tau, xc_next, d, flags = (o.copy() for o in lib.controller(meas, r, xc, p_model, p_ctrl))
-        want = ref.controller(meas, r, xc, p_model, _gains(p_ctrl, layout))
+        want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, layout))
         got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in diag.blocks) + (flags,)
         _compare(got, want)
 
@@ -47,7 +41,7 @@ def test_symbolic_controller_matches_numpy_for_the_other_split(config, envelope)
         meas[:2] = [envelope.rng.uniform(0.2, 0.6), envelope.rng.uniform(1.5, 2.1)]
         p_model, p_ctrl = envelope.params(), envelope.p_ctrl(m.control)
         tau, xc_next, d, flags = (np.array(o).ravel() for o in f(meas, r, xc, p_model, p_ctrl))
-        want = ref.controller(meas, r, xc, p_model, _gains(p_ctrl, m.control), a=(1,), s=(0,))
+        want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, m.control), a=(1,), s=(0,))
         got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks) + (flags,)
         _compare(got, want)
 

@@ -85,12 +85,10 @@ def test_state_is_not_advanced_on_a_fatal_step(lib, resolved, paper_result):
 def test_singularity_sweep_flags_before_the_output_degrades(lib, model, resolved, config):
     """|J_sigma| from 1e-2 to exactly 0: the Assumption 2 flag is up before the C output and an
     independent NumPy evaluation disagree by 1e-6 relative."""
-    from test_control import _gains
-
     p_model = resolved.p_model
     value = dict(zip(config.robot.param_names, p_model))
     l2 = value["l2"]
-    gains = _gains(resolved.p_ctrl, model.control)
+    gains = ref.gains(resolved.p_ctrl, model.control)
     threshold = config.guards.det_J_sigma_min
     flagged_at = None
     for j_sigma in list(np.geomspace(1e-2, 1e-15, 60)) + [0.0]:
@@ -114,9 +112,7 @@ def test_singularity_sweep_flags_before_the_output_degrades(lib, model, resolved
 
 def test_D_guard_and_saturation_flags(lib, resolved, model, paper_result):
     from runtime.resolve import pack
-    from test_control import _gains
-
-    g = _gains(resolved.p_ctrl, model.control)
+    g = ref.gains(resolved.p_ctrl, model.control)
     meas = np.concatenate([paper_result[k][50000] for k in ("q", "dq", "theta", "dtheta", "lambda")])
     r = np.concatenate([paper_result[k][50000] for k in ("qd", "dqd", "ddqd", "lambda_d")])
     strict = dict(g, guard=np.array([1e-3, 1e6, 0.0]))

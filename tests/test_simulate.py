@@ -72,12 +72,11 @@ def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, subst
 def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model):
     """0.05 s of the whole loop, controller and plant both in plain NumPy from the paper."""
     import paper_numpy as ref
-    from test_control import _gains
 
     cfg = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.05))
     result = simulate(cfg, lib)
     res = result.resolved
-    gains = _gains(res.p_ctrl, model.control)
+    gains = ref.gains(res.p_ctrl, model.control)
     h, a, b = res.p_sim
     x, xc = result.x0.copy(), np.zeros(2)
     for k in range(len(result.t)):
