@@ -7,6 +7,7 @@ the rest of the pipeline only sees frozen dataclasses. Errors are
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import enum
 import math
@@ -81,6 +82,13 @@ class Sinusoid:
     omega: float
     phase: float
 
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q^d, q'^d and q''^d at ``t``, exactly."""
+        arg = self.omega * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        return (self.offset + self.amplitude * s, self.amplitude * self.omega * c,
+                -self.amplitude * self.omega**2 * s)
+
 
 @dataclass(frozen=True)
 class PiecewiseLinear:
@@ -142,15 +150,16 @@ class Config:
     robot: Robot
     surfaces: tuple[str, ...]  # planar chains only
     sigma: tuple[int, ...]
+    sigma_auto: bool  # sigma was chosen by the joint-selection algorithm
     plant: tuple[float, ...]
     mismatch: float
     seed: int
     control: Control
     guards: Guards
     force: PID | StateSpace
-    q_d: tuple[Sinusoid, ...]
+    q_d: tuple[Sinusoid, ...]  # sorted by joint
     lambda_d: tuple[PiecewiseLinear, ...]
-    q_sigma_guess: tuple[float, ...]
+    q_sigma_guess: tuple[float, ...]  # for the joints q_d does not name
     simulation: Simulation
 
     @property
@@ -158,10 +167,28 @@ class Config:
         return tuple(j for j in range(self.robot.n) if j not in self.sigma)
 
     @property
+    def drivers(self) -> tuple[int, ...]:
+        """The joints the position reference names; the alpha joints unless sigma is auto."""
+        return tuple(s.joint for s in self.q_d)
+
+    def driver_motion(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q, q' and q'' of the drivers' references, each len(drivers) x len(t)."""
+        rows = [s.evaluate(np.asarray(t, dtype=float)) for s in self.q_d]
+        return tuple(np.array([r[i] for r in rows]) for i in range(3))  # type: ignore[return-value]
+
+    @property
     def structure(self) -> Structure:
         planar = self.robot.name == "planar"
         return Structure(robot=self.robot.name, sigma=self.sigma, n_xc=self.force.order,
                          n_links=self.robot.n if planar else 0, surfaces=self.surfaces)
+
+
+def model_parameters(config: Config) -> np.ndarray:
+    """The controller's parameters: each uncertain one off by +-mismatch, sign drawn from the seed."""
+    names = config.robot.param_names
+    signs = np.random.default_rng(config.seed).choice([-1.0, 1.0], size=len(config.robot.uncertain))
+    factor = dict(zip(config.robot.uncertain, 1 + config.mismatch * signs))
+    return np.array([v * factor.get(k, 1.0) for k, v in zip(names, config.plant)])
 
 
 class _Table:
@@ -320,21 +347,27 @@ def _force(t: _Table, m: int) -> PID | StateSpace:
     raise AssertionError
 
 
-def _reference(t: _Table, alpha: tuple[int, ...], m: int) -> tuple[tuple[Sinusoid, ...], tuple[PiecewiseLinear, ...]]:
+def _reference(t: _Table, alpha: tuple[int, ...] | None, n: int,
+               m: int) -> tuple[tuple[Sinusoid, ...], tuple[PiecewiseLinear, ...]]:
+    """q^d for the alpha joints, or (``alpha`` None: sigma is auto) for any n - m joints."""
     qs = t.raw("q")
-    if not isinstance(qs, list) or len(qs) != len(alpha):
-        t.fail("q", f"must be a list of {len(alpha)} tables, one per position joint")
+    which = "position joint" if alpha is not None else "driving joint (sigma is auto: any n - m joints)"
+    if not isinstance(qs, list) or len(qs) != n - m:
+        t.fail("q", f"must be a list of {n - m} tables, one per {which}")
     q_d = []
     for i, raw in enumerate(qs):
         s = _Table(raw, t.path, f"reference.q[{i}]")
         j = s.integer("joint", minimum=1) - 1
-        if j not in alpha:
+        if alpha is not None and j not in alpha:
             s.fail("joint", f"must be a position-controlled joint {[a + 1 for a in alpha]}, got {j + 1}")
+        if j >= n:
+            s.fail("joint", f"must be a joint in 1..{n}, got {j + 1}")
         q_d.append(Sinusoid(joint=j, offset=s.number("offset"), amplitude=s.number("amplitude", 0.0),
                             omega=s.number("omega", 0.0), phase=s.number("phase", 0.0)))
         s.done()
-    if sorted(s.joint for s in q_d) != list(alpha):
-        t.fail("q", f"must give each position joint {[a + 1 for a in alpha]} once")
+    if len({s.joint for s in q_d}) != len(q_d):
+        t.fail("q", f"names joint {[s.joint + 1 for s in q_d]} more than once; give each {which} once")
+    q_d.sort(key=lambda s: s.joint)
     ls = t.raw("lambda")
     if not isinstance(ls, list) or len(ls) != m:
         t.fail("lambda", f"must be a list of {m} tables, one per constraint")
@@ -431,23 +464,29 @@ def parse(data: dict, path: Path) -> Config:
     model_t.done()
 
     ctrl_t = top.table("control")
-    sigma = _joints(ctrl_t, "sigma", n, m)
+    sigma_auto = ctrl_t.raw("sigma") == "auto"
+    if isinstance(ctrl_t.raw("sigma"), str) and not sigma_auto:
+        ctrl_t.fail("sigma", f"must be a list of {m} joint indices (1-based) or \"auto\", got {ctrl_t.raw('sigma')!r}")
+    sigma = None if sigma_auto else _joints(ctrl_t, "sigma", n, m)
     control = _control(ctrl_t, n - m, m)
     ctrl_t.done()
 
     guards = _guards(top.table("guards", {}))
     force = _force(top.table("force"), m)
     sim = _simulation(top.table("simulation"))
-    alpha = tuple(j for j in range(n) if j not in sigma)
-    q_d, lam_d = _reference(top.table("reference"), alpha, m)
+    alpha = None if sigma is None else tuple(j for j in range(n) if j not in sigma)
+    q_d, lam_d = _reference(top.table("reference"), alpha, n, m)
+    if sigma is None:  # provisional until load_config runs the selection: the drivers are alpha
+        sigma = tuple(j for j in range(n) if j not in {s.joint for s in q_d})
 
     init_t = top.table("initial")
     q_sigma_guess = init_t.vector("q_sigma_guess", m)
     init_t.done()
     top.done()
-    return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, plant=plant, mismatch=mismatch, seed=seed,
-                  control=control, guards=guards, force=force, q_d=q_d, lambda_d=lam_d, q_sigma_guess=q_sigma_guess,
-                  simulation=sim)
+    config = Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
+                    mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, q_d=q_d,
+                    lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim)
+    return _choose_sigma(config) if sigma_auto else config
 
 
 def load_config(path: str | Path) -> Config:
@@ -466,3 +505,15 @@ def load_config(path: str | Path) -> Config:
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path.name}: not valid TOML: {exc}") from None
     return parse(data, path)
+
+
+def _choose_sigma(config: Config) -> Config:
+    """``sigma = "auto"``: the joint-selection algorithm's best candidate."""
+    # Imported here: the selection algorithm itself works on a parsed Config.
+    from codegen.motion import SurfaceError
+    from codegen.selection import choose
+    try:
+        sigma = choose(config)
+    except (SurfaceError, ValueError) as exc:
+        raise ConfigError(f"{config.path.name}: [control.sigma] \"auto\" failed: {exc}") from None
+    return dataclasses.replace(config, sigma=sigma)

@@ -116,10 +116,10 @@ def _precision(args: argparse.Namespace) -> int:
 
 
 def _select_joints(args: argparse.Namespace) -> int:
-    from runtime import selection
+    from codegen import selection
 
     config = load_config(args.config)
-    table, best = selection.report(config, selection.evaluate(config, load(config.structure)))
+    table, best = selection.report(config, selection.evaluate(config))
     print(f"{config.path.name}: candidate force-controlled joints along the desired motion")
     print(table)
     return 0 if best == config.sigma else 3

@@ -11,39 +11,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from codegen.motion import SurfaceError, on_constraint
 from runtime.library import Library
 
 
-class InitialStateError(ValueError):
+class InitialStateError(SurfaceError):
     """No consistent initial state near the guess (e.g. the wall is out of reach)."""
-
-
-def on_constraint(lib: Library, p: np.ndarray, q: np.ndarray, tol: float, max_iter: int = 50,
-                  where: str = "") -> tuple[np.ndarray, np.ndarray, bool]:
-    """Newton on phi(q) = 0 over q_sigma, from ``q`` (updated in place; q_alpha is kept).
-
-    Returns
-    -------
-    q, J, converged
-        The last iterate, J(q) as n x m, and whether |phi| <= tol was reached.
-
-    Raises
-    ------
-    InitialStateError
-        If J_sigma is singular at an iterate; ``where`` says where that was.
-    """
-    mf = lib.manifest
-    s = list(mf.sigma)
-    for _ in range(max_iter):
-        phi, J = (v.copy() for v in lib.constraint(q, p))
-        J = J.reshape(mf.n, mf.m, order="F")
-        if np.max(np.abs(phi)) <= tol:
-            return q, J, True
-        J_s = J[s, :]
-        if np.linalg.cond(J_s) > 1e12:
-            raise InitialStateError(f"J_sigma is singular at q={q.round(4).tolist()}: Assumption 2 fails{where}")
-        q[s] -= np.linalg.solve(J_s.T, phi)
-    return q, J, False
 
 
 def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndarray,
@@ -66,8 +39,11 @@ def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndar
     a, s = list(mf.alpha), list(mf.sigma)
     q = np.zeros(mf.n)
     q[a], q[s] = q_alpha, q_sigma_guess
-    q, J, converged = on_constraint(lib, p_plant, q, tol, max_iter,
-                                    where=" at the start; change [initial] q_sigma_guess")
+    try:
+        q, J, converged = on_constraint(lib.phi_J, p_plant, q, s, tol, max_iter,
+                                        where=" at the start; change [initial] q_sigma_guess")
+    except SurfaceError as exc:
+        raise InitialStateError(str(exc)) from None
     if not converged:
         phi = lib.constraint(q, p_plant)[0]
         raise InitialStateError(f"no q on the constraint near q_alpha={np.round(q_alpha, 4).tolist()} "

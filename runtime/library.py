@@ -154,6 +154,12 @@ class Library:
         self._simulate.restype = ctypes.c_int
         self.path = so_path
 
+    def phi_J(self, q: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """phi(q) (m) and J(q) (n x m), copied out of the C buffers; a
+        :data:`codegen.motion.ConstraintFn`."""
+        phi, J = self.constraint(q, p)
+        return phi.copy(), J.reshape(self.manifest.n, self.manifest.m, order="F").copy()
+
     def simulate(self, n_steps: int, substeps: int, x0: np.ndarray, xc0: np.ndarray,
                  ref: np.ndarray, p_plant: np.ndarray, p_model: np.ndarray,
                  p_ctrl: np.ndarray, p_sim: np.ndarray

@@ -5,21 +5,30 @@ from __future__ import annotations
 import numpy as np
 
 from codegen.config import Config
+from codegen.motion import desired_motion
 
 
-def reference_array(config: Config, t: np.ndarray) -> np.ndarray:
-    """Rows [qd (alpha); dqd; ddqd; lambda_d] at the sample times ``t``.
+def reference_array(config: Config, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows [qd (alpha); dqd; ddqd; lambda_d] at the sample times ``t``, and a start guess for q_sigma.
 
-    q^d is a sinusoid per alpha joint, so its derivatives are exact; lambda^d is
-    piecewise linear (its derivatives are not needed by the control law).
+    When the reference names the alpha joints, q^d is a sinusoid per joint and its
+    derivatives are exact. When ``sigma = "auto"`` chose alpha joints the reference
+    does not name, their q^d, q'^d and q''^d come from the desired motion on the
+    contact surface of the config's [plant] parameters
+    (:func:`codegen.motion.desired_motion`): the nominal geometry the driving
+    references were designed on, and the motion ``select-joints`` scored. A
+    model draw 10 % off in link lengths and wall offset often cannot reach the
+    nominal motion's surface at all. lambda^d is piecewise linear (its
+    derivatives are not needed by the control law).
     """
-    by_joint = {s.joint: s for s in config.q_d}
-    qd, dqd, ddqd = [], [], []
-    for j in config.alpha:
-        s = by_joint[j]
-        arg = s.omega * t + s.phase
-        qd.append(s.offset + s.amplitude * np.sin(arg))
-        dqd.append(s.amplitude * s.omega * np.cos(arg))
-        ddqd.append(-s.amplitude * s.omega**2 * np.sin(arg))
-    lam = [np.interp(t, p.t, p.value) for p in config.lambda_d]
-    return np.column_stack(qd + dqd + ddqd + lam)
+    a, s = list(config.alpha), list(config.sigma)
+    if config.drivers == config.alpha:
+        qd, dqd, ddqd = config.driver_motion(t)
+        guess = np.array(config.q_sigma_guess)
+    else:
+        q, dq, ddq = desired_motion(config.robot, np.array(config.plant), config.drivers, config.driver_motion,
+                                    config.q_sigma_guess, t)
+        qd, dqd, ddqd = q[:, a].T, dq[:, a].T, ddq[:, a].T
+        guess = q[0, s]
+    lam = np.array([np.interp(t, p.t, p.value) for p in config.lambda_d])
+    return np.vstack([qd, dqd, ddqd, lam]).T, guess

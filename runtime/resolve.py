@@ -12,18 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from codegen.config import PID, Config, StateSpace
+from codegen.config import PID, Config, StateSpace, model_parameters
 from codegen.layout import Layout
 from runtime.library import Library
 from runtime.tuning import PIDGains, SigmaLoop, discretize_pids, tune_for_settling
-
-
-def model_parameters(config: Config) -> np.ndarray:
-    """The controller's parameters: each uncertain one off by +-mismatch, sign drawn from the seed."""
-    names = config.robot.param_names
-    signs = np.random.default_rng(config.seed).choice([-1.0, 1.0], size=len(config.robot.uncertain))
-    factor = dict(zip(config.robot.uncertain, 1 + config.mismatch * signs))
-    return np.array([v * factor.get(k, 1.0) for k, v in zip(names, config.plant)])
 
 
 def A1(K1: np.ndarray, K2: np.ndarray) -> np.ndarray:
@@ -51,8 +43,7 @@ def pack(layout: Layout, **blocks: np.ndarray) -> np.ndarray:
 
 def sigma_loops(config: Config, lib: Library, p_model: np.ndarray, q0: np.ndarray) -> list[SigmaLoop]:
     """The linearised sigma loops at the start, from model values (see :mod:`runtime.tuning`)."""
-    mf = lib.manifest
-    J = lib.constraint(q0, p_model)[1].reshape(mf.n, mf.m, order="F")
+    J = lib.phi_J(q0, p_model)[1]
     J_s_inv = np.linalg.inv(J[list(config.sigma), :])
     K, T, F = (v.copy() for v in lib.joint_diagonals(p_model))
     # d e6 / d theta_sigma = I - K5 J_sigma^-1 K_sigma sigma; its diagonal per channel.

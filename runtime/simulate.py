@@ -93,14 +93,13 @@ def simulate(config: Config, lib: Library | None = None,
     sim = config.simulation
     n_samples = sim.n_steps + 1
     t = np.arange(n_samples) * sim.control_period
-    ref = reference_array(config, t)
+    ref, q_sigma_guess = reference_array(config, t)
     layouts = lib.manifest.layouts
     r = layouts["reference"]
     p_plant = np.array(config.plant if plant is None else plant, dtype=float)
     x0 = consistent_initial_state(
         lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
-        dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop],
-        q_sigma_guess=np.array(config.q_sigma_guess),
+        dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop], q_sigma_guess=q_sigma_guess,
         lambda0=ref[0, r["lambda_d"].offset:r["lambda_d"].stop])
     res = resolve(config, lib, x0[:config.robot.n], model) if controller is None else controller
     res = dataclasses.replace(res, p_plant=p_plant)

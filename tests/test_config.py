@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import tomllib
 
+import numpy as np
 import pytest
 
-from codegen.config import ConfigError, load_config, parse
+from codegen.config import ConfigError, load_config, model_parameters, parse
 from conftest import PAPER
 
 BASE = tomllib.loads(PAPER.read_text())
@@ -39,6 +41,11 @@ BAD = [
     ([(("control", "Q1"), [[1.0, 2.0], [2.0, 1.0]])], r"\[control.Q1\] must be symmetric positive definite"),
     ([(("control", "sigma"), [3])], r"\[control.sigma\] joint indices must be distinct and in 1..2"),
     ([(("control", "sigma"), [1, 2])], r"\[control.sigma\] must be a list of 1 joint"),
+    ([(("control", "sigma"), "automatic")], r"\[control.sigma\] must be a list of 1 joint indices \(1-based\) or \"auto\""),
+    ([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 3, "offset": 0.4}])],
+     r"\[reference.q\[0\].joint\] must be a joint in 1..2"),
+    ([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 1, "offset": -0.5}])],
+     r"\[control.sigma\] \"auto\" failed: the desired motion leaves the contact surface at t=0.00 s"),
     ([(("control", "rho1"), {"const": 1.0, "e3": 1.0})], r"\[control.rho1.e3\] is not a known key"),
     ([(("control", "rho3"), -1.0)], r"\[control.rho3\] must be >= 0"),
     ([(("control", "KK5"), 1.0)], r"did you mean 'K5'"),
@@ -74,6 +81,20 @@ def test_shipped_config_loads():
     assert cfg.mismatch == 0.10
 
 
+def test_sigma_auto_runs_the_joint_selection():
+    """The paper's motion (q1 on its sinusoid) with sigma = "auto": the algorithm picks joint 2, as the paper does."""
+    cfg = parse(_with([(("control", "sigma"), "auto")]), PAPER)
+    assert cfg.sigma_auto and cfg.sigma == (1,) and cfg.drivers == (0,)
+    assert cfg.structure == load_config(PAPER).structure
+
+
+def test_sigma_auto_accepts_a_reference_on_any_joint():
+    """Driving joint 2 instead: it is still the best force joint, so q1^d becomes a derived reference."""
+    cfg = parse(_with([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 2, "offset": 1.7}]),
+                       (("initial", "q_sigma_guess"), [0.3])]), PAPER)
+    assert cfg.sigma == (1,) and cfg.alpha == (0,) and cfg.drivers == (1,)
+
+
 def test_missing_and_malformed_files(tmp_path):
     with pytest.raises(ConfigError, match="no such config file"):
         load_config(tmp_path / "nope.toml")
@@ -87,3 +108,20 @@ def test_explicit_state_space_force_controller():
     data = _with([(("force",), {"type": "state_space", "A": [[0.5]], "B": [[1.0]], "C": [[0.1]], "D": [[0.2]]})])
     cfg = parse(data, PAPER)
     assert cfg.structure.n_xc == 1
+
+
+def test_model_is_off_by_exactly_the_mismatch_on_the_uncertain_parameters(config):
+    model = model_parameters(config)
+    plant = np.array(config.plant)
+    ratio = dict(zip(config.robot.param_names, model / plant))
+    for name in config.robot.param_names:
+        if name in config.robot.uncertain:
+            assert abs(ratio[name] - 1) == pytest.approx(config.mismatch, rel=1e-12)
+        else:
+            assert ratio[name] == 1.0
+
+
+def test_mismatch_signs_depend_on_the_seed(config):
+    draws = {tuple(np.sign(model_parameters(dataclasses.replace(config, seed=s)) - config.plant))
+             for s in range(6)}
+    assert len(draws) == 6

@@ -13,7 +13,7 @@ import paper_numpy as ref
 from codegen import control as bits
 from runtime import errors
 from runtime.controller import Controller
-from runtime.resolve import model_parameters
+from codegen.config import model_parameters
 
 FIELDS = ("q1", "q2", "dq1", "dq2", "theta1", "theta2", "dtheta1", "dtheta2", "lambda1",
           "qd1", "dqd1", "ddqd1", "lambda_d1")

@@ -17,7 +17,7 @@ from codegen.spec import Structure
 from conftest import ROOT
 from runtime.simulate import simulate
 
-SHIPPED = ["three_link_wall", "three_link_wall_normal", "four_link_arc"]
+SHIPPED = ["three_link_wall", "three_link_wall_normal", "three_link_wall_normal_auto", "four_link_arc"]
 
 
 def test_two_link_chain_equals_the_paper_closed_form():
@@ -109,7 +109,8 @@ def test_select_joints_agrees_with_each_shipped_config(name):
     proc = subprocess.run([sys.executable, "-m", "runtime", "select-joints", str(ROOT / "configs" / f"{name}.toml")],
                           capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "it matches the config's sigma" in proc.stdout
+    assert ("it matches the config's sigma" in proc.stdout
+            or 'asks for sigma = "auto", so it uses' in proc.stdout)
     assert proc.stdout.count("\n") >= 4  # a header, a row per candidate, the verdict
 
 

@@ -1,13 +1,11 @@
-"""Numbers resolved from a config: the model draw, P1 of (21), and the packed vectors."""
+"""Numbers resolved from a config: P1 of (21) and the packed vectors."""
 
 from __future__ import annotations
-
-import dataclasses
 
 import numpy as np
 import pytest
 
-from runtime.resolve import A1, P1, model_parameters, pack
+from runtime.resolve import A1, P1, pack
 
 
 @pytest.mark.parametrize("K1,K2", [([8.0], [16.0]), ([3.0, 40.0], [1.0, 7.0])])
@@ -21,23 +19,6 @@ def test_P1_solves_the_lyapunov_equation(K1, K2):
     assert np.max(np.abs(A.T @ P + P @ A + Q1)) <= 1e-12 * max(1, np.max(np.abs(Q1)))
     assert np.allclose(P, P.T, atol=0)
     assert np.linalg.eigvalsh(P).min() > 0
-
-
-def test_model_is_off_by_exactly_the_mismatch_on_the_uncertain_parameters(config):
-    model = model_parameters(config)
-    plant = np.array(config.plant)
-    ratio = dict(zip(config.robot.param_names, model / plant))
-    for name in config.robot.param_names:
-        if name in config.robot.uncertain:
-            assert abs(ratio[name] - 1) == pytest.approx(config.mismatch, rel=1e-12)
-        else:
-            assert ratio[name] == 1.0
-
-
-def test_mismatch_signs_depend_on_the_seed(config):
-    draws = {tuple(np.sign(model_parameters(dataclasses.replace(config, seed=s)) - config.plant))
-             for s in range(6)}
-    assert len(draws) == 6
 
 
 def test_pack_is_column_major_and_rejects_missing_blocks(model):

@@ -1,10 +1,13 @@
 """The paper's joint-selection algorithm: which joints can take force control (sigma).
 
-Along the configured desired motion (q_alpha on its reference, q_sigma on the
-constraint), every candidate sigma of size m is scored by the smallest
+Along the configured desired motion (the joints the reference names on it, the
+others on the constraint; :mod:`codegen.motion`), every candidate sigma of size m is scored by the smallest
 singular values of J_sigma (Assumption 2) and of D (Assumption 3), for the
 true plant and for the controller's model. A candidate fails where either
 comes near singular; the best maximises the product of the two worst cases.
+
+It lives in codegen because ``sigma = "auto"`` makes its answer part of the
+structure to generate; it runs on the CasADi VM.
 """
 
 from __future__ import annotations
@@ -15,11 +18,9 @@ from itertools import combinations
 import casadi as ca
 import numpy as np
 
-from codegen.config import Config
+from codegen.config import Config, model_parameters
 from codegen.dynamics import D_and_g, Split, constraint_jacobian
-from runtime.initial import InitialStateError, on_constraint
-from runtime.references import reference_array
-from runtime.resolve import model_parameters
+from codegen.motion import COARSE_DT, desired_motion
 
 SINGULAR = 1e-3  # sigma_min below which an assumption counts as failed
 
@@ -50,32 +51,20 @@ class Candidate:
         return None
 
 
-def motion(config: Config, lib, dt: float = 0.01) -> tuple[np.ndarray, np.ndarray]:
-    """Times and q(t) of the desired motion: q_alpha = q^d_alpha, q_sigma on phi = 0 by Newton."""
-    t = np.arange(0.0, config.simulation.t_end + dt / 2, dt)
-    ref = reference_array(config, t)
-    na = len(config.alpha)
-    p = np.array(config.plant)
-    a, s = list(config.alpha), list(config.sigma)
-    q = np.zeros(config.robot.n)
-    q[s] = config.q_sigma_guess
-    qs = np.zeros((len(t), config.robot.n))
-    for k in range(len(t)):
-        q[a] = ref[k, :na]
-        where = f" at t={t[k]:.2f} s of the desired motion"
-        q, _, converged = on_constraint(lib, p, q, 1e-13, where=where)
-        if not converged:
-            raise InitialStateError(f"the desired motion leaves the contact surface{where}")
-        qs[k] = q
-    return t, qs
+def evaluate(config: Config) -> list[Candidate]:
+    """Every sigma of size m, scored along the plant's desired motion, best first.
 
-
-def evaluate(config: Config, lib) -> list[Candidate]:
-    """Every sigma of size m, scored along the desired motion, best first."""
+    Raises
+    ------
+    codegen.motion.SurfaceError
+        If the desired motion leaves the plant's contact surface.
+    """
     robot = config.robot
     n, m = robot.n, robot.m
-    t, qs = motion(config, lib)
     params = {"plant": np.array(config.plant), "model": model_parameters(config)}
+    t = np.arange(0.0, config.simulation.t_end + COARSE_DT / 2, COARSE_DT)
+    qs = desired_motion(robot, params["plant"], config.drivers, config.driver_motion,
+                        config.q_sigma_guess, t)[0]
     q = ca.SX.sym("q", n)
     p = ca.SX.sym("p", robot.n_p)
     zero = ca.DM.zeros(n)
@@ -111,6 +100,25 @@ def report(config: Config, candidates: list[Candidate]) -> tuple[str, tuple[int,
     verdict = (f"best: sigma = {[j + 1 for j in best]} (largest product of worst-case singular values, "
                f"{good[0].score:.3g})" if good else "no candidate keeps Assumptions 2 and 3 along this motion")
     configured = [j + 1 for j in config.sigma]
-    match = "matches" if tuple(best) == config.sigma else "differs from"
-    lines.append(f"{verdict}; it {match} the config's sigma = {configured}")
+    if config.sigma_auto:
+        lines.append(f"{verdict}; the config asks for sigma = \"auto\", so it uses sigma = {configured}")
+    else:
+        match = "matches" if tuple(best) == config.sigma else "differs from"
+        lines.append(f"{verdict}; it {match} the config's sigma = {configured}")
     return "\n".join(lines), best
+
+
+def choose(config: Config) -> tuple[int, ...]:
+    """The best sigma for ``sigma = "auto"`` (0-based).
+
+    Raises
+    ------
+    ValueError
+        If no candidate keeps Assumptions 2 and 3 along the desired motion.
+    """
+    candidates = evaluate(config)
+    good = [c for c in candidates if c.failure() is None]
+    if not good:
+        raise ValueError("no candidate sigma keeps Assumptions 2 and 3 along the desired motion: "
+                         f"{candidates[0].failure()} even for the best, sigma = {[j + 1 for j in candidates[0].sigma]}")
+    return good[0].sigma
