@@ -134,6 +134,22 @@ class Control:
 
 
 @dataclass(frozen=True)
+class RigidBaseline:
+    """Gains of the rigid-joint baseline (:mod:`codegen.baseline`), for ``sweep --compare rigid``.
+
+    ``omega`` (rad/s) and ``zeta`` place the computed-torque error dynamics at
+    s^2 + 2 zeta omega s + omega^2; ``kpf`` and ``kif`` are the PI on the force
+    error, through J_sigma. The defaults are what a rigid-robot designer would
+    pick for the paper arm: a bandwidth well below its 4.5 rad/s joint resonance.
+    """
+
+    omega: float = 2.0
+    zeta: float = 1.0
+    kpf: float = 0.5
+    kif: float = 20.0
+
+
+@dataclass(frozen=True)
 class Guards:
     """Thresholds at which a control step is refused (see the README's failure modes)."""
 
@@ -157,6 +173,7 @@ class Config:
     control: Control
     guards: Guards
     force: PID | StateSpace
+    baseline: RigidBaseline
     q_d: tuple[Sinusoid, ...]  # sorted by joint
     lambda_d: tuple[PiecewiseLinear, ...]
     q_sigma_guess: tuple[float, ...]  # for the joints q_d does not name
@@ -296,6 +313,14 @@ def _rho(t: _Table, i: int) -> np.ndarray:
     else:
         row[0] = t.number(key, nonnegative=True)
     return row
+
+
+def _baseline(t: _Table) -> RigidBaseline:
+    d = RigidBaseline()
+    b = RigidBaseline(omega=t.number("omega", d.omega, positive=True), zeta=t.number("zeta", d.zeta, positive=True),
+                      kpf=t.number("kpf", d.kpf, nonnegative=True), kif=t.number("kif", d.kif, nonnegative=True))
+    t.done()
+    return b
 
 
 def _guards(t: _Table) -> Guards:
@@ -472,6 +497,7 @@ def parse(data: dict, path: Path) -> Config:
     ctrl_t.done()
 
     guards = _guards(top.table("guards", {}))
+    baseline = _baseline(top.table("baseline", {}))
     force = _force(top.table("force"), m)
     sim = _simulation(top.table("simulation"))
     alpha = None if sigma is None else tuple(j for j in range(n) if j not in sigma)
@@ -484,7 +510,7 @@ def parse(data: dict, path: Path) -> Config:
     init_t.done()
     top.done()
     config = Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
-                    mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, q_d=q_d,
+                    mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
                     lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim)
     return _choose_sigma(config) if sigma_auto else config
 

@@ -48,7 +48,7 @@ class Structure:
 
 
 # Generator sources that cannot change the emitted C (config parsing, the CLI).
-_NOT_EMITTING = {"config.py", "__main__.py", "motion.py", "selection.py"}
+_NOT_EMITTING = {"config.py", "__main__.py", "motion.py", "selection.py", "baseline.py"}
 
 
 def _codegen_digest() -> str:

@@ -219,7 +219,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
-    p.add_argument("--compare", default="", help="baselines on the same draws: nominal")
+    p.add_argument("--compare", default="", help="baselines on the same draws, comma-separated: nominal (rho = 0), "
+                   "rigid (computed torque + PI force, joints assumed rigid)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
     p.add_argument("--bounds", action="store_true", help="also check rho1..rho3 against the real terms")
     p.add_argument("--out", required=True)

@@ -146,7 +146,7 @@ class Library:
         if built_from().decode() != source_digest(name, generated):
             raise LibraryError(f"{so_path.name} was built from C sources that differ from {generated}: "
                                "run `make build`")
-        self.name = name
+        self.name, self.structure = name, structure
         for short in ("controller", "plant_rk4", "plant_output", "constraint", "static_theta",
                       "joint_diagonals"):
             setattr(self, short, CasadiFunction(self._lib, f"{name}_{short}", dtype))

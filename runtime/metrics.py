@@ -15,7 +15,8 @@ def _max(a: np.ndarray) -> float:
 
 
 def _rms(a: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(a**2))) if a.size else float("nan")
+    with np.errstate(over="ignore"):  # a diverged baseline's RMS is honestly inf
+        return float(np.sqrt(np.mean(a**2))) if a.size else float("nan")
 
 
 def metrics(result: "SimulationResult") -> dict[str, float]:

@@ -27,7 +27,7 @@ from scipy.stats import qmc
 from codegen.config import Config, load_config
 
 SAMPLERS = ("random-sign", "uniform", "lhs")
-VARIANTS = ("robust", "nominal")
+VARIANTS = ("robust", "nominal", "rigid")
 # The paper-scenario targets of the pipeline issue, after metrics_from.
 THRESHOLDS = {"position_error_max": 5e-3, "force_error_rms_relative": 0.03, "constraint_residual_max": 1e-8}
 METRICS = ("position_error_max", "position_error_rms", "force_error_max", "force_error_rms",
@@ -61,7 +61,8 @@ def model_for(config: Config, factors: np.ndarray) -> np.ndarray:
 
 
 def variant_config(config: Config, variant: str) -> Config:
-    """``robust``: the config's law; ``nominal``: the same law with rho = 0 (nominal backstepping)."""
+    """``robust``: the config's law; ``nominal``: the same law with rho = 0 (nominal backstepping);
+    ``rigid``: the config unchanged, run under the rigid-joint baseline (:mod:`runtime.baseline`)."""
     if variant == "nominal":
         return dataclasses.replace(config, control=dataclasses.replace(config.control, rho=0 * config.control.rho))
     return config
@@ -85,7 +86,11 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
             coeffs = np.zeros_like(cfg.control.rho)
             coeffs[:, 0] = rho
             cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, rho=coeffs))
-        result = simulate(cfg, lib, model=model_for(config, factors))
+        if variant == "rigid":
+            from runtime.baseline import simulate_rigid
+            result = simulate_rigid(cfg, lib, model=model_for(config, factors))
+        else:
+            result = simulate(cfg, lib, model=model_for(config, factors))
         row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
             from runtime import bounds

@@ -155,3 +155,18 @@ def gains(p_ctrl, layout):
     """The ``gains`` dict of :func:`controller` from a packed p_ctrl and its layout."""
     blocks = {b.name: p_ctrl[b.offset:b.stop].reshape(b.shape, order="F") for b in layout.blocks}
     return {k: v.ravel() if k in VECTORS else v for k, v in blocks.items()}
+
+
+def rigid_baseline(q, dq, lam, qd, dqd, ddqd, lamd, xi, p, Kp, Kd, Kpf, Kif, dt):
+    """Rigid-joint computed torque (alpha = joint 1) and PI force on tau_2, from
+    (M + T) q'' + h + F q' + J lambda = tau, written out for the two-link arm."""
+    M, h = M_h(q, dq, p)
+    _, T, F = KTF(p)
+    J1, J2 = J(q, p).ravel()
+    v1 = ddqd + Kd * (dqd - dq[0]) + Kp * (qd - q[0])
+    v2 = -(Jdot_t_dq(q, dq, p)[0] + J1 * v1) / J2          # J^T q'' + J'^T q' = 0
+    v = np.array([v1, v2])
+    e = lamd - lam
+    tau = (M + np.diag(T)) @ v + h + F * dq + np.array([J1, J2]) * lamd
+    tau[1] += J2 * (Kpf * e + Kif * xi)
+    return tau, xi + dt * e

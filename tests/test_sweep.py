@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -102,3 +103,14 @@ def test_a_thousand_draws_meet_the_paper_targets(tmp_path):
     s = sweep.summarize(sweep.read_table(table))["variants"]["robust"]
     assert s["draws"] == 1000
     assert s["pass_rate"] >= 0.99, s
+
+
+def test_rigid_variant_is_a_row_like_the_others():
+    """`--compare rigid` on the paper arm: the same draw under the rigid baseline, recorded even when it diverges."""
+    row = sweep.run_draw(str(PAPER), 0, np.zeros(16), "rigid")
+    assert row["variant"] == "rigid" and row["draw"] == 0
+    assert row["status"] in ("ok", "NonFiniteState")
+    if row["status"] == "ok":
+        assert row["position_error_max"] > 0.1
+    with pytest.raises(ValueError, match="unknown variant 'pid'"):
+        sweep.run_sweep(str(PAPER), 1, 0.1, "uniform", 0, Path("/nonexistent-never-created"), ["robust", "pid"])

@@ -1,0 +1,126 @@
+"""The rigid-joint baseline (:mod:`codegen.baseline`) in closed loop, for comparisons.
+
+The loop is one CasADi ``mapaccum`` over ``CHUNK`` control periods, emitted as
+C and compiled once into ``build/cache/rigid-<hash>/``, keyed by a hash of
+the C text (generate, build, load: three small steps). It is a research tool,
+not firmware, so it is not committed to ``generated/``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import subprocess
+import tempfile
+from functools import lru_cache
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from codegen.baseline import closed_loop_step, rigid_layout
+from codegen.config import Config, RigidBaseline, model_parameters
+from codegen.functions import Model
+from runtime.errors import fault_for
+from runtime.initial import consistent_initial_state
+from runtime.library import CACHE, Library, load
+from runtime.references import reference_array
+from runtime.resolve import pack
+
+CHUNK = 1000  # control periods per call of the compiled loop
+NONFINITE_STATE = 128  # the status bit the robust loop uses for the same event
+
+
+def p_rigid(baseline: RigidBaseline, n: int, m: int, dt: float) -> np.ndarray:
+    """The baseline's gain vector (:func:`codegen.baseline.rigid_layout`) from its config."""
+    na = n - m
+    w, z = baseline.omega, baseline.zeta
+    return pack(rigid_layout(n, m), Kp=[w**2] * na, Kd=[2 * z * w] * na,
+                Kpf=[baseline.kpf] * m, Kif=[baseline.kif] * m, dt=dt)
+
+
+@lru_cache(maxsize=None)
+def compiled_loop(lib: Library, substeps: int) -> ca.Function:
+    """The rigid closed loop over CHUNK periods, compiled on first use and cached on disk."""
+    model = Model.of(lib.structure)
+    loop = closed_loop_step(model, substeps).mapaccum("rigid_loop", CHUNK, [0, 1], [0, 1])
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator("rigid_loop.c")
+        cg.add(loop)
+        cg.generate(tmp + "/")
+        source = (Path(tmp) / "rigid_loop.c").read_text()
+    where = CACHE / f"rigid-{hashlib.sha256(source.encode()).hexdigest()[:16]}"
+    so = where / "rigid_loop.so"
+    if not so.exists():
+        where.mkdir(parents=True, exist_ok=True)
+        # Sweep workers may compile at once: each builds privately, then renames atomically.
+        private = Path(tempfile.mkdtemp(dir=where))
+        (private / "rigid_loop.c").write_text(source)
+        proc = subprocess.run(["cc", "-O2", "-fPIC", "-shared", "-o", str(private / so.name),
+                               str(private / "rigid_loop.c"), "-lm"], capture_output=True, text=True)
+        if proc.returncode:
+            raise RuntimeError(f"compiling the rigid baseline failed: {proc.stderr.strip()[-300:]}")
+        os.replace(private / so.name, so)
+        os.replace(private / "rigid_loop.c", where / "rigid_loop.c")
+        private.rmdir()
+    return ca.external(loop.name(), str(so))
+
+
+def simulate_rigid(config: Config, lib: Library | None = None, *, model: np.ndarray | None = None):
+    """Simulate ``config`` under the rigid baseline (gains from ``[baseline]``) instead of the robust law.
+
+    The plant, start, references and metrics are those of :func:`runtime.simulate.simulate`.
+
+    Raises
+    ------
+    runtime.errors.ControllerFault
+        When the plant state goes non-finite (the baseline diverged); the result
+        holds the run up to there.
+    """
+    from runtime.simulate import SimulationResult
+    from runtime.metrics import metrics
+
+    lib = lib or load(config.structure)
+    mf, sim = lib.manifest, config.simulation
+    n, m = mf.n, mf.m
+    n_samples = sim.n_steps + 1
+    t = np.arange(n_samples) * sim.control_period
+    ref, q_sigma_guess = reference_array(config, t)
+    r = mf.layouts["reference"]
+    p_plant = np.array(config.plant)
+    p_model = model_parameters(config) if model is None else np.asarray(model, dtype=float)
+    x0 = consistent_initial_state(
+        lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop], dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop],
+        q_sigma_guess=q_sigma_guess, lambda0=ref[0, r["lambda_d"].offset:r["lambda_d"].stop])
+    p_sim = pack(mf.layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
+    gains = p_rigid(config.baseline, n, m, sim.control_period)
+    loop = compiled_loop(lib, sim.substeps)
+    x, xi = x0, np.zeros(m)
+    rows = []
+    status = 0
+    pad = -n_samples % CHUNK
+    ref_padded = np.vstack([ref, np.repeat(ref[-1:], pad, axis=0)])
+    for start in range(0, n_samples, CHUNK):
+        # mapaccum returns every period's accumulator: the last column carries on.
+        x_all, xi_all, block = loop(x, xi, ref_padded[start:start + CHUNK].T, p_plant, p_model, gains, p_sim)
+        block = np.array(block).T
+        bad = ~np.all(np.isfinite(block), axis=1)
+        if bad.any():
+            rows.append(block[:int(np.argmax(bad))])
+            status = NONFINITE_STATE
+            break
+        rows.append(block)
+        x, xi = np.array(x_all)[:, -1], np.array(xi_all)[:, -1]
+    log = np.vstack(rows)[:n_samples]
+    done = len(log)
+    offsets = np.cumsum([0, n, n, n, n, m, n, m])
+    names = ("q", "dq", "theta", "dtheta", "lambda", "tau", "phi")
+    signals = {k: log[:, a:b] for k, a, b in zip(names, offsets[:-1], offsets[1:])}
+    signals.update({b.name: ref[:done, b.offset:b.stop] for b in r.blocks})
+    result = SimulationResult(config=config, t=t[:done], signals=signals, status=status,
+                              row_status=np.zeros(done, dtype=np.intc), resolved=None, x0=x0)
+    result.metrics.update(metrics(result))
+    fault = fault_for(status, t=float(t[done - 1]) if done else 0.0, values="", result=result)
+    if fault is not None:
+        raise fault
+    return result
