@@ -144,13 +144,15 @@ def _suggest_bounds(args: argparse.Namespace) -> int:
 
     out = Path(args.out)
     s = sweep.suggest_bounds(args.config, args.draws, args.margin, args.seed, out, args.workers,
-                             progress=sys.stderr.isatty())
+                             progress=sys.stderr.isatty(), affine=args.affine)
     write_json({k: v for k, v in s.items() if k != "fragment"}, out / "suggest.json")
     print(s["fragment"], end="")
     v = s["verify"]
-    print(f"shipped rho: {s['shipped_rho']}")
     for k, r in enumerate(s["rounds"]):
-        print(f"  round {k}: rho {r['rho']} -> largest terms {[round(t, 4) for t in r['largest_terms']]}")
+        under = "the config's rho" if r["rho"] is None else "the previous round's fit"
+        terms = ", ".join(f"{t:.4g}" for t in r["largest_terms"])
+        ratios = ", ".join(f"{w:.3g}" for w in r["worst_ratio"])
+        print(f"  round {k}, under {under}: largest terms {terms}; worst term/bound {ratios}")
     print(f"verified on {v['draws']} fresh draws: {v['completed']} completed, pass rate {v['pass_rate']:.1%}, "
           f"failures {v['failed'] or 'none'}")
     for name, b in v.get("bounds", {}).items():
@@ -173,6 +175,10 @@ def _sweep(args: argparse.Namespace) -> int:
     summary["wall_time_s"] = time.perf_counter() - start
     write_json(summary, out / "summary.json")
     sweep.plot(rows, out / "cdf.png")
+    figures = "cdf.png"
+    if args.bounds:
+        sweep.plot_bounds(rows, out / "bounds.png")
+        figures += ", bounds.png"
     robust = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
     if robust:
         config = load_config(args.config)
@@ -188,7 +194,7 @@ def _sweep(args: argparse.Namespace) -> int:
         for name, b in s.get("bounds", {}).items():
             print(f"  {name}: held on {b['held_fraction_mean']:.1%} of samples (mean over draws), always held in "
                   f"{b['draws_where_it_always_held']:.1%} of draws, worst ratio {b['worst_ratio']:.3g}")
-    print(f"wrote {table}, summary.json, cdf.png and worst_draw.png in {summary['wall_time_s']:.0f} s")
+    print(f"wrote {table}, summary.json, {figures} and worst_draw.png in {summary['wall_time_s']:.0f} s")
     return 0
 
 
@@ -229,6 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("config")
     p.add_argument("--draws", type=int, required=True)
     p.add_argument("--margin", type=float, default=0.2, help="relative margin over the largest term (default 0.2)")
+    p.add_argument("--affine", action="store_true",
+                   help="fit each rho as const + coefficients on the error norms it may use (a linear program)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--out", required=True)

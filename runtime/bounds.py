@@ -19,9 +19,11 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+from scipy.optimize import linprog
 
 from codegen.dynamics import D_and_g, augmented_accelerations
 from codegen.functions import Model
+from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
 from codegen.spec import Structure
 
 
@@ -50,7 +52,9 @@ def check(result) -> dict:
     -------
     dict
         Per bound: the fraction of samples (after ``metrics_from``) where it held,
-        the worst ratio and its time, plus the per-sample ratios.
+        the worst ratio and its time, plus the per-sample ratios and term norms.
+        Under ``"signals"``, the per-sample norms each rho may depend on
+        (:data:`codegen.layout.RHO_SIGNALS`; "const" is 1).
     """
     cfg, res = result.config, result.resolved
     a = list(cfg.alpha)
@@ -72,12 +76,64 @@ def check(result) -> dict:
     eta3 = ((tau - F[a] * dth + K[a] * (q - th)) / T[a] - (tau - Fh[a] * dth + Kh[a] * (q - th)) / Th[a]
             - dbeta)
     keep = result.t >= cfg.simulation.metrics_from
-    out = {}
+    e12 = np.hstack([result["q"][:, a] - result["qd"], result["dq"][:, a] - result["dqd"]])
+    out = {"signals": {"const": np.ones(N), "r1": np.linalg.norm(e12, axis=1),
+                       "e3": np.linalg.norm(th - result["theta_d"][:, a], axis=1),
+                       "e4": np.linalg.norm(dth - result["beta"], axis=1),
+                       "dq": np.linalg.norm(result["dq"], axis=1)}}
     for i, (name, term) in enumerate((("rho1", eta1), ("rho2", dthd), ("rho3", eta3))):
-        ratio = np.linalg.norm(term, axis=1) / np.maximum(result["rho"][:, i], 1e-300)
+        size = np.linalg.norm(term, axis=1)
+        ratio = size / np.maximum(result["rho"][:, i], 1e-300)
         r_keep = ratio[keep]
         worst = int(np.argmax(np.where(keep, ratio, -np.inf)))
         out[name] = {"held_fraction": float(np.mean(r_keep <= 1.0)), "worst_ratio": float(ratio[worst]),
-                     "worst_t": float(result.t[worst]), "ratio": ratio,
-                     "worst_term": float(np.max(np.linalg.norm(term, axis=1)[keep]))}
+                     "worst_t": float(result.t[worst]), "ratio": ratio, "term": size,
+                     "worst_term": float(np.max(size[keep]))}
     return out
+
+
+def fit_samples(check_out: dict, metrics_from_mask: np.ndarray, n_even: int = 1000, n_top: int = 100) -> dict:
+    """A compact set of samples to fit bounds on: per bound, its term norms and the signal norms.
+
+    Every ``len/n_even``-th sample after ``metrics_from``, plus the ``n_top``
+    largest terms, so the worst case is always in the set.
+    """
+    idx = np.flatnonzero(metrics_from_mask)
+    signals = np.column_stack([check_out["signals"][s] for s in RHO_SIGNALS])
+    out = {}
+    for name in ("rho1", "rho2", "rho3"):
+        term = check_out[name]["term"]
+        even = idx[np.linspace(0, len(idx) - 1, min(n_even, len(idx))).astype(int)]
+        top = idx[np.argsort(term[idx])[-n_top:]]
+        pick = np.unique(np.concatenate([even, top]))
+        out[name] = np.column_stack([term[pick], signals[pick]])
+    return out
+
+
+def fit_bound(i: int, samples: np.ndarray, margin: float, affine: bool) -> np.ndarray:
+    """Coefficients of rho_{i+1} (one row of ``[control] rho``) covering ``samples`` with ``margin``.
+
+    ``samples`` rows are [term norm, signal norms in RHO_SIGNALS order]. The
+    constant bound is C = (1 + margin) max |term|. The affine one minimises the
+    mean bound over the samples subject to (1 + margin) |term| <= rho <= C at
+    every sample, with non-negative coefficients on the signals rho_{i+1} may
+    use (RHO_ALLOWED): a small linear program. The cap C matters: the errors
+    along a well-tracked run are tiny, so without it the cheapest fit puts huge
+    coefficients on them, which as gains (rho^2 / eps) destabilise the next run.
+    """
+    term, S = samples[:, 0] * (1 + margin), samples[:, 1:]
+    cap = term.max()
+    row = np.zeros(len(RHO_SIGNALS))
+    if not affine:
+        row[0] = cap
+        return row
+    cols = [RHO_SIGNALS.index(s) for s in RHO_ALLOWED[i]]
+    # Columns scaled to comparable magnitudes for HiGHS; undone after.
+    scale = np.maximum(S[:, cols].max(axis=0), 1e-12)
+    A = S[:, cols] / scale
+    lp = linprog(c=A.mean(axis=0), A_ub=np.vstack([-A, A]), b_ub=np.concatenate([-term, np.full(len(term), cap)]),
+                 bounds=(0, None), method="highs")
+    if not lp.success:
+        raise ValueError(f"fitting an affine rho{i + 1} failed: {lp.message}")
+    row[cols] = lp.x / scale
+    return row

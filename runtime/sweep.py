@@ -25,6 +25,7 @@ import numpy as np
 from scipy.stats import qmc
 
 from codegen.config import Config, load_config
+from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
 
 SAMPLERS = ("random-sign", "uniform", "lhs")
 VARIANTS = ("robust", "nominal", "rigid")
@@ -72,8 +73,12 @@ BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3") for k in ("he
 
 
 def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, check_bounds: bool = False,
-             rho: tuple[float, float, float] | None = None) -> dict:
-    """One closed-loop simulation of a mismatched model; failures become a row, not an exception."""
+             rho: np.ndarray | None = None, samples: bool = False) -> dict:
+    """One closed-loop simulation of a mismatched model; failures become a row, not an exception.
+
+    ``rho`` (3 x len(RHO_SIGNALS) coefficients) replaces the config's bounds;
+    ``samples`` adds, under "samples", the points :func:`runtime.bounds.fit_bound` fits on.
+    """
     from runtime.errors import ControllerFault
     from runtime.simulate import simulate
 
@@ -82,9 +87,8 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
     row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, factors)}}
     try:
         cfg = variant_config(config, variant)
-        if rho is not None:  # constant bounds under test (suggest-bounds)
-            coeffs = np.zeros_like(cfg.control.rho)
-            coeffs[:, 0] = rho
+        if rho is not None:  # bounds under test (suggest-bounds)
+            coeffs = np.asarray(rho, dtype=float).reshape(cfg.control.rho.shape)
             cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, rho=coeffs))
         if variant == "rigid":
             from runtime.baseline import simulate_rigid
@@ -94,9 +98,13 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
         row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
             from runtime import bounds
-            for name, b in bounds.check(result).items():
+            checked = bounds.check(result)
+            for name in ("rho1", "rho2", "rho3"):
+                b = checked[name]
                 row[f"{name}_held"], row[f"{name}_worst"] = b["held_fraction"], b["worst_ratio"]
                 row[f"{name}_term"] = b["worst_term"]
+            if samples:
+                row["samples"] = bounds.fit_samples(checked, result.t >= cfg.simulation.metrics_from)
     except ControllerFault as fault:
         m = fault.result.metrics if fault.result is not None else {}
         row.update(status=type(fault).__name__, detail=str(fault)[:200], **{k: m.get(k, float("nan")) for k in METRICS})
@@ -121,8 +129,12 @@ def _done(path: Path) -> set[tuple[int, str]]:
 def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int, out: Path,
               variants: Iterable[str] = ("robust",), workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, progress: bool = True,
-              check_bounds: bool = False, rho: tuple[float, float, float] | None = None) -> Path:
-    """Simulate every (draw, variant) not yet in ``out/draws.csv``, appending each as it finishes."""
+              check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False) -> Path:
+    """Simulate every (draw, variant) not yet in ``out/draws.csv``, appending each as it finishes.
+
+    With ``samples`` (and ``check_bounds``), each draw's fitting samples go to
+    ``out/samples/<draw>.npz``, written before its row, so a resumed sweep has them.
+    """
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
@@ -134,7 +146,8 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     out.mkdir(parents=True, exist_ok=True)
     table = out / "draws.csv"
     meta = {"config": str(config_path), "draws": draws, "box": box, "sampler": sampler, "seed": seed,
-            "variants": variants, "bounds": check_bounds, "rho": list(rho) if rho else None}
+            "variants": variants, "bounds": check_bounds,
+            "rho": None if rho is None else np.asarray(rho, dtype=float).tolist()}
     meta_path = out / "sweep.json"
     if resume and meta_path.exists():
         before = json.loads(meta_path.read_text())
@@ -157,14 +170,19 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
         client = Client(cluster)
     try:
         path = str(Path(config_path).resolve())
-        futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, pure=False) for k, v in todo]
+        futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples, pure=False)
+                   for k, v in todo]
         with open(table, "a", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=cols, restval="")
             if fresh:
                 writer.writeheader()
             bar = tqdm(total=len(todo), disable=not progress, unit="draw", desc="sweep")
             for future in as_completed(futures):
-                writer.writerow(future.result())
+                row = future.result()
+                if "samples" in row:
+                    (out / "samples").mkdir(exist_ok=True)
+                    np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
+                writer.writerow(row)
                 f.flush()
                 os.fsync(f.fileno())
                 bar.update(1)
@@ -206,7 +224,7 @@ def summarize(rows: list[dict]) -> dict:
             "worst_draws": [{"draw": r["draw"], "position_error_max": r["position_error_max"],
                              "force_error_rms_relative": r["force_error_rms_relative"]} for r in worst],
         }
-        if ok and "rho1_held" in ok[0]:
+        if ok and "rho1_held" in ok[0] and variant == "robust":  # only the robust law has bounds
             out["variants"][variant]["bounds"] = {
                 name: {"held_fraction_mean": float(np.mean([r[f"{name}_held"] for r in ok])),
                        "draws_where_it_always_held": float(np.mean([r[f"{name}_held"] == 1.0 for r in ok])),
@@ -216,21 +234,29 @@ def summarize(rows: list[dict]) -> dict:
 
 
 def plot(rows: list[dict], path: Path) -> None:
+    """CDFs of the position and force errors per variant, over *all* of a variant's draws:
+    a curve that tops out below 1 is the share of draws that completed."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.2), gridspec_kw={"width_ratios": [1, 1, 0.8]})
+    _outcomes(rows, axes[2])
     for ax, (metric, limit, unit) in zip(axes, (("position_error_max", THRESHOLDS["position_error_max"], "rad"),
                                                 ("force_error_rms_relative", THRESHOLDS["force_error_rms_relative"],
                                                  "of peak lambda_d"))):
         for variant in sorted({r["variant"] for r in rows}):
-            v = np.sort([r[metric] for r in rows if r["variant"] == variant and np.isfinite(r[metric])])
+            rs = [r for r in rows if r["variant"] == variant]
+            v = np.sort([r[metric] for r in rs if r["status"] == "ok" and np.isfinite(r[metric])])
+            label = f"{variant} ({v.size}/{len(rs)} completed)"
             if v.size:
-                ax.semilogx(v, np.arange(1, v.size + 1) / v.size, label=f"{variant} ({v.size} draws)")
+                ax.semilogx(v, np.arange(1, v.size + 1) / len(rs), label=label)
+            else:
+                ax.plot([], [], label=label + ": no curve")
         ax.axvline(limit, color="red", ls=":", label="target")
+        ax.set_ylim(0, 1.02)
         ax.set_xlabel(f"{metric} ({unit})")
-        ax.set_ylabel("fraction of draws (CDF)")
+        ax.set_ylabel("fraction of all draws (CDF)")
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     fig.suptitle("Robustness over the uncertainty box: one controller, many plants")
@@ -239,39 +265,109 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: Path,
-                   workers: int | None = None, progress: bool = True, rounds: int = 4) -> dict:
-    """Constant rho1..rho3 that cover the real terms with ``margin``, verified on fresh draws.
+def _outcomes(rows: list[dict], ax) -> None:
+    """One stacked bar per variant: passed, completed but missed a target, or stopped (by status)."""
+    variants = sorted({r["variant"] for r in rows})
+    stops = sorted({r["status"] for r in rows} - {"ok"})
+    parts = ["passed", "missed a target"] + [f"stopped: {st}" for st in stops]
+    counts = {part: [] for part in parts}
+    for v in variants:
+        rs = [r for r in rows if r["variant"] == v]
+        ok = [r for r in rs if r["status"] == "ok"]
+        passed = sum(all(r[k] <= t for k, t in THRESHOLDS.items()) for r in ok)
+        counts["passed"].append(passed / len(rs))
+        counts["missed a target"].append((len(ok) - passed) / len(rs))
+        for st in stops:
+            counts[f"stopped: {st}"].append(sum(r["status"] == st for r in rs) / len(rs))
+    bottom = np.zeros(len(variants))
+    for part in parts:
+        ax.bar(variants, counts[part], bottom=bottom, label=part)
+        bottom += counts[part]
+    ax.set_ylabel("fraction of draws")
+    ax.set_title("what happened to each draw")
+    ax.set_ylim(0, 1.45)  # room for the legend above the bars
+    ax.legend(fontsize=7, loc="upper center", ncol=2)
 
+
+def plot_bounds(rows: list[dict], path: Path) -> None:
+    """Per draw, the worst ratio of each real uncertainty term to its bound (< 1: the bound held)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ok = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for name, what in (("rho1", "|eta1| / rho1 (20)"), ("rho2", "|theta'd_alpha| / rho2 (23)"),
+                       ("rho3", "|eta3| / rho3 (25)")):
+        v = np.sort([r[f"{name}_worst"] for r in ok if np.isfinite(r[f"{name}_worst"])])
+        if v.size:
+            ax.semilogx(v, np.arange(1, v.size + 1) / v.size, label=what)
+    ax.axvline(1.0, color="red", ls=":", label="bound reached")
+    ax.set_xlabel("worst ratio along the run, after metrics_from")
+    ax.set_ylabel("fraction of draws (CDF)")
+    ax.set_title(f"Were the rho upper bounds? {len(ok)} draws")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: Path,
+                   workers: int | None = None, progress: bool = True, rounds: int = 4,
+                   affine: bool = False) -> dict:
+    """rho1..rho3 that cover the real terms with ``margin``, verified on fresh draws.
+
+    Constant bounds by default; with ``affine``, each rho is a non-negative
+    combination of the signal norms it may use (:func:`runtime.bounds.fit_bound`).
     The terms depend on the bounds themselves (rho enters the law as a gain), so
     the fit is a fixed-point iteration: simulate the fitting draws with the
-    current rho, raise each rho to (1 + margin) times the largest term seen, and
-    repeat until no term exceeds its bound (at most ``rounds`` times). The
-    result is then checked on as many fresh draws, from another seed.
+    current rho (the config's at first), fit each rho to the samples seen, keep
+    the coefficient-wise maximum with the previous fit (so a bound never drops
+    below one it already had to cover), and repeat until no term exceeds its
+    bound along any fitting draw (at most ``rounds`` times). The result is then
+    checked on as many fresh draws, from another seed.
     """
+    from runtime.bounds import fit_bound
+
     config = load_config(config_path)
 
     def sweep_with(rho, seed_, where):
         table = run_sweep(config_path, draws, 0.10, "uniform", seed_, where, workers=workers, progress=progress,
-                          check_bounds=True, rho=rho, resume=(where / "sweep.json").exists())
-        return [r for r in read_table(table) if r["status"] == "ok"], read_table(table)
+                          check_bounds=True, rho=rho, samples=True, resume=(where / "sweep.json").exists())
+        rows = read_table(table)
+        return [r for r in rows if r["status"] == "ok"], rows
 
-    rho: tuple[float, float, float] | None = None
+    rho: np.ndarray | None = None
     history = []
     for k in range(rounds):
-        ok, _ = sweep_with(rho, seed, out / f"fit{k}")
+        where = out / f"fit{k}"
+        ok, _ = sweep_with(rho, seed, where)
         if not ok:
             raise ValueError(f"fit round {k}: no draw completed with rho={rho}; nothing to fit bounds to")
-        terms = [max(r[f"{n}_term"] for r in ok) for n in ("rho1", "rho2", "rho3")]
-        history.append({"rho": rho, "largest_terms": terms, "completed": len(ok)})
-        if rho is not None and all(t <= b for t, b in zip(terms, rho)):
+        worst = [max(r[f"{n}_worst"] for r in ok) for n in ("rho1", "rho2", "rho3")]
+        history.append({"rho": None if rho is None else rho.tolist(), "worst_ratio": worst, "completed": len(ok),
+                        "largest_terms": [max(r[f"{n}_term"] for r in ok) for n in ("rho1", "rho2", "rho3")]})
+        if rho is not None and all(w <= 1.0 for w in worst):
             break
-        rho = tuple(float(max(t * (1 + margin), b)) for t, b in zip(terms, rho or (0.0, 0.0, 0.0)))
+        stacked = [np.load(where / "samples" / f"{r['draw']}.npz") for r in ok]
+        fitted = np.vstack([fit_bound(i, np.vstack([z[name] for z in stacked]), margin, affine)
+                            for i, name in enumerate(("rho1", "rho2", "rho3"))])
+        rho = fitted if rho is None else np.maximum(rho, fitted)
     _, rows = sweep_with(rho, seed + 1, out / "verify")
     verify = summarize(rows)["variants"]["robust"]
+    kind = "affine" if affine else "constant"
     fragment = (f"# Fitted by `python -m runtime suggest-bounds {Path(config_path).name} --draws {draws} "
-                f"--margin {margin}`:\n# {len(history)} fixed-point rounds; verified on {draws} fresh draws.\n"
-                f"[control]\nrho1 = {rho[0]:.6g}\nrho2 = {rho[1]:.6g}\nrho3 = {rho[2]:.6g}\n")
+                f"--margin {margin}{' --affine' if affine else ''}`:\n# {kind} bounds, {len(history)} fixed-point "
+                f"rounds; verified on {draws} fresh draws.\n[control]\n"
+                + "".join(f"rho{i + 1} = {_toml_bound(i, rho[i])}\n" for i in range(3)))
     (out / "bounds.toml").write_text(fragment)
-    return {"rho": rho, "rounds": history, "verify": verify, "fragment": fragment,
-            "shipped_rho": config.control.rho[:, 0].tolist()}
+    return {"rho": rho.tolist(), "affine": affine, "rounds": history, "verify": verify, "fragment": fragment,
+            "shipped_rho": config.control.rho.tolist()}
+
+
+def _toml_bound(i: int, row: np.ndarray) -> str:
+    """One rho as the config writes it: a number, or a table of coefficients on its signals."""
+    if not np.any(row[1:]):
+        return f"{row[0]:.6g}"
+    return "{ " + ", ".join(f"{s} = {row[RHO_SIGNALS.index(s)]:.6g}" for s in RHO_ALLOWED[i]) + " }"

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import csv
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from codegen.config import parse
 from conftest import PAPER
 from runtime import sweep
 
@@ -86,14 +88,24 @@ def test_a_crashing_draw_is_recorded_not_raised(monkeypatch):
 
 def test_suggest_bounds_fits_by_fixed_point_and_verifies_on_fresh_draws(tmp_path):
     s = sweep.suggest_bounds(str(PAPER), 2, 0.2, 5, tmp_path, workers=2, progress=False, rounds=3)
-    rho = s["rho"]
-    assert all(r > 0 for r in rho)
+    rho = np.array(s["rho"])
+    assert rho.shape == (3, 5) and np.all(rho[:, 0] > 0) and not np.any(rho[:, 1:])
     first = s["rounds"][0]["largest_terms"]
-    assert all(b >= 1.2 * t - 1e-12 for b, t in zip(rho, first))  # the margin over what was measured
+    assert all(b >= 1.2 * t - 1e-12 for b, t in zip(rho[:, 0], first))  # the margin over what was measured
     assert s["verify"]["draws"] == 2
     text = (tmp_path / "bounds.toml").read_text()
-    assert "[control]" in text and f"rho1 = {rho[0]:.6g}" in text
+    assert "[control]" in text and f"rho1 = {rho[0, 0]:.6g}" in text
     assert (tmp_path / "verify" / "draws.csv").exists()
+    assert len(list((tmp_path / "fit0" / "samples").glob("*.npz"))) == 2
+
+
+def test_affine_suggestion_is_a_config_fragment_the_config_accepts(tmp_path):
+    s = sweep.suggest_bounds(str(PAPER), 2, 0.2, 5, tmp_path, workers=2, progress=False, rounds=2, affine=True)
+    fragment = (tmp_path / "bounds.toml").read_text()
+    data = tomllib.loads(PAPER.read_text())
+    data["control"].update(tomllib.loads(fragment)["control"])
+    cfg = parse(data, PAPER)
+    np.testing.assert_allclose(cfg.control.rho, np.array(s["rho"]), rtol=1e-5)
 
 
 @pytest.mark.slow
