@@ -93,33 +93,40 @@ def check(result) -> dict:
 
 
 def fit_samples(check_out: dict, metrics_from_mask: np.ndarray, n_even: int = 1000, n_top: int = 100) -> dict:
-    """A compact set of samples to fit bounds on: per bound, its term norms and the signal norms.
+    """A compact set of samples to fit bounds on.
 
-    Every ``len/n_even``-th sample after ``metrics_from``, plus the ``n_top``
-    largest terms, so the worst case is always in the set.
+    Per bound, rows [term norm, signal norms in RHO_SIGNALS order] from every
+    ``len/n_even``-th sample after ``metrics_from`` plus the ``n_top`` largest
+    terms, so the worst case is always in. Under ``"everywhere"``, signal norms
+    over the whole run, start-up included, evenly spaced plus the ``n_top``
+    largest of each signal: where an affine bound would be largest.
     """
-    idx = np.flatnonzero(metrics_from_mask)
     signals = np.column_stack([check_out["signals"][s] for s in RHO_SIGNALS])
-    out = {}
-    for name in ("rho1", "rho2", "rho3"):
-        term = check_out[name]["term"]
+
+    def spread(idx: np.ndarray, by: list[np.ndarray]) -> np.ndarray:
         even = idx[np.linspace(0, len(idx) - 1, min(n_even, len(idx))).astype(int)]
-        top = idx[np.argsort(term[idx])[-n_top:]]
-        pick = np.unique(np.concatenate([even, top]))
-        out[name] = np.column_stack([term[pick], signals[pick]])
+        return np.unique(np.concatenate([even] + [idx[np.argsort(v[idx])[-n_top:]] for v in by]))
+
+    after = np.flatnonzero(metrics_from_mask)
+    out = {name: np.column_stack([check_out[name]["term"], signals])[spread(after, [check_out[name]["term"]])]
+           for name in ("rho1", "rho2", "rho3")}
+    out["everywhere"] = signals[spread(np.arange(len(signals)), list(signals.T[1:]))]
     return out
 
 
-def fit_bound(i: int, samples: np.ndarray, margin: float, affine: bool) -> np.ndarray:
+def fit_bound(i: int, samples: np.ndarray, margin: float, affine: bool,
+              everywhere: np.ndarray | None = None) -> np.ndarray:
     """Coefficients of rho_{i+1} (one row of ``[control] rho``) covering ``samples`` with ``margin``.
 
     ``samples`` rows are [term norm, signal norms in RHO_SIGNALS order]. The
     constant bound is C = (1 + margin) max |term|. The affine one minimises the
-    mean bound over the samples subject to (1 + margin) |term| <= rho <= C at
-    every sample, with non-negative coefficients on the signals rho_{i+1} may
-    use (RHO_ALLOWED): a small linear program. The cap C matters: the errors
-    along a well-tracked run are tiny, so without it the cheapest fit puts huge
-    coefficients on them, which as gains (rho^2 / eps) destabilise the next run.
+    mean bound over the samples subject to rho >= (1 + margin) |term| there and
+    rho <= C there and at the signal rows ``everywhere`` (the whole runs,
+    start-up included), with non-negative coefficients on the signals rho_{i+1}
+    may use (RHO_ALLOWED): a small linear program. The cap matters: errors are
+    tiny along a well-tracked run and large at start-up, so without it the
+    cheapest fit puts huge coefficients on them, which as gains (rho^2 / eps)
+    make the next run diverge in its first samples.
     """
     term, S = samples[:, 0] * (1 + margin), samples[:, 1:]
     cap = term.max()
@@ -128,10 +135,13 @@ def fit_bound(i: int, samples: np.ndarray, margin: float, affine: bool) -> np.nd
         row[0] = cap
         return row
     cols = [RHO_SIGNALS.index(s) for s in RHO_ALLOWED[i]]
+    capped = S if everywhere is None else np.vstack([S, everywhere])
     # Columns scaled to comparable magnitudes for HiGHS; undone after.
-    scale = np.maximum(S[:, cols].max(axis=0), 1e-12)
-    A = S[:, cols] / scale
-    lp = linprog(c=A.mean(axis=0), A_ub=np.vstack([-A, A]), b_ub=np.concatenate([-term, np.full(len(term), cap)]),
+    scale = np.maximum(capped[:, cols].max(axis=0), 1e-12)
+    A, A_cap = S[:, cols] / scale, capped[:, cols] / scale
+    # At the largest term both sides meet; a 1e-6 slack keeps HiGHS from calling that infeasible.
+    lp = linprog(c=A.mean(axis=0), A_ub=np.vstack([-A, A_cap]),
+                 b_ub=np.concatenate([-term, np.full(len(A_cap), cap * (1 + 1e-6))]),
                  bounds=(0, None), method="highs")
     if not lp.success:
         raise ValueError(f"fitting an affine rho{i + 1} failed: {lp.message}")

@@ -351,7 +351,8 @@ def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: 
         if rho is not None and all(w <= 1.0 for w in worst):
             break
         stacked = [np.load(where / "samples" / f"{r['draw']}.npz") for r in ok]
-        fitted = np.vstack([fit_bound(i, np.vstack([z[name] for z in stacked]), margin, affine)
+        everywhere = np.vstack([z["everywhere"] for z in stacked])
+        fitted = np.vstack([fit_bound(i, np.vstack([z[name] for z in stacked]), margin, affine, everywhere)
                             for i, name in enumerate(("rho1", "rho2", "rho3"))])
         rho = fitted if rho is None else np.maximum(rho, fitted)
     _, rows = sweep_with(rho, seed + 1, out / "verify")

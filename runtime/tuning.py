@@ -25,7 +25,7 @@ from typing import NamedTuple
 import control
 import numpy as np
 from scipy.optimize import brentq
-from scipy.signal import cont2discrete, tf2ss
+from scipy.signal import cont2discrete, lfilter, ss2tf, tf2ss
 
 
 class PIDGains(NamedTuple):
@@ -56,24 +56,21 @@ def pid_transfer_function(g: PIDGains) -> control.TransferFunction:
 
 
 def _fast_settling_time(loop: SigmaLoop, g: PIDGains, horizon: float, points: int = 2001) -> float:
-    """The same 2 % settling time as :func:`settling_time`, from an exact ZOH recursion.
+    """The same 2 % settling time as :func:`settling_time`, from the exact ZOH discretisation.
 
     Used inside the root search, where python-control's step response costs
     about 0.1 s per call; the final design is re-checked with python-control.
+    The step response is the ZOH transfer function filtered over a unit step
+    (scipy's lfilter runs the recursion in C).
     """
     c_num = np.polyadd(np.polymul([g.kp, g.ki], [g.tf, 1]), [g.kd, 0, 0])
     num = loop.gamma * c_num
     den = np.polyadd(np.polymul(np.polymul([1, 0], [g.tf, 1]), [loop.T, loop.F, loop.K]), num)
-    A, B, C, D = tf2ss(num, den)
     dt = horizon / (points - 1)
-    Ad, Bd, _, _, _ = cont2discrete((A, B, C, D), dt, method="zoh")
-    x = np.zeros(A.shape[0])
-    y = np.empty(points)
-    b = Bd[:, 0]
-    c = C[0]
-    for k in range(points):
-        y[k] = c @ x + D[0, 0]
-        x = Ad @ x + b
+    Ad, Bd, Cd, Dd, _ = cont2discrete(tf2ss(num, den), dt, method="zoh")
+    num_d, den_d = ss2tf(Ad, Bd, Cd, Dd)
+    # lfilter's output k is C x_k + D u_k with x_0 = 0: the ZOH step response sampled at k dt.
+    y = lfilter(num_d[0], den_d, np.ones(points))
     final = num[-1] / den[-1]
     outside = np.nonzero(np.abs(y - final) > 0.02 * abs(final))[0]
     if not np.all(np.isfinite(y)) or (outside.size and outside[-1] == points - 1):

@@ -55,7 +55,7 @@ def test_affine_fit_recovers_an_affine_term_and_only_uses_allowed_signals():
     row = bounds.fit_bound(0, S, 0.0, affine=True)
     np.testing.assert_allclose(row, [0.5, 2.0, 0.0, 0.0, 0.0], atol=1e-7)
     covered = S[:, 1:] @ row
-    assert np.all(covered >= S[:, 0] - 1e-9) and np.all(covered <= S[:, 0].max() + 1e-9)
+    assert np.all(covered >= S[:, 0] - 1e-9) and np.all(covered <= S[:, 0].max() * (1 + 2e-6))
 
 
 def test_affine_fit_never_exceeds_the_constant_bound_on_its_samples():
@@ -64,5 +64,5 @@ def test_affine_fit_never_exceeds_the_constant_bound_on_its_samples():
     S = _synthetic(rng)
     S[:, 2:5] *= 1e-4  # a well-tracked run: all error norms tiny
     row = bounds.fit_bound(2, S, 0.2, affine=True)
-    assert np.max(S[:, 1:] @ row) <= 1.2 * S[:, 0].max() * (1 + 1e-9)
+    assert np.max(S[:, 1:] @ row) <= 1.2 * S[:, 0].max() * (1 + 2e-6)
     assert np.all(S[:, 1:] @ row >= 1.2 * S[:, 0] - 1e-9)
