@@ -43,7 +43,7 @@ class RigidGains:
     dt: ca.SX
 
     @classmethod
-    def unpack(cls, p_rigid: ca.SX, layout: Layout) -> "RigidGains":
+    def unpack(cls, p_rigid: ca.SX, layout: Layout) -> RigidGains:
         return cls(**{b.name: p_rigid[b.offset:b.stop] for b in layout.blocks})
 
 

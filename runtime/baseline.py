@@ -12,7 +12,7 @@ import hashlib
 import os
 import subprocess
 import tempfile
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import casadi as ca
@@ -21,7 +21,7 @@ import numpy as np
 from codegen.baseline import closed_loop_step, rigid_layout
 from codegen.config import Config, RigidBaseline, model_parameters
 from codegen.functions import Model
-from runtime.errors import fault_for
+from runtime.errors import NonFiniteState
 from runtime.initial import consistent_initial_state
 from runtime.library import CACHE, Library, load
 from runtime.references import reference_array
@@ -39,7 +39,7 @@ def p_rigid(baseline: RigidBaseline, n: int, m: int, dt: float) -> np.ndarray:
                 Kpf=[baseline.kpf] * m, Kif=[baseline.kif] * m, dt=dt)
 
 
-@lru_cache(maxsize=None)
+@cache
 def compiled_loop(lib: Library, substeps: int) -> ca.Function:
     """The rigid closed loop over CHUNK periods, compiled on first use and cached on disk."""
     model = Model.of(lib.structure)
@@ -77,8 +77,8 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, model: np.ndar
         When the plant state goes non-finite (the baseline diverged); the result
         holds the run up to there.
     """
-    from runtime.simulate import SimulationResult
     from runtime.metrics import metrics
+    from runtime.simulate import SimulationResult
 
     lib = lib or load(config.structure)
     mf, sim = lib.manifest, config.simulation
@@ -120,7 +120,10 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, model: np.ndar
     result = SimulationResult(config=config, t=t[:done], signals=signals, status=status,
                               row_status=np.zeros(done, dtype=np.intc), resolved=None, x0=x0)
     result.metrics.update(metrics(result))
-    fault = fault_for(status, t=float(t[done - 1]) if done else 0.0, values="", result=result)
-    if fault is not None:
-        raise fault
+    if status:
+        stop = float(t[max(done - 1, 0)])
+        # Not the robust law's advice (rho^2/eps): this controller ignores the elastic joints.
+        raise NonFiniteState(f"{NonFiniteState.condition} under the rigid-joint baseline at t={stop:.6g} s; "
+                             "its link-side feedback destabilises the elastic joints (see the README)",
+                             status, stop, result)
     return result

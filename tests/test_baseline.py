@@ -7,9 +7,9 @@ import dataclasses
 
 import casadi as ca
 import numpy as np
+import paper_numpy as ref
 import pytest
 
-import paper_numpy as ref
 from codegen.baseline import RigidGains, rigid_law, rigid_layout
 from codegen.config import RigidBaseline
 from runtime.baseline import p_rigid, simulate_rigid

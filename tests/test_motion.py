@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+import paper_numpy as ref
 import pytest
 
-import paper_numpy as ref
 from codegen.config import Sinusoid
-from codegen.motion import SurfaceError, constraint_function, desired_motion, on_constraint
+from codegen.motion import (
+    SurfaceError,
+    constraint_function,
+    desired_motion,
+    on_constraint,
+)
 from codegen.robots import ROBOTS
 
 ARM = ROBOTS["paper_two_link"]
