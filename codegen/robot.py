@@ -33,6 +33,9 @@ class Robot:
         Names of the entries of the parameter vector ``p``, in order.
     uncertain : tuple of str
         The subset of ``param_names`` the model may get wrong.
+    link_friction : tuple of str
+        The link viscous-friction coefficients among ``param_names``, which a
+        campaign may raise in the plant alone (unmodelled friction).
     mass_matrix : callable ``(q, p) -> M``
         Link mass matrix M(q), n x n, symmetric positive definite.
     bias : callable ``(q, dq, p) -> h``
@@ -48,6 +51,7 @@ class Robot:
     m: int
     param_names: tuple[str, ...]
     uncertain: tuple[str, ...]
+    link_friction: tuple[str, ...]
     mass_matrix: MassMatrix
     bias: Bias
     stiffness: Diagonal
@@ -58,9 +62,10 @@ class Robot:
     def __post_init__(self) -> None:
         if not 0 < self.m < self.n:
             raise ValueError(f"robot {self.name}: need 0 < m < n, got n={self.n}, m={self.m}")
-        unknown = set(self.uncertain) - set(self.param_names)
-        if unknown:
-            raise ValueError(f"robot {self.name}: uncertain parameters not in param_names: {sorted(unknown)}")
+        for what in ("uncertain", "link_friction"):
+            unknown = set(getattr(self, what)) - set(self.param_names)
+            if unknown:
+                raise ValueError(f"robot {self.name}: {what} parameters not in param_names: {sorted(unknown)}")
 
     @property
     def n_p(self) -> int:

@@ -169,7 +169,7 @@ def _sweep(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     table = sweep.run_sweep(args.config, args.draws, args.box, args.sampler, args.seed, out, variants,
                             args.workers, args.scheduler, args.resume, progress=sys.stderr.isatty(),
-                            check_bounds=args.bounds)
+                            check_bounds=args.bounds, unmodelled_friction=args.unmodelled_friction)
     rows = sweep.read_table(table)
     summary = sweep.summarize(rows)
     summary["wall_time_s"] = time.perf_counter() - start
@@ -186,7 +186,8 @@ def _sweep(args: argparse.Namespace) -> int:
         _, lib = sweep._worker_state(str(Path(args.config).resolve()))
         factors = sweep.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
                                      args.seed)[worst["draw"]]
-        draw(simulate(config, lib, model=sweep.model_for(config, factors)), out / "worst_draw.png")
+        draw(simulate(config, lib, plant=sweep.plant_for(config, args.unmodelled_friction),
+                      model=sweep.model_for(config, factors)), out / "worst_draw.png")
     for variant, s in summary["variants"].items():
         print(f"{variant}: {s['completed']}/{s['draws']} completed, pass rate {s['pass_rate']:.1%}; worst "
               f"position error {s['worst_position_error_max']:.3g} rad, worst force RMS "
@@ -229,9 +230,11 @@ def main(argv: list[str] | None = None) -> int:
                    "rigid (computed torque + PI force, joints assumed rigid)")
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
     p.add_argument("--bounds", action="store_true", help="also check rho1..rho3 against the real terms")
+    p.add_argument("--unmodelled-friction", type=float, default=0.0, metavar="C",
+                   help="add C N m s/rad of viscous friction to every link of the plant only (default 0)")
     p.add_argument("--out", required=True)
     p.set_defaults(run=_sweep)
-    p = sub.add_parser("suggest-bounds", help="fit constant rho1..rho3 on draws, verify on fresh ones")
+    p = sub.add_parser("suggest-bounds", help="fit rho1..rho3 (constant or affine) on draws, verify on fresh ones")
     p.add_argument("config")
     p.add_argument("--draws", type=int, required=True)
     p.add_argument("--margin", type=float, default=0.2, help="relative margin over the largest term (default 0.2)")

@@ -66,7 +66,8 @@ def compiled_loop(lib: Library, substeps: int) -> ca.Function:
     return ca.external(loop.name(), str(so))
 
 
-def simulate_rigid(config: Config, lib: Library | None = None, *, model: np.ndarray | None = None):
+def simulate_rigid(config: Config, lib: Library | None = None, *, plant: np.ndarray | None = None,
+                   model: np.ndarray | None = None):
     """Simulate ``config`` under the rigid baseline (gains from ``[baseline]``) instead of the robust law.
 
     The plant, start, references and metrics are those of :func:`runtime.simulate.simulate`.
@@ -87,7 +88,7 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, model: np.ndar
     t = np.arange(n_samples) * sim.control_period
     ref, q_sigma_guess = reference_array(config, t)
     r = mf.layouts["reference"]
-    p_plant = np.array(config.plant)
+    p_plant = np.array(config.plant if plant is None else plant, dtype=float)
     p_model = model_parameters(config) if model is None else np.asarray(model, dtype=float)
     x0 = consistent_initial_state(
         lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop], dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop],

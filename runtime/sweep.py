@@ -61,6 +61,13 @@ def model_for(config: Config, factors: np.ndarray) -> np.ndarray:
     return np.array([v * scale.get(k, 1.0) for k, v in zip(config.robot.param_names, config.plant)])
 
 
+def plant_for(config: Config, unmodelled_friction: float) -> np.ndarray:
+    """The true plant: ``[plant]``, with ``unmodelled_friction`` added to every link's viscous
+    friction (N m s/rad), which the model keeps at the config's values."""
+    extra = {k: unmodelled_friction for k in config.robot.link_friction}
+    return np.array([v + extra.get(k, 0.0) for k, v in zip(config.robot.param_names, config.plant)])
+
+
 def variant_config(config: Config, variant: str) -> Config:
     """``robust``: the config's law; ``nominal``: the same law with rho = 0 (nominal backstepping);
     ``rigid``: the config unchanged, run under the rigid-joint baseline (:mod:`runtime.baseline`)."""
@@ -73,7 +80,7 @@ BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3") for k in ("he
 
 
 def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, check_bounds: bool = False,
-             rho: np.ndarray | None = None, samples: bool = False) -> dict:
+             rho: np.ndarray | None = None, samples: bool = False, unmodelled_friction: float = 0.0) -> dict:
     """One closed-loop simulation of a mismatched model; failures become a row, not an exception.
 
     ``rho`` (3 x len(RHO_SIGNALS) coefficients) replaces the config's bounds;
@@ -90,11 +97,12 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
         if rho is not None:  # bounds under test (suggest-bounds)
             coeffs = np.asarray(rho, dtype=float).reshape(cfg.control.rho.shape)
             cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, rho=coeffs))
+        plant = plant_for(config, unmodelled_friction)
         if variant == "rigid":
             from runtime.baseline import simulate_rigid
-            result = simulate_rigid(cfg, lib, model=model_for(config, factors))
+            result = simulate_rigid(cfg, lib, plant=plant, model=model_for(config, factors))
         else:
-            result = simulate(cfg, lib, model=model_for(config, factors))
+            result = simulate(cfg, lib, plant=plant, model=model_for(config, factors))
         row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
             from runtime import bounds
@@ -129,7 +137,8 @@ def _done(path: Path) -> set[tuple[int, str]]:
 def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int, out: Path,
               variants: Iterable[str] = ("robust",), workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, progress: bool = True,
-              check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False) -> Path:
+              check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False,
+              unmodelled_friction: float = 0.0) -> Path:
     """Simulate every (draw, variant) not yet in ``out/draws.csv``, appending each as it finishes.
 
     With ``samples`` (and ``check_bounds``), each draw's fitting samples go to
@@ -139,6 +148,8 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     from tqdm import tqdm
 
     config = load_config(config_path)
+    if not unmodelled_friction >= 0:
+        raise ValueError(f"--unmodelled-friction must be >= 0 (N m s/rad), got {unmodelled_friction!r}")
     variants = list(variants)
     for v in variants:
         if v not in VARIANTS:
@@ -147,7 +158,8 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     table = out / "draws.csv"
     meta = {"config": str(config_path), "draws": draws, "box": box, "sampler": sampler, "seed": seed,
             "variants": variants, "bounds": check_bounds,
-            "rho": None if rho is None else np.asarray(rho, dtype=float).tolist()}
+            "rho": None if rho is None else np.asarray(rho, dtype=float).tolist(),
+            "unmodelled_friction": unmodelled_friction}
     meta_path = out / "sweep.json"
     if resume and meta_path.exists():
         before = json.loads(meta_path.read_text())
@@ -170,8 +182,8 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
         client = Client(cluster)
     try:
         path = str(Path(config_path).resolve())
-        futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples, pure=False)
-                   for k, v in todo]
+        futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples, unmodelled_friction,
+                                 pure=False) for k, v in todo]
         with open(table, "a", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=cols, restval="")
             if fresh:

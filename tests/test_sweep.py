@@ -126,3 +126,18 @@ def test_rigid_variant_is_a_row_like_the_others():
         assert row["position_error_max"] > 0.1
     with pytest.raises(ValueError, match="unknown variant 'pid'"):
         sweep.run_sweep(str(PAPER), 1, 0.1, "uniform", 0, Path("/nonexistent-never-created"), ["robust", "pid"])
+
+
+def test_unmodelled_friction_changes_the_plant_only():
+    from codegen.config import load_config
+    config = load_config(PAPER)
+    plant = sweep.plant_for(config, 0.3)
+    names = config.robot.param_names
+    for k, before, after in zip(names, config.plant, plant):
+        assert after == (before + 0.3 if k in ("c5", "c6") else before)
+    row = sweep.run_draw(str(PAPER), 0, np.zeros(16), "robust", unmodelled_friction=0.3)
+    base = sweep.run_draw(str(PAPER), 0, np.zeros(16), "robust")
+    assert row["status"] == base["status"] == "ok"
+    assert row["position_error_max"] != base["position_error_max"]
+    with pytest.raises(ValueError, match="--unmodelled-friction must be >= 0"):
+        sweep.run_sweep(str(PAPER), 1, 0.1, "uniform", 0, Path("/nonexistent-never-created"), unmodelled_friction=-1.0)

@@ -113,6 +113,7 @@ ROBOT = Robot(
     param_names=Params._fields,
     # The paper perturbs these 16; link friction c5, c6 is taken as known.
     uncertain=Params._fields[:16],
+    link_friction=("c5", "c6"),
     mass_matrix=mass_matrix,
     bias=bias,
     stiffness=stiffness,

@@ -106,6 +106,7 @@ def planar_chain(n: int, surfaces: tuple[str, ...]) -> Robot:
         param_names=names,
         # Link friction is taken as known, as c5, c6 are in the paper.
         uncertain=tuple(x for x in names if not (x.startswith("c") and x[1:].isdigit())),
+        link_friction=tuple(f"c{k + 1}" for k in range(n)),
         mass_matrix=lambda qq, pp: f_M(qq, pp),
         bias=lambda qq, dd, pp: f_h(qq, dd, pp),
         stiffness=lambda pp: diag["k"](pp),
