@@ -96,13 +96,18 @@ def _kinematics(robot: Robot, drivers: Sequence[int]) -> ca.Function:
     return ca.Function("kinematics", [q, dq_d, ddq_d, p], [dq, ddq, q_next, ca.mmax(ca.fabs(phi))])
 
 
-def _columns(f: ca.Function, args: Sequence[np.ndarray], p: np.ndarray) -> list[np.ndarray]:
-    """``f`` on every column of ``args`` (p shared), in fixed-size mapped chunks."""
+def map_columns(f: ca.Function, args: Sequence[np.ndarray], *shared: np.ndarray) -> list[np.ndarray]:
+    """``f`` on every column of ``args`` on the CasADi VM, the ``shared`` inputs (last) the same for all.
+
+    The map runs in fixed-size chunks: building one CasADi map over 100,000
+    columns costs more than evaluating it.
+    """
     n_cols = args[0].shape[1]
-    mapped = f.map(f"{f.name()}_map", "serial", CHUNK, [len(args)], [])
+    mapped = f.map(f"{f.name()}_map", "serial", CHUNK, list(range(len(args), len(args) + len(shared))), [])
     pad = -n_cols % CHUNK  # the last chunk repeats the last column
     padded = [np.hstack([a, np.repeat(a[:, -1:], pad, axis=1)]) for a in args]
-    chunks = [mapped(*(a[:, k:k + CHUNK] for a in padded), p) for k in range(0, n_cols + pad, CHUNK)]
+    # call() returns a list even for one output (a plain call would return the DM itself).
+    chunks = [mapped.call([*(a[:, k:k + CHUNK] for a in padded), *shared]) for k in range(0, n_cols + pad, CHUNK)]
     return [np.hstack([np.array(c[i]) for c in chunks])[:, :n_cols] for i in range(f.n_out())]
 
 
@@ -152,8 +157,8 @@ def desired_motion(robot: Robot, p: np.ndarray, drivers: Sequence[int], driver_m
     qf[o] = CubicSpline(tc, qc[:, o])(t).T
     kin = _kinematics(robot, d)
     for _ in range(2):  # the spline is within ~1e-8 of the surface: two steps reach rounding
-        qf = _columns(kin, [qf, dq_d, ddq_d], p)[2]
-    dq, ddq, _, residual = _columns(kin, [qf, dq_d, ddq_d], p)
+        qf = map_columns(kin, [qf, dq_d, ddq_d], p)[2]
+    dq, ddq, _, residual = map_columns(kin, [qf, dq_d, ddq_d], p)
     worst = int(np.argmax(residual))
     if residual.ravel()[worst] > tol or not np.all(np.isfinite(ddq)):
         raise SurfaceError(f"the desired motion leaves the contact surface near t={t[worst]:.3f} s "

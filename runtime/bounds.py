@@ -24,6 +24,7 @@ from scipy.optimize import linprog
 from codegen.dynamics import D_and_g, augmented_accelerations
 from codegen.functions import Model
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
+from codegen.motion import map_columns
 from codegen.spec import Structure
 
 
@@ -60,10 +61,7 @@ def check(result) -> dict:
     a = list(cfg.alpha)
     x = np.column_stack([result[k] for k in ("q", "dq", "theta", "dtheta")])
     N = len(result.t)
-    f = _terms(cfg.structure).map(N)
-    baum = res.p_sim[1:3]
-    eta1 = np.array(f(x.T, ca.repmat(ca.DM(res.p_plant), 1, N), ca.repmat(ca.DM(res.p_model), 1, N),
-                      ca.repmat(ca.DM(baum), 1, N))).T
+    eta1 = map_columns(_terms(cfg.structure), [x.T], res.p_plant, res.p_model, res.p_sim[1:3])[0].T
     dt = cfg.simulation.control_period
     dthd = np.vstack([np.zeros((1, len(a))), np.diff(result["theta_d"][:, a], axis=0) / dt])
     dbeta = np.vstack([np.zeros((1, len(a))), np.diff(result["beta"], axis=0) / dt])
