@@ -465,7 +465,7 @@ def _planar_plant(t: _Table) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]
     return robot, tuple(kinds), tuple(values[k] for k in robot.param_names)
 
 
-def parse(data: dict, path: Path) -> Config:
+def parse(data: dict, path: Path, *, choose_sigma: bool = True) -> Config:
     """Validate a parsed TOML document; see :func:`load_config`."""
     top = _Table(data, path, "")
     name = top.raw("robot")
@@ -512,11 +512,15 @@ def parse(data: dict, path: Path) -> Config:
     config = Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
                     mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
                     lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim)
-    return _choose_sigma(config) if sigma_auto else config
+    return _choose_sigma(config) if sigma_auto and choose_sigma else config
 
 
-def load_config(path: str | Path) -> Config:
+def load_config(path: str | Path, *, choose_sigma: bool = True) -> Config:
     """Read and validate a scenario TOML file.
+
+    With ``sigma = "auto"`` the joint-selection algorithm picks sigma here;
+    ``choose_sigma=False`` keeps the provisional split (the complement of the
+    joints the reference names), for ``select-joints`` to report on.
 
     Raises
     ------
@@ -530,7 +534,7 @@ def load_config(path: str | Path) -> Config:
         raise ConfigError(f"{path}: no such config file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path.name}: not valid TOML: {exc}") from None
-    return parse(data, path)
+    return parse(data, path, choose_sigma=choose_sigma)
 
 
 def _choose_sigma(config: Config) -> Config:

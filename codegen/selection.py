@@ -88,8 +88,8 @@ def evaluate(config: Config) -> list[Candidate]:
     return sorted(out, key=lambda c: -c.score)
 
 
-def report(config: Config, candidates: list[Candidate]) -> tuple[str, tuple[int, ...]]:
-    """The table, a verdict per candidate, and the chosen sigma (0-based)."""
+def report(config: Config, candidates: list[Candidate]) -> tuple[str, tuple[int, ...] | None]:
+    """The table, a verdict per candidate, and the chosen sigma (0-based; None if none is sound)."""
     lines = [f"{'sigma':>8} {'min sv J_s plant':>17} {'model':>9} {'min sv D plant':>15} {'model':>9}  verdict"]
     for c in candidates:
         why = c.failure()
@@ -99,13 +99,13 @@ def report(config: Config, candidates: list[Candidate]) -> tuple[str, tuple[int,
     best = good[0].sigma if good else candidates[0].sigma
     verdict = (f"best: sigma = {[j + 1 for j in best]} (largest product of worst-case singular values, "
                f"{good[0].score:.3g})" if good else "no candidate keeps Assumptions 2 and 3 along this motion")
-    configured = [j + 1 for j in config.sigma]
     if config.sigma_auto:
-        lines.append(f"{verdict}; the config asks for sigma = \"auto\", so it uses sigma = {configured}")
+        uses = f"so it uses sigma = {[j + 1 for j in best]}" if good else "so loading it fails"
+        lines.append(f"{verdict}; the config asks for sigma = \"auto\", {uses}")
     else:
         match = "matches" if tuple(best) == config.sigma else "differs from"
-        lines.append(f"{verdict}; it {match} the config's sigma = {configured}")
-    return "\n".join(lines), best
+        lines.append(f"{verdict}; it {match} the config's sigma = {[j + 1 for j in config.sigma]}")
+    return "\n".join(lines), best if good else None
 
 
 def choose(config: Config) -> tuple[int, ...]:

@@ -117,12 +117,19 @@ def _precision(args: argparse.Namespace) -> int:
 
 def _select_joints(args: argparse.Namespace) -> int:
     from codegen import selection
+    from codegen.motion import SurfaceError
 
-    config = load_config(args.config)
-    table, best = selection.report(config, selection.evaluate(config))
+    # With sigma = "auto" the table is wanted most when no candidate is sound, and
+    # loading would then refuse the config: keep the provisional split here.
+    config = load_config(args.config, choose_sigma=False)
+    try:
+        candidates = selection.evaluate(config)
+    except SurfaceError as exc:
+        raise ConfigError(f"{config.path.name}: {exc}") from None
+    table, best = selection.report(config, candidates)
     print(f"{config.path.name}: candidate force-controlled joints along the desired motion")
     print(table)
-    return 0 if best == config.sigma else 3
+    return 0 if best is not None and (config.sigma_auto or best == config.sigma) else 3
 
 
 def _bounds(args: argparse.Namespace) -> int:

@@ -1,0 +1,41 @@
+"""The joint-selection report, and select-joints on configs it cannot help."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+
+from codegen.config import load_config
+from codegen.selection import Candidate, report
+from conftest import PAPER, ROOT
+
+
+def _candidate(sigma, j, d):
+    return Candidate(sigma=sigma, j_min={"plant": j, "model": j}, d_min={"plant": d, "model": d},
+                     j_when=1.0, d_when=2.0)
+
+
+def test_auto_with_no_sound_candidate_says_loading_fails(config):
+    auto = dataclasses.replace(config, sigma_auto=True)
+    text, best = report(auto, [_candidate((1,), 1e-5, 0.2), _candidate((0,), 0.3, 1e-6)])
+    assert best is None
+    assert "no candidate keeps Assumptions 2 and 3" in text and "so loading it fails" in text
+    assert "J_sigma near singular (Assumption 2)" in text and "D near singular (Assumption 3)" in text
+
+
+def test_a_hand_set_sigma_that_is_not_the_best_is_reported():
+    cfg = load_config(PAPER)
+    text, best = report(cfg, [_candidate((0,), 0.5, 0.5), _candidate((1,), 0.4, 0.4)])
+    assert best == (0,) and "differs from the config's sigma = [2]" in text
+
+
+def test_unreachable_auto_motion_is_one_line_naming_the_file(tmp_path):
+    bad = tmp_path / "bad_auto.toml"
+    bad.write_text((ROOT / "configs" / "three_link_wall_normal_auto.toml").read_text()
+                   .replace("offset = -0.6, amplitude = 0.1", "offset = -0.6, amplitude = 3.0"))
+    proc = subprocess.run([sys.executable, "-m", "runtime", "select-joints", str(bad)],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: bad_auto.toml: the desired motion leaves")
