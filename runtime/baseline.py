@@ -56,7 +56,7 @@ def compiled_loop(lib: Library, substeps: int) -> ca.Function:
         # Sweep workers may compile at once: each builds privately, then renames atomically.
         private = Path(tempfile.mkdtemp(dir=where))
         (private / "rigid_loop.c").write_text(source)
-        proc = subprocess.run(["cc", "-O2", "-fPIC", "-shared", "-o", str(private / so.name),
+        proc = subprocess.run([os.environ.get("CC", "cc"), "-O2", "-fPIC", "-shared", "-o", str(private / so.name),
                                str(private / "rigid_loop.c"), "-lm"], capture_output=True, text=True)
         if proc.returncode:
             raise RuntimeError(f"compiling the rigid baseline failed: {proc.stderr.strip()[-300:]}")
