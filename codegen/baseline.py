@@ -22,7 +22,7 @@ import casadi as ca
 
 from codegen.dynamics import Split, constraint_jacobian, sigma_accelerations, split
 from codegen.functions import Model, plant_output, plant_rk4
-from codegen.layout import Layout
+from codegen.layout import Layout, measurement_layout
 from codegen.robot import Robot
 
 
@@ -30,6 +30,11 @@ def rigid_layout(n: int, m: int) -> Layout:
     """Gains of the rigid baseline, in p_rigid order (dt is the PI's sample time)."""
     na = n - m
     return Layout.of(("Kp", (na, 1)), ("Kd", (na, 1)), ("Kpf", (m, 1)), ("Kif", (m, 1)), ("dt", (1, 1)))
+
+
+def rigid_log_layout(n: int, m: int) -> Layout:
+    """One row of the rigid loop's log: the measurement, tau and the true phi (no diagnostics)."""
+    return Layout.of(*[(b.name, b.shape) for b in measurement_layout(n, m).blocks], ("tau", (n, 1)), ("phi", (m, 1)))
 
 
 @dataclass(frozen=True)
@@ -67,7 +72,7 @@ def closed_loop_step(model: Model, substeps: int) -> ca.Function:
     """One control period of the rigid baseline on the true plant.
 
     (x, xi, ref, p_plant, p_model, p_rigid, p_sim) -> (x_next, xi_next, row), with
-    ``row`` = [q, q', theta, theta', lambda, tau, phi] like the robust loop's log.
+    ``row`` laid out by :func:`rigid_log_layout`.
     """
     r, sp = model.robot, model.split
     n = r.n

@@ -18,17 +18,17 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from codegen.baseline import closed_loop_step, rigid_layout
+from codegen.baseline import closed_loop_step, rigid_layout, rigid_log_layout
 from codegen.config import Config, RigidBaseline, model_parameters
+from codegen.control import NONFINITE_STATE
 from codegen.functions import Model
 from runtime.errors import NonFiniteState
-from runtime.initial import consistent_initial_state
 from runtime.library import CACHE, Library, load
-from runtime.references import reference_array
+from runtime.metrics import metrics
 from runtime.resolve import pack
+from runtime.simulate import SimulationResult, run_start
 
 CHUNK = 1000  # control periods per call of the compiled loop
-NONFINITE_STATE = 128  # the status bit the robust loop uses for the same event
 
 
 def p_rigid(baseline: RigidBaseline, n: int, m: int, dt: float) -> np.ndarray:
@@ -79,20 +79,13 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, plant: np.ndar
         holds the run up to there.
     """
     from runtime.metrics import metrics
-    from runtime.simulate import SimulationResult
-
     lib = lib or load(config.structure)
     mf, sim = lib.manifest, config.simulation
     n, m = mf.n, mf.m
-    n_samples = sim.n_steps + 1
-    t = np.arange(n_samples) * sim.control_period
-    ref, q_sigma_guess = reference_array(config, t)
-    r = mf.layouts["reference"]
     p_plant = np.array(config.plant if plant is None else plant, dtype=float)
+    t, ref, x0 = run_start(config, lib, p_plant)
+    n_samples = len(t)
     p_model = model_parameters(config) if model is None else np.asarray(model, dtype=float)
-    x0 = consistent_initial_state(
-        lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop], dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop],
-        q_sigma_guess=q_sigma_guess, lambda0=ref[0, r["lambda_d"].offset:r["lambda_d"].stop])
     p_sim = pack(mf.layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
     gains = p_rigid(config.baseline, n, m, sim.control_period)
     loop = compiled_loop(lib, sim.substeps)
@@ -101,9 +94,9 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, plant: np.ndar
     status = 0
     pad = -n_samples % CHUNK
     ref_padded = np.vstack([ref, np.repeat(ref[-1:], pad, axis=0)])
-    for start in range(0, n_samples, CHUNK):
+    for k in range(0, n_samples, CHUNK):
         # mapaccum returns every period's accumulator: the last column carries on.
-        x_all, xi_all, block = loop(x, xi, ref_padded[start:start + CHUNK].T, p_plant, p_model, gains, p_sim)
+        x_all, xi_all, block = loop(x, xi, ref_padded[k:k + CHUNK].T, p_plant, p_model, gains, p_sim)
         block = np.array(block).T
         bad = ~np.all(np.isfinite(block), axis=1)
         if bad.any():
@@ -114,10 +107,8 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, plant: np.ndar
         x, xi = np.array(x_all)[:, -1], np.array(xi_all)[:, -1]
     log = np.vstack(rows)[:n_samples]
     done = len(log)
-    offsets = np.cumsum([0, n, n, n, n, m, n, m])
-    names = ("q", "dq", "theta", "dtheta", "lambda", "tau", "phi")
-    signals = {k: log[:, a:b] for k, a, b in zip(names, offsets[:-1], offsets[1:])}
-    signals.update({b.name: ref[:done, b.offset:b.stop] for b in r.blocks})
+    signals = {b.name: log[:, b.offset:b.stop] for b in rigid_log_layout(n, m).blocks}
+    signals.update({b.name: ref[:done, b.offset:b.stop] for b in mf.layouts["reference"].blocks})
     result = SimulationResult(config=config, t=t[:done], signals=signals, status=status,
                               row_status=np.zeros(done, dtype=np.intc), resolved=None, x0=x0)
     result.metrics.update(metrics(result))

@@ -61,6 +61,18 @@ class SimulationResult:
         return describe(self.status)
 
 
+def run_start(config: Config, lib: Library, p_plant: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sample times, the reference rows and the plant's consistent start, shared by every loop."""
+    t = np.arange(config.simulation.n_steps + 1) * config.simulation.control_period
+    ref, q_sigma_guess = reference_array(config, t)
+    r = lib.manifest.layouts["reference"]
+    x0 = consistent_initial_state(
+        lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
+        dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop], q_sigma_guess=q_sigma_guess,
+        lambda0=ref[0, r["lambda_d"].offset:r["lambda_d"].stop])
+    return t, ref, x0
+
+
 def simulate(config: Config, lib: Library | None = None,
              progress: Callable[[int, int], None] | None = None, *,
              plant: np.ndarray | None = None, model: np.ndarray | None = None,
@@ -91,16 +103,11 @@ def simulate(config: Config, lib: Library | None = None,
     """
     lib = lib or load(config.structure)
     sim = config.simulation
-    n_samples = sim.n_steps + 1
-    t = np.arange(n_samples) * sim.control_period
-    ref, q_sigma_guess = reference_array(config, t)
+    p_plant = np.array(config.plant if plant is None else plant, dtype=float)
+    t, ref, x0 = run_start(config, lib, p_plant)
+    n_samples = len(t)
     layouts = lib.manifest.layouts
     r = layouts["reference"]
-    p_plant = np.array(config.plant if plant is None else plant, dtype=float)
-    x0 = consistent_initial_state(
-        lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
-        dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop], q_sigma_guess=q_sigma_guess,
-        lambda0=ref[0, r["lambda_d"].offset:r["lambda_d"].stop])
     res = resolve(config, lib, x0[:config.robot.n], model) if controller is None else controller
     res = dataclasses.replace(res, p_plant=p_plant)
     logs, statuses, status = [], [], 0
