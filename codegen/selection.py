@@ -20,7 +20,7 @@ import numpy as np
 
 from codegen.config import Config, model_parameters
 from codegen.dynamics import D_and_g, Split, constraint_jacobian
-from codegen.motion import COARSE_DT, desired_motion
+from codegen.motion import COARSE_DT, desired_motion, map_columns
 
 SINGULAR = 1e-3  # sigma_min below which an assumption counts as failed
 
@@ -73,14 +73,13 @@ def evaluate(config: Config) -> list[Candidate]:
         sp = Split.from_sigma(n, sigma)
         J_s = constraint_jacobian(robot, q, p)[list(sigma), :]
         D, _ = D_and_g(robot, sp, q, zero, ca.DM.zeros(m), p)
-        f = ca.Function("f", [q, p], [ca.vec(J_s), ca.vec(D)]).map(len(t))
+        f = ca.Function("f", [q, p], [ca.vec(J_s), ca.vec(D)])
         j_min, d_min, j_when, d_when = {}, {}, 0.0, 0.0
         for name, pv in params.items():
-            Jv, Dv = (np.array(v) for v in f(qs.T, ca.repmat(ca.DM(pv), 1, len(t))))
-            sj = np.array([np.linalg.svd(Jv[:, k].reshape(m, m, order="F"), compute_uv=False).min()
-                           for k in range(len(t))])
-            sd = np.array([np.linalg.svd(Dv[:, k].reshape(n - m, n - m, order="F"), compute_uv=False).min()
-                           for k in range(len(t))])
+            Jv, Dv = map_columns(f, [qs.T], pv)
+            # Each column holds one matrix (transposed by the C-order reshape: the same singular values).
+            sj = np.linalg.svd(Jv.T.reshape(-1, m, m), compute_uv=False).min(axis=1)
+            sd = np.linalg.svd(Dv.T.reshape(-1, n - m, n - m), compute_uv=False).min(axis=1)
             j_min[name], d_min[name] = float(sj.min()), float(sd.min())
             if name == "plant":
                 j_when, d_when = float(t[sj.argmin()]), float(t[sd.argmin()])
