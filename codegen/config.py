@@ -90,6 +90,12 @@ class Sinusoid:
                 -self.amplitude * self.omega**2 * s)
 
 
+def driver_motion(q_d: tuple[Sinusoid, ...], t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """q, q' and q'' of the sinusoids ``q_d``, each len(q_d) x len(t)."""
+    rows = [s.evaluate(np.asarray(t, dtype=float)) for s in q_d]
+    return tuple(np.array([r[i] for r in rows]) for i in range(3))  # type: ignore[return-value]
+
+
 @dataclass(frozen=True)
 class PiecewiseLinear:
     """lambda^d_i(t) through the knots (t, value), held constant outside them."""
@@ -190,8 +196,7 @@ class Config:
 
     def driver_motion(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q, q' and q'' of the drivers' references, each len(drivers) x len(t)."""
-        rows = [s.evaluate(np.asarray(t, dtype=float)) for s in self.q_d]
-        return tuple(np.array([r[i] for r in rows]) for i in range(3))  # type: ignore[return-value]
+        return driver_motion(self.q_d, t)
 
     @property
     def structure(self) -> Structure:

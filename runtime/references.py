@@ -2,10 +2,25 @@
 
 from __future__ import annotations
 
+from functools import lru_cache, partial
+
 import numpy as np
 
-from codegen.config import Config
+from codegen.config import Config, Sinusoid, driver_motion
 from codegen.motion import desired_motion
+from codegen.robot import Robot
+
+
+@lru_cache(maxsize=4)
+def _motion_on_plant(robot: Robot, plant: tuple[float, ...], q_d: tuple[Sinusoid, ...],
+                     guess: tuple[float, ...], t_bytes: bytes) -> tuple[np.ndarray, ...]:
+    """The desired motion, computed once per process for the same config and times: it
+    depends on neither the model draw nor the controller, and a sweep reuses it every draw."""
+    motion = desired_motion(robot, np.array(plant), tuple(s.joint for s in q_d), partial(driver_motion, q_d),
+                            guess, np.frombuffer(t_bytes))
+    for a in motion:
+        a.setflags(write=False)
+    return motion
 
 
 def reference_array(config: Config, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -26,8 +41,8 @@ def reference_array(config: Config, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
         qd, dqd, ddqd = config.driver_motion(t)
         guess = np.array(config.q_sigma_guess)
     else:
-        q, dq, ddq = desired_motion(config.robot, np.array(config.plant), config.drivers, config.driver_motion,
-                                    config.q_sigma_guess, t)
+        q, dq, ddq = _motion_on_plant(config.robot, config.plant, config.q_d, config.q_sigma_guess,
+                                      np.asarray(t, dtype=float).tobytes())
         qd, dqd, ddqd = q[:, a].T, dq[:, a].T, ddq[:, a].T
         guess = q[0, s]
     lam = np.array([np.interp(t, p.t, p.value) for p in config.lambda_d])
