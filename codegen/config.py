@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
+from codegen.layout import MAX_DELAY, RHO_ALLOWED, RHO_SIGNALS
 from codegen.robot import Robot
 from codegen.robots import ROBOTS
 from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES, planar_chain
@@ -104,6 +104,13 @@ class PiecewiseLinear:
     value: tuple[float, ...]
 
 
+class ContactLost(enum.Enum):
+    """What the simulation does when the true lambda goes negative (a wall cannot pull)."""
+
+    STOP = "stop"
+    WARN = "warn"
+
+
 @dataclass(frozen=True)
 class Simulation:
     """Fixed-step settings: the controller samples every ``control_period``, the plant
@@ -114,6 +121,7 @@ class Simulation:
     substeps: int
     baumgarte: tuple[float, float]
     metrics_from: float
+    contact_lost: ContactLost = ContactLost.STOP
 
     @property
     def n_steps(self) -> int:
@@ -137,6 +145,71 @@ class Control:
     Q1: np.ndarray
     rho: np.ndarray  # 3 x len(RHO_SIGNALS) coefficients
     tau_max: tuple[float, ...]  # per joint, 0 = no limit
+    start_time: float  # s over which the first sample's errors fade out (0: the paper's law from t = 0)
+
+
+@dataclass(frozen=True)
+class Estimator:
+    """Velocities estimated from the position measurements inside the controller: a
+    second-order observer with bandwidth ``omega`` (rad/s) and damping ``zeta``, driven
+    between measurements by the model's accelerations if ``model`` (else a filtered derivative)."""
+
+    omega: float
+    zeta: float
+    model: bool
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """One measured signal: floor((true + bias + noise N(0, sigma^2)) / quantum) * quantum,
+    read ``delay`` samples late (quantum 0: continuous)."""
+
+    quantum: float = 0.0
+    noise: float = 0.0
+    bias: float = 0.0
+    delay: int = 0
+
+
+@dataclass(frozen=True)
+class Sensors:
+    """The simulated robot's sensors; ``None`` for a velocity sensor the robot does not have."""
+
+    seed: int = 0
+    q: Sensor = Sensor()
+    dq: Sensor | None = Sensor()
+    theta: Sensor = Sensor()
+    dtheta: Sensor | None = Sensor()
+    lam: Sensor = Sensor()
+
+    @property
+    def ideal(self) -> bool:
+        return all(s == Sensor() for s in (self.q, self.dq, self.theta, self.dtheta, self.lam))
+
+
+@dataclass(frozen=True)
+class Actuators:
+    """The simulated robot's motors, per joint: torque limit (N m), rate limit (N m/s), both
+    inf for none, and a first-order lag (s, 0 for none)."""
+
+    tau_max: tuple[float, ...]
+    rate_max: tuple[float, ...]
+    lag: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Targets:
+    """What a run must meet after ``metrics_from`` to pass (the paper scenario's by default).
+
+    ``force_error_rms_relative`` holds for every constraint, each against its own
+    peak |lambda^d|; ``tau_max`` (N m, inf: not a target) and ``lambda_min``
+    (N, -inf: not a target) hold over the whole run.
+    """
+
+    position_error_max: float = 5e-3
+    force_error_rms_relative: float = 0.03
+    constraint_residual_max: float = 1e-8
+    tau_max: float = math.inf
+    lambda_min: float = -math.inf
 
 
 @dataclass(frozen=True)
@@ -184,6 +257,10 @@ class Config:
     lambda_d: tuple[PiecewiseLinear, ...]
     q_sigma_guess: tuple[float, ...]  # for the joints q_d does not name
     simulation: Simulation
+    estimator: Estimator | None = None
+    sensors: Sensors = Sensors()
+    actuators: Actuators | None = None
+    targets: Targets = Targets()
 
     @property
     def alpha(self) -> tuple[int, ...]:
@@ -347,7 +424,70 @@ def _control(t: _Table, na: int, m: int) -> Control:
         eps=t.vector("eps", 3, positive=True),  # type: ignore[arg-type]
         Q1=Q1, rho=np.vstack([_rho(t, i) for i in range(3)]),
         tau_max=t.vector("tau_max", na + m, 0.0, nonnegative=True),
+        start_time=t.number("start_time", 0.5, nonnegative=True),
     )
+
+
+def _estimator(t: _Table) -> Estimator:
+    model = t.raw("model", True)
+    if not isinstance(model, bool):
+        t.fail("model", f"must be true or false, got {model!r}")
+    e = Estimator(omega=t.number("bandwidth", positive=True), zeta=t.number("zeta", 1.0, positive=True),
+                  model=model)
+    t.done()
+    return e
+
+
+def _sensor(t: _Table, key: str, angle: bool, period: float) -> Sensor | None:
+    """[sensors.<key>]; angles take ``counts_per_rev``, other signals a ``resolution`` in their units."""
+    if t.raw(key, {}) == "none":
+        if key not in ("dq", "dtheta"):
+            t.fail(key, "only a velocity sensor (dq, dtheta) can be \"none\"")
+        return None
+    s = t.table(key, {})
+    if angle:
+        counts = s.integer("counts_per_rev", 0, minimum=0)
+        quantum = 2 * math.pi / counts if counts else 0.0
+    else:
+        quantum = s.number("resolution", 0.0, nonnegative=True)
+    sensor = Sensor(quantum=quantum, noise=s.number("noise", 0.0, nonnegative=True),
+                    bias=s.number("bias", 0.0), delay=s.integer("delay", 0, minimum=0))
+    if sensor.delay > MAX_DELAY:
+        s.fail("delay", f"must be at most {MAX_DELAY} samples ({MAX_DELAY * period:g} s), got {sensor.delay}")
+    s.done()
+    return sensor
+
+
+def _sensors(t: _Table, period: float) -> Sensors:
+    sensors = Sensors(seed=t.integer("seed", 0, minimum=0),
+                      q=_sensor(t, "q", True, period), dq=_sensor(t, "dq", False, period),
+                      theta=_sensor(t, "theta", True, period), dtheta=_sensor(t, "dtheta", False, period),
+                      lam=_sensor(t, "lambda", False, period))
+    t.done()
+    return sensors
+
+
+def _actuators(t: _Table, n: int) -> Actuators:
+    def limits(key: str) -> tuple[float, ...]:
+        return tuple(v if v > 0 else math.inf for v in t.vector(key, n, 0.0, nonnegative=True))
+
+    a = Actuators(tau_max=limits("tau_max"), rate_max=limits("rate_max"),
+                  lag=t.vector("lag", n, 0.0, nonnegative=True))
+    t.done()
+    return a
+
+
+def _targets(t: _Table) -> Targets:
+    d = Targets()
+    tg = Targets(position_error_max=t.number("position_error_max", d.position_error_max, positive=True),
+                 force_error_rms_relative=t.number("force_error_rms_relative", d.force_error_rms_relative,
+                                                   positive=True),
+                 constraint_residual_max=t.number("constraint_residual_max", d.constraint_residual_max,
+                                                  positive=True),
+                 tau_max=t.number("tau_max", 0.0, nonnegative=True) or math.inf,
+                 lambda_min=t.number("lambda_min", d.lambda_min) if t.has("lambda_min") else d.lambda_min)
+    t.done()
+    return tg
 
 
 def _force(t: _Table, m: int) -> PID | StateSpace:
@@ -411,7 +551,10 @@ def _reference(t: _Table, alpha: tuple[int, ...] | None, n: int,
         tt = tuple(s.number("t", value=x) for x in times)
         if any(b <= a for a, b in zip(tt, tt[1:])):
             s.fail("t", f"must be strictly increasing, got {list(tt)}")
-        lam_d.append(PiecewiseLinear(t=tt, value=tuple(s.number("value", value=x) for x in values)))
+        vv = tuple(s.number("value", value=x) for x in values)
+        if min(vv) <= 0:
+            s.fail("value", f"must be > 0 at every knot (a wall can only push), got {list(vv)}")
+        lam_d.append(PiecewiseLinear(t=tt, value=vv))
         s.done()
     t.done()
     return tuple(q_d), tuple(lam_d)
@@ -424,6 +567,7 @@ def _simulation(t: _Table) -> Simulation:
         substeps=t.integer("substeps", 1, minimum=1),
         baumgarte=t.vector("baumgarte", 2, [20.0, 20.0]),  # type: ignore[arg-type]
         metrics_from=t.number("metrics_from", 3.0, nonnegative=True),
+        contact_lost=t.choice("contact_lost", ContactLost, "stop"),
     )
     if sim.baumgarte[0] < 0:
         t.fail("baumgarte", f"damping must be >= 0, got {sim.baumgarte[0]!r}")
@@ -513,10 +657,18 @@ def parse(data: dict, path: Path, *, choose_sigma: bool = True) -> Config:
     init_t = top.table("initial")
     q_sigma_guess = init_t.vector("q_sigma_guess", m)
     init_t.done()
+    estimator = _estimator(top.table("estimator")) if top.has("estimator") else None
+    sensors = _sensors(top.table("sensors", {}), sim.control_period)
+    if estimator is None and (sensors.dq is None or sensors.dtheta is None):
+        top.fail("sensors", "has no velocity sensor (dq or dtheta = \"none\"): add an [estimator] "
+                 "table (bandwidth = ... rad/s) so the controller estimates velocities")
+    actuators = _actuators(top.table("actuators"), n) if top.has("actuators") else None
+    targets = _targets(top.table("targets", {}))
     top.done()
     config = Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
                     mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
-                    lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim)
+                    lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
+                    sensors=sensors, actuators=actuators, targets=targets)
     return _choose_sigma(config) if sigma_auto and choose_sigma else config
 
 

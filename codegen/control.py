@@ -34,6 +34,11 @@ class Gains:
     Dc: ca.SX
     guard: ca.SX
     tau_max: ca.SX
+    L_aw: ca.SX
+    xc_start: ca.SX
+    period: ca.SX
+    start_time: ca.SX
+    estimator: ca.SX
 
     @classmethod
     def unpack(cls, p_ctrl: ca.SX, layout: Layout) -> "Gains":
@@ -84,6 +89,53 @@ def force_controller(xc, u, G: Gains) -> tuple[ca.SX, ca.SX]:
     return G.Cc @ xc + G.Dc @ u, G.Ac @ xc + G.Bc @ u
 
 
+def anti_windup(xc_next, tau_s, tau_s_clipped, G: Gains) -> ca.SX:
+    """xc+ corrected by L_aw (tau_sigma clipped - tau_sigma): back-calculation, zero while nothing clips.
+
+    With L_aw = Bc Dc^-1 (the runtime's choice) the state evolves as if the
+    controller's input had been the one that yields the clipped torque
+    (Hanus' conditioning), so it cannot wind up while the actuator is at its limit.
+    """
+    return xc_next + G.L_aw @ (tau_s_clipped - tau_s)
+
+
+def start_blend(t, T) -> tuple[ca.SX, ca.SX]:
+    """s(t) falling from 1 at t = 0 to 0 at t = T (quintic smoothstep, C2), and s'(t); s = 0 for T = 0.
+
+    The bumpless start subtracts s(t) times the first sample's errors from each
+    error, so the law starts from zero errors and is the paper's own from t = T on.
+    """
+    on = T > 0
+    x = ca.fmin(t / ca.fmax(T, 1e-30), 1)
+    s = on * (1 - x**3 * (10 - 15 * x + 6 * x**2))
+    ds = on * (-30 * x**2 * (1 - x)**2) / ca.fmax(T, 1e-30)
+    return s, ds
+
+
+def model_accelerations(robot: Robot, q, dq, theta, dtheta, lam, tau, p_model) -> ca.SX:
+    """[q''; theta''] the model predicts from (1) with the measured lambda, and from (2)."""
+    M = robot.mass_matrix(q, p_model)
+    K = robot.stiffness(p_model)
+    spring = K * (q - theta)
+    ddq = ca.solve(M, -robot.bias(q, dq, p_model) - spring - constraint_jacobian(robot, q, p_model) @ lam)
+    ddtheta = (tau - robot.motor_friction(p_model) * dtheta + spring) / robot.motor_inertia(p_model)
+    return ca.vertcat(ddq, ddtheta)
+
+
+def velocity_estimate(y, pos_hat, vel_hat, accel, G: Gains) -> tuple[ca.SX, ca.SX]:
+    """Velocities from positions: an observer x1' = x2 + 2 zeta omega (y - x1), x2' = a + omega^2 (y - x1).
+
+    With ``model`` on, a is the model's acceleration (so the estimate lags only
+    by the model's error); with it off, a = 0 and x2/y = omega^2 s / (s^2 + 2
+    zeta omega s + omega^2), a filtered derivative. Symplectic Euler at the
+    control period; returns (x1+, x2+), and the law uses x2+.
+    """
+    omega, zeta, model = G.estimator[1], G.estimator[2], G.estimator[3]
+    err = y - pos_hat
+    vel = vel_hat + G.period * (model * accel + omega**2 * err)
+    return pos_hat + G.period * (vel + 2 * zeta * omega * err), vel
+
+
 class Measurement(NamedTuple):
     """What the controller may measure: q, q', theta, theta', lambda (no accelerations)."""
 
@@ -114,6 +166,7 @@ EVAL_FAILED = 64
 NONFINITE_STATE = 128     # simulation only: the plant state went non-finite
 PLANT_J_SIGMA_SINGULAR = 256  # simulation only: the true plant's J_sigma (Assumption 2)
 PLANT_D_SINGULAR = 512        # simulation only: the true plant's D (Assumption 3)
+CONTACT_LOST = 1024           # lambda < 0: a real wall would let go (fatal in simulation unless configured)
 
 
 def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX:
@@ -133,61 +186,122 @@ def saturate(tau: ca.SX, tau_max: ca.SX) -> tuple[ca.SX, ca.SX]:
     return clipped, TAU_SATURATED * (ca.sum1(ca.fabs(tau) > tau_max) > 0)
 
 
+class State(NamedTuple):
+    """The controller's state between samples (:func:`codegen.layout.state_layout`)."""
+
+    xc: ca.SX
+    started: ca.SX
+    t: ca.SX
+    offset: ca.SX
+    pos_hat: ca.SX
+    vel_hat: ca.SX
+    tau_prev: ca.SX
+
+
 @dataclass(frozen=True)
 class ControlOutput:
     """What one sample of the control law produces."""
 
     flags: ca.SX
     tau: ca.SX
-    xc_next: ca.SX
+    state: State
     theta_d: ca.SX
     rho: ca.SX
     beta: ca.SX
     e5: ca.SX
     e6: ca.SX
+    dq_used: ca.SX
+    dtheta_used: ca.SX
 
 
 def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
-                xc: ca.SX, p_model: ca.SX, G: Gains) -> ControlOutput:
-    """The whole controller of Fig. 2 for one sample, from measurements and references."""
-    q, dq, theta, dtheta, lam = meas
+                x: State, p_model: ca.SX, G: Gains) -> ControlOutput:
+    """The whole controller of Fig. 2 for one sample, from measurements and references.
+
+    Around the paper's law: velocities may come from the estimator instead of
+    the measurement, the first sample's errors are faded out over
+    ``start_time`` (the bumpless start), and the force controller starts at the
+    torque that holds the motors still and does not wind up while clipped.
+    """
+    n = robot.n
+    q, dq_meas, theta, dtheta_meas, lam = meas
+    first = 1 - x.started  # 1 at the first sample after init
     a, s = sp.alpha, sp.sigma
+    # Velocity estimator. At the first sample it starts on the measured positions and on
+    # the reference's velocity, made tangent to the model's surface (J^T q' = 0) for the
+    # sigma joints, with the motors moving as their links do.
+    y = ca.vertcat(q, theta)
+    pos0 = first * y + x.started * x.pos_hat
+    J_hat = constraint_jacobian(robot, q, p_model)
+    dq_ref = ca.SX(n, 1)
+    dq_ref[list(a)] = ref.dqd
+    dq_ref[list(s)] = -ca.solve(split(J_hat, s).T, split(J_hat, a).T @ ref.dqd)
+    vel0 = first * ca.vertcat(dq_ref, dq_ref) + x.started * x.vel_hat
+    accel = model_accelerations(robot, q, vel0[:n], theta, vel0[n:], lam, x.tau_prev, p_model)
+    pos_next, vel_est = velocity_estimate(y, pos0, vel0, x.started * accel, G)
+    use_est = G.estimator[0]
+    dq = use_est * vel_est[:n] + (1 - use_est) * dq_meas
+    dtheta = use_est * vel_est[n:] + (1 - use_est) * dtheta_meas
+
+    na, m = len(a), len(s)
     q_a, dq_a, theta_a, dtheta_a = (split(v, a) for v in (q, dq, theta, dtheta))
-    q_s, theta_s = split(q, s), split(theta, s)
+    q_s, theta_s, dtheta_s = split(q, s), split(theta, s), split(dtheta, s)
+    blend, dblend = start_blend(x.t, G.start_time[0])
+    starting = G.start_time[0] > 0
+
+    def faded(raw, k, size):
+        """raw minus s(t) times its first-sample value (captured now if this is the first sample)."""
+        o = first * raw + x.started * x.offset[k:k + size]
+        return raw - blend * o, o
 
     D_hat, g_hat = D_and_g(robot, sp, q, dq, theta_s, p_model)
     B1_ = B1(D_hat)
 
-    e1 = q_a - ref.qd                                   # (13)
-    e2 = dq_a - ref.dqd                                 # (14)
-    r1 = ca.vertcat(e1, e2)                                # (15)
+    e1, o1 = faded(q_a - ref.qd, 0, na)                 # (13)
+    e2, o2 = faded(dq_a - ref.dqd, na, na)              # (14)
+    e2 = e2 - dblend * o1  # the derivative of the faded e1 offset, so r1 stays consistent
+    r1 = ca.vertcat(e1, e2)                             # (15)
     signals = {"r1": r1, "dq": dq}
-    rho1 = rho_bound(0, G.rho, signals)
+    # The robust gains come in as the start offsets fade out: full from t = start_time on.
+    ramp = 1 - blend
+    rho1 = ramp * rho_bound(0, G.rho, signals)
     th_d_a = theta_d_alpha(D_hat, g_hat, ref.ddqd, e1, e2, r1, B1_, G, rho1)
-    e3 = theta_a - th_d_a                                  # (16)
+    e3, o3 = faded(theta_a - th_d_a, 2 * na, na)        # (16)
     signals["e3"] = e3
-    rho2 = rho_bound(1, G.rho, signals)
+    rho2 = ramp * rho_bound(1, G.rho, signals)
     beta_ = beta(B1_, r1, e3, G, rho2)
-    e4 = dtheta_a - beta_                                  # (17)
+    e4, o4 = faded(dtheta_a - beta_, 3 * na, na)        # (17)
+    e4 = e4 - dblend * o3
     signals["e4"] = e4
-    rho3 = rho_bound(2, G.rho, signals)
+    rho3 = ramp * rho_bound(2, G.rho, signals)
     T_aa, F_aa, K_aa = (split(d(p_model), a) for d in
                         (robot.motor_inertia, robot.motor_friction, robot.stiffness))
     tau_a = tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G, rho3)
 
     e5 = lam - ref.lambda_d                             # (45)
     th_d_s = theta_d_sigma(e5, q_s, G)
-    e6 = theta_s - th_d_s                                  # (46)
+    e6, o6 = faded(theta_s - th_d_s, 4 * na, m)         # (46)
+    # A bumpless start takes over at the torque that holds the sigma motors still, (2) with theta'' = 0.
+    T_ss, F_ss, K_ss = (split(d(p_model), s) for d in
+                        (robot.motor_inertia, robot.motor_friction, robot.stiffness))
+    tau_hold = F_ss * dtheta_s - K_ss * (q_s - theta_s)
+    xc = x.xc + first * starting * (G.xc_start @ (tau_hold - G.Dc @ (-e6)) - x.xc)
     tau_s, xc_next = force_controller(xc, -e6, G)
 
-    tau = ca.SX(robot.n, 1)
+    tau = ca.SX(n, 1)
     tau[list(a)] = tau_a
     tau[list(s)] = tau_s
-    tau, saturated = saturate(tau, G.tau_max)
-    theta_d = ca.SX(robot.n, 1)
+    tau_c, saturated = saturate(tau, G.tau_max)
+    xc_next = anti_windup(xc_next, tau_s, split(tau_c, s), G)
+    theta_d = ca.SX(n, 1)
     theta_d[list(a)] = th_d_a
     theta_d[list(s)] = th_d_s
-    J_s = split(constraint_jacobian(robot, q, p_model), s)
-    flags = guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + saturated
-    return ControlOutput(flags=flags, tau=tau, xc_next=xc_next, theta_d=theta_d,
-                         rho=ca.vertcat(rho1, rho2, rho3), beta=beta_, e5=e5, e6=e6)
+    J_s = split(J_hat, s)
+    pulling = CONTACT_LOST * (ca.mmin(lam) < 0)
+    flags = guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + saturated + pulling
+    t_next = ca.fmin(x.t + G.period, G.start_time[0] + G.period)
+    state = State(xc=xc_next, started=ca.SX(1), t=t_next, offset=ca.vertcat(o1, o2, o3, o4, o6),
+                  pos_hat=pos_next, vel_hat=vel_est, tau_prev=tau_c)
+    return ControlOutput(flags=flags, tau=tau_c, state=state, theta_d=theta_d,
+                         rho=ca.vertcat(rho1, rho2, rho3), beta=beta_, e5=e5, e6=e6,
+                         dq_used=dq, dtheta_used=dtheta)

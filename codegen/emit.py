@@ -21,6 +21,7 @@ from string import Template
 
 import casadi as ca
 
+from codegen import layout as L
 from codegen.functions import Model, all_functions
 from codegen.spec import Structure, model_hash
 
@@ -99,7 +100,8 @@ def _manifest(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> 
         "n_xc": s.n_xc,
         "param_names": list(r.param_names),
         "layouts": {name: getattr(model, name).to_json() for name in
-                    ("control", "simulation", "measurement", "reference", "diagnostics", "log")},
+                    ("control", "simulation", "measurement", "reference", "diagnostics", "log",
+                     "state", "hardware", "hardware_state")},
         "functions": {f.name(): {"n_instructions": f.n_instructions(),
                                  "in": [f.name_in(i) for i in range(f.n_in())],
                                  "out": [f.name_out(i) for i in range(f.n_out())],
@@ -113,6 +115,8 @@ def _substitutions(model: Model, digest: str, functions: tuple[ca.Function, ...]
     return {
         "P": s.name, "PU": s.name.upper(), "GUARD": s.name.upper() + "_API_H", "HASH": digest,
         "N": str(r.n), "M": str(r.m), "NA": str(r.n - r.m), "NX": str(model.n_x), "NXC": str(s.n_xc),
+        "NXK": str(model.state.size), "NHW": str(model.hardware.size),
+        "NHWS": str(model.hardware_state.size), "MAX_DELAY": str(L.MAX_DELAY),
         "NP": str(r.n_p), "NCTRL": str(model.control.size), "NSIM": str(model.simulation.size),
         "NMEAS": str(model.measurement.size), "NREF": str(model.reference.size),
         "NDIAG": str(model.diagnostics.size), "NLOG": str(model.log.size),
@@ -121,6 +125,9 @@ def _substitutions(model: Model, digest: str, functions: tuple[ca.Function, ...]
         "SZ_IW": str(max(f.sz_iw() for f in functions)),
         "SZ_W": str(max(f.sz_w() for f in functions)),
         "GUARD_OFFSET": str(model.control["guard"].offset),
+        "HW_OFFSETS": "\n".join(
+            [f"#define {s.name.upper()}_HW_{b.name.upper()} {b.offset}" for b in model.hardware.blocks]
+            + [f"#define {s.name.upper()}_HWS_{b.name.upper()} {b.offset}" for b in model.hardware_state.blocks]),
     }
 
 

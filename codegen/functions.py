@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from codegen import layout as L
-from codegen.control import Gains, Measurement, Reference, control_law
+from codegen.control import Gains, Measurement, Reference, State, control_law
 from codegen.dynamics import (D_and_g, Split, augmented_accelerations, constraint_jacobian,
                               plant_rhs, rk4)
 from codegen.robot import Robot
@@ -32,6 +32,9 @@ class Model:
     reference: L.Layout
     diagnostics: L.Layout
     log: L.Layout
+    state: L.Layout
+    hardware: L.Layout
+    hardware_state: L.Layout
 
     @classmethod
     def of(cls, structure: Structure) -> "Model":
@@ -44,7 +47,10 @@ class Model:
                    measurement=L.measurement_layout(n, m),
                    reference=L.reference_layout(n, m),
                    diagnostics=L.diagnostics_layout(n, m),
-                   log=L.log_layout(n, m))
+                   log=L.log_layout(n, m),
+                   state=L.state_layout(n, m, structure.n_xc),
+                   hardware=L.hardware_layout(n, m),
+                   hardware_state=L.hardware_state_layout(n, m))
 
     @property
     def n_x(self) -> int:
@@ -64,20 +70,23 @@ def _function(name: str, inputs: dict[str, ca.SX], outputs: dict[str, ca.SX]) ->
 
 
 def controller(model: Model) -> ca.Function:
-    """One sample of the control law: (meas, ref, xc, p_model, p_ctrl) -> (tau, xc_next, diag, flags)."""
+    """One sample of the control law: (meas, ref, xk, p_model, p_ctrl) -> (tau, xk_next, diag, flags).
+
+    ``xk`` is the controller state of :func:`codegen.layout.state_layout`.
+    """
     r, s = model.robot, model.structure
     meas = ca.SX.sym("meas", model.measurement.size)
     ref = ca.SX.sym("ref", model.reference.size)
-    xc = ca.SX.sym("xc", s.n_xc)
+    xk = ca.SX.sym("xk", model.state.size)
     p_model = ca.SX.sym("p_model", r.n_p)
     p_ctrl = ca.SX.sym("p_ctrl", model.control.size)
     out = control_law(r, model.split, Measurement(*_views(meas, model.measurement)),
-                      Reference(*_views(ref, model.reference)), xc, p_model,
+                      Reference(*_views(ref, model.reference)), State(*_views(xk, model.state)), p_model,
                       Gains.unpack(p_ctrl, model.control))
-    diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6)
+    diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6, out.dq_used, out.dtheta_used)
     return _function(f"{s.name}_controller",
-                     {"meas": meas, "ref": ref, "xc": xc, "p_model": p_model, "p_ctrl": p_ctrl},
-                     {"tau": out.tau, "xc_next": out.xc_next, "diag": diag, "flags": out.flags})
+                     {"meas": meas, "ref": ref, "xk": xk, "p_model": p_model, "p_ctrl": p_ctrl},
+                     {"tau": out.tau, "xk_next": ca.vertcat(*out.state), "diag": diag, "flags": out.flags})
 
 
 def plant_rk4(model: Model) -> ca.Function:

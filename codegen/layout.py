@@ -83,12 +83,64 @@ def control_layout(n: int, m: int, n_xc: int) -> Layout:
         ("eps", (3, 1)), ("rho", (3, len(RHO_SIGNALS))), ("P1", (2 * na, 2 * na)),
         ("Ac", (n_xc, n_xc)), ("Bc", (n_xc, m)), ("Cc", (m, n_xc)), ("Dc", (m, m)),
         ("guard", (len(GUARDS), 1)), ("tau_max", (n, 1)),
+        ("L_aw", (n_xc, m)), ("xc_start", (n_xc, m)),
+        ("period", (1, 1)), ("start_time", (1, 1)), ("estimator", (len(ESTIMATOR), 1)),
     )
+
+
+# The velocity estimator's settings in p_ctrl: on (0/1), bandwidth omega (rad/s), damping zeta,
+# and model (0/1): whether the model's accelerations drive it between measurements.
+ESTIMATOR = ("on", "omega", "zeta", "model")
+
+
+def state_layout(n: int, m: int, n_xc: int) -> Layout:
+    """The controller's state between samples (the API's ``state.x``), zero after init.
+
+    ``xc`` is the force controller's; ``started`` is 0 before the first sample;
+    ``t`` the time since it (capped once the start is over); ``offset`` the
+    errors (e1, e2, e3, e4, e6) captured at the first sample for the bumpless
+    start; ``pos_hat`` and ``vel_hat`` the velocity estimator's [q; theta] and
+    [q'; theta']; ``tau_prev`` the last torque commanded, which drives the
+    model-based estimator.
+    """
+    na = n - m
+    return Layout.of(("xc", (n_xc, 1)), ("started", (1, 1)), ("t", (1, 1)),
+                     ("offset", (4 * na + m, 1)), ("pos_hat", (2 * n, 1)), ("vel_hat", (2 * n, 1)),
+                     ("tau_prev", (n, 1)))
 
 
 def simulation_layout() -> Layout:
     """Plant integration settings, in p_sim order."""
     return Layout.of(("h", (1, 1)), ("baumgarte", (2, 1)))
+
+
+# Sensor channels of the measurement vector, in order (each one row of ``hardware``'s sensor blocks).
+SENSOR_SIGNALS = ("q", "dq", "theta", "dtheta", "lambda")
+# The deepest sensor delay the simulation loop keeps history for, in samples.
+MAX_DELAY = 16
+
+
+def hardware_layout(n: int, m: int) -> Layout:
+    """The simulated robot's actuators and sensors, in p_hw order (simulation only).
+
+    Actuators per joint: ``tau_limit`` (inf: none), ``tau_rate`` (N m/s, inf:
+    none) and ``lag`` (first-order time constant in s, 0: none). Sensors per
+    measured entry: ``quantum`` (0: continuous), noise ``sigma``, ``bias`` and
+    ``delay`` in samples (0..MAX_DELAY). ``contact_fatal`` (0/1) makes a pulling
+    wall (lambda < 0) stop the run.
+    """
+    n_meas = measurement_layout(n, m).size
+    return Layout.of(("tau_limit", (n, 1)), ("tau_rate", (n, 1)), ("lag", (n, 1)),
+                     ("quantum", (n_meas, 1)), ("sigma", (n_meas, 1)), ("bias", (n_meas, 1)),
+                     ("delay", (n_meas, 1)), ("contact_fatal", (1, 1)))
+
+
+def hardware_state_layout(n: int, m: int) -> Layout:
+    """What the simulation loop carries between calls besides the plant and controller states:
+    the applied torque (for the rate limit and the lag) and the sensors' history ring."""
+    n_meas = measurement_layout(n, m).size
+    return Layout.of(("tau_applied", (n, 1)), ("filled", (1, 1)),
+                     ("history", (n_meas, MAX_DELAY + 1)))
 
 
 def measurement_layout(n: int, m: int) -> Layout:
@@ -104,13 +156,17 @@ def reference_layout(n: int, m: int) -> Layout:
 
 
 def diagnostics_layout(n: int, m: int) -> Layout:
-    """Controller internals logged per sample: theta^d (both parts), rho, beta, e5, e6."""
+    """Controller internals logged per sample: theta^d (both parts), rho, beta, e5, e6,
+    and the velocities the law used (measured, or estimated from positions)."""
     return Layout.of(("theta_d", (n, 1)), ("rho", (3, 1)), ("beta", (n - m, 1)),
-                     ("e5", (m, 1)), ("e6", (m, 1)))
+                     ("e5", (m, 1)), ("e6", (m, 1)), ("dq_used", (n, 1)), ("dtheta_used", (n, 1)))
 
 
 def log_layout(n: int, m: int) -> Layout:
-    """One row of the closed-loop log: measurement, torque, diagnostics, true phi."""
+    """One row of the closed-loop log: the true plant signals (measurement layout, true
+    lambda), the commanded torque, diagnostics, true phi, the torque the actuator
+    applied, and what the sensors reported (``*_meas``)."""
     meas, diag = measurement_layout(n, m), diagnostics_layout(n, m)
     return Layout.of(*[(b.name, b.shape) for b in meas.blocks], ("tau", (n, 1)),
-                     *[(b.name, b.shape) for b in diag.blocks], ("phi", (m, 1)))
+                     *[(b.name, b.shape) for b in diag.blocks], ("phi", (m, 1)),
+                     ("tau_applied", (n, 1)), *[(f"{b.name}_meas", b.shape) for b in meas.blocks])

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 8745035727bd179a
- * SX operations: controller 826, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: 8f0e6589a8b6b3e8
+ * SX operations: controller 2189, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
  *
@@ -26,20 +26,24 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "8745035727bd179a"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "8f0e6589a8b6b3e8"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NX 12        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXC 4      /* force-controller state */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXK 27      /* whole controller state (layout "state" in fjr_planar3_line_orientation_s23_c4.json) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NHW 66      /* p_hw: simulated actuators and sensors (layout "hardware") */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NHWS 242    /* simulated hardware state: applied torque, sensor history */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NP 28        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 70  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 92  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS 14  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NREF 5    /* reference [qd; dqd; ddqd; lambda_d] */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 11  /* diagnostics [theta_d; rho; beta; e5; e6] */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 30    /* one simulation log row: meas, tau, diag, true phi */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 151    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 53    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 253    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_RHO 3    /* offset of rho (3) in diag */
 
@@ -55,6 +59,7 @@ extern "C" {
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST 1024  /* lambda < 0: a wall would let go (warning in step; in simulation fatal if p_hw says so) */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_FATAL (0x3FF & ~FJR_PLANAR3_LINE_ORIENTATION_S23_C4_TAU_SATURATED)
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_OFFSET 64  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 
@@ -72,7 +77,10 @@ typedef struct {
 } fjr_planar3_line_orientation_s23_c4_reference;
 
 typedef struct {
-  casadi_real xc[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXC > 0 ? FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXC : 1];  /* force-controller state */
+  /* Zeroed by fjr_planar3_line_orientation_s23_c4_init. Layout "state" in fjr_planar3_line_orientation_s23_c4.json: the force controller's
+   * xc, a started flag, the time since the first sample, the first sample's
+   * errors (bumpless start) and the velocity estimator's state. */
+  casadi_real x[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXK];
 } fjr_planar3_line_orientation_s23_c4_state;
 
 typedef struct {
@@ -90,7 +98,7 @@ const char *fjr_planar3_line_orientation_s23_c4_model_hash(void);
 /* Digest of the sources the library was built from ("unstamped" outside the Makefile). */
 const char *fjr_planar3_line_orientation_s23_c4_source_digest(void);
 
-/* Zero the force-controller state. */
+/* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
 void fjr_planar3_line_orientation_s23_c4_init(fjr_planar3_line_orientation_s23_c4_state *state);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
@@ -108,15 +116,19 @@ int fjr_planar3_line_orientation_s23_c4_plant_measure(const fjr_planar3_line_ori
 /* One RK4 substep of the true plant with tau held. */
 int fjr_planar3_line_orientation_s23_c4_plant_step(const fjr_planar3_line_orientation_s23_c4_plant_params *pp, const casadi_real *tau, fjr_planar3_line_orientation_s23_c4_plant_state *x);
 
-/* Simulation: n_steps samples from (x0, xc0), substeps RK4 steps per sample.
+/* Simulation: n_steps samples from the plant state x0, controller state xk0
+ * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
+ * per sample, through the actuators and sensors of p_hw. k0 is the global
+ * index of the first sample: the sensor noise of sample k is drawn from
+ * (seed, k) alone, so a run split into several calls gives the same bits.
  * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
  * the first fatal status; *n_done counts complete rows, and the stopping
  * sample's row is logged with its (safe) output. */
-int fjr_planar3_line_orientation_s23_c4_simulate(long long n_steps, long long substeps,
-                  const casadi_real *x0, const casadi_real *xc0, const casadi_real *ref,
-                  const casadi_real *p_plant, const casadi_real *p_model,
-                  const casadi_real *p_ctrl, const casadi_real *p_sim,
-                  casadi_real *log, casadi_real *x_out, casadi_real *xc_out,
+int fjr_planar3_line_orientation_s23_c4_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
+                  const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
+                  const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
+                  const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,
+                  casadi_real *log, casadi_real *x_out, casadi_real *xk_out, casadi_real *hw_out,
                   long long *n_done, int *status_log);
 
 #ifdef __cplusplus

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 05dc8689b0d21dd0
- * SX operations: controller 839, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: e1b633354a533659
+ * SX operations: controller 2095, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <string.h>
 
@@ -12,6 +12,18 @@
 #define SZ_ARG 5
 #define SZ_RES 4
 #define SZ_IW 0
+/* Offsets of the blocks of p_hw and of the hardware state (layouts "hardware", "hardware_state"). */
+#define FJR_PLANAR3_LINE_S3_C2_HW_TAU_LIMIT 0
+#define FJR_PLANAR3_LINE_S3_C2_HW_TAU_RATE 3
+#define FJR_PLANAR3_LINE_S3_C2_HW_LAG 6
+#define FJR_PLANAR3_LINE_S3_C2_HW_QUANTUM 9
+#define FJR_PLANAR3_LINE_S3_C2_HW_SIGMA 22
+#define FJR_PLANAR3_LINE_S3_C2_HW_BIAS 35
+#define FJR_PLANAR3_LINE_S3_C2_HW_DELAY 48
+#define FJR_PLANAR3_LINE_S3_C2_HW_CONTACT_FATAL 61
+#define FJR_PLANAR3_LINE_S3_C2_HWS_TAU_APPLIED 0
+#define FJR_PLANAR3_LINE_S3_C2_HWS_FILLED 3
+#define FJR_PLANAR3_LINE_S3_C2_HWS_HISTORY 4
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -71,32 +83,32 @@ int fjr_planar3_line_s3_c2_step(const fjr_planar3_line_s3_c2_params *params, con
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[FJR_PLANAR3_LINE_S3_C2_SZ_W > 0 ? FJR_PLANAR3_LINE_S3_C2_SZ_W : 1];
-  casadi_real m[FJR_PLANAR3_LINE_S3_C2_NMEAS], r[FJR_PLANAR3_LINE_S3_C2_NREF], xc_next[FJR_PLANAR3_LINE_S3_C2_NXC > 0 ? FJR_PLANAR3_LINE_S3_C2_NXC : 1];
+  casadi_real m[FJR_PLANAR3_LINE_S3_C2_NMEAS], r[FJR_PLANAR3_LINE_S3_C2_NREF], x_next[FJR_PLANAR3_LINE_S3_C2_NXK];
   casadi_real d[FJR_PLANAR3_LINE_S3_C2_NDIAG], flags = 0;
   int status;
 
   pack_measurement(meas, m);
   pack_reference(ref, r);
   if (!all_finite(m, FJR_PLANAR3_LINE_S3_C2_NMEAS) || !all_finite(r, FJR_PLANAR3_LINE_S3_C2_NREF) ||
-      !all_finite(state->xc, FJR_PLANAR3_LINE_S3_C2_NXC)) {
+      !all_finite(state->x, FJR_PLANAR3_LINE_S3_C2_NXK)) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_N);
     return FJR_PLANAR3_LINE_S3_C2_NONFINITE_INPUT;
   }
-  arg[0] = m; arg[1] = r; arg[2] = state->xc; arg[3] = params->p_model; arg[4] = params->p_ctrl;
-  res[0] = tau; res[1] = xc_next; res[2] = d; res[3] = &flags;
+  arg[0] = m; arg[1] = r; arg[2] = state->x; arg[3] = params->p_model; arg[4] = params->p_ctrl;
+  res[0] = tau; res[1] = x_next; res[2] = d; res[3] = &flags;
   if (fjr_planar3_line_s3_c2_controller(arg, res, iw, w, 0)) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_N);
     return FJR_PLANAR3_LINE_S3_C2_EVAL_FAILED;
   }
   status = (int)flags;
-  if (!all_finite(tau, FJR_PLANAR3_LINE_S3_C2_N) || !all_finite(xc_next, FJR_PLANAR3_LINE_S3_C2_NXC) || !all_finite(d, FJR_PLANAR3_LINE_S3_C2_NDIAG)) {
+  if (!all_finite(tau, FJR_PLANAR3_LINE_S3_C2_N) || !all_finite(x_next, FJR_PLANAR3_LINE_S3_C2_NXK) || !all_finite(d, FJR_PLANAR3_LINE_S3_C2_NDIAG)) {
     status |= FJR_PLANAR3_LINE_S3_C2_NONFINITE_OUTPUT;
   }
   if (status & FJR_PLANAR3_LINE_S3_C2_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_N);
     return status;
   }
-  memcpy(state->xc, xc_next, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NXC);
+  memcpy(state->x, x_next, sizeof x_next);
   if (diag) memcpy(diag, d, sizeof d);
   return status;
 }
@@ -134,60 +146,155 @@ int fjr_planar3_line_s3_c2_plant_step(const fjr_planar3_line_s3_c2_plant_params 
   return all_finite(v_next, FJR_PLANAR3_LINE_S3_C2_NX) ? FJR_PLANAR3_LINE_S3_C2_OK : FJR_PLANAR3_LINE_S3_C2_NONFINITE_STATE;
 }
 
-int fjr_planar3_line_s3_c2_simulate(long long n_steps, long long substeps,
-                  const casadi_real *x0, const casadi_real *xc0, const casadi_real *ref,
-                  const casadi_real *p_plant, const casadi_real *p_model,
-                  const casadi_real *p_ctrl, const casadi_real *p_sim,
-                  casadi_real *log, casadi_real *x_out, casadi_real *xc_out,
+/* Counter-based noise: SplitMix64's output number ctr for the stream of seed
+ * (a pure function of both), so a sample's noise does not depend on how the
+ * run is split into calls. */
+static unsigned long long mix64(unsigned long long z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+static casadi_real uniform(unsigned long long seed, unsigned long long ctr) {
+  return (casadi_real)(mix64(mix64(seed) + ctr * 0x9E3779B97F4A7C15ULL) >> 11) * FJR_R(1.1102230246251565e-16);
+}
+
+/* A standard normal (Box-Muller) for entry i of sample k. */
+static casadi_real gaussian(unsigned long long seed, long long k, int i) {
+  unsigned long long ctr = 2ULL * ((unsigned long long)k * FJR_PLANAR3_LINE_S3_C2_NMEAS + (unsigned long long)i);
+  casadi_real u1 = uniform(seed, ctr) + FJR_R(1.1102230246251565e-16);  /* (0, 1]: log stays finite */
+  casadi_real u2 = uniform(seed, ctr + 1ULL);
+  return FJR_MATH(sqrt)(FJR_R(-2.0) * FJR_MATH(log)(u1)) * FJR_MATH(cos)(FJR_R(6.283185307179586) * u2);
+}
+
+/* The sensors: measured = Q(true + bias + sigma n), then delayed by whole
+ * samples. The history ring holds the last MAX_DELAY + 1 readings; before the
+ * first sample the robot is taken to have sat still, so the ring starts full
+ * of the first reading. */
+static void sense(const casadi_real *p_hw, casadi_real *hw, unsigned long long seed, long long k,
+                  const fjr_planar3_line_s3_c2_measurement *truth, fjr_planar3_line_s3_c2_measurement *meas) {
+  casadi_real t[FJR_PLANAR3_LINE_S3_C2_NMEAS], out[FJR_PLANAR3_LINE_S3_C2_NMEAS];
+  casadi_real *ring = hw + FJR_PLANAR3_LINE_S3_C2_HWS_HISTORY;
+  const casadi_real *quantum = p_hw + FJR_PLANAR3_LINE_S3_C2_HW_QUANTUM, *sigma = p_hw + FJR_PLANAR3_LINE_S3_C2_HW_SIGMA;
+  const casadi_real *bias = p_hw + FJR_PLANAR3_LINE_S3_C2_HW_BIAS, *delay = p_hw + FJR_PLANAR3_LINE_S3_C2_HW_DELAY;
+  const long long slots = FJR_PLANAR3_LINE_S3_C2_MAX_DELAY + 1;
+  long long slot = k % slots, j;
+  int i;
+
+  pack_measurement(truth, t);
+  for (i = 0; i < FJR_PLANAR3_LINE_S3_C2_NMEAS; ++i) {
+    casadi_real v = t[i];
+    if (bias[i] != FJR_R(0.0)) v += bias[i];
+    if (sigma[i] > FJR_R(0.0)) v += sigma[i] * gaussian(seed, k, i);
+    if (quantum[i] > FJR_R(0.0)) v = FJR_MATH(floor)(v / quantum[i]) * quantum[i];
+    ring[slot * FJR_PLANAR3_LINE_S3_C2_NMEAS + i] = v;
+  }
+  if (hw[FJR_PLANAR3_LINE_S3_C2_HWS_FILLED] == FJR_R(0.0)) {
+    for (j = 0; j < slots; ++j) memcpy(ring + j * FJR_PLANAR3_LINE_S3_C2_NMEAS, ring + slot * FJR_PLANAR3_LINE_S3_C2_NMEAS, sizeof t);
+    hw[FJR_PLANAR3_LINE_S3_C2_HWS_FILLED] = FJR_R(1.0);
+  }
+  for (i = 0; i < FJR_PLANAR3_LINE_S3_C2_NMEAS; ++i) {
+    long long back = (long long)delay[i];
+    out[i] = ring[((k - back) % slots + slots) % slots * FJR_PLANAR3_LINE_S3_C2_NMEAS + i];
+  }
+  memcpy(meas->q, out, sizeof meas->q);
+  memcpy(meas->dq, out + FJR_PLANAR3_LINE_S3_C2_N, sizeof meas->dq);
+  memcpy(meas->theta, out + 2 * FJR_PLANAR3_LINE_S3_C2_N, sizeof meas->theta);
+  memcpy(meas->dtheta, out + 3 * FJR_PLANAR3_LINE_S3_C2_N, sizeof meas->dtheta);
+  memcpy(meas->lambda, out + 4 * FJR_PLANAR3_LINE_S3_C2_N, sizeof meas->lambda);
+}
+
+/* The actuators: the command through a first-order lag, a rate limit and a
+ * torque limit, held over the control period dt. hw holds the applied torque;
+ * at the first sample (first != 0) the actuator already gives the command,
+ * as it did for whatever held the robot before the controller took over. */
+static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, int first,
+                    const casadi_real *tau, casadi_real *applied) {
+  const casadi_real *limit = p_hw + FJR_PLANAR3_LINE_S3_C2_HW_TAU_LIMIT, *rate = p_hw + FJR_PLANAR3_LINE_S3_C2_HW_TAU_RATE;
+  const casadi_real *lag = p_hw + FJR_PLANAR3_LINE_S3_C2_HW_LAG;
+  casadi_real *prev = hw + FJR_PLANAR3_LINE_S3_C2_HWS_TAU_APPLIED;
+  int i;
+
+  if (first) memcpy(prev, tau, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_N);
+  for (i = 0; i < FJR_PLANAR3_LINE_S3_C2_N; ++i) {
+    casadi_real v = tau[i];
+    if (lag[i] > FJR_R(0.0)) v = prev[i] + (FJR_R(1.0) - FJR_MATH(exp)(-dt / lag[i])) * (v - prev[i]);
+    if (rate[i] * dt < FJR_MATH(fabs)(v - prev[i])) v = v > prev[i] ? prev[i] + rate[i] * dt : prev[i] - rate[i] * dt;
+    if (v > limit[i]) v = limit[i];
+    if (v < -limit[i]) v = -limit[i];
+    applied[i] = prev[i] = v;
+  }
+}
+
+int fjr_planar3_line_s3_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
+                  const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
+                  const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
+                  const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,
+                  casadi_real *log, casadi_real *x_out, casadi_real *xk_out, casadi_real *hw_out,
                   long long *n_done, int *status_log) {
   fjr_planar3_line_s3_c2_params params;
   fjr_planar3_line_s3_c2_plant_params pp;
   fjr_planar3_line_s3_c2_plant_state x;
   fjr_planar3_line_s3_c2_state state;
-  fjr_planar3_line_s3_c2_measurement meas;
+  fjr_planar3_line_s3_c2_measurement truth, meas;
   fjr_planar3_line_s3_c2_reference r;
-  casadi_real tau[FJR_PLANAR3_LINE_S3_C2_N], diag[FJR_PLANAR3_LINE_S3_C2_NDIAG], phi[FJR_PLANAR3_LINE_S3_C2_M], guard[2];
+  casadi_real tau[FJR_PLANAR3_LINE_S3_C2_N], applied[FJR_PLANAR3_LINE_S3_C2_N], diag[FJR_PLANAR3_LINE_S3_C2_NDIAG], phi[FJR_PLANAR3_LINE_S3_C2_M], guard[2];
+  casadi_real hw[FJR_PLANAR3_LINE_S3_C2_NHWS];
   const casadi_real *limits = p_ctrl + FJR_PLANAR3_LINE_S3_C2_GUARD_OFFSET;
+  const casadi_real dt = (casadi_real)substeps * p_sim[0];
+  const int contact_fatal = p_hw[FJR_PLANAR3_LINE_S3_C2_HW_CONTACT_FATAL] != FJR_R(0.0);
   long long k, j;
-  int status = FJR_PLANAR3_LINE_S3_C2_OK, worst = FJR_PLANAR3_LINE_S3_C2_OK;
+  int i, first, status = FJR_PLANAR3_LINE_S3_C2_OK, worst = FJR_PLANAR3_LINE_S3_C2_OK;
 
   memcpy(params.p_model, p_model, sizeof params.p_model);
   memcpy(params.p_ctrl, p_ctrl, sizeof params.p_ctrl);
   memcpy(pp.p_plant, p_plant, sizeof pp.p_plant);
   memcpy(pp.p_sim, p_sim, sizeof pp.p_sim);
   unpack_state(x0, &x);
-  memcpy(state.xc, xc0, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NXC);
+  memcpy(state.x, xk0, sizeof state.x);
+  memcpy(hw, hw0, sizeof hw);
   *n_done = 0;
   for (k = 0; k < n_steps; ++k) {
     casadi_real *row = log + k * FJR_PLANAR3_LINE_S3_C2_NLOG;
     const casadi_real *rk = ref + k * FJR_PLANAR3_LINE_S3_C2_NREF;
 
-    status = fjr_planar3_line_s3_c2_plant_measure(&pp, &x, &meas, phi, guard);
+    status = fjr_planar3_line_s3_c2_plant_measure(&pp, &x, &truth, phi, guard);
     if (status) break;
+    first = hw[FJR_PLANAR3_LINE_S3_C2_HWS_FILLED] == FJR_R(0.0);
+    sense(p_hw, hw, seed, k0 + k, &truth, &meas);
     memcpy(r.qd, rk, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
     memcpy(r.dqd, rk + FJR_PLANAR3_LINE_S3_C2_NA, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
     memcpy(r.ddqd, rk + 2 * FJR_PLANAR3_LINE_S3_C2_NA, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
     memcpy(r.lambda_d, rk + 3 * FJR_PLANAR3_LINE_S3_C2_NA, sizeof r.lambda_d);
     memset(diag, 0, sizeof diag);
     status = fjr_planar3_line_s3_c2_step(&params, &meas, &r, &state, tau, diag);
+    /* The step flags the measured lambda; the simulation judges contact by the true one. */
+    status &= ~FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST;
+    for (i = 0; i < FJR_PLANAR3_LINE_S3_C2_M; ++i) {
+      if (truth.lambda[i] < FJR_R(0.0)) status |= FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST;
+    }
     /* The same thresholds as the controller's guards, on the true plant. */
     if (guard[0] < limits[0]) status |= FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR;
     if (guard[1] < limits[1]) status |= FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR;
-    pack_measurement(&meas, row);
+    actuate(p_hw, hw, dt, first, tau, applied);
+    pack_measurement(&truth, row);
     memcpy(row + FJR_PLANAR3_LINE_S3_C2_NMEAS, tau, sizeof tau);
     memcpy(row + FJR_PLANAR3_LINE_S3_C2_NMEAS + FJR_PLANAR3_LINE_S3_C2_N, diag, sizeof diag);
     memcpy(row + FJR_PLANAR3_LINE_S3_C2_NMEAS + FJR_PLANAR3_LINE_S3_C2_N + FJR_PLANAR3_LINE_S3_C2_NDIAG, phi, sizeof phi);
+    memcpy(row + FJR_PLANAR3_LINE_S3_C2_NMEAS + FJR_PLANAR3_LINE_S3_C2_N + FJR_PLANAR3_LINE_S3_C2_NDIAG + FJR_PLANAR3_LINE_S3_C2_M, applied, sizeof applied);
+    pack_measurement(&meas, row + FJR_PLANAR3_LINE_S3_C2_NMEAS + 2 * FJR_PLANAR3_LINE_S3_C2_N + FJR_PLANAR3_LINE_S3_C2_NDIAG + FJR_PLANAR3_LINE_S3_C2_M);
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;
-    if (status & FJR_PLANAR3_LINE_S3_C2_FATAL) break;
+    if ((status & FJR_PLANAR3_LINE_S3_C2_FATAL) || (contact_fatal && (status & FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST))) break;
     for (j = 0; j < substeps; ++j) {
-      status = fjr_planar3_line_s3_c2_plant_step(&pp, tau, &x);
+      status = fjr_planar3_line_s3_c2_plant_step(&pp, applied, &x);
       if (status) break;
     }
     if (status) break;
   }
   pack_state(&x, x_out);
-  memcpy(xc_out, state.xc, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NXC);
+  memcpy(xk_out, state.x, sizeof state.x);
+  memcpy(hw_out, hw, sizeof hw);
   return worst | status;
 }

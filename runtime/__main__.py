@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import sys
 import time
 from pathlib import Path
@@ -136,14 +137,32 @@ def _bounds(args: argparse.Namespace) -> int:
     from runtime import bounds
 
     config = load_config(args.config)
-    b = bounds.check(simulate(config, load(config.structure)))
-    print(f"{config.path.name}: the real uncertainty terms against the bounds, after "
-          f"{config.simulation.metrics_from:g} s")
+    result = simulate(config, load(config.structure))
+    b = bounds.check(result)
+    print(f"{config.path.name}: the real uncertainty terms against the bounds over the whole run, "
+          f"t = 0 to {result.t[-1]:g} s (the differenced terms of rho2, rho3 from the second sample)")
     for name, what in (("rho1", "|eta1| (20)"), ("rho2", "|theta'^d_alpha| (23)"), ("rho3", "|eta3| (25)")):
         r = b[name]
-        print(f"  {name} vs {what:<22} held in {r['held_fraction']:.1%} of samples; worst ratio "
-              f"{r['worst_ratio']:.3g} at t={r['worst_t']:.3f} s")
+        since = (f"holds from t={r['holds_from']:.4g} s on" if math.isfinite(r["holds_from"])
+                 else "does not hold at the end of the run")
+        worst = f"{r['worst_ratio']:.3g}" + (" (rho = 0, term not)" if math.isinf(r["worst_ratio"]) else "")
+        print(f"  {name} vs {what:<22} held in {r['held_fraction']:.2%} of samples; worst ratio "
+              f"{worst} at t={r['worst_t']:.4g} s; {since}")
+        print(f"  {'':<29}after metrics_from = {config.simulation.metrics_from:g} s: held in "
+              f"{r['held_fraction_after_metrics_from']:.2%}; worst ratio {r['worst_ratio_after_metrics_from']:.3g}"
+              f" at t={r['worst_t_after_metrics_from']:.4g} s")
     return 0
+
+
+def _whole_run(b: dict) -> str:
+    """A sweep summary's whole-run figures for one bound (from t = 0, start-up included)."""
+    if "worst_ratio_whole_run" not in b:
+        return "no whole-run figures in this table"
+    since = (f"held from t={b['latest_holds_from']:.4g} s on in every draw" if math.isfinite(b["latest_holds_from"])
+             else f"held at the end in {b['draws_where_it_holds_at_the_end']:.1%} of draws")
+    return (f"from t = 0 held on {b['held_fraction_mean_whole_run']:.2%} of samples, always held in "
+            f"{b['draws_where_it_always_held_whole_run']:.1%} of draws, worst ratio "
+            f"{b['worst_ratio_whole_run']:.3g}, {since}")
 
 
 def _suggest_bounds(args: argparse.Namespace) -> int:
@@ -163,7 +182,8 @@ def _suggest_bounds(args: argparse.Namespace) -> int:
     print(f"verified on {v['draws']} fresh draws: {v['completed']} completed, pass rate {v['pass_rate']:.1%}, "
           f"failures {v['failed'] or 'none'}")
     for name, b in v.get("bounds", {}).items():
-        print(f"  {name}: always held in {b['draws_where_it_always_held']:.1%} of draws, worst ratio {b['worst_ratio']:.3g}")
+        print(f"  {name}: after metrics_from always held in {b['draws_where_it_always_held']:.1%} of draws, worst "
+              f"ratio {b['worst_ratio']:.3g}; {_whole_run(b)}")
     print(f"wrote {out}/bounds.toml and suggest.json")
     return 0
 
@@ -178,31 +198,72 @@ def _sweep(args: argparse.Namespace) -> int:
                             args.workers, args.scheduler, args.resume, progress=sys.stderr.isatty(),
                             check_bounds=args.bounds, unmodelled_friction=args.unmodelled_friction)
     rows = sweep.read_table(table)
-    summary = sweep.summarize(rows)
+    config = load_config(args.config)
+    summary = sweep.summarize(rows, config.targets)
     summary["wall_time_s"] = time.perf_counter() - start
     write_json(summary, out / "summary.json")
-    sweep.plot(rows, out / "cdf.png")
+    sweep.plot(rows, out / "cdf.png", config.targets)
     figures = "cdf.png"
     if args.bounds:
         sweep.plot_bounds(rows, out / "bounds.png")
         figures += ", bounds.png"
     robust = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
     if robust:
-        config = load_config(args.config)
         worst = max(robust, key=lambda r: r["position_error_max"])
         _, lib = sweep._worker_state(str(Path(args.config).resolve()))
         factors = sweep.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
                                      args.seed)[worst["draw"]]
         draw(simulate(config, lib, plant=sweep.plant_for(config, args.unmodelled_friction),
-                      model=sweep.model_for(config, factors)), out / "worst_draw.png")
+                      model=sweep.model_for(config, factors), sensor_seed=config.sensors.seed + worst["draw"]),
+             out / "worst_draw.png")
     for variant, s in summary["variants"].items():
         print(f"{variant}: {s['completed']}/{s['draws']} completed, pass rate {s['pass_rate']:.1%}; worst "
               f"position error {s['worst_position_error_max']:.3g} rad, worst force RMS "
               f"{s['worst_force_error_rms_relative']:.2%} of peak; failures {s['failed'] or 'none'}")
         for name, b in s.get("bounds", {}).items():
-            print(f"  {name}: held on {b['held_fraction_mean']:.1%} of samples (mean over draws), always held in "
-                  f"{b['draws_where_it_always_held']:.1%} of draws, worst ratio {b['worst_ratio']:.3g}")
+            print(f"  {name}: after metrics_from held on {b['held_fraction_mean']:.1%} of samples (mean over draws), "
+                  f"always held in {b['draws_where_it_always_held']:.1%} of draws, worst ratio "
+                  f"{b['worst_ratio']:.3g}; {_whole_run(b)}")
     print(f"wrote {table}, summary.json, {figures} and worst_draw.png in {summary['wall_time_s']:.0f} s")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from runtime.figure import draw_side_by_side
+
+    results = []
+    for path in args.configs:
+        config = load_config(path)
+        try:
+            results.append(simulate(config))
+        except ControllerFault as fault:
+            print(f"{config.path.name}: {fault}; drawing the {len(fault.result.t)} samples before it", file=sys.stderr)
+            results.append(fault.result)
+    draw_side_by_side(results, Path(args.out))
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _frontier(args: argparse.Namespace) -> int:
+    from runtime import frontier
+
+    config = load_config(args.config)
+    limits = [float(v) for v in args.tau_max.split(",") if v]
+    bits = [int(v) for v in args.bits.split(",") if v]
+    if any(v <= 0 for v in limits) or any(not 4 <= b <= 32 for b in bits):
+        raise ValueError(f"--tau-max must be > 0 and --bits in 4..32, got {args.tau_max!r} and {args.bits!r}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+
+    def say(r: dict) -> None:
+        print(f"  {r['sweep']} = {r['value']:g}: {r['status']}, position error {r['position_error_max']:.3g} rad, "
+              f"force RMS {r['force_error_rms_relative_worst']:.2%}, |tau| <= {r['tau_max_whole_run']:.3g} N m",
+              flush=True)
+
+    rows = frontier.frontier(config, limits, bits, progress=say)
+    frontier.write(rows, out / "frontier.csv")
+    frontier.plot(rows, config, out / "frontier.png")
+    print(f"wrote {out}/frontier.csv and frontier.png")
     return 0
 
 
@@ -254,6 +315,16 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("select-joints", help="score every choice of force-controlled joints")
     p.add_argument("config")
     p.set_defaults(run=_select_joints)
+    p = sub.add_parser("compare", help="runs of several configs side by side: torque, lambda and the errors")
+    p.add_argument("configs", nargs="+")
+    p.add_argument("--out", required=True, help="PNG file to write")
+    p.set_defaults(run=_compare)
+    p = sub.add_parser("frontier", help="position and force error against the torque limit and encoder bits")
+    p.add_argument("config")
+    p.add_argument("--tau-max", default="10,20,30,50,100", help="torque limits in N m (default 10,20,30,50,100)")
+    p.add_argument("--bits", default="14,16,18,20,22", help="encoder resolutions in bits (default 14,16,18,20,22)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(run=_frontier)
     p = sub.add_parser("precision", help="compare the float and double controller builds")
     p.add_argument("config")
     p.add_argument("--out", required=True, help="output directory")

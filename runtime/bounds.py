@@ -11,6 +11,10 @@ cover can be computed sample by sample:
 theta^d and beta only change at the samples (zero-order hold), so their
 derivatives are backward differences over one control period, as the loop
 itself would see them.
+
+The check covers the whole run from t = 0, start-up transient included: a
+bound that only holds after ``[simulation] metrics_from`` is reported as such
+(``holds_from``), not as held.
 """
 
 from __future__ import annotations
@@ -46,16 +50,59 @@ def _terms(structure: Structure) -> ca.Function:
     return ca.Function("terms", [x, p, ph, baum], [eta1])
 
 
+def holds_from(t: np.ndarray, ratio: np.ndarray) -> float:
+    """The first sample time t* from which ``ratio <= 1`` on every sample to the end of the run.
+
+    NaN entries (samples where the term is undefined) count neither way. Returns
+    ``t[0]`` if the bound never failed, and NaN if it fails on the last sample.
+    """
+    failed = np.flatnonzero(ratio > 1.0)  # NaN > 1 is False: undefined samples are not failures
+    if failed.size == 0:
+        return float(t[0])
+    last = failed[-1]
+    return float(t[last + 1]) if last + 1 < len(t) else float("nan")
+
+
+def _summary(t: np.ndarray, ratio: np.ndarray, size: np.ndarray, where: np.ndarray) -> tuple[float, float, float,
+                                                                                            float]:
+    """(held fraction, worst ratio, its time, largest term) over the defined samples selected by ``where``."""
+    sel = where & ~np.isnan(ratio)  # inf (rho = 0 under a non-zero term) is a failure, and counts
+    if not np.any(sel):
+        return (float("nan"),) * 4
+    worst = int(np.argmax(np.where(sel, ratio, -np.inf)))
+    return (float(np.mean(ratio[sel] <= 1.0)), float(ratio[worst]), float(t[worst]), float(np.max(size[sel])))
+
+
 def check(result) -> dict:
-    """Ratios of the real uncertainty terms to rho1..rho3 along ``result``.
+    """Ratios of the real uncertainty terms to rho1..rho3 along ``result``, from t = 0.
+
+    Every sample of the run counts, the start-up transient included, with one
+    exception: the backward differences theta'^d and beta' (so ||theta'^d_alpha||
+    for rho2 and eta3 for rho3) are undefined at sample 0, which has no previous
+    sample. There the term and ratio of rho2 and rho3 are NaN and sample 0 is
+    left out of their statistics (it counts as neither held nor failed); rho1 is
+    checked on every sample. Nothing else is skipped.
 
     Returns
     -------
     dict
-        Per bound: the fraction of samples (after ``metrics_from``) where it held,
-        the worst ratio and its time, plus the per-sample ratios and term norms.
+        Per bound (``"rho1"`` .. ``"rho3"``), over the whole run:
+
+        - ``held_fraction``: the fraction of (defined) samples where term <= rho;
+        - ``worst_ratio``, ``worst_t``: the largest term / rho and its time;
+        - ``worst_term``: the largest term norm;
+        - ``holds_from``: the first time t* such that the bound holds on every
+          sample from t* to the end (:func:`holds_from`): ``t[0]`` (0.0) if it
+          always held, NaN if it does not hold on the last sample;
+
+        the same restricted to t >= ``[simulation] metrics_from``, under
+        ``held_fraction_after_metrics_from``, ``worst_ratio_after_metrics_from``,
+        ``worst_t_after_metrics_from`` and ``worst_term_after_metrics_from``;
+        and the per-sample ``ratio`` and ``term`` (NaN where undefined; the
+        ratio is 0 where the term is 0 and inf where only rho is).
         Under ``"signals"``, the per-sample norms each rho may depend on
-        (:data:`codegen.layout.RHO_SIGNALS`; "const" is 1).
+        (:data:`codegen.layout.RHO_SIGNALS`; "const" is 1); under
+        ``"metrics_from"``, the time the ``*_after_metrics_from`` keys start at.
     """
     cfg, res = result.config, result.resolved
     a = list(cfg.alpha)
@@ -63,30 +110,38 @@ def check(result) -> dict:
     N = len(result.t)
     eta1 = map_columns(_terms(cfg.structure), [x.T], res.p_plant, res.p_model, res.p_sim[1:3])[0].T
     dt = cfg.simulation.control_period
-    dthd = np.vstack([np.zeros((1, len(a))), np.diff(result["theta_d"][:, a], axis=0) / dt])
-    dbeta = np.vstack([np.zeros((1, len(a))), np.diff(result["beta"], axis=0) / dt])
+    undefined = np.full((1, len(a)), np.nan)  # sample 0: no previous sample to difference against
+    dthd = np.vstack([undefined, np.diff(result["theta_d"][:, a], axis=0) / dt])
+    dbeta = np.vstack([undefined, np.diff(result["beta"], axis=0) / dt])
     ps = ca.SX.sym("p", cfg.robot.n_p)
     ktf = ca.Function("ktf", [ps], [cfg.robot.stiffness(ps), cfg.robot.motor_inertia(ps),
                                     cfg.robot.motor_friction(ps)])
     K, T, F = (np.array(v).ravel() for v in ktf(res.p_plant))
     Kh, Th, Fh = (np.array(v).ravel() for v in ktf(res.p_model))
     tau, q, th, dth = result["tau"][:, a], result["q"][:, a], result["theta"][:, a], result["dtheta"][:, a]
-    eta3 = ((tau - F[a] * dth + K[a] * (q - th)) / T[a] - (tau - Fh[a] * dth + Kh[a] * (q - th)) / Th[a]
+    # The true motors get what the actuators applied; the model assumes the command.
+    applied = result.signals.get("tau_applied", result["tau"])[:, a]
+    eta3 = ((applied - F[a] * dth + K[a] * (q - th)) / T[a] - (tau - Fh[a] * dth + Kh[a] * (q - th)) / Th[a]
             - dbeta)
-    keep = result.t >= cfg.simulation.metrics_from
+    t = np.asarray(result.t)
+    everywhere, after = np.ones(N, dtype=bool), t >= cfg.simulation.metrics_from
     e12 = np.hstack([result["q"][:, a] - result["qd"], result["dq"][:, a] - result["dqd"]])
     out = {"signals": {"const": np.ones(N), "r1": np.linalg.norm(e12, axis=1),
                        "e3": np.linalg.norm(th - result["theta_d"][:, a], axis=1),
                        "e4": np.linalg.norm(dth - result["beta"], axis=1),
-                       "dq": np.linalg.norm(result["dq"], axis=1)}}
+                       "dq": np.linalg.norm(result["dq"], axis=1)},
+           "metrics_from": float(cfg.simulation.metrics_from)}
     for i, (name, term) in enumerate((("rho1", eta1), ("rho2", dthd), ("rho3", eta3))):
-        size = np.linalg.norm(term, axis=1)
-        ratio = size / np.maximum(result["rho"][:, i], 1e-300)
-        r_keep = ratio[keep]
-        worst = int(np.argmax(np.where(keep, ratio, -np.inf)))
-        out[name] = {"held_fraction": float(np.mean(r_keep <= 1.0)), "worst_ratio": float(ratio[worst]),
-                     "worst_t": float(result.t[worst]), "ratio": ratio, "term": size,
-                     "worst_term": float(np.max(size[keep]))}
+        size = np.linalg.norm(term, axis=1)  # NaN at sample 0 for the differenced terms
+        with np.errstate(divide="ignore", invalid="ignore"):  # rho = 0 bounds only a zero term: ratio inf
+            ratio = np.where(size == 0.0, 0.0, size / result["rho"][:, i])
+        held, worst, worst_t, worst_term = _summary(t, ratio, size, everywhere)
+        held_a, worst_a, worst_t_a, worst_term_a = _summary(t, ratio, size, after)
+        out[name] = {"held_fraction": held, "worst_ratio": worst, "worst_t": worst_t, "worst_term": worst_term,
+                     "holds_from": holds_from(t, ratio),
+                     "held_fraction_after_metrics_from": held_a, "worst_ratio_after_metrics_from": worst_a,
+                     "worst_t_after_metrics_from": worst_t_a, "worst_term_after_metrics_from": worst_term_a,
+                     "ratio": ratio, "term": size}
     return out
 
 
@@ -95,7 +150,11 @@ def fit_samples(check_out: dict, metrics_from_mask: np.ndarray, n_even: int = 10
 
     Per bound, rows [term norm, signal norms in RHO_SIGNALS order] from every
     ``len/n_even``-th sample after ``metrics_from`` plus the ``n_top`` largest
-    terms, so the worst case is always in. Under ``"everywhere"``, signal norms
+    terms there, so the worst case after ``metrics_from`` is always in (samples
+    where a term is undefined, NaN in :func:`check`, are left out). The terms
+    of the start-up transient before ``metrics_from`` are not fitted, so a
+    fitted bound may still fail there: :func:`check` reports that
+    (``holds_from``, the whole-run ``worst_ratio``). Under ``"everywhere"``, signal norms
     over the whole run, start-up included, evenly spaced plus the ``n_top``
     largest of each signal: where an affine bound would be largest.
     """
@@ -105,9 +164,11 @@ def fit_samples(check_out: dict, metrics_from_mask: np.ndarray, n_even: int = 10
         even = idx[np.linspace(0, len(idx) - 1, min(n_even, len(idx))).astype(int)]
         return np.unique(np.concatenate([even] + [idx[np.argsort(v[idx])[-n_top:]] for v in by]))
 
-    after = np.flatnonzero(metrics_from_mask)
-    out = {name: np.column_stack([check_out[name]["term"], signals])[spread(after, [check_out[name]["term"]])]
-           for name in ("rho1", "rho2", "rho3")}
+    out = {}
+    for name in ("rho1", "rho2", "rho3"):
+        term = check_out[name]["term"]
+        after = np.flatnonzero(metrics_from_mask & np.isfinite(term))  # sample 0 has no theta'^d, beta'
+        out[name] = np.column_stack([term, signals])[spread(after, [term])]
     out["everywhere"] = signals[spread(np.arange(len(signals)), list(signals.T[1:]))]
     return out
 
@@ -143,5 +204,5 @@ def fit_bound(i: int, samples: np.ndarray, margin: float, affine: bool,
                  bounds=(0, None), method="highs")
     if not lp.success:
         raise ValueError(f"fitting an affine rho{i + 1} failed: {lp.message}")
-    row[cols] = lp.x / scale
+    row[cols] = np.maximum(lp.x, 0.0) / scale  # HiGHS may return -1e-7 within its tolerance; configs need >= 0
     return row

@@ -41,7 +41,7 @@ class Controller:
                              f"{lay['control'].size} entries")
         self.meas = np.zeros(lay["measurement"].size, lib.dtype)
         self.ref = np.zeros(lay["reference"].size, lib.dtype)
-        self.state = np.zeros(max(mf.n_xc, 1), lib.dtype)
+        self.state = np.zeros(lay["state"].size, lib.dtype)
         self.tau = np.zeros(mf.n, lib.dtype)
         self.diag = np.zeros(lay["diagnostics"].size, lib.dtype)
         self.status = 0
@@ -52,7 +52,7 @@ class Controller:
                       for a in (self.params, self.meas, self.ref, self.state, self.tau, self.diag)]
 
     def reset(self) -> None:
-        """Zero the force-controller state (``P_init``)."""
+        """Zero the controller state (``P_init``): the next step is a first sample."""
         self.state[:] = 0
 
     def step(self, meas: np.ndarray, ref: np.ndarray, t: float | None = None) -> np.ndarray:

@@ -68,6 +68,12 @@ class NonFiniteState(ControllerFault):
     fix = "reduce [simulation] control_period, or the gains rho^2/eps"
 
 
+class ContactLost(ControllerFault):
+    condition = "contact lost: the true lambda went negative, so a real wall would have let go"
+    fix = ("lower the gains rho^2/eps or raise lambda^d; or set [simulation] contact_lost = \"warn\" "
+           "to study the run as if the wall could pull")
+
+
 # In order of precedence: the first bit present names the fault.
 FAULTS: tuple[tuple[int, type[ControllerFault]], ...] = (
     (bits.NONFINITE_INPUT, NonFiniteInput),
@@ -81,11 +87,14 @@ FAULTS: tuple[tuple[int, type[ControllerFault]], ...] = (
     (bits.NONFINITE_STATE, NonFiniteState),
 )
 FATAL = sum(b for b, _ in FAULTS)
+# Fatal only where the config says so ([simulation] contact_lost = "stop", the default).
+CONTACT = (bits.CONTACT_LOST, ContactLost)
 STATUS_NAMES = {bits.NONFINITE_INPUT: "non_finite_input", bits.NONFINITE_OUTPUT: "non_finite_output",
                 bits.J_SIGMA_SINGULAR: "j_sigma_singular", bits.D_SINGULAR: "d_singular",
                 bits.CONSTRAINT_RESIDUAL: "constraint_residual", bits.TAU_SATURATED: "tau_saturated",
                 bits.EVAL_FAILED: "eval_failed", bits.NONFINITE_STATE: "non_finite_state",
-                bits.PLANT_J_SIGMA_SINGULAR: "plant_j_sigma_singular", bits.PLANT_D_SINGULAR: "plant_d_singular"}
+                bits.PLANT_J_SIGMA_SINGULAR: "plant_j_sigma_singular", bits.PLANT_D_SINGULAR: "plant_d_singular",
+                bits.CONTACT_LOST: "contact_lost"}
 
 
 def describe(status: int) -> str:
@@ -93,9 +102,13 @@ def describe(status: int) -> str:
     return "+".join(v for k, v in STATUS_NAMES.items() if status & k) or "ok"
 
 
-def fault_for(status: int, t: float | None = None, values: str = "", result: Any = None) -> ControllerFault | None:
-    """The exception for a fatal ``status`` (None if it has no fatal bit)."""
-    for bit, cls in FAULTS:
+def fault_for(status: int, t: float | None = None, values: str = "", result: Any = None,
+              contact_fatal: bool = False) -> ControllerFault | None:
+    """The exception for a fatal ``status`` (None if it has no fatal bit).
+
+    ``contact_fatal`` makes the contact-lost bit fatal too, after every other fault.
+    """
+    for bit, cls in FAULTS + ((CONTACT,) if contact_fatal else ()):
         if status & bit:
             when = f" at t={t:.6g} s" if t is not None else ""
             detail = f" ({values})" if values else ""

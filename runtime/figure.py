@@ -129,3 +129,45 @@ def _fig4(result: SimulationResult, path: Path) -> None:
     for a_ in axes[-1]:
         a_.set_xlabel("t (s)")
     _save(fig, cfg, path)
+
+
+def draw_side_by_side(results: list[SimulationResult], path: Path) -> None:
+    """Several runs of one task in columns: torques (commanded and applied), lambda, and the errors."""
+    fig, axes = plt.subplots(4, len(results), figsize=(6.5 * len(results), 11), sharex=True, squeeze=False)
+    for col, r in enumerate(results):
+        cfg, t = r.config, r.t
+        ax = axes[:, col]
+        for i in range(cfg.robot.n):
+            ax[0].plot(t, r["tau"][:, i], lw=0.6, label=f"tau{i + 1} commanded")
+            ax[0].plot(t, r["tau_applied"][:, i], "--", lw=0.8, label=f"tau{i + 1} applied")
+        if cfg.actuators is not None:
+            for lim in cfg.actuators.tau_max[:1]:
+                ax[0].axhline(lim, color="red", ls=":", lw=1)
+                ax[0].axhline(-lim, color="red", ls=":", lw=1, label="actuator limit")
+        ax[0].set_title(f"{cfg.path.name}: torque", fontsize=10)
+        ax[0].set_ylabel("N m")
+        ax[1].plot(t, r["lambda"][:, 0], lw=1, label="lambda (true)")
+        if not cfg.sensors.ideal:
+            ax[1].plot(t, r["lambda_meas"][:, 0], lw=0.3, alpha=0.5, label="lambda measured")
+        ax[1].plot(t, r["lambda_d"][:, 0], "k--", lw=1, label="lambda^d")
+        ax[1].set_title("contact force", fontsize=10)
+        ax[1].set_ylabel("N")
+        e = np.abs(r["q"][:, list(cfg.alpha)] - r["qd"])
+        ax[2].semilogy(t, np.maximum(e, 1e-12), lw=0.8)
+        ax[2].axhline(cfg.targets.position_error_max, color="red", ls=":", label="target")
+        ax[2].set_title("|q_alpha - q^d_alpha|", fontsize=10)
+        ax[2].set_ylabel("rad")
+        ef = np.abs(r["lambda"] - r["lambda_d"]) / max(max(p.value) for p in cfg.lambda_d)
+        ax[3].semilogy(t, np.maximum(ef, 1e-12), lw=0.8)
+        ax[3].set_title("|lambda - lambda^d| / peak lambda^d", fontsize=10)
+        ax[3].set_xlabel("t (s)")
+        for a_ in ax:
+            a_.grid(alpha=0.3, which="both")
+            a_.axvline(cfg.simulation.metrics_from, color="grey", ls="-.", lw=0.8)
+            if a_.get_legend_handles_labels()[0]:
+                a_.legend(fontsize=7, loc="best")
+        _torque_scale(ax[0], t, np.concatenate([r["tau"], r["tau_applied"]], axis=1))
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=90, format="png")
+    plt.close(fig)

@@ -160,11 +160,16 @@ class Library:
         phi, J = self.constraint(q, p)
         return phi.copy(), J.reshape(self.manifest.n, self.manifest.m, order="F").copy()
 
-    def simulate(self, n_steps: int, substeps: int, x0: np.ndarray, xc0: np.ndarray,
+    def simulate(self, n_steps: int, substeps: int, x0: np.ndarray, xk0: np.ndarray, hw0: np.ndarray,
                  ref: np.ndarray, p_plant: np.ndarray, p_model: np.ndarray,
-                 p_ctrl: np.ndarray, p_sim: np.ndarray
-                 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 p_ctrl: np.ndarray, p_sim: np.ndarray, p_hw: np.ndarray, *, k0: int = 0, seed: int = 0
+                 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Run the closed loop for ``n_steps`` samples inside C, in one call.
+
+        ``xk0`` and ``hw0`` are the controller's and the simulated hardware's
+        states (zeros at the start of a run); ``k0`` is the global index of the
+        first sample and ``seed`` the sensor noise's, so that a run split into
+        calls is bit-identical to one call.
 
         Returns
         -------
@@ -174,24 +179,28 @@ class Library:
             Rows actually completed; a stopped run keeps what it computed.
         row_status : ndarray of int, shape (n_done,)
             Each logged sample's controller status.
-        x, xc : ndarray
-            The final plant and force-controller states.
+        x, xk, hw : ndarray
+            The final plant, controller and hardware states.
         """
         mf = self.manifest
-        n_log = mf.layouts["log"].size
-        arrays = [np.ascontiguousarray(a, dtype=self.dtype) for a in (x0, xc0, ref, p_plant, p_model, p_ctrl, p_sim)]
-        if arrays[2].shape != (n_steps, mf.layouts["reference"].size):
-            raise ValueError(f"ref must have shape ({n_steps}, {mf.layouts['reference'].size}), got {arrays[2].shape}")
+        lay = mf.layouts
+        n_log = lay["log"].size
+        arrays = [np.ascontiguousarray(a, dtype=self.dtype)
+                  for a in (x0, xk0, hw0, ref, p_plant, p_model, p_ctrl, p_sim, p_hw)]
+        if arrays[3].shape != (n_steps, lay["reference"].size):
+            raise ValueError(f"ref must have shape ({n_steps}, {lay['reference'].size}), got {arrays[3].shape}")
         log = np.full((n_steps, n_log), np.nan, dtype=self.dtype)
         x = np.zeros(mf.n_x, self.dtype)
-        xc = np.zeros(max(mf.n_xc, 1), self.dtype)
+        xk = np.zeros(lay["state"].size, self.dtype)
+        hw = np.zeros(lay["hardware_state"].size, self.dtype)
         row_status = np.zeros(n_steps, dtype=np.intc)
         n_done = ctypes.c_longlong()
-        status = self._simulate(ctypes.c_longlong(n_steps), ctypes.c_longlong(substeps),
-                                *[_ptr(a) for a in arrays], _ptr(log), _ptr(x), _ptr(xc),
-                                ctypes.byref(n_done), row_status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
+        status = self._simulate(ctypes.c_longlong(n_steps), ctypes.c_longlong(substeps), ctypes.c_longlong(k0),
+                                ctypes.c_ulonglong(seed), *[_ptr(a) for a in arrays], _ptr(log), _ptr(x),
+                                _ptr(xk), _ptr(hw), ctypes.byref(n_done),
+                                row_status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
         k = n_done.value
-        return status, log[:k], row_status[:k], x, xc[:mf.n_xc]
+        return status, log[:k], row_status[:k], x, xk, hw
 
 
 CACHE = BUILD / "cache"

@@ -57,6 +57,18 @@ def csv_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
     # Beyond the public columns: the desired motor angles of (18) and (47), and
     # each sample's status bits (0 = ok; see the README's failure modes).
     cols += [(f"thetad{i + 1}", result["theta_d"][:, i]) for i in range(n)]
+    # A robot with actuators and sensors of its own: what the motors applied, what the
+    # sensors reported (those it has), and the velocities the controller estimated.
+    if cfg.actuators is not None:
+        cols += [(f"tau_applied{i + 1}", result["tau_applied"][:, i]) for i in range(n)]
+    sens = cfg.sensors
+    if not sens.ideal:
+        for name, sensor, count in (("q", sens.q, n), ("dq", sens.dq, n), ("theta", sens.theta, n),
+                                    ("dtheta", sens.dtheta, n), ("lambda", sens.lam, m)):
+            if sensor is not None:
+                cols += [(f"{name}{i + 1}_meas", result[f"{name}_meas"][:, i]) for i in range(count)]
+    if cfg.estimator is not None:
+        cols += [(f"{name}{i + 1}_est", result[f"{name}_used"][:, i]) for name in ("dq", "dtheta") for i in range(n)]
     cols += [("status", result.row_status)]
     return cols
 

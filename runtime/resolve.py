@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from codegen.config import PID, Config, StateSpace, model_parameters
+from codegen.config import PID, Config, ContactLost, Sensor, StateSpace, model_parameters
 from codegen.layout import Layout
 from runtime.library import Library
 from runtime.tuning import PIDGains, SigmaLoop, discretize_pids, tune_for_settling
@@ -51,6 +51,51 @@ def sigma_loops(config: Config, lib: Library, p_model: np.ndarray, q0: np.ndarra
             for i, j in enumerate(config.sigma)]
 
 
+def anti_windup_gain(B: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """L_aw = Bc Dc^-1: the force controller's state follows the input that gives the clipped torque.
+
+    Zero (no anti-windup) when Dc is singular.
+    """
+    if D.size == 0 or abs(np.linalg.det(D)) < 1e-12:
+        return np.zeros_like(B)
+    return B @ np.linalg.inv(D)
+
+
+def start_map(A: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """V with C V = I whose columns lie in the force controller's integrator modes (eigenvalue 1 of A).
+
+    ``xc = V tau`` then holds the output at ``tau`` for zero input, which is
+    how the bumpless start takes over at the holding torque. Without enough
+    integrator modes, the minimum-norm V = C^+.
+    """
+    m = C.shape[0]
+    if A.size == 0:
+        return np.zeros((0, m))
+    w, vecs = np.linalg.eig(A)
+    N = np.real(vecs[:, np.abs(w - 1) < 1e-9])
+    if N.shape[1] >= m and np.linalg.matrix_rank(C @ N) == m:
+        return N @ np.linalg.pinv(C @ N)
+    return np.linalg.pinv(C)
+
+
+def hardware_vector(config: Config, layout: Layout) -> np.ndarray:
+    """p_hw: the simulated actuators and sensors of ``config`` (ideal ones when it has none)."""
+    n, m = config.robot.n, config.robot.m
+    act = config.actuators
+    sens = config.sensors
+    order = [(sens.q, n), (sens.dq, n), (sens.theta, n), (sens.dtheta, n), (sens.lam, m)]
+    per_entry = [(s or Sensor(), k) for s, k in order]
+    return pack(layout,
+                tau_limit=act.tau_max if act else [np.inf] * n,
+                tau_rate=act.rate_max if act else [np.inf] * n,
+                lag=act.lag if act else [0.0] * n,
+                quantum=np.concatenate([[s.quantum] * k for s, k in per_entry]),
+                sigma=np.concatenate([[s.noise] * k for s, k in per_entry]),
+                bias=np.concatenate([[s.bias] * k for s, k in per_entry]),
+                delay=np.concatenate([[s.delay] * k for s, k in per_entry]),
+                contact_fatal=[float(config.simulation.contact_lost is ContactLost.STOP)])
+
+
 @dataclass(frozen=True)
 class Resolved:
     """Every number the generated code will see, plus what produced them."""
@@ -59,6 +104,7 @@ class Resolved:
     p_model: np.ndarray
     p_ctrl: np.ndarray
     p_sim: np.ndarray
+    p_hw: np.ndarray
     P1: np.ndarray
     force: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]
     pid: tuple[PIDGains, ...] | None
@@ -87,10 +133,15 @@ def resolve(config: Config, lib: Library, q0: np.ndarray, p_model: np.ndarray | 
         force = discretize_pids(list(pid), sim.control_period, f.discretization.value)
     layouts = lib.manifest.layouts
     g = config.guards
+    est = config.estimator
     p_ctrl = pack(layouts["control"], K1=c.K1, K2=c.K2, K3=c.K3, K4=c.K4, K5=c.K5, eps=c.eps,
                   rho=c.rho, P1=P, Ac=force[0], Bc=force[1], Cc=force[2], Dc=force[3],
                   guard=[g.det_J_sigma_min, g.det_D_min, g.phi_max],
-                  tau_max=[v if v > 0 else np.inf for v in c.tau_max])
+                  tau_max=[v if v > 0 else np.inf for v in c.tau_max],
+                  L_aw=anti_windup_gain(force[1], force[3]), xc_start=start_map(force[0], force[2]),
+                  period=sim.control_period, start_time=c.start_time,
+                  estimator=[1.0, est.omega, est.zeta, float(est.model)] if est else [0.0, 0.0, 1.0, 0.0])
     p_sim = pack(layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
-    return Resolved(p_plant=p_plant, p_model=p_model, p_ctrl=p_ctrl, p_sim=p_sim, P1=P,
+    return Resolved(p_plant=p_plant, p_model=p_model, p_ctrl=p_ctrl, p_sim=p_sim,
+                    p_hw=hardware_vector(config, layouts["hardware"]), P1=P,
                     force=force, pid=pid, loops=loops)

@@ -8,7 +8,8 @@ from typing import Callable
 
 import numpy as np
 
-from codegen.config import Config
+from codegen.config import Config, ContactLost
+from codegen.control import CONTACT_LOST
 from runtime.errors import FATAL, describe, fault_for
 from runtime.initial import consistent_initial_state
 from runtime.library import Library, load
@@ -33,10 +34,13 @@ class SimulationInterrupted(KeyboardInterrupt):
 class SimulationResult:
     """Arrays per control sample (rows) and the metrics of one run.
 
-    ``signals`` maps the log layout's block names (``q``, ``dq``, ``theta``,
-    ``dtheta``, ``lambda``, ``tau``, ``theta_d``, ``rho``, ``beta``, ``e5``,
-    ``e6``, ``phi``) and the reference's (``qd``, ``dqd``, ``ddqd``,
-    ``lambda_d``) to arrays of shape (samples, size).
+    ``signals`` maps the log layout's block names to arrays of shape (samples,
+    size): the true plant's ``q``, ``dq``, ``theta``, ``dtheta``, ``lambda``;
+    the commanded ``tau`` and the ``tau_applied`` by the actuators; the
+    controller's ``theta_d``, ``rho``, ``beta``, ``e5``, ``e6`` and the
+    velocities it used, ``dq_used`` and ``dtheta_used``; the true ``phi``; and
+    what the sensors reported, ``q_meas`` ... ``lambda_meas``. The reference's
+    ``qd``, ``dqd``, ``ddqd`` and ``lambda_d`` are there too.
     """
 
     config: Config
@@ -52,9 +56,14 @@ class SimulationResult:
         return self.signals[name]
 
     @property
+    def fatal_mask(self) -> int:
+        """The status bits that stop this run: the contact-lost bit too, unless the config warns."""
+        return FATAL | (CONTACT_LOST if self.config.simulation.contact_lost is ContactLost.STOP else 0)
+
+    @property
     def ok(self) -> bool:
         """No fatal status: the run reached t_end (torque saturation is not fatal)."""
-        return not self.status & FATAL
+        return not self.status & self.fatal_mask
 
     @property
     def status_text(self) -> str:
@@ -76,7 +85,8 @@ def run_start(config: Config, lib: Library, p_plant: np.ndarray) -> tuple[np.nda
 def simulate(config: Config, lib: Library | None = None,
              progress: Callable[[int, int], None] | None = None, *,
              plant: np.ndarray | None = None, model: np.ndarray | None = None,
-             controller: Resolved | None = None) -> SimulationResult:
+             controller: Resolved | None = None, sensor_seed: int | None = None,
+             chunk: int | None = None) -> SimulationResult:
     """Simulate ``config`` with its generated library; the loop runs inside C.
 
     Parameters
@@ -93,6 +103,11 @@ def simulate(config: Config, lib: Library | None = None,
     controller : Resolved, optional
         A controller resolved before (model, gains, tuned PID), kept fixed
         instead of being resolved from ``config`` for this plant.
+    sensor_seed : int, optional
+        The sensor noise's seed instead of ``[sensors] seed``.
+    chunk : int, optional
+        Samples per C call (by default about CHUNK_WORK plant substeps); the
+        result does not depend on it.
 
     Raises
     ------
@@ -111,20 +126,23 @@ def simulate(config: Config, lib: Library | None = None,
     res = resolve(config, lib, x0[:config.robot.n], model) if controller is None else controller
     res = dataclasses.replace(res, p_plant=p_plant)
     logs, statuses, status = [], [], 0
-    x, xc = x0, np.zeros(lib.manifest.n_xc)
+    x, xk, hw = x0, np.zeros(layouts["state"].size), np.zeros(layouts["hardware_state"].size)
+    seed = config.sensors.seed if sensor_seed is None else sensor_seed
+    contact_fatal = config.simulation.contact_lost is ContactLost.STOP
+    fatal = FATAL | (CONTACT_LOST if contact_fatal else 0)
     interrupted = False
     try:
-        chunk = max(1, CHUNK_WORK // sim.substeps)
+        chunk = chunk or max(1, CHUNK_WORK // sim.substeps)
         for start in range(0, n_samples, chunk):
             stop = min(start + chunk, n_samples)
-            status, log, row_status, x, xc = lib.simulate(
-                stop - start, sim.substeps, x, xc, ref[start:stop],
-                res.p_plant, res.p_model, res.p_ctrl, res.p_sim)
+            status, log, row_status, x, xk, hw = lib.simulate(
+                stop - start, sim.substeps, x, xk, hw, ref[start:stop],
+                res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw, k0=start, seed=seed)
             logs.append(log)
             statuses.append(row_status)
             if progress:
                 progress(stop, n_samples)
-            if status & FATAL:
+            if status & fatal:
                 break
     except KeyboardInterrupt:
         interrupted = True
@@ -140,7 +158,7 @@ def simulate(config: Config, lib: Library | None = None,
     if interrupted:
         raise SimulationInterrupted(result)
     fault = fault_for(result.status, t=float(result.t[-1]) if done else 0.0,
-                      values=_last_values(result), result=result)
+                      values=_last_values(result), result=result, contact_fatal=contact_fatal)
     if fault is not None:
         raise fault
     return result

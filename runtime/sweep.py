@@ -24,15 +24,34 @@ from typing import Iterable
 import numpy as np
 from scipy.stats import qmc
 
-from codegen.config import Config, load_config
+from codegen.config import Config, Targets, load_config
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
 
 SAMPLERS = ("random-sign", "uniform", "lhs")
 VARIANTS = ("robust", "nominal", "rigid")
-# The paper-scenario targets of the pipeline issue, after metrics_from.
-THRESHOLDS = {"position_error_max": 5e-3, "force_error_rms_relative": 0.03, "constraint_residual_max": 1e-8}
 METRICS = ("position_error_max", "position_error_rms", "force_error_max", "force_error_rms",
-           "force_error_rms_relative", "constraint_residual_max", "tau_max")
+           "force_error_rms_relative", "force_error_rms_relative_worst", "constraint_residual_max", "tau_max",
+           "lambda_min", "tau_max_whole_run", "tau_saturated_fraction")
+
+
+def thresholds(targets: Targets) -> dict[str, float]:
+    """The upper limits a draw's metrics must stay within to pass (force: every constraint)."""
+    out = {"position_error_max": targets.position_error_max,
+           "force_error_rms_relative_worst": targets.force_error_rms_relative,
+           "constraint_residual_max": targets.constraint_residual_max}
+    if np.isfinite(targets.tau_max):
+        out["tau_max_whole_run"] = targets.tau_max
+    return out
+
+
+def passes(row: dict, targets: Targets) -> bool:
+    """A completed draw that met every target of ``targets`` (lambda_min: strictly above)."""
+    return (row["status"] == "ok" and all(row[k] <= v for k, v in thresholds(targets).items())
+            and not row["lambda_min"] <= targets.lambda_min)
+
+
+# The paper-scenario targets (the defaults of [targets]).
+THRESHOLDS = thresholds(Targets())
 
 
 def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: int) -> np.ndarray:
@@ -76,7 +95,12 @@ def variant_config(config: Config, variant: str) -> Config:
     return config
 
 
-BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3") for k in ("held", "worst", "term"))
+# Per bound: held fraction, worst ratio and largest term after metrics_from (what suggest-bounds fits and
+# verifies), then over the whole run from t = 0: held fraction, worst ratio, its time, and holds_from (the
+# first time from which the bound held to the end; NaN if it failed on the last sample). See bounds.check.
+BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3")
+                      for k in ("held", "worst", "term", "held_whole_run", "worst_whole_run", "worst_t_whole_run",
+                                "holds_from"))
 
 
 def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, check_bounds: bool = False,
@@ -102,15 +126,19 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
             from runtime.baseline import simulate_rigid
             result = simulate_rigid(cfg, lib, plant=plant, model=model_for(config, factors))
         else:
-            result = simulate(cfg, lib, plant=plant, model=model_for(config, factors))
+            result = simulate(cfg, lib, plant=plant, model=model_for(config, factors),
+                              sensor_seed=config.sensors.seed + draw)
         row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
             from runtime import bounds
             checked = bounds.check(result)
             for name in ("rho1", "rho2", "rho3"):
                 b = checked[name]
-                row[f"{name}_held"], row[f"{name}_worst"] = b["held_fraction"], b["worst_ratio"]
-                row[f"{name}_term"] = b["worst_term"]
+                row[f"{name}_held"] = b["held_fraction_after_metrics_from"]
+                row[f"{name}_worst"] = b["worst_ratio_after_metrics_from"]
+                row[f"{name}_term"] = b["worst_term_after_metrics_from"]
+                row[f"{name}_held_whole_run"], row[f"{name}_worst_whole_run"] = b["held_fraction"], b["worst_ratio"]
+                row[f"{name}_worst_t_whole_run"], row[f"{name}_holds_from"] = b["worst_t"], b["holds_from"]
             if samples:
                 row["samples"] = bounds.fit_samples(checked, result.t >= cfg.simulation.metrics_from)
     except ControllerFault as fault:
@@ -173,6 +201,11 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     todo = [(k, v) for k in range(draws) for v in variants if (k, v) not in done]
     cols = columns(config, check_bounds)
     fresh = not table.exists()
+    if not fresh:
+        with open(table, newline="") as f:
+            header = next(csv.reader(f), None)
+        if header is not None and header != cols:  # e.g. a --bounds table from before the whole-run columns
+            raise ValueError(f"--resume: {table} has other columns than this version writes; use a new --out")
     cluster = None
     if scheduler:
         client = Client(scheduler)
@@ -217,35 +250,50 @@ def read_table(table: Path) -> list[dict]:
     return sorted(rows, key=lambda r: (r["draw"], r["variant"]))
 
 
-def summarize(rows: list[dict]) -> dict:
-    """Pass rates against the thresholds, per variant, and the worst draws."""
-    out = {"thresholds": THRESHOLDS, "variants": {}}
+def summarize(rows: list[dict], targets: Targets = Targets()) -> dict:
+    """Pass rates against the config's targets, per variant, and the worst draws."""
+    limits = thresholds(targets)
+    out = {"thresholds": {**limits, "lambda_min_above": targets.lambda_min}, "variants": {}}
     for variant in sorted({r["variant"] for r in rows}):
         rs = [r for r in rows if r["variant"] == variant]
         ok = [r for r in rs if r["status"] == "ok"]
-        passed = [r for r in ok if all(r[k] <= v for k, v in THRESHOLDS.items())]
+        passed = [r for r in ok if passes(r, targets)]
         worst = sorted(ok, key=lambda r: -r["position_error_max"])[:5]
         out["variants"][variant] = {
             "draws": len(rs),
             "completed": len(ok),
             "failed": {s: sum(1 for r in rs if r["status"] == s) for s in {r["status"] for r in rs} - {"ok"}},
             "pass_rate": len(passed) / len(rs) if rs else float("nan"),
-            "pass_rate_each": {k: sum(1 for r in ok if r[k] <= v) / len(rs) for k, v in THRESHOLDS.items()},
+            "pass_rate_each": {**{k: sum(1 for r in ok if r[k] <= v) / len(rs) for k, v in limits.items()},
+                               "lambda_min": sum(1 for r in ok if r["lambda_min"] > targets.lambda_min) / len(rs)},
             "worst_position_error_max": max((r["position_error_max"] for r in ok), default=float("nan")),
-            "worst_force_error_rms_relative": max((r["force_error_rms_relative"] for r in ok), default=float("nan")),
+            "worst_force_error_rms_relative": max((r["force_error_rms_relative_worst"] for r in ok),
+                                                  default=float("nan")),
             "worst_draws": [{"draw": r["draw"], "position_error_max": r["position_error_max"],
                              "force_error_rms_relative": r["force_error_rms_relative"]} for r in worst],
         }
         if ok and "rho1_held" in ok[0] and variant == "robust":  # only the robust law has bounds
+            # The first three keys are after metrics_from; the *_whole_run ones and holds_from from t = 0.
             out["variants"][variant]["bounds"] = {
                 name: {"held_fraction_mean": float(np.mean([r[f"{name}_held"] for r in ok])),
                        "draws_where_it_always_held": float(np.mean([r[f"{name}_held"] == 1.0 for r in ok])),
                        "worst_ratio": float(max(r[f"{name}_worst"] for r in ok))}
                 for name in ("rho1", "rho2", "rho3")}
+            if "rho1_holds_from" in ok[0]:  # tables written before the whole-run columns lack them
+                for name, b in out["variants"][variant]["bounds"].items():
+                    since = np.array([r[f"{name}_holds_from"] for r in ok], dtype=float)
+                    b.update(
+                        held_fraction_mean_whole_run=float(np.mean([r[f"{name}_held_whole_run"] for r in ok])),
+                        draws_where_it_always_held_whole_run=float(np.mean(
+                            [r[f"{name}_held_whole_run"] == 1.0 for r in ok])),
+                        worst_ratio_whole_run=float(max(r[f"{name}_worst_whole_run"] for r in ok)),
+                        draws_where_it_holds_at_the_end=float(np.mean(np.isfinite(since))),
+                        # NaN if it failed on the last sample of some draw
+                        latest_holds_from=float(np.max(since)) if np.all(np.isfinite(since)) else float("nan"))
     return out
 
 
-def plot(rows: list[dict], path: Path) -> None:
+def plot(rows: list[dict], path: Path, targets: Targets = Targets()) -> None:
     """CDFs of the position and force errors per variant, over *all* of a variant's draws:
     a curve that tops out below 1 is the share of draws that completed."""
     import matplotlib
@@ -253,10 +301,10 @@ def plot(rows: list[dict], path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.2), gridspec_kw={"width_ratios": [1, 1, 0.8]})
-    _outcomes(rows, axes[2])
-    for ax, (metric, limit, unit) in zip(axes, (("position_error_max", THRESHOLDS["position_error_max"], "rad"),
-                                                ("force_error_rms_relative", THRESHOLDS["force_error_rms_relative"],
-                                                 "of peak lambda_d"))):
+    _outcomes(rows, axes[2], targets)
+    for ax, (metric, limit, unit) in zip(axes, (("position_error_max", targets.position_error_max, "rad"),
+                                                ("force_error_rms_relative_worst", targets.force_error_rms_relative,
+                                                 "of peak lambda_d, worst constraint"))):
         for variant in sorted({r["variant"] for r in rows}):
             rs = [r for r in rows if r["variant"] == variant]
             v = np.sort([r[metric] for r in rs if r["status"] == "ok" and np.isfinite(r[metric])])
@@ -277,7 +325,7 @@ def plot(rows: list[dict], path: Path) -> None:
     plt.close(fig)
 
 
-def _outcomes(rows: list[dict], ax) -> None:
+def _outcomes(rows: list[dict], ax, targets: Targets) -> None:
     """One stacked bar per variant: passed, completed but missed a target, or stopped (by status)."""
     variants = sorted({r["variant"] for r in rows})
     stops = sorted({r["status"] for r in rows} - {"ok"})
@@ -286,7 +334,7 @@ def _outcomes(rows: list[dict], ax) -> None:
     for v in variants:
         rs = [r for r in rows if r["variant"] == v]
         ok = [r for r in rs if r["status"] == "ok"]
-        passed = sum(all(r[k] <= t for k, t in THRESHOLDS.items()) for r in ok)
+        passed = sum(passes(r, targets) for r in ok)
         counts["passed"].append(passed / len(rs))
         counts["missed a target"].append((len(ok) - passed) / len(rs))
         for st in stops:
@@ -302,24 +350,30 @@ def _outcomes(rows: list[dict], ax) -> None:
 
 
 def plot_bounds(rows: list[dict], path: Path) -> None:
-    """Per draw, the worst ratio of each real uncertainty term to its bound (< 1: the bound held)."""
+    """Per draw, the worst ratio of each real uncertainty term to its bound (< 1: the bound held),
+    over the whole run from t = 0 (solid) and after metrics_from (dashed)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     ok = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
-    fig, ax = plt.subplots(figsize=(6.5, 4))
-    for name, what in (("rho1", "|eta1| / rho1 (20)"), ("rho2", "|theta'd_alpha| / rho2 (23)"),
-                       ("rho3", "|eta3| / rho3 (25)")):
-        v = np.sort([r[f"{name}_worst"] for r in ok if np.isfinite(r[f"{name}_worst"])])
-        if v.size:
-            ax.semilogx(v, np.arange(1, v.size + 1) / v.size, label=what)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for k, (name, what) in enumerate((("rho1", "|eta1| / rho1 (20)"), ("rho2", "|theta'd_alpha| / rho2 (23)"),
+                                      ("rho3", "|eta3| / rho3 (25)"))):
+        for column, ls, when in ((f"{name}_worst_whole_run", "-", "from t = 0"),
+                                 (f"{name}_worst", "--", "after metrics_from")):
+            every = np.array([r[column] for r in ok if column in r and not np.isnan(r[column])])
+            v = np.sort(every[np.isfinite(every)])  # inf: rho = 0 under a non-zero term, off the axis
+            off = f" ({every.size - v.size} inf, off the axis)" if v.size < every.size else ""
+            if v.size:
+                ax.semilogx(v, np.arange(1, v.size + 1) / every.size, color=f"C{k}", ls=ls,
+                            label=f"{what}, {when}{off}")
     ax.axvline(1.0, color="red", ls=":", label="bound reached")
-    ax.set_xlabel("worst ratio along the run, after metrics_from")
+    ax.set_xlabel("worst term/bound ratio along the run")
     ax.set_ylabel("fraction of draws (CDF)")
     ax.set_title(f"Were the rho upper bounds? {len(ok)} draws")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.15))  # below the curves
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -368,7 +422,7 @@ def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: 
                             for i, name in enumerate(("rho1", "rho2", "rho3"))])
         rho = fitted if rho is None else np.maximum(rho, fitted)
     _, rows = sweep_with(rho, seed + 1, out / "verify")
-    verify = summarize(rows)["variants"]["robust"]
+    verify = summarize(rows, load_config(config_path).targets)["variants"]["robust"]
     kind = "affine" if affine else "constant"
     fragment = (f"# Fitted by `python -m runtime suggest-bounds {Path(config_path).name} --draws {draws} "
                 f"--margin {margin}{' --affine' if affine else ''}`:\n# {kind} bounds, {len(history)} fixed-point "

@@ -76,7 +76,24 @@ class Envelope:
                     Ac=r.uniform(-1, 1, (2, 2)), Bc=r.uniform(-1, 1, (2, 1)),
                     Cc=r.uniform(-1, 1, (1, 2)), Dc=r.uniform(-1, 1, (1, 1)),
                     guard=[r.uniform(0, 1e-3), r.uniform(0, 1e-6), r.choice([0.0, r.uniform(0.05, 1.0)])],
-                    tau_max=np.where(r.random(2) < 0.5, np.inf, r.uniform(5, 50, 2)))
+                    tau_max=np.where(r.random(2) < 0.5, np.inf, r.uniform(5, 50, 2)),
+                    L_aw=r.uniform(-1, 1, (2, 1)), xc_start=r.uniform(-1, 1, (2, 1)),
+                    period=r.uniform(1e-5, 1e-3), start_time=r.uniform(0.1, 1.0), estimator=[0.0, 0.0, 1.0, 0.0])
+
+    def controller_state(self, layout, xc: np.ndarray) -> np.ndarray:
+        """A controller state past its start (the paper's law): force-controller state ``xc``,
+        and offsets and estimator states that must then have no effect."""
+        from runtime.resolve import pack
+        r = self.rng
+        return pack(layout, xc=xc, started=1.0, t=10.0, offset=r.uniform(-1, 1, layout["offset"].size),
+                    pos_hat=r.uniform(-1, 1, 4), vel_hat=r.uniform(-1, 1, 4), tau_prev=r.uniform(-5, 5, 2))
+
+    def any_controller_state(self, layout) -> np.ndarray:
+        """Any controller state at all, first sample or not, for parity between builds."""
+        v = self.rng.uniform(-1, 1, layout.size)
+        v[layout["started"].offset] = self.rng.choice([0.0, 1.0])
+        v[layout["t"].offset] = self.rng.uniform(0, 1)
+        return v
 
     def p_sim(self) -> np.ndarray:
         return np.array([self.rng.uniform(1e-5, 1e-3), self.rng.uniform(0, 30), self.rng.uniform(0, 30)])

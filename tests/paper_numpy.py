@@ -74,7 +74,7 @@ def D_g(q, dq, theta_s, p, a, s):
 
 
 def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,)):
-    """One sample of the law; ``gains`` is a dict of K1..K5, eps, rho (3x5), P1, Ac, Bc, Cc, Dc, guard, tau_max.
+    """One sample of the law; ``gains`` is a dict of K1..K5, eps, rho (3x5), P1, Ac, Bc, Cc, Dc, guard, tau_max, L_aw.
 
     Returns tau, xc_next, theta_d, rho, beta, e5, e6 and the guard/saturation status bits.
     """
@@ -111,6 +111,7 @@ def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,)):
     limit = G["tau_max"]  # inf: no limit
     saturated = bool(np.any(np.abs(tau) > limit))
     tau = np.clip(tau, -limit, limit)
+    xc_next = xc_next + G["L_aw"] @ (tau[s] - tau_s)  # back-calculation anti-windup
     theta_d = np.zeros(n)
     theta_d[a], theta_d[s] = th_d_a, th_d_s
     det_J_min, det_D_min, phi_max = G["guard"]
@@ -148,7 +149,7 @@ def plant_rk4(x, tau, p, h, a, b):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-VECTORS = {"K1", "K2", "K3", "K4", "K5", "eps", "guard", "tau_max"}
+VECTORS = {"K1", "K2", "K3", "K4", "K5", "eps", "guard", "tau_max", "period", "start_time", "estimator"}
 
 
 def gains(p_ctrl, layout):

@@ -31,10 +31,103 @@ def test_with_an_exact_model_eta1_vanishes(config, lib):
     assert np.max(b["rho1"]["ratio"]) <= 1e-12
 
 
-def test_the_shipped_bounds_hold_along_the_paper_run(paper_result):
+def test_the_shipped_bounds_hold_after_metrics_from_along_the_paper_run(paper_result):
+    """After metrics_from they hold; over the whole run the report says from when on, not "held"."""
     b = bounds.check(paper_result)
+    t_m = paper_result.config.simulation.metrics_from
     for name in ("rho1", "rho2", "rho3"):
-        assert b[name]["held_fraction"] == 1.0, (name, b[name]["worst_ratio"])
+        r = b[name]
+        assert r["held_fraction_after_metrics_from"] == 1.0, (name, r["worst_ratio_after_metrics_from"])
+        assert r["holds_from"] <= t_m, (name, r["holds_from"])
+        # the whole-run figures take in every defined sample, start-up included
+        ratio = r["ratio"]
+        assert r["worst_ratio"] == np.nanmax(ratio) >= r["worst_ratio_after_metrics_from"]
+        assert r["held_fraction"] == np.mean(ratio[~np.isnan(ratio)] <= 1.0)
+
+
+def _holds_from_by_definition(t, ratio):
+    """The first t[i] with the bound holding (or undefined) on every sample from i to the end."""
+    for i in range(len(t)):
+        if all(np.isnan(r) or r <= 1.0 for r in ratio[i:]):
+            return t[i]
+    return float("nan")
+
+
+def test_holds_from_matches_its_definition_on_synthetic_ratios():
+    rng = np.random.default_rng(3)
+    t = np.arange(200) * 1e-3
+    cases = [np.full(200, 0.5), np.full(200, 2.0), np.r_[np.full(199, 0.5), 1.5], np.r_[np.full(150, 3.0),
+             np.full(50, 0.2)], np.r_[np.nan, np.full(199, 0.9)], np.r_[np.nan, 5.0, np.full(198, 1.0)],
+             np.r_[np.inf, np.full(199, 0.9)]]
+    for _ in range(50):  # violations that die out at a random time, with isolated late spikes and NaNs
+        r = np.where(t < rng.uniform(0, 0.2), rng.uniform(0.5, 50, 200), rng.uniform(0, 1, 200))
+        r[rng.integers(0, 200, rng.integers(0, 4))] = rng.uniform(1.01, 3)
+        r[rng.integers(0, 200, rng.integers(0, 3))] = np.nan
+        cases.append(r)
+    for r in cases:
+        got, want = bounds.holds_from(t, r), _holds_from_by_definition(t, r)
+        assert (np.isnan(got) and np.isnan(want)) or got == want, (got, want)
+    assert bounds.holds_from(t, cases[0]) == 0.0 and bounds.holds_from(t, cases[3]) == t[150]
+    assert np.isnan(bounds.holds_from(t, cases[1])) and np.isnan(bounds.holds_from(t, cases[2]))
+    assert bounds.holds_from(t, cases[4]) == 0.0 and bounds.holds_from(t, cases[6]) == t[1]
+
+
+def _with_rho(result, rho):
+    return dataclasses.replace(result, signals={**result.signals, "rho": rho})
+
+
+def test_a_violation_only_before_metrics_from_is_reported(paper_result):
+    """Bounds far too small for t < 0.05 s and huge after: the old check (after metrics_from only) saw nothing."""
+    t, t_m = paper_result.t, paper_result.config.simulation.metrics_from
+    cut = 0.05
+    assert cut < t_m
+    rho = np.where((t < cut)[:, None], 1e-12, 1e12) * np.ones_like(paper_result["rho"])
+    b = bounds.check(_with_rho(paper_result, rho))
+    first_after = t[np.argmax(t >= cut)]
+    for name in ("rho1", "rho2", "rho3"):
+        r = b[name]
+        assert r["held_fraction_after_metrics_from"] == 1.0 and r["worst_ratio_after_metrics_from"] < 1e-9
+        assert r["worst_ratio"] > 1e6 and r["worst_t"] < cut, name
+        assert r["held_fraction"] < 1.0 - 0.9 * cut / t[-1], (name, r["held_fraction"])
+        assert r["holds_from"] == first_after, (name, r["holds_from"])
+
+
+def test_only_sample_0_is_left_out_and_only_for_the_differenced_terms(paper_result):
+    """theta'^d and beta' are backward differences: undefined at sample 0, defined from sample 1 on."""
+    N, t = len(paper_result.t), paper_result.t
+    b = bounds.check(paper_result)
+    assert not np.isnan(b["rho1"]["ratio"]).any()  # inf is defined: rho = 0 under a non-zero term
+    for name in ("rho2", "rho3"):
+        assert np.isnan(b[name]["ratio"][0]) and not np.isnan(b[name]["ratio"][1:]).any()
+    a, dt = list(paper_result.config.alpha), paper_result.config.simulation.control_period
+    np.testing.assert_allclose(b["rho2"]["term"][1], np.linalg.norm(
+        paper_result["theta_d"][1, a] - paper_result["theta_d"][0, a]) / dt, rtol=1e-12)
+
+    huge = np.full_like(paper_result["rho"], 1e12)
+    at0, at1 = huge.copy(), huge.copy()
+    at0[0], at1[1] = 1e-12, 1e-12
+    b0, b1 = bounds.check(_with_rho(paper_result, at0)), bounds.check(_with_rho(paper_result, at1))
+    assert b0["rho1"]["holds_from"] == t[1] and b0["rho1"]["held_fraction"] == 1 - 1 / N
+    for name in ("rho2", "rho3"):  # a tiny bound at sample 0 can neither fail nor hold there
+        assert b0[name]["holds_from"] == 0.0 and b0[name]["held_fraction"] == 1.0
+        assert b1[name]["holds_from"] == t[2] and b1[name]["held_fraction"] == 1 - 1 / (N - 1)
+        assert b1[name]["worst_t"] == t[1]
+
+
+def test_a_sweep_row_keeps_the_after_metrics_from_columns_and_adds_the_whole_run_ones():
+    from conftest import PAPER
+    from runtime import sweep
+
+    row = sweep.run_draw(str(PAPER), 0, np.zeros(16), "robust", check_bounds=True)
+    assert row["status"] == "ok", row["detail"]
+    assert set(sweep.BOUND_COLUMNS) <= set(row)
+    for name in ("rho1", "rho2", "rho3"):
+        assert row[f"{name}_worst_whole_run"] >= row[f"{name}_worst"]
+        assert row[f"{name}_held_whole_run"] <= 1.0 and row[f"{name}_held"] == 1.0
+        assert 0.0 <= row[f"{name}_holds_from"] <= 3.0
+    s = sweep.summarize([row])["variants"]["robust"]["bounds"]
+    assert s["rho3"]["worst_ratio_whole_run"] == row["rho3_worst_whole_run"]
+    assert s["rho3"]["latest_holds_from"] == row["rho3_holds_from"]
 
 
 def _synthetic(rng, n=400):

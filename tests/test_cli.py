@@ -120,10 +120,14 @@ def test_missing_config_file(tmp_path):
 
 
 def test_run_toward_the_assumption_2_singularity_stops_and_keeps_the_trajectory(tmp_path):
-    """q1 -> 0.2 brings q1 + q2 to pi/2, where J_sigma = l2 cos(q1 + q2) vanishes."""
+    """q1 -> 0.19 brings q1 + q2 to pi/2, where J_sigma = l2 cos(q1 + q2) vanishes.
+
+    Near it the wall would also let go (lambda < 0); the run is told to only warn of that.
+    """
     cfg = _config(tmp_path, [("offset = 0.4, amplitude = 0.1, omega = 1.0",
-                              "offset = 0.33, amplitude = 0.13, omega = 1.0"),
-                             ("[simulation]", "[guards]\ndet_J_sigma_min = 0.02\n\n[simulation]")])
+                              "offset = 0.33, amplitude = 0.14, omega = 1.0"),
+                             ("[simulation]", "[guards]\ndet_J_sigma_min = 0.02\n\n[simulation]\n"
+                              "contact_lost = \"warn\"")])
     out = tmp_path / "o"
     proc = _run("simulate", str(cfg), "--out", str(out), "--no-figure")
     assert proc.returncode == 1, proc.stderr

@@ -20,7 +20,7 @@ N_SAMPLES = 1000
 def _inputs(name: str, env, model):
     n = model.robot.n
     return {
-        "meas": env.measurement, "ref": env.reference, "xc": lambda: env.rng.uniform(-1, 1, model.structure.n_xc),
+        "meas": env.measurement, "ref": env.reference, "xk": lambda: env.any_controller_state(model.state),
         "p_model": env.params, "p_plant": env.params, "p": env.params,
         "p_ctrl": lambda: env.p_ctrl(model.control), "p_sim": env.p_sim,
         "x": env.state, "tau": lambda: env.rng.uniform(-20, 20, n),

@@ -26,10 +26,14 @@ def test_compiled_controller_matches_numpy(lib, model, envelope):
     for _ in range(500):
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
         p_model, p_ctrl = envelope.params(), envelope.p_ctrl(layout)
-        tau, xc_next, d, flags = (o.copy() for o in lib.controller(meas, r, xc, p_model, p_ctrl))
+        tau, xk_next, d, flags = (o.copy() for o in lib.controller(
+            meas, r, envelope.controller_state(model.state, xc), p_model, p_ctrl))
+        xc_next = xk_next[model.state["xc"].offset:model.state["xc"].stop]
         want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, layout))
-        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in diag.blocks) + (flags,)
+        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in diag.blocks[:5]) + (flags,)
         _compare(got, want)
+        # With the estimator off the law uses the measured velocities, and says so.
+        np.testing.assert_array_equal(d[diag["dq_used"].offset:diag["dtheta_used"].stop], meas[2:4].tolist() + meas[6:8].tolist())
 
 
 def test_symbolic_controller_matches_numpy_for_the_other_split(config, envelope):
@@ -40,15 +44,18 @@ def test_symbolic_controller_matches_numpy_for_the_other_split(config, envelope)
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
         meas[:2] = [envelope.rng.uniform(0.2, 0.6), envelope.rng.uniform(1.5, 2.1)]
         p_model, p_ctrl = envelope.params(), envelope.p_ctrl(m.control)
-        tau, xc_next, d, flags = (np.array(o).ravel() for o in f(meas, r, xc, p_model, p_ctrl))
+        tau, xk_next, d, flags = (np.array(o).ravel() for o in f(
+            meas, r, envelope.controller_state(m.state, xc), p_model, p_ctrl))
+        xc_next = xk_next[m.state["xc"].offset:m.state["xc"].stop]
         want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, m.control), a=(1,), s=(0,))
-        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks) + (flags,)
+        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks[:5]) + (flags,)
         _compare(got, want)
 
 
 def test_rho_ignores_signals_it_may_not_use(lib, model, envelope):
     """rho1 may not depend on e3 or e4 (they need rho1 first): those coefficients have no effect."""
-    meas, r, xc = envelope.measurement(), envelope.reference(), np.zeros(2)
+    meas, r = envelope.measurement(), envelope.reference()
+    xc = envelope.controller_state(model.state, np.zeros(2))
     p_model, p_ctrl = envelope.params(), envelope.p_ctrl(model.control)
     b = model.control["rho"]
     base = lib.controller(meas, r, xc, p_model, p_ctrl)[2].copy()
@@ -61,9 +68,116 @@ def test_rho_ignores_signals_it_may_not_use(lib, model, envelope):
 @pytest.mark.parametrize("name", ["K1", "eps"])
 def test_every_gain_is_a_runtime_parameter(lib, model, envelope, name):
     """Retuning changes the output without regeneration."""
-    meas, r, xc = envelope.measurement(), envelope.reference(), np.zeros(2)
+    meas, r = envelope.measurement(), envelope.reference()
+    xc = envelope.controller_state(model.state, np.zeros(2))
     p_model, p_ctrl = envelope.params(), envelope.p_ctrl(model.control)
+    p_ctrl[model.control["tau_max"].offset:model.control["tau_max"].stop] = np.inf  # a clipped tau hides changes
     tau0 = lib.controller(meas, r, xc, p_model, p_ctrl)[0].copy()
     b = model.control[name]
     p_ctrl[b.offset] *= 2
     assert not np.allclose(lib.controller(meas, r, xc, p_model, p_ctrl)[0], tau0)
+
+
+def _first_sample(lib, model, meas, ref_row, p_model, p_ctrl):
+    return [o.copy() for o in lib.controller(meas, ref_row, np.zeros(model.state.size), p_model, p_ctrl)]
+
+
+def test_bumpless_start_gives_the_holding_torque_then_the_papers_law(paper_result, lib, model):
+    """At the first sample every error is faded to zero, so tau is the static torque of (2)
+    with theta'' = 0; from start_time on, the law is the paper's again (offsets ignored)."""
+    res, cfg = paper_result.resolved, paper_result.config
+    k = 0
+    meas = np.concatenate([paper_result[s][k] for s in ("q", "dq", "theta", "dtheta", "lambda")])
+    r = np.concatenate([paper_result[s][k] for s in ("qd", "dqd", "ddqd", "lambda_d")])
+    tau, xk, _, flags = _first_sample(lib, model, meas, r, res.p_model, res.p_ctrl)
+    K, T, F = (v.copy() for v in lib.joint_diagonals(res.p_model))
+    q, dq, th, dth = meas[:2], meas[2:4], meas[4:6], meas[6:8]
+    np.testing.assert_allclose(tau, F * dth - K * (q - th), rtol=1e-10, atol=1e-10)
+    np.testing.assert_array_equal(paper_result["tau"][0], tau)
+    # The off switch: the same sample with start_time = 0 is the paper's spike.
+    p0 = res.p_ctrl.copy()
+    p0[model.control["start_time"].offset] = 0.0
+    spike = _first_sample(lib, model, meas, r, res.p_model, p0)[0]
+    assert np.abs(spike).max() > 100 * np.abs(tau).max()
+    # Continuity: no jump between samples while the start fades out.
+    early = paper_result.t < cfg.control.start_time
+    assert np.abs(np.diff(paper_result["tau"][early], axis=0)).max() < 1.0
+    # After start_time the captured offsets change nothing.
+    lay = model.state
+    xk[lay["t"].offset] = cfg.control.start_time + 1.0
+    moved = xk.copy()
+    moved[lay["offset"].offset:lay["offset"].stop] += 0.3
+    a = lib.controller(meas, r, xk, res.p_model, res.p_ctrl)[0].copy()
+    b = lib.controller(meas, r, moved, res.p_model, res.p_ctrl)[0].copy()
+    np.testing.assert_array_equal(a, b)
+
+
+def test_force_controller_does_not_wind_up_while_clipped(paper_result, lib, model):
+    """A constant force error with tau_sigma clipped at 1 N m for 2 s: with L_aw = Bc Dc^-1 the
+    integrator stays where the clipped torque puts it; with L_aw = 0 it runs away."""
+    res = paper_result.resolved
+    k = 5000
+    meas = np.concatenate([paper_result[s][k] for s in ("q", "dq", "theta", "dtheta", "lambda")])
+    meas[-1] += 2.0  # a 2 N force error, held
+    r = np.concatenate([paper_result[s][k] for s in ("qd", "dqd", "ddqd", "lambda_d")])
+    lay, ctrl = model.state, model.control
+    xc = slice(lay["xc"].offset, lay["xc"].stop)
+
+    def run(p_ctrl):
+        """xc after 0.2 s and after 2 s of the held error, and the last flags and torque."""
+        xk = np.zeros(lay.size)
+        xk[lay["started"].offset], xk[lay["t"].offset] = 1.0, 10.0
+        seen = []
+        for k in range(20000):
+            tau, xk_next, _, flags = lib.controller(meas, r, xk, res.p_model, p_ctrl)
+            xk = xk_next.copy()
+            if k + 1 in (2000, 20000):
+                seen.append(xk[xc].copy())
+        return seen, int(np.asarray(flags).ravel()[0]), tau.copy()
+
+    p = res.p_ctrl.copy()
+    p[ctrl["tau_max"].offset:ctrl["tau_max"].stop] = [np.inf, 1.0]
+    (early, late), flags, tau = run(p)
+    assert flags & 32 and abs(tau[1]) == 1.0
+    Cc = p[ctrl["Cc"].offset:ctrl["Cc"].stop].reshape(ctrl["Cc"].shape, order="F")
+    # The state stays where its own output is near the limit: ready to leave saturation at once.
+    assert 0.5 < abs((Cc @ late)[0]) < 2.0
+    p_off = p.copy()
+    p_off[ctrl["L_aw"].offset:ctrl["L_aw"].stop] = 0.0
+    (early_off, late_off), _, _ = run(p_off)
+    # The plain PID winds up: its state's output sits far past the limit.
+    assert abs((Cc @ late_off)[0]) > 10 and abs((Cc @ early_off)[0]) > 10
+
+def test_velocity_estimator_is_the_observer_it_says(lib, model, envelope):
+    """diag's dq_used against the recurrence v+ = v + Ts(w^2 (y - p)), p+ = p + Ts(v+ + 2 zeta w (y - p)),
+    written here in NumPy, on a sinusoid; and it converges to the true derivative."""
+    p_model, p_ctrl = envelope.params(), envelope.p_ctrl(model.control)
+    ctrl, lay, dg = model.control, model.state, model.diagnostics
+    Ts, w, zeta = 1e-4, 200.0, 0.9
+    p_ctrl[ctrl["period"].offset] = Ts
+    p_ctrl[ctrl["start_time"].offset] = 0.0
+    p_ctrl[ctrl["estimator"].offset:ctrl["estimator"].stop] = [1.0, w, zeta, 0.0]
+    meas, r = envelope.measurement(), envelope.reference()
+    xk = np.zeros(lay.size)
+    t = np.arange(3000) * Ts
+    y = 0.3 + 0.05 * np.sin(7 * t)
+    est = []
+    for k in range(len(t)):
+        meas[0] = y[k]
+        _, xk_next, d, _ = lib.controller(meas, r, xk, p_model, p_ctrl)
+        est.append(d[dg["dq_used"].offset])
+        xk = xk_next.copy()
+    pos, vel = y[0], None
+    want = []
+    for k in range(len(t)):
+        if vel is None:  # first sample: on the measurement, at the reference's velocity
+            vel = r[1]
+        err = y[k] - pos
+        vel = vel + Ts * w**2 * err
+        pos = pos + Ts * (vel + 2 * zeta * w * err)
+        want.append(vel)
+    np.testing.assert_allclose(est, want, rtol=1e-9, atol=1e-9)
+    late = t > 0.2
+    lag = 2 * zeta / w  # first-order lag of the estimate at low frequency
+    true_late = 0.35 * np.cos(7 * (t[late] - lag))
+    assert np.max(np.abs(np.array(est)[late] - true_late)) < 0.01

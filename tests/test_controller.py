@@ -28,8 +28,11 @@ def _in_envelope():
 
 
 @pytest.fixture(scope="module")
-def resolved(paper_result):
-    return paper_result.resolved
+def resolved(paper_result, model):
+    """The paper run's numbers with the bumpless start off: a fresh controller is then the paper's law."""
+    p_ctrl = paper_result.resolved.p_ctrl.copy()
+    p_ctrl[model.control["start_time"].offset] = 0.0
+    return dataclasses.replace(paper_result.resolved, p_ctrl=p_ctrl)
 
 
 @settings(max_examples=300, deadline=None)
@@ -43,7 +46,7 @@ def test_in_envelope_inputs_give_finite_ok_outputs_equal_to_sx(lib, model, confi
     tau = ctrl.step(v[:9], v[9:]).copy()
     assert ctrl.status == 0
     assert np.all(np.isfinite(tau))
-    want = np.array(sx(v[:9], v[9:], np.zeros(2), p_model, resolved.p_ctrl)[0]).ravel()
+    want = np.array(sx(v[:9], v[9:], np.zeros(model.state.size), p_model, resolved.p_ctrl)[0]).ravel()
     np.testing.assert_allclose(tau, want, rtol=1e-12, atol=1e-12 * max(1, np.max(np.abs(want))))
 
 

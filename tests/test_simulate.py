@@ -54,7 +54,7 @@ def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, subst
         config.simulation, t_end=0.02, substeps=substeps))
     result = simulate(cfg, lib)
     res = result.resolved
-    x, xc = result.x0.copy(), np.zeros(2)
+    x, xc = result.x0.copy(), np.zeros(lib.manifest.layouts["state"].size)
     ref = np.column_stack([result[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])
     for k in range(len(result.t)):
         lam, phi, _ = (v.copy() for v in lib.plant_output(x, res.p_plant, res.p_sim))
@@ -70,10 +70,12 @@ def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, subst
 
 
 def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model):
-    """0.05 s of the whole loop, controller and plant both in plain NumPy from the paper."""
+    """0.05 s of the whole loop, controller and plant both in plain NumPy from the paper
+    (with the bumpless start off: the paper's law from the first sample)."""
     import paper_numpy as ref
 
-    cfg = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.05))
+    cfg = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.05),
+                              control=dataclasses.replace(config.control, start_time=0.0))
     result = simulate(cfg, lib)
     res = result.resolved
     gains = ref.gains(res.p_ctrl, model.control)

@@ -5,6 +5,8 @@
 #define SZ_ARG ${SZ_ARG}
 #define SZ_RES ${SZ_RES}
 #define SZ_IW ${SZ_IW}
+/* Offsets of the blocks of p_hw and of the hardware state (layouts "hardware", "hardware_state"). */
+${HW_OFFSETS}
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -64,32 +66,32 @@ int ${P}_step(const ${P}_params *params, const ${P}_measurement *meas,
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[${PU}_SZ_W > 0 ? ${PU}_SZ_W : 1];
-  casadi_real m[${PU}_NMEAS], r[${PU}_NREF], xc_next[${PU}_NXC > 0 ? ${PU}_NXC : 1];
+  casadi_real m[${PU}_NMEAS], r[${PU}_NREF], x_next[${PU}_NXK];
   casadi_real d[${PU}_NDIAG], flags = 0;
   int status;
 
   pack_measurement(meas, m);
   pack_reference(ref, r);
   if (!all_finite(m, ${PU}_NMEAS) || !all_finite(r, ${PU}_NREF) ||
-      !all_finite(state->xc, ${PU}_NXC)) {
+      !all_finite(state->x, ${PU}_NXK)) {
     memset(tau, 0, sizeof(casadi_real) * ${PU}_N);
     return ${PU}_NONFINITE_INPUT;
   }
-  arg[0] = m; arg[1] = r; arg[2] = state->xc; arg[3] = params->p_model; arg[4] = params->p_ctrl;
-  res[0] = tau; res[1] = xc_next; res[2] = d; res[3] = &flags;
+  arg[0] = m; arg[1] = r; arg[2] = state->x; arg[3] = params->p_model; arg[4] = params->p_ctrl;
+  res[0] = tau; res[1] = x_next; res[2] = d; res[3] = &flags;
   if (${P}_controller(arg, res, iw, w, 0)) {
     memset(tau, 0, sizeof(casadi_real) * ${PU}_N);
     return ${PU}_EVAL_FAILED;
   }
   status = (int)flags;
-  if (!all_finite(tau, ${PU}_N) || !all_finite(xc_next, ${PU}_NXC) || !all_finite(d, ${PU}_NDIAG)) {
+  if (!all_finite(tau, ${PU}_N) || !all_finite(x_next, ${PU}_NXK) || !all_finite(d, ${PU}_NDIAG)) {
     status |= ${PU}_NONFINITE_OUTPUT;
   }
   if (status & ${PU}_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * ${PU}_N);
     return status;
   }
-  memcpy(state->xc, xc_next, sizeof(casadi_real) * ${PU}_NXC);
+  memcpy(state->x, x_next, sizeof x_next);
   if (diag) memcpy(diag, d, sizeof d);
   return status;
 }
@@ -127,60 +129,155 @@ int ${P}_plant_step(const ${P}_plant_params *pp, const casadi_real *tau, ${P}_pl
   return all_finite(v_next, ${PU}_NX) ? ${PU}_OK : ${PU}_NONFINITE_STATE;
 }
 
-int ${P}_simulate(long long n_steps, long long substeps,
-                  const casadi_real *x0, const casadi_real *xc0, const casadi_real *ref,
-                  const casadi_real *p_plant, const casadi_real *p_model,
-                  const casadi_real *p_ctrl, const casadi_real *p_sim,
-                  casadi_real *log, casadi_real *x_out, casadi_real *xc_out,
+/* Counter-based noise: SplitMix64's output number ctr for the stream of seed
+ * (a pure function of both), so a sample's noise does not depend on how the
+ * run is split into calls. */
+static unsigned long long mix64(unsigned long long z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+static casadi_real uniform(unsigned long long seed, unsigned long long ctr) {
+  return (casadi_real)(mix64(mix64(seed) + ctr * 0x9E3779B97F4A7C15ULL) >> 11) * FJR_R(1.1102230246251565e-16);
+}
+
+/* A standard normal (Box-Muller) for entry i of sample k. */
+static casadi_real gaussian(unsigned long long seed, long long k, int i) {
+  unsigned long long ctr = 2ULL * ((unsigned long long)k * ${PU}_NMEAS + (unsigned long long)i);
+  casadi_real u1 = uniform(seed, ctr) + FJR_R(1.1102230246251565e-16);  /* (0, 1]: log stays finite */
+  casadi_real u2 = uniform(seed, ctr + 1ULL);
+  return FJR_MATH(sqrt)(FJR_R(-2.0) * FJR_MATH(log)(u1)) * FJR_MATH(cos)(FJR_R(6.283185307179586) * u2);
+}
+
+/* The sensors: measured = Q(true + bias + sigma n), then delayed by whole
+ * samples. The history ring holds the last MAX_DELAY + 1 readings; before the
+ * first sample the robot is taken to have sat still, so the ring starts full
+ * of the first reading. */
+static void sense(const casadi_real *p_hw, casadi_real *hw, unsigned long long seed, long long k,
+                  const ${P}_measurement *truth, ${P}_measurement *meas) {
+  casadi_real t[${PU}_NMEAS], out[${PU}_NMEAS];
+  casadi_real *ring = hw + ${PU}_HWS_HISTORY;
+  const casadi_real *quantum = p_hw + ${PU}_HW_QUANTUM, *sigma = p_hw + ${PU}_HW_SIGMA;
+  const casadi_real *bias = p_hw + ${PU}_HW_BIAS, *delay = p_hw + ${PU}_HW_DELAY;
+  const long long slots = ${PU}_MAX_DELAY + 1;
+  long long slot = k % slots, j;
+  int i;
+
+  pack_measurement(truth, t);
+  for (i = 0; i < ${PU}_NMEAS; ++i) {
+    casadi_real v = t[i];
+    if (bias[i] != FJR_R(0.0)) v += bias[i];
+    if (sigma[i] > FJR_R(0.0)) v += sigma[i] * gaussian(seed, k, i);
+    if (quantum[i] > FJR_R(0.0)) v = FJR_MATH(floor)(v / quantum[i]) * quantum[i];
+    ring[slot * ${PU}_NMEAS + i] = v;
+  }
+  if (hw[${PU}_HWS_FILLED] == FJR_R(0.0)) {
+    for (j = 0; j < slots; ++j) memcpy(ring + j * ${PU}_NMEAS, ring + slot * ${PU}_NMEAS, sizeof t);
+    hw[${PU}_HWS_FILLED] = FJR_R(1.0);
+  }
+  for (i = 0; i < ${PU}_NMEAS; ++i) {
+    long long back = (long long)delay[i];
+    out[i] = ring[((k - back) % slots + slots) % slots * ${PU}_NMEAS + i];
+  }
+  memcpy(meas->q, out, sizeof meas->q);
+  memcpy(meas->dq, out + ${PU}_N, sizeof meas->dq);
+  memcpy(meas->theta, out + 2 * ${PU}_N, sizeof meas->theta);
+  memcpy(meas->dtheta, out + 3 * ${PU}_N, sizeof meas->dtheta);
+  memcpy(meas->lambda, out + 4 * ${PU}_N, sizeof meas->lambda);
+}
+
+/* The actuators: the command through a first-order lag, a rate limit and a
+ * torque limit, held over the control period dt. hw holds the applied torque;
+ * at the first sample (first != 0) the actuator already gives the command,
+ * as it did for whatever held the robot before the controller took over. */
+static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, int first,
+                    const casadi_real *tau, casadi_real *applied) {
+  const casadi_real *limit = p_hw + ${PU}_HW_TAU_LIMIT, *rate = p_hw + ${PU}_HW_TAU_RATE;
+  const casadi_real *lag = p_hw + ${PU}_HW_LAG;
+  casadi_real *prev = hw + ${PU}_HWS_TAU_APPLIED;
+  int i;
+
+  if (first) memcpy(prev, tau, sizeof(casadi_real) * ${PU}_N);
+  for (i = 0; i < ${PU}_N; ++i) {
+    casadi_real v = tau[i];
+    if (lag[i] > FJR_R(0.0)) v = prev[i] + (FJR_R(1.0) - FJR_MATH(exp)(-dt / lag[i])) * (v - prev[i]);
+    if (rate[i] * dt < FJR_MATH(fabs)(v - prev[i])) v = v > prev[i] ? prev[i] + rate[i] * dt : prev[i] - rate[i] * dt;
+    if (v > limit[i]) v = limit[i];
+    if (v < -limit[i]) v = -limit[i];
+    applied[i] = prev[i] = v;
+  }
+}
+
+int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
+                  const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
+                  const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
+                  const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,
+                  casadi_real *log, casadi_real *x_out, casadi_real *xk_out, casadi_real *hw_out,
                   long long *n_done, int *status_log) {
   ${P}_params params;
   ${P}_plant_params pp;
   ${P}_plant_state x;
   ${P}_state state;
-  ${P}_measurement meas;
+  ${P}_measurement truth, meas;
   ${P}_reference r;
-  casadi_real tau[${PU}_N], diag[${PU}_NDIAG], phi[${PU}_M], guard[2];
+  casadi_real tau[${PU}_N], applied[${PU}_N], diag[${PU}_NDIAG], phi[${PU}_M], guard[2];
+  casadi_real hw[${PU}_NHWS];
   const casadi_real *limits = p_ctrl + ${PU}_GUARD_OFFSET;
+  const casadi_real dt = (casadi_real)substeps * p_sim[0];
+  const int contact_fatal = p_hw[${PU}_HW_CONTACT_FATAL] != FJR_R(0.0);
   long long k, j;
-  int status = ${PU}_OK, worst = ${PU}_OK;
+  int i, first, status = ${PU}_OK, worst = ${PU}_OK;
 
   memcpy(params.p_model, p_model, sizeof params.p_model);
   memcpy(params.p_ctrl, p_ctrl, sizeof params.p_ctrl);
   memcpy(pp.p_plant, p_plant, sizeof pp.p_plant);
   memcpy(pp.p_sim, p_sim, sizeof pp.p_sim);
   unpack_state(x0, &x);
-  memcpy(state.xc, xc0, sizeof(casadi_real) * ${PU}_NXC);
+  memcpy(state.x, xk0, sizeof state.x);
+  memcpy(hw, hw0, sizeof hw);
   *n_done = 0;
   for (k = 0; k < n_steps; ++k) {
     casadi_real *row = log + k * ${PU}_NLOG;
     const casadi_real *rk = ref + k * ${PU}_NREF;
 
-    status = ${P}_plant_measure(&pp, &x, &meas, phi, guard);
+    status = ${P}_plant_measure(&pp, &x, &truth, phi, guard);
     if (status) break;
+    first = hw[${PU}_HWS_FILLED] == FJR_R(0.0);
+    sense(p_hw, hw, seed, k0 + k, &truth, &meas);
     memcpy(r.qd, rk, sizeof(casadi_real) * ${PU}_NA);
     memcpy(r.dqd, rk + ${PU}_NA, sizeof(casadi_real) * ${PU}_NA);
     memcpy(r.ddqd, rk + 2 * ${PU}_NA, sizeof(casadi_real) * ${PU}_NA);
     memcpy(r.lambda_d, rk + 3 * ${PU}_NA, sizeof r.lambda_d);
     memset(diag, 0, sizeof diag);
     status = ${P}_step(&params, &meas, &r, &state, tau, diag);
+    /* The step flags the measured lambda; the simulation judges contact by the true one. */
+    status &= ~${PU}_CONTACT_LOST;
+    for (i = 0; i < ${PU}_M; ++i) {
+      if (truth.lambda[i] < FJR_R(0.0)) status |= ${PU}_CONTACT_LOST;
+    }
     /* The same thresholds as the controller's guards, on the true plant. */
     if (guard[0] < limits[0]) status |= ${PU}_PLANT_J_SIGMA_SINGULAR;
     if (guard[1] < limits[1]) status |= ${PU}_PLANT_D_SINGULAR;
-    pack_measurement(&meas, row);
+    actuate(p_hw, hw, dt, first, tau, applied);
+    pack_measurement(&truth, row);
     memcpy(row + ${PU}_NMEAS, tau, sizeof tau);
     memcpy(row + ${PU}_NMEAS + ${PU}_N, diag, sizeof diag);
     memcpy(row + ${PU}_NMEAS + ${PU}_N + ${PU}_NDIAG, phi, sizeof phi);
+    memcpy(row + ${PU}_NMEAS + ${PU}_N + ${PU}_NDIAG + ${PU}_M, applied, sizeof applied);
+    pack_measurement(&meas, row + ${PU}_NMEAS + 2 * ${PU}_N + ${PU}_NDIAG + ${PU}_M);
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;
-    if (status & ${PU}_FATAL) break;
+    if ((status & ${PU}_FATAL) || (contact_fatal && (status & ${PU}_CONTACT_LOST))) break;
     for (j = 0; j < substeps; ++j) {
-      status = ${P}_plant_step(&pp, tau, &x);
+      status = ${P}_plant_step(&pp, applied, &x);
       if (status) break;
     }
     if (status) break;
   }
   pack_state(&x, x_out);
-  memcpy(xc_out, state.xc, sizeof(casadi_real) * ${PU}_NXC);
+  memcpy(xk_out, state.x, sizeof state.x);
+  memcpy(hw_out, hw, sizeof hw);
   return worst | status;
 }

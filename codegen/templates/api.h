@@ -25,13 +25,17 @@ extern "C" {
 #define ${PU}_NA ${NA}        /* position-controlled joints, n - m */
 #define ${PU}_NX ${NX}        /* plant state [q; dq; theta; dtheta] */
 #define ${PU}_NXC ${NXC}      /* force-controller state */
+#define ${PU}_NXK ${NXK}      /* whole controller state (layout "state" in ${P}.json) */
+#define ${PU}_NHW ${NHW}      /* p_hw: simulated actuators and sensors (layout "hardware") */
+#define ${PU}_NHWS ${NHWS}    /* simulated hardware state: applied torque, sensor history */
+#define ${PU}_MAX_DELAY ${MAX_DELAY}  /* deepest simulated sensor delay, samples */
 #define ${PU}_NP ${NP}        /* robot parameters (plant and model alike) */
 #define ${PU}_NCTRL ${NCTRL}  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define ${PU}_NSIM ${NSIM}    /* p_sim: plant substep h, Baumgarte a and b */
 #define ${PU}_NMEAS ${NMEAS}  /* measurement [q; dq; theta; dtheta; lambda] */
 #define ${PU}_NREF ${NREF}    /* reference [qd; dqd; ddqd; lambda_d] */
-#define ${PU}_NDIAG ${NDIAG}  /* diagnostics [theta_d; rho; beta; e5; e6] */
-#define ${PU}_NLOG ${NLOG}    /* one simulation log row: meas, tau, diag, true phi */
+#define ${PU}_NDIAG ${NDIAG}  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
+#define ${PU}_NLOG ${NLOG}    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
 #define ${PU}_SZ_W ${SZ_W}    /* largest work array of any generated function */
 #define ${PU}_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
 #define ${PU}_DIAG_RHO ${N}    /* offset of rho (3) in diag */
@@ -48,6 +52,7 @@ extern "C" {
 #define ${PU}_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
 #define ${PU}_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
 #define ${PU}_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
+#define ${PU}_CONTACT_LOST 1024  /* lambda < 0: a wall would let go (warning in step; in simulation fatal if p_hw says so) */
 #define ${PU}_FATAL (0x3FF & ~${PU}_TAU_SATURATED)
 #define ${PU}_GUARD_OFFSET ${GUARD_OFFSET}  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 
@@ -65,7 +70,10 @@ typedef struct {
 } ${P}_reference;
 
 typedef struct {
-  casadi_real xc[${PU}_NXC > 0 ? ${PU}_NXC : 1];  /* force-controller state */
+  /* Zeroed by ${P}_init. Layout "state" in ${P}.json: the force controller's
+   * xc, a started flag, the time since the first sample, the first sample's
+   * errors (bumpless start) and the velocity estimator's state. */
+  casadi_real x[${PU}_NXK];
 } ${P}_state;
 
 typedef struct {
@@ -83,7 +91,7 @@ const char *${P}_model_hash(void);
 /* Digest of the sources the library was built from ("unstamped" outside the Makefile). */
 const char *${P}_source_digest(void);
 
-/* Zero the force-controller state. */
+/* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
 void ${P}_init(${P}_state *state);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
@@ -101,15 +109,19 @@ int ${P}_plant_measure(const ${P}_plant_params *pp, const ${P}_plant_state *x,
 /* One RK4 substep of the true plant with tau held. */
 int ${P}_plant_step(const ${P}_plant_params *pp, const casadi_real *tau, ${P}_plant_state *x);
 
-/* Simulation: n_steps samples from (x0, xc0), substeps RK4 steps per sample.
+/* Simulation: n_steps samples from the plant state x0, controller state xk0
+ * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
+ * per sample, through the actuators and sensors of p_hw. k0 is the global
+ * index of the first sample: the sensor noise of sample k is drawn from
+ * (seed, k) alone, so a run split into several calls gives the same bits.
  * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
  * the first fatal status; *n_done counts complete rows, and the stopping
  * sample's row is logged with its (safe) output. */
-int ${P}_simulate(long long n_steps, long long substeps,
-                  const casadi_real *x0, const casadi_real *xc0, const casadi_real *ref,
-                  const casadi_real *p_plant, const casadi_real *p_model,
-                  const casadi_real *p_ctrl, const casadi_real *p_sim,
-                  casadi_real *log, casadi_real *x_out, casadi_real *xc_out,
+int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
+                  const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
+                  const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
+                  const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,
+                  casadi_real *log, casadi_real *x_out, casadi_real *xk_out, casadi_real *hw_out,
                   long long *n_done, int *status_log);
 
 #ifdef __cplusplus

@@ -78,8 +78,8 @@ int main(void) {
     /* The same sample through the raw function, on caller-owned work arrays. */
     memcpy(mvec, &meas.v, sizeof meas.v);
     memcpy(rvec, &ref.v, sizeof ref.v);
-    arg[0] = mvec; arg[1] = rvec; arg[2] = state.v.xc; arg[3] = params.v.p_model; arg[4] = params.v.p_ctrl;
-    res[0] = tau_raw.v; res[1] = scratch.v; res[2] = scratch.v + 16; res[3] = &flags;
+    arg[0] = mvec; arg[1] = rvec; arg[2] = state.v.x; arg[3] = params.v.p_model; arg[4] = params.v.p_ctrl;
+    res[0] = tau_raw.v; res[1] = scratch.v; res[2] = scratch.v + 32; res[3] = &flags;
     if (SC(controller)(arg, res, iw.v, w.v, 0)) return 6;
     for (j = 0; j < SC_SUBSTEPS; ++j) {
       if (SC(plant_step)(&pp.v, tau.v, &x.v)) return 7;

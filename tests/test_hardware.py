@@ -1,0 +1,139 @@
+"""The simulated robot's sensors and actuators (the C loop of ``*_simulate``), each against its definition."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from codegen.config import ConfigError, parse
+from runtime import errors
+from runtime.simulate import simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = ROOT / "configs" / "paper_fig4.toml"
+HARDWARE = ROOT / "configs" / "paper_fig4_hardware.toml"
+
+
+def _config(path: Path = PAPER, t_end: float = 0.2, **tables):
+    data = tomllib.loads(path.read_text())
+    data["simulation"]["t_end"] = t_end
+    data["simulation"]["metrics_from"] = 0.0
+    for key, value in tables.items():
+        if isinstance(value, dict) and isinstance(data.get(key), dict):
+            data[key].update(value)
+        else:
+            data[key] = value
+    return parse(data, path)
+
+
+def test_encoder_reading_is_the_count_below_the_true_angle():
+    counts = 2**12
+    r = simulate(_config(sensors={"q": {"counts_per_rev": counts}, "theta": {"counts_per_rev": counts}}))
+    step = 2 * math.pi / counts
+    for name in ("q", "theta"):
+        true, meas = r[name], r[f"{name}_meas"]
+        np.testing.assert_allclose(meas / step, np.round(meas / step), rtol=0, atol=1e-9)
+        assert np.all(meas <= true) and np.all(true - meas < step)
+        assert np.unique(meas[:, 0]).size > 1  # the arm moved across counts
+
+
+def test_force_sensor_noise_has_the_configured_sigma_and_no_memory():
+    sigma = 0.5
+    r = simulate(_config(t_end=1.0, sensors={"seed": 3, "lambda": {"noise": sigma}},
+                         control={"start_time": 0.0}))
+    e = (r["lambda_meas"] - r["lambda"])[:, 0]
+    n = e.size
+    assert abs(np.std(e) / sigma - 1) < 4 / math.sqrt(2 * n)  # sd of a sample sd: sigma / sqrt(2 n)
+    assert abs(np.mean(e)) < 4 * sigma / math.sqrt(n)
+    assert abs(np.corrcoef(e[1:], e[:-1])[0, 1]) < 4 / math.sqrt(n)
+
+
+def test_bias_is_added_exactly():
+    r = simulate(_config(sensors={"lambda": {"bias": 0.3}, "dq": {"bias": -0.01}}))
+    np.testing.assert_allclose(r["lambda_meas"] - r["lambda"], 0.3, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r["dq_meas"] - r["dq"], -0.01, rtol=0, atol=1e-12)
+
+
+def test_delay_is_an_exact_shift_and_starts_on_the_first_reading():
+    d = 3
+    r = simulate(_config(sensors={"q": {"delay": d}, "lambda": {"delay": 1}}))
+    np.testing.assert_array_equal(r["q_meas"][d:], r["q"][:-d])
+    np.testing.assert_array_equal(r["q_meas"][:d], np.repeat(r["q"][:1], d, axis=0))
+    np.testing.assert_array_equal(r["lambda_meas"][1:], r["lambda"][:-1])
+    np.testing.assert_array_equal(r["theta_meas"], r["theta"])  # undelayed channels untouched
+
+
+def test_a_run_is_the_same_bits_whatever_its_chunking():
+    cfg = _config(HARDWARE, t_end=0.3)
+    whole = simulate(cfg, chunk=100_000)
+    for chunk in (1, 7, 1000):
+        part = simulate(cfg, chunk=chunk)
+        for name, v in whole.signals.items():
+            np.testing.assert_array_equal(part[name], v, err_msg=f"{name}, chunk {chunk}")
+    other = simulate(cfg, sensor_seed=cfg.sensors.seed + 1)
+    assert not np.array_equal(other["lambda_meas"], whole["lambda_meas"])
+
+
+def test_ideal_sensors_written_out_change_nothing():
+    ideal = {"q": {"counts_per_rev": 0, "noise": 0.0, "bias": 0.0, "delay": 0}, "lambda": {"noise": 0.0}}
+    a, b = simulate(_config()), simulate(_config(sensors=ideal))
+    for name, v in a.signals.items():
+        np.testing.assert_array_equal(b[name], v, err_msg=name)
+    np.testing.assert_array_equal(a["q_meas"], a["q"])
+
+
+def test_actuator_limit_rate_and_lag_against_their_recurrences():
+    dt = 1e-4
+    r = simulate(_config(actuators={"tau_max": [8.0, 0.0], "rate_max": [0.0, 50.0], "lag": [0.002, 0.0]},
+                         control={"start_time": 0.0}))
+    tau, applied = r["tau"], r["tau_applied"]
+    want = np.empty_like(tau)
+    want[0] = np.clip(tau[0], [-8, -np.inf], [8, np.inf])
+    prev = tau[0].copy()  # the actuator already gives the first command
+    for k in range(len(tau)):
+        v = tau[k].copy()
+        v[0] = prev[0] + (1 - math.exp(-dt / 0.002)) * (v[0] - prev[0])
+        v[1] = prev[1] + np.clip(v[1] - prev[1], -50 * dt, 50 * dt)
+        v[0] = np.clip(v[0], -8, 8)
+        want[k] = prev = v
+    np.testing.assert_allclose(applied, want, rtol=1e-12, atol=1e-12)
+    assert np.abs(tau[:, 0]).max() > 8  # the command did exceed the limit the plant enforced
+
+
+def test_a_pulling_wall_stops_the_run_by_default_and_only_warns_when_asked():
+    # The paper's shipped gains under a 30 N m limit with a short start: the arm is lost and pulls on the wall.
+    setup = {"control": {"tau_max": [30.0, 30.0], "start_time": 0.5}}
+    with pytest.raises(errors.ContactLost, match="contact lost") as stop:
+        simulate(_config(t_end=3.0, **setup))
+    r = stop.value.result
+    assert r["lambda"][-1, 0] < 0 < r["lambda"][:-1, 0].min()
+    assert r.row_status[-1] & errors.bits.CONTACT_LOST
+    warn = _config(t_end=3.0, simulation={"contact_lost": "warn"}, **setup)
+    try:
+        w = simulate(warn)
+    except errors.ControllerFault as fault:  # it may still diverge later, for another reason
+        assert not isinstance(fault, errors.ContactLost)
+        w = fault.result
+    pulled = w["lambda"][:, 0] < 0
+    assert pulled.any() and len(w.t) > len(r.t)
+    np.testing.assert_array_equal((w.row_status & errors.bits.CONTACT_LOST) > 0, pulled)
+
+
+@pytest.mark.parametrize("tables, key", [
+    ({"reference": {"lambda": [{"t": [0.0, 1.0], "value": [5.0, 0.0]}]}}, "reference.lambda[0].value"),
+    ({"sensors": {"q": {"delay": 17}}}, "sensors.q.delay"),
+    ({"sensors": {"dq": "none"}}, "sensors"),
+    ({"sensors": {"lambda": "none"}}, "sensors.lambda"),
+    ({"actuators": {"tau_max": [-1.0, 3.0]}}, "actuators.tau_max"),
+])
+def test_impossible_hardware_is_refused_naming_the_key(tables, key):
+    data = tomllib.loads(PAPER.read_text())
+    for k, v in tables.items():
+        data.setdefault(k, {}).update(v)
+    with pytest.raises(ConfigError) as refused:
+        parse(data, PAPER)
+    assert f"[{key}]" in str(refused.value) and "\n" not in str(refused.value)
