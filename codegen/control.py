@@ -11,7 +11,7 @@ from typing import NamedTuple
 
 import casadi as ca
 
-from codegen.dynamics import D_and_g, Split, constraint_jacobian, split
+from codegen.dynamics import D_and_g, Split, constraint_jacobian, motor_accelerations, split
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS, Layout
 from codegen.robot import Robot
 
@@ -112,14 +112,11 @@ def start_blend(t, T) -> tuple[ca.SX, ca.SX]:
     return s, ds
 
 
-def model_accelerations(robot: Robot, q, dq, theta, dtheta, lam, tau, p_model) -> ca.SX:
-    """[q''; theta''] the model predicts from (1) with the measured lambda, and from (2)."""
-    M = robot.mass_matrix(q, p_model)
-    K = robot.stiffness(p_model)
-    spring = K * (q - theta)
-    ddq = ca.solve(M, -robot.bias(q, dq, p_model) - spring - constraint_jacobian(robot, q, p_model) @ lam)
-    ddtheta = (tau - robot.motor_friction(p_model) * dtheta + spring) / robot.motor_inertia(p_model)
-    return ca.vertcat(ddq, ddtheta)
+def model_accelerations(robot: Robot, q, dq, theta, dtheta, lam, tau, J, p_model) -> ca.SX:
+    """[q''; theta''] the model predicts from (1) with the measured lambda and J = J(q), and from (2)."""
+    spring = robot.stiffness(p_model) * (q - theta)
+    ddq = ca.solve(robot.mass_matrix(q, p_model), -robot.bias(q, dq, p_model) - spring - J @ lam)
+    return ca.vertcat(ddq, motor_accelerations(robot, q, theta, dtheta, tau, p_model))
 
 
 def velocity_estimate(y, pos_hat, vel_hat, accel, G: Gains) -> tuple[ca.SX, ca.SX]:
@@ -237,7 +234,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     dq_ref[list(a)] = ref.dqd
     dq_ref[list(s)] = -ca.solve(split(J_hat, s).T, split(J_hat, a).T @ ref.dqd)
     vel0 = first * ca.vertcat(dq_ref, dq_ref) + x.started * x.vel_hat
-    accel = model_accelerations(robot, q, vel0[:n], theta, vel0[n:], lam, x.tau_prev, p_model)
+    accel = model_accelerations(robot, q, vel0[:n], theta, vel0[n:], lam, x.tau_prev, J_hat, p_model)
     pos_next, vel_est = velocity_estimate(y, pos0, vel0, x.started * accel, G)
     use_est = G.estimator[0]
     dq = use_est * vel_est[:n] + (1 - use_est) * dq_meas
@@ -282,8 +279,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     th_d_s = theta_d_sigma(e5, q_s, G)
     e6, o6 = faded(theta_s - th_d_s, 4 * na, m)         # (46)
     # A bumpless start takes over at the torque that holds the sigma motors still, (2) with theta'' = 0.
-    T_ss, F_ss, K_ss = (split(d(p_model), s) for d in
-                        (robot.motor_inertia, robot.motor_friction, robot.stiffness))
+    F_ss, K_ss = (split(d(p_model), s) for d in (robot.motor_friction, robot.stiffness))
     tau_hold = F_ss * dtheta_s - K_ss * (q_s - theta_s)
     xc = x.xc + first * starting * (G.xc_start @ (tau_hold - G.Dc @ (-e6)) - x.xc)
     tau_s, xc_next = force_controller(xc, -e6, G)

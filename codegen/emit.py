@@ -125,9 +125,10 @@ def _substitutions(model: Model, digest: str, functions: tuple[ca.Function, ...]
         "SZ_IW": str(max(f.sz_iw() for f in functions)),
         "SZ_W": str(max(f.sz_w() for f in functions)),
         "GUARD_OFFSET": str(model.control["guard"].offset),
-        "HW_OFFSETS": "\n".join(
-            [f"#define {s.name.upper()}_HW_{b.name.upper()} {b.offset}" for b in model.hardware.blocks]
-            + [f"#define {s.name.upper()}_HWS_{b.name.upper()} {b.offset}" for b in model.hardware_state.blocks]),
+        "OFFSETS": "\n".join(f"#define {s.name.upper()}_{prefix}_{b.name.upper()} {b.offset}"
+                             for prefix, layout in (("HW", model.hardware), ("HWS", model.hardware_state),
+                                                    ("LOG", model.log))
+                             for b in layout.blocks),
     }
 
 

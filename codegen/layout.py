@@ -114,8 +114,6 @@ def simulation_layout() -> Layout:
     return Layout.of(("h", (1, 1)), ("baumgarte", (2, 1)))
 
 
-# Sensor channels of the measurement vector, in order (each one row of ``hardware``'s sensor blocks).
-SENSOR_SIGNALS = ("q", "dq", "theta", "dtheta", "lambda")
 # The deepest sensor delay the simulation loop keeps history for, in samples.
 MAX_DELAY = 16
 

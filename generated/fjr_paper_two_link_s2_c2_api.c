@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: ee616e93ae4e050c
+ * Model hash: 8c75cf5db35c812d
  * SX operations: controller 643, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <string.h>
@@ -12,7 +12,8 @@
 #define SZ_ARG 5
 #define SZ_RES 4
 #define SZ_IW 0
-/* Offsets of the blocks of p_hw and of the hardware state (layouts "hardware", "hardware_state"). */
+/* Offsets of the blocks of p_hw, of the hardware state and of a log row
+ * (layouts "hardware", "hardware_state" and "log"). */
 #define FJR_PAPER_TWO_LINK_S2_C2_HW_TAU_LIMIT 0
 #define FJR_PAPER_TWO_LINK_S2_C2_HW_TAU_RATE 2
 #define FJR_PAPER_TWO_LINK_S2_C2_HW_LAG 4
@@ -24,6 +25,26 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_HWS_TAU_APPLIED 0
 #define FJR_PAPER_TWO_LINK_S2_C2_HWS_FILLED 2
 #define FJR_PAPER_TWO_LINK_S2_C2_HWS_HISTORY 3
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_Q 0
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DQ 2
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_THETA 4
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DTHETA 6
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_LAMBDA 8
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_TAU 9
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_THETA_D 11
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_RHO 13
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_BETA 16
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_E5 17
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_E6 18
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DQ_USED 19
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DTHETA_USED 21
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_PHI 23
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_TAU_APPLIED 24
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_Q_MEAS 26
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DQ_MEAS 28
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_THETA_MEAS 30
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DTHETA_MEAS 32
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_LAMBDA_MEAS 34
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -277,12 +298,12 @@ int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, lon
     if (guard[0] < limits[0]) status |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR;
     if (guard[1] < limits[1]) status |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR;
     actuate(p_hw, hw, dt, first, tau, applied);
-    pack_measurement(&truth, row);
-    memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_NMEAS, tau, sizeof tau);
-    memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_NMEAS + FJR_PAPER_TWO_LINK_S2_C2_N, diag, sizeof diag);
-    memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_NMEAS + FJR_PAPER_TWO_LINK_S2_C2_N + FJR_PAPER_TWO_LINK_S2_C2_NDIAG, phi, sizeof phi);
-    memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_NMEAS + FJR_PAPER_TWO_LINK_S2_C2_N + FJR_PAPER_TWO_LINK_S2_C2_NDIAG + FJR_PAPER_TWO_LINK_S2_C2_M, applied, sizeof applied);
-    pack_measurement(&meas, row + FJR_PAPER_TWO_LINK_S2_C2_NMEAS + 2 * FJR_PAPER_TWO_LINK_S2_C2_N + FJR_PAPER_TWO_LINK_S2_C2_NDIAG + FJR_PAPER_TWO_LINK_S2_C2_M);
+    pack_measurement(&truth, row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q);
+    memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_LOG_TAU, tau, sizeof tau);
+    memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_LOG_THETA_D, diag, sizeof diag);  /* diag's blocks follow theta_d in the log */
+    memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_LOG_PHI, phi, sizeof phi);
+    memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_LOG_TAU_APPLIED, applied, sizeof applied);
+    pack_measurement(&meas, row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q_MEAS);
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;

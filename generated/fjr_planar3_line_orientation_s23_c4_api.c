@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 8f0e6589a8b6b3e8
+ * Model hash: d5fe0f3f7b2c74fc
  * SX operations: controller 2189, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <string.h>
@@ -12,7 +12,8 @@
 #define SZ_ARG 5
 #define SZ_RES 4
 #define SZ_IW 0
-/* Offsets of the blocks of p_hw and of the hardware state (layouts "hardware", "hardware_state"). */
+/* Offsets of the blocks of p_hw, of the hardware state and of a log row
+ * (layouts "hardware", "hardware_state" and "log"). */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_HW_TAU_LIMIT 0
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_HW_TAU_RATE 3
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_HW_LAG 6
@@ -24,6 +25,26 @@
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_HWS_TAU_APPLIED 0
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_HWS_FILLED 3
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_HWS_HISTORY 4
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_Q 0
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DQ 3
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_THETA 6
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DTHETA 9
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_LAMBDA 12
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_TAU 14
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_THETA_D 17
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_RHO 20
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_BETA 23
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_E5 24
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_E6 26
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DQ_USED 28
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DTHETA_USED 31
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_PHI 34
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_TAU_APPLIED 36
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_Q_MEAS 39
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DQ_MEAS 42
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_THETA_MEAS 45
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DTHETA_MEAS 48
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_LAMBDA_MEAS 51
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -277,12 +298,12 @@ int fjr_planar3_line_orientation_s23_c4_simulate(long long n_steps, long long su
     if (guard[0] < limits[0]) status |= FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR;
     if (guard[1] < limits[1]) status |= FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR;
     actuate(p_hw, hw, dt, first, tau, applied);
-    pack_measurement(&truth, row);
-    memcpy(row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS, tau, sizeof tau);
-    memcpy(row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N, diag, sizeof diag);
-    memcpy(row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG, phi, sizeof phi);
-    memcpy(row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M, applied, sizeof applied);
-    pack_measurement(&meas, row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS + 2 * FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M);
+    pack_measurement(&truth, row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_Q);
+    memcpy(row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_TAU, tau, sizeof tau);
+    memcpy(row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_THETA_D, diag, sizeof diag);  /* diag's blocks follow theta_d in the log */
+    memcpy(row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_PHI, phi, sizeof phi);
+    memcpy(row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_TAU_APPLIED, applied, sizeof applied);
+    pack_measurement(&meas, row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_Q_MEAS);
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;

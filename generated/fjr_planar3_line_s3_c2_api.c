@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: e1b633354a533659
+ * Model hash: 72ccde405a95895a
  * SX operations: controller 2095, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <string.h>
@@ -12,7 +12,8 @@
 #define SZ_ARG 5
 #define SZ_RES 4
 #define SZ_IW 0
-/* Offsets of the blocks of p_hw and of the hardware state (layouts "hardware", "hardware_state"). */
+/* Offsets of the blocks of p_hw, of the hardware state and of a log row
+ * (layouts "hardware", "hardware_state" and "log"). */
 #define FJR_PLANAR3_LINE_S3_C2_HW_TAU_LIMIT 0
 #define FJR_PLANAR3_LINE_S3_C2_HW_TAU_RATE 3
 #define FJR_PLANAR3_LINE_S3_C2_HW_LAG 6
@@ -24,6 +25,26 @@
 #define FJR_PLANAR3_LINE_S3_C2_HWS_TAU_APPLIED 0
 #define FJR_PLANAR3_LINE_S3_C2_HWS_FILLED 3
 #define FJR_PLANAR3_LINE_S3_C2_HWS_HISTORY 4
+#define FJR_PLANAR3_LINE_S3_C2_LOG_Q 0
+#define FJR_PLANAR3_LINE_S3_C2_LOG_DQ 3
+#define FJR_PLANAR3_LINE_S3_C2_LOG_THETA 6
+#define FJR_PLANAR3_LINE_S3_C2_LOG_DTHETA 9
+#define FJR_PLANAR3_LINE_S3_C2_LOG_LAMBDA 12
+#define FJR_PLANAR3_LINE_S3_C2_LOG_TAU 13
+#define FJR_PLANAR3_LINE_S3_C2_LOG_THETA_D 16
+#define FJR_PLANAR3_LINE_S3_C2_LOG_RHO 19
+#define FJR_PLANAR3_LINE_S3_C2_LOG_BETA 22
+#define FJR_PLANAR3_LINE_S3_C2_LOG_E5 24
+#define FJR_PLANAR3_LINE_S3_C2_LOG_E6 25
+#define FJR_PLANAR3_LINE_S3_C2_LOG_DQ_USED 26
+#define FJR_PLANAR3_LINE_S3_C2_LOG_DTHETA_USED 29
+#define FJR_PLANAR3_LINE_S3_C2_LOG_PHI 32
+#define FJR_PLANAR3_LINE_S3_C2_LOG_TAU_APPLIED 33
+#define FJR_PLANAR3_LINE_S3_C2_LOG_Q_MEAS 36
+#define FJR_PLANAR3_LINE_S3_C2_LOG_DQ_MEAS 39
+#define FJR_PLANAR3_LINE_S3_C2_LOG_THETA_MEAS 42
+#define FJR_PLANAR3_LINE_S3_C2_LOG_DTHETA_MEAS 45
+#define FJR_PLANAR3_LINE_S3_C2_LOG_LAMBDA_MEAS 48
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -277,12 +298,12 @@ int fjr_planar3_line_s3_c2_simulate(long long n_steps, long long substeps, long 
     if (guard[0] < limits[0]) status |= FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR;
     if (guard[1] < limits[1]) status |= FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR;
     actuate(p_hw, hw, dt, first, tau, applied);
-    pack_measurement(&truth, row);
-    memcpy(row + FJR_PLANAR3_LINE_S3_C2_NMEAS, tau, sizeof tau);
-    memcpy(row + FJR_PLANAR3_LINE_S3_C2_NMEAS + FJR_PLANAR3_LINE_S3_C2_N, diag, sizeof diag);
-    memcpy(row + FJR_PLANAR3_LINE_S3_C2_NMEAS + FJR_PLANAR3_LINE_S3_C2_N + FJR_PLANAR3_LINE_S3_C2_NDIAG, phi, sizeof phi);
-    memcpy(row + FJR_PLANAR3_LINE_S3_C2_NMEAS + FJR_PLANAR3_LINE_S3_C2_N + FJR_PLANAR3_LINE_S3_C2_NDIAG + FJR_PLANAR3_LINE_S3_C2_M, applied, sizeof applied);
-    pack_measurement(&meas, row + FJR_PLANAR3_LINE_S3_C2_NMEAS + 2 * FJR_PLANAR3_LINE_S3_C2_N + FJR_PLANAR3_LINE_S3_C2_NDIAG + FJR_PLANAR3_LINE_S3_C2_M);
+    pack_measurement(&truth, row + FJR_PLANAR3_LINE_S3_C2_LOG_Q);
+    memcpy(row + FJR_PLANAR3_LINE_S3_C2_LOG_TAU, tau, sizeof tau);
+    memcpy(row + FJR_PLANAR3_LINE_S3_C2_LOG_THETA_D, diag, sizeof diag);  /* diag's blocks follow theta_d in the log */
+    memcpy(row + FJR_PLANAR3_LINE_S3_C2_LOG_PHI, phi, sizeof phi);
+    memcpy(row + FJR_PLANAR3_LINE_S3_C2_LOG_TAU_APPLIED, applied, sizeof applied);
+    pack_measurement(&meas, row + FJR_PLANAR3_LINE_S3_C2_LOG_Q_MEAS);
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;

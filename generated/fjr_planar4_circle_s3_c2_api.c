@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 074ba4d6d9ddb04f
+ * Model hash: 258a97de08e315f3
  * SX operations: controller 4093, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <string.h>
@@ -12,7 +12,8 @@
 #define SZ_ARG 5
 #define SZ_RES 4
 #define SZ_IW 0
-/* Offsets of the blocks of p_hw and of the hardware state (layouts "hardware", "hardware_state"). */
+/* Offsets of the blocks of p_hw, of the hardware state and of a log row
+ * (layouts "hardware", "hardware_state" and "log"). */
 #define FJR_PLANAR4_CIRCLE_S3_C2_HW_TAU_LIMIT 0
 #define FJR_PLANAR4_CIRCLE_S3_C2_HW_TAU_RATE 4
 #define FJR_PLANAR4_CIRCLE_S3_C2_HW_LAG 8
@@ -24,6 +25,26 @@
 #define FJR_PLANAR4_CIRCLE_S3_C2_HWS_TAU_APPLIED 0
 #define FJR_PLANAR4_CIRCLE_S3_C2_HWS_FILLED 4
 #define FJR_PLANAR4_CIRCLE_S3_C2_HWS_HISTORY 5
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q 0
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DQ 4
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_THETA 8
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DTHETA 12
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_LAMBDA 16
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_TAU 17
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_THETA_D 21
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_RHO 25
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_BETA 28
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_E5 31
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_E6 32
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DQ_USED 33
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DTHETA_USED 37
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_PHI 41
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_TAU_APPLIED 42
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q_MEAS 46
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DQ_MEAS 50
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_THETA_MEAS 54
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DTHETA_MEAS 58
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_LAMBDA_MEAS 62
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -277,12 +298,12 @@ int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, lon
     if (guard[0] < limits[0]) status |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR;
     if (guard[1] < limits[1]) status |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR;
     actuate(p_hw, hw, dt, first, tau, applied);
-    pack_measurement(&truth, row);
-    memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_NMEAS, tau, sizeof tau);
-    memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_NMEAS + FJR_PLANAR4_CIRCLE_S3_C2_N, diag, sizeof diag);
-    memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_NMEAS + FJR_PLANAR4_CIRCLE_S3_C2_N + FJR_PLANAR4_CIRCLE_S3_C2_NDIAG, phi, sizeof phi);
-    memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_NMEAS + FJR_PLANAR4_CIRCLE_S3_C2_N + FJR_PLANAR4_CIRCLE_S3_C2_NDIAG + FJR_PLANAR4_CIRCLE_S3_C2_M, applied, sizeof applied);
-    pack_measurement(&meas, row + FJR_PLANAR4_CIRCLE_S3_C2_NMEAS + 2 * FJR_PLANAR4_CIRCLE_S3_C2_N + FJR_PLANAR4_CIRCLE_S3_C2_NDIAG + FJR_PLANAR4_CIRCLE_S3_C2_M);
+    pack_measurement(&truth, row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q);
+    memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_TAU, tau, sizeof tau);
+    memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_THETA_D, diag, sizeof diag);  /* diag's blocks follow theta_d in the log */
+    memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_PHI, phi, sizeof phi);
+    memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_TAU_APPLIED, applied, sizeof applied);
+    pack_measurement(&meas, row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q_MEAS);
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;

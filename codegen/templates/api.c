@@ -5,8 +5,9 @@
 #define SZ_ARG ${SZ_ARG}
 #define SZ_RES ${SZ_RES}
 #define SZ_IW ${SZ_IW}
-/* Offsets of the blocks of p_hw and of the hardware state (layouts "hardware", "hardware_state"). */
-${HW_OFFSETS}
+/* Offsets of the blocks of p_hw, of the hardware state and of a log row
+ * (layouts "hardware", "hardware_state" and "log"). */
+${OFFSETS}
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -260,12 +261,12 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
     if (guard[0] < limits[0]) status |= ${PU}_PLANT_J_SIGMA_SINGULAR;
     if (guard[1] < limits[1]) status |= ${PU}_PLANT_D_SINGULAR;
     actuate(p_hw, hw, dt, first, tau, applied);
-    pack_measurement(&truth, row);
-    memcpy(row + ${PU}_NMEAS, tau, sizeof tau);
-    memcpy(row + ${PU}_NMEAS + ${PU}_N, diag, sizeof diag);
-    memcpy(row + ${PU}_NMEAS + ${PU}_N + ${PU}_NDIAG, phi, sizeof phi);
-    memcpy(row + ${PU}_NMEAS + ${PU}_N + ${PU}_NDIAG + ${PU}_M, applied, sizeof applied);
-    pack_measurement(&meas, row + ${PU}_NMEAS + 2 * ${PU}_N + ${PU}_NDIAG + ${PU}_M);
+    pack_measurement(&truth, row + ${PU}_LOG_Q);
+    memcpy(row + ${PU}_LOG_TAU, tau, sizeof tau);
+    memcpy(row + ${PU}_LOG_THETA_D, diag, sizeof diag);  /* diag's blocks follow theta_d in the log */
+    memcpy(row + ${PU}_LOG_PHI, phi, sizeof phi);
+    memcpy(row + ${PU}_LOG_TAU_APPLIED, applied, sizeof applied);
+    pack_measurement(&meas, row + ${PU}_LOG_Q_MEAS);
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;
