@@ -124,6 +124,10 @@ class Simulation:
     contact_lost: ContactLost = ContactLost.STOP
 
     @property
+    def stops_on_contact_loss(self) -> bool:
+        return self.contact_lost is ContactLost.STOP
+
+    @property
     def n_steps(self) -> int:
         return int(round(self.t_end / self.control_period))
 
@@ -181,9 +185,14 @@ class Sensors:
     dtheta: Sensor | None = Sensor()
     lam: Sensor = Sensor()
 
+    def channels(self, n: int, m: int) -> tuple[tuple[str, Sensor | None, int], ...]:
+        """(signal, sensor, entries) in the order of the measurement vector."""
+        return (("q", self.q, n), ("dq", self.dq, n), ("theta", self.theta, n), ("dtheta", self.dtheta, n),
+                ("lambda", self.lam, m))
+
     @property
     def ideal(self) -> bool:
-        return all(s == Sensor() for s in (self.q, self.dq, self.theta, self.dtheta, self.lam))
+        return all(s == Sensor() for _, s, _ in self.channels(0, 0))
 
 
 @dataclass(frozen=True)

@@ -214,7 +214,7 @@ def _sweep(args: argparse.Namespace) -> int:
         factors = sweep.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
                                      args.seed)[worst["draw"]]
         draw(simulate(config, lib, plant=sweep.plant_for(config, args.unmodelled_friction),
-                      model=sweep.model_for(config, factors), sensor_seed=config.sensors.seed + worst["draw"]),
+                      model=sweep.model_for(config, factors), sensor_seed=sweep.sensor_seed_for(config, worst["draw"])),
              out / "worst_draw.png")
     for variant, s in summary["variants"].items():
         print(f"{variant}: {s['completed']}/{s['draws']} completed, pass rate {s['pass_rate']:.1%}; worst "

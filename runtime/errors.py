@@ -89,6 +89,11 @@ FAULTS: tuple[tuple[int, type[ControllerFault]], ...] = (
 FATAL = sum(b for b, _ in FAULTS)
 # Fatal only where the config says so ([simulation] contact_lost = "stop", the default).
 CONTACT = (bits.CONTACT_LOST, ContactLost)
+
+
+def fatal_mask(contact_fatal: bool) -> int:
+    """The status bits that stop a run: FATAL, and the contact-lost bit if ``contact_fatal``."""
+    return FATAL | (bits.CONTACT_LOST if contact_fatal else 0)
 STATUS_NAMES = {bits.NONFINITE_INPUT: "non_finite_input", bits.NONFINITE_OUTPUT: "non_finite_output",
                 bits.J_SIGMA_SINGULAR: "j_sigma_singular", bits.D_SINGULAR: "d_singular",
                 bits.CONSTRAINT_RESIDUAL: "constraint_residual", bits.TAU_SATURATED: "tau_saturated",

@@ -16,6 +16,7 @@ from typing import Callable, Iterable
 
 from codegen.config import Actuators, Config, Sensor
 from runtime.errors import ControllerFault
+from runtime.outputs import atomic_path
 from runtime.simulate import simulate
 
 COLUMNS = ("sweep", "value", "status", "position_error_max", "force_error_rms_relative_worst",
@@ -63,7 +64,7 @@ def frontier(config: Config, limits: Iterable[float], bits: Iterable[int],
 
 
 def write(rows: list[dict], path: Path) -> None:
-    with open(path, "w", newline="") as f:
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=COLUMNS)
         w.writeheader()
         w.writerows(rows)
@@ -100,5 +101,6 @@ def plot(rows: list[dict], config: Config, path: Path) -> None:
             ax.legend(fontsize=7)
     fig.suptitle(f"{config.path.name}: where the targets are met (after {config.simulation.metrics_from:g} s)")
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)

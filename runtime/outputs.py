@@ -61,10 +61,8 @@ def csv_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
     # sensors reported (those it has), and the velocities the controller estimated.
     if cfg.actuators is not None:
         cols += [(f"tau_applied{i + 1}", result["tau_applied"][:, i]) for i in range(n)]
-    sens = cfg.sensors
-    if not sens.ideal:
-        for name, sensor, count in (("q", sens.q, n), ("dq", sens.dq, n), ("theta", sens.theta, n),
-                                    ("dtheta", sens.dtheta, n), ("lambda", sens.lam, m)):
+    if not cfg.sensors.ideal:
+        for name, sensor, count in cfg.sensors.channels(n, m):
             if sensor is not None:
                 cols += [(f"{name}{i + 1}_meas", result[f"{name}_meas"][:, i]) for i in range(count)]
     if cfg.estimator is not None:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from codegen.config import PID, Config, ContactLost, Sensor, StateSpace, model_parameters
+from codegen.config import PID, Config, Sensor, StateSpace, model_parameters
 from codegen.layout import Layout
 from runtime.library import Library
 from runtime.tuning import PIDGains, SigmaLoop, discretize_pids, tune_for_settling
@@ -80,11 +80,9 @@ def start_map(A: np.ndarray, C: np.ndarray) -> np.ndarray:
 
 def hardware_vector(config: Config, layout: Layout) -> np.ndarray:
     """p_hw: the simulated actuators and sensors of ``config`` (ideal ones when it has none)."""
-    n, m = config.robot.n, config.robot.m
+    n = config.robot.n
     act = config.actuators
-    sens = config.sensors
-    order = [(sens.q, n), (sens.dq, n), (sens.theta, n), (sens.dtheta, n), (sens.lam, m)]
-    per_entry = [(s or Sensor(), k) for s, k in order]
+    per_entry = [(s or Sensor(), k) for _, s, k in config.sensors.channels(n, config.robot.m)]
     return pack(layout,
                 tau_limit=act.tau_max if act else [np.inf] * n,
                 tau_rate=act.rate_max if act else [np.inf] * n,
@@ -93,7 +91,7 @@ def hardware_vector(config: Config, layout: Layout) -> np.ndarray:
                 sigma=np.concatenate([[s.noise] * k for s, k in per_entry]),
                 bias=np.concatenate([[s.bias] * k for s, k in per_entry]),
                 delay=np.concatenate([[s.delay] * k for s, k in per_entry]),
-                contact_fatal=[float(config.simulation.contact_lost is ContactLost.STOP)])
+                contact_fatal=[float(config.simulation.stops_on_contact_loss)])
 
 
 @dataclass(frozen=True)

@@ -8,9 +8,8 @@ from typing import Callable
 
 import numpy as np
 
-from codegen.config import Config, ContactLost
-from codegen.control import CONTACT_LOST
-from runtime.errors import FATAL, describe, fault_for
+from codegen.config import Config
+from runtime.errors import describe, fatal_mask, fault_for
 from runtime.initial import consistent_initial_state
 from runtime.library import Library, load
 from runtime.metrics import metrics
@@ -56,14 +55,10 @@ class SimulationResult:
         return self.signals[name]
 
     @property
-    def fatal_mask(self) -> int:
-        """The status bits that stop this run: the contact-lost bit too, unless the config warns."""
-        return FATAL | (CONTACT_LOST if self.config.simulation.contact_lost is ContactLost.STOP else 0)
-
-    @property
     def ok(self) -> bool:
-        """No fatal status: the run reached t_end (torque saturation is not fatal)."""
-        return not self.status & self.fatal_mask
+        """No fatal status: the run reached t_end (torque saturation is not fatal, and a
+        lost contact only where the config says ``contact_lost = "warn"``)."""
+        return not self.status & fatal_mask(self.config.simulation.stops_on_contact_loss)
 
     @property
     def status_text(self) -> str:
@@ -128,8 +123,8 @@ def simulate(config: Config, lib: Library | None = None,
     logs, statuses, status = [], [], 0
     x, xk, hw = x0, np.zeros(layouts["state"].size), np.zeros(layouts["hardware_state"].size)
     seed = config.sensors.seed if sensor_seed is None else sensor_seed
-    contact_fatal = config.simulation.contact_lost is ContactLost.STOP
-    fatal = FATAL | (CONTACT_LOST if contact_fatal else 0)
+    contact_fatal = config.simulation.stops_on_contact_loss
+    fatal = fatal_mask(contact_fatal)
     interrupted = False
     try:
         chunk = chunk or max(1, CHUNK_WORK // sim.substeps)

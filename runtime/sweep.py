@@ -80,6 +80,11 @@ def model_for(config: Config, factors: np.ndarray) -> np.ndarray:
     return np.array([v * scale.get(k, 1.0) for k, v in zip(config.robot.param_names, config.plant)])
 
 
+def sensor_seed_for(config: Config, draw: int) -> int:
+    """Each draw's sensors get noise of their own, reproducible from the config's seed."""
+    return config.sensors.seed + draw
+
+
 def plant_for(config: Config, unmodelled_friction: float) -> np.ndarray:
     """The true plant: ``[plant]``, with ``unmodelled_friction`` added to every link's viscous
     friction (N m s/rad), which the model keeps at the config's values."""
@@ -127,7 +132,7 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
             result = simulate_rigid(cfg, lib, plant=plant, model=model_for(config, factors))
         else:
             result = simulate(cfg, lib, plant=plant, model=model_for(config, factors),
-                              sensor_seed=config.sensors.seed + draw)
+                              sensor_seed=sensor_seed_for(config, draw))
         row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
             from runtime import bounds
