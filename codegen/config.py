@@ -209,9 +209,11 @@ class Actuators:
 class Targets:
     """What a run must meet after ``metrics_from`` to pass (the paper scenario's by default).
 
-    ``force_error_rms_relative`` holds for every constraint, each against its own
+    ``position_error_max`` holds for every alpha joint and
+    ``force_error_rms_relative`` for every constraint, each against its own
     peak |lambda^d|; ``tau_max`` (N m, inf: not a target) and ``lambda_min``
-    (N, -inf: not a target) hold over the whole run.
+    (N, -inf: not a target) hold over the whole run. A run that stops early
+    fails. ``pass_rate`` is the share of draws a sweep needs to pass.
     """
 
     position_error_max: float = 5e-3
@@ -219,6 +221,7 @@ class Targets:
     constraint_residual_max: float = 1e-8
     tau_max: float = math.inf
     lambda_min: float = -math.inf
+    pass_rate: float = 0.99
 
 
 @dataclass(frozen=True)
@@ -299,6 +302,19 @@ def model_parameters(config: Config) -> np.ndarray:
     return np.array([v * factor.get(k, 1.0) for k, v in zip(names, config.plant)])
 
 
+# Characters a typist confuses: "kl" for "k1", "tO" for "t0".
+_LOOKALIKE = str.maketrans({"l": "1", "i": "1", "I": "1", "o": "0", "O": "0"})
+
+
+def did_you_mean(key: str, candidates: list[str]) -> str | None:
+    """The candidate ``key`` is most likely a typo of, or for (None if none is close)."""
+    same = [c for c in candidates if c.translate(_LOOKALIKE) == key.translate(_LOOKALIKE)]
+    if same:
+        return same[0]
+    close = difflib.get_close_matches(key, candidates, n=1)
+    return close[0] if close else None
+
+
 class _Table:
     """One TOML table being read: typed getters that name the file and key on error."""
 
@@ -320,8 +336,8 @@ class _Table:
         self.used.add(key)
         if key not in self.data:
             if default is ...:
-                typo = difflib.get_close_matches(key, [k for k in self.data if k not in self.used], n=1)
-                self.fail(key, "is missing" + (f" (is '{typo[0]}' a typo for it?)" if typo else ""))
+                typo = did_you_mean(key, [k for k in self.data if k not in self.used])
+                self.fail(key, "is missing" + (f" (is '{typo}' a typo for it?)" if typo else ""))
             return default
         return self.data[key]
 
@@ -376,8 +392,8 @@ class _Table:
         """Reject keys that nothing read, with a did-you-mean hint."""
         for key in self.data:
             if key not in self.used:
-                hint = difflib.get_close_matches(key, sorted(self.used), n=1)
-                self.fail(key, "is not a known key" + (f" (did you mean '{hint[0]}'?)" if hint else ""))
+                hint = did_you_mean(key, sorted(self.used))
+                self.fail(key, "is not a known key" + (f" (did you mean '{hint}'?)" if hint else ""))
 
 
 def _joints(t: _Table, key: str, n: int, count: int) -> tuple[int, ...]:
@@ -494,7 +510,10 @@ def _targets(t: _Table) -> Targets:
                  constraint_residual_max=t.number("constraint_residual_max", d.constraint_residual_max,
                                                   positive=True),
                  tau_max=t.number("tau_max", 0.0, nonnegative=True) or math.inf,
-                 lambda_min=t.number("lambda_min", d.lambda_min) if t.has("lambda_min") else d.lambda_min)
+                 lambda_min=t.number("lambda_min", d.lambda_min) if t.has("lambda_min") else d.lambda_min,
+                 pass_rate=t.number("pass_rate", d.pass_rate, positive=True))
+    if tg.pass_rate > 1:
+        t.fail("pass_rate", f"must be a fraction in (0, 1], got {tg.pass_rate!r}")
     t.done()
     return tg
 
@@ -541,8 +560,9 @@ def _reference(t: _Table, alpha: tuple[int, ...] | None, n: int,
             s.fail("joint", f"must be a position-controlled joint {[a + 1 for a in alpha]}, got {j + 1}")
         if j >= n:
             s.fail("joint", f"must be a joint in 1..{n}, got {j + 1}")
-        q_d.append(Sinusoid(joint=j, offset=s.number("offset"), amplitude=s.number("amplitude", 0.0),
-                            omega=s.number("omega", 0.0), phase=s.number("phase", 0.0)))
+        # No silent zero amplitude or frequency: a constant reference says amplitude = 0.
+        q_d.append(Sinusoid(joint=j, offset=s.number("offset"), amplitude=s.number("amplitude"),
+                            omega=s.number("omega"), phase=s.number("phase", 0.0)))
         s.done()
     if len({s.joint for s in q_d}) != len(q_d):
         t.fail("q", f"names joint {[s.joint + 1 for s in q_d]} more than once; give each {which} once")
@@ -589,6 +609,12 @@ def _simulation(t: _Table) -> Simulation:
     return sim
 
 
+def _centre_of_mass_on_link(t: _Table, key: str, lc: float, length: float) -> None:
+    """A link's centre of mass lies on the link: 0 <= lc <= l."""
+    if lc > length:
+        t.fail(key, f"must be within the link, 0 <= lc <= l = {length!r}, got {lc!r}")
+
+
 def _planar_plant(t: _Table) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]:
     """[plant] of a planar chain: g, and lists of links, joints and surfaces."""
     links, joints, surfaces = (t.raw(k) for k in ("links", "joints", "surfaces"))
@@ -605,6 +631,8 @@ def _planar_plant(t: _Table) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]
             for p in names:
                 # link friction may be zero; everything else is a physical size
                 values[f"{p}{j}"] = r.number(p, positive=p != "c", nonnegative=True)
+            if key == "links":
+                _centre_of_mass_on_link(r, "lc", values[f"lc{j}"], values[f"l{j}"])
             r.done()
     kinds = []
     for k, row in enumerate(surfaces, 1):
@@ -636,6 +664,10 @@ def parse(data: dict, path: Path, *, choose_sigma: bool = True) -> Config:
         plant_t = top.table("plant")
         plant = tuple(plant_t.number(k, positive=k not in ("c5", "c6"), nonnegative=True)
                       for k in robot.param_names)
+        values = dict(zip(robot.param_names, plant))
+        for j in range(1, robot.n + 1):
+            if f"lc{j}" in values and f"l{j}" in values:
+                _centre_of_mass_on_link(plant_t, f"lc{j}", values[f"lc{j}"], values[f"l{j}"])
         plant_t.done()
     n, m = robot.n, robot.m
 

@@ -51,6 +51,23 @@ class Candidate:
         return None
 
 
+def coarse_motion(config: Config) -> tuple[np.ndarray, np.ndarray]:
+    """The plant's desired motion every COARSE_DT s: the times and q, one row per time.
+
+    It is also the check that the motion is reachable at all, before anything
+    is simulated: ``runtime simulate`` calls it first.
+
+    Raises
+    ------
+    codegen.motion.SurfaceError
+        If the desired motion leaves the plant's contact surface, naming the time.
+    """
+    t = np.arange(0.0, config.simulation.t_end + COARSE_DT / 2, COARSE_DT)
+    q = desired_motion(config.robot, np.array(config.plant), config.drivers, config.driver_motion,
+                       config.q_sigma_guess, t)[0]
+    return t, q
+
+
 def evaluate(config: Config) -> list[Candidate]:
     """Every sigma of size m, scored along the plant's desired motion, best first.
 
@@ -62,9 +79,7 @@ def evaluate(config: Config) -> list[Candidate]:
     robot = config.robot
     n, m = robot.n, robot.m
     params = {"plant": np.array(config.plant), "model": model_parameters(config)}
-    t = np.arange(0.0, config.simulation.t_end + COARSE_DT / 2, COARSE_DT)
-    qs = desired_motion(robot, params["plant"], config.drivers, config.driver_motion,
-                        config.q_sigma_guess, t)[0]
+    t, qs = coarse_motion(config)
     q = ca.SX.sym("q", n)
     p = ca.SX.sym("p", robot.n_p)
     zero = ca.DM.zeros(n)

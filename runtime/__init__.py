@@ -5,10 +5,19 @@
 >>> result.metrics["position_error_max"]  # doctest: +SKIP
 """
 
-from codegen.config import ConfigError, load_config
-from runtime.initial import InitialStateError
-from runtime.library import Library, LibraryError
-from runtime.simulate import SimulationResult, simulate
+import sys
+
+try:
+    from codegen.config import ConfigError, load_config
+    from runtime.initial import InitialStateError
+    from runtime.library import Library, LibraryError
+    from runtime.simulate import SimulationResult, simulate
+except KeyboardInterrupt:
+    # While `python -m runtime` starts, sys.argv[0] is "-m": answer a Ctrl-C as the CLI does.
+    if sys.argv[:1] != ["-m"]:
+        raise
+    print("interrupted while starting; nothing was written", file=sys.stderr)
+    raise SystemExit(130) from None
 
 __all__ = ["ConfigError", "InitialStateError", "Library", "LibraryError", "SimulationResult",
            "load_config", "simulate"]

@@ -1,68 +1,77 @@
-"""Command line: ``python -m runtime simulate CONFIG --out DIR``.
+"""Command line: ``python -m runtime simulate CONFIG --out DIR``, and the analyses beside it.
 
-Errors a user can fix (config, library, initial state) print one line and exit
-with status 2; ``--debug`` shows the traceback instead.
+Exit status: 0 every target met, 1 stopped (a fatal status), 2 bad input (one
+line naming the key or value; ``--debug`` shows the traceback), 3 a target
+missed, 130 interrupted. Modules load inside the commands, so that ``--help``
+answers at once and a Ctrl-C while loading gets one line.
 """
 
 from __future__ import annotations
 
-import argparse
-import dataclasses
-import math
-import sys
 import time
-from pathlib import Path
 
-from codegen.config import ConfigError, load_config
-from runtime.figure import draw
-from runtime.initial import InitialStateError
-from runtime.library import Library, LibraryError, load
-from runtime.firmware import scenario_header
-from runtime.outputs import atomic_path, run_record, write_csv, write_json
-from runtime.errors import ControllerFault
-from runtime.simulate import SimulationInterrupted, SimulationResult, simulate
-from runtime.sweep import SAMPLERS
-from runtime.tuning import settling_time
+STARTED = time.perf_counter()
+
+import argparse  # noqa: E402 - after the clock, which times the whole command
+import math  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+EXIT_PASS, EXIT_STOPPED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+SAMPLERS = ("random-sign", "uniform", "lhs")  # runtime.sweep.SAMPLERS, without importing it for --help
 
 
-def _write(result: SimulationResult, out: Path, lib: Library, figure: bool, why: str | None,
-           elapsed: float) -> None:
-    write_csv(result, out / "trajectory.csv")
-    record = run_record(result, lib.path, lib.manifest.model_hash)
-    record["wall_time_s"] = elapsed
-    record["stopped"] = why
-    write_json(record, out / "run.json")
-    write_json(result.metrics, out / "metrics.json")
-    if figure and len(result.t) > 1:
-        draw(result, out / "figure.png")
+class UsageError(ValueError):
+    """A bad option value, reported in one line with the option's name."""
 
 
-def _simulate(args: argparse.Namespace) -> int:
-    config = load_config(args.config)
-    lib = load(config.structure)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-    print(f"simulating {config.path.name}: {config.simulation.n_steps} samples of "
-          f"{config.simulation.control_period:g} s in {lib.path.name} ...", flush=True)
+def _positive_int(text: str) -> int:
     try:
-        result = simulate(config, lib, progress=_progress if sys.stderr.isatty() else None)
-    except ControllerFault as fault:
-        _write(fault.result, out, lib, not args.no_figure, str(fault), time.perf_counter() - start)
-        print(f"error: {fault}; wrote the {len(fault.result.t)} samples before it to {out}/", file=sys.stderr)
-        return 1
-    except SimulationInterrupted as stop:
-        _write(stop.result, out, lib, not args.no_figure, "interrupted (Ctrl-C)", time.perf_counter() - start)
-        print(f"interrupted: saved the {len(stop.result.t)} samples computed so far to {out}/", file=sys.stderr)
-        return 130
-    elapsed = time.perf_counter() - start
-    _write(result, out, lib, not args.no_figure, None, elapsed)
-    m = result.metrics
-    print(f"{result.status_text} in {elapsed:.2f} s; after {config.simulation.metrics_from:g} s: "
-          f"position error max {m['position_error_max']:.3g} rad, force error rms "
-          f"{m['force_error_rms']:.3g} ({m['force_error_rms_relative']:.2%} of peak), "
-          f"residual max {m['constraint_residual_max']:.2g}; wrote {out}/")
-    return 0
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}")
+    return v
+
+
+def _open_fraction(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}") from None
+    if not 0 < v < 1:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}")
+    return v
+
+
+def _digits(text: str) -> int:
+    v = _positive_int(text)
+    if v > 17:
+        raise argparse.ArgumentTypeError(f"must be 1..17 significant digits (17 is lossless), got {text!r}")
+    return v
+
+
+def _out_dir(text: str) -> Path:
+    """``--out`` as a directory, made if missing; an existing file is refused."""
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {text}: is an existing file; name a directory (it is made if missing)")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+def _check_reachable(config) -> None:
+    """The desired motion on the plant's surface, before anything is simulated (a few tenths of a second)."""
+    from codegen.config import ConfigError
+    from codegen.motion import SurfaceError
+    from codegen.selection import coarse_motion
+
+    try:
+        coarse_motion(config)
+    except SurfaceError as exc:
+        raise ConfigError(f"{config.path.name}: [reference] {exc}; nothing was simulated "
+                          f"(`python -m runtime select-joints` shows the motion's reach)") from None
 
 
 def _progress(done: int, total: int) -> None:
@@ -70,54 +79,164 @@ def _progress(done: int, total: int) -> None:
           file=sys.stderr, flush=True)
 
 
-def _tune_force(args: argparse.Namespace) -> int:
+def _simulate(args: argparse.Namespace) -> int:
+    from codegen.config import load_config
+    from runtime import verdict
+    from runtime.errors import ControllerFault
+    from runtime.figure import draw
+    from runtime.library import load
+    from runtime.outputs import run_record, write_csv, write_json, write_npz, write_run
+    from runtime.simulate import SimulationInterrupted, check_memory, simulate
+
     config = load_config(args.config)
-    result = simulate(config)
-    res = result.resolved
+    out = _out_dir(args.out)
+    _check_reachable(config)
+    lib = load(config.structure)
+    check_memory(config, lib, args.decimate)
+    sim = config.simulation
+    print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
+          f"{lib.path.name} ...", flush=True)
+    loop_start = time.perf_counter()
+    stopped = interrupted = None
+    try:
+        result = simulate(config, lib, progress=_progress if sys.stderr.isatty() else None, decimate=args.decimate)
+    except ControllerFault as fault:
+        result, stopped = fault.result, fault
+    except SimulationInterrupted as stop:
+        result, interrupted = stop.result, stop
+    loop_time = time.perf_counter() - loop_start
+    computed = result.metrics["samples_computed"]
+    why = (f"{type(stopped).__name__} at t={stopped.t:.6g} s" if stopped else
+           f"interrupted at t={result.t[-1] if len(result.t) else 0:.6g} s" if interrupted else None)
+    checks = verdict.checks(result.metrics, config, stopped=why)
+    trajectory = f"trajectory.{args.format}"
+
+    def write_trajectory(path: Path) -> None:
+        if args.format == "csv":
+            write_csv(result, path, args.precision)
+        else:
+            write_npz(result, path)
+
+    def write_record(path: Path, written) -> None:
+        record = run_record(result, lib.path, lib.manifest.model_hash)
+        record.update(stopped=str(stopped) if stopped else None, interrupted=interrupted is not None or written.interrupted,
+                      samples_computed=computed, samples_kept=len(result.t), decimate=args.decimate,
+                      verdict="PASS" if verdict.passed(checks) else "FAIL", files=list(written.files),
+                      loop_time_s=loop_time, wall_time_s=time.perf_counter() - STARTED)
+        write_json(record, path)
+
+    steps = [(trajectory, write_trajectory),
+             ("metrics.json", lambda p: write_json({**result.metrics, "verdict": verdict.record(checks)}, p))]
+    if not args.no_figure and len(result.t) > 1:
+        steps.append(("figure.png", lambda p: draw(result, p)))
+    written = write_run(out, steps, ("run.json", write_record))
+    if written.abandoned_at:
+        print(f"interrupted again while writing {written.abandoned_at}: abandoned this run's files; "
+              f"{out}/ is as it was before it", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    for c in checks:
+        print(c.line())
+    print(verdict.summary_line(checks))
+    kept = f" ({len(result.t)} kept, every {args.decimate}th)" if args.decimate > 1 else ""
+    saved = f"{', '.join(written.files)} in {out}/"
+    if interrupted:
+        print(f"interrupted at t={result.t[-1] if len(result.t) else 0:g} s: saved the {computed} samples computed"
+              f"{kept} of {sim.n_steps + 1}: {saved}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if written.interrupted:
+        print(f"interrupted while writing: finished all of {saved} for the {computed} samples{kept}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if stopped:
+        print(f"stopped: {stopped}; saved the {computed} samples up to it{kept}: {saved}", file=sys.stderr)
+        return EXIT_STOPPED
+    print(f"loop {loop_time:.2f} s, command {time.perf_counter() - STARTED:.2f} s; {computed} samples{kept}; "
+          f"wrote {saved}")
+    return EXIT_PASS if verdict.passed(checks) else EXIT_MISSED
+
+
+def _resolved(config):
+    """The controller resolved for ``config`` as a run would (PID tuned on the model), without simulating."""
+    import numpy as np
+
+    from runtime.library import load
+    from runtime.resolve import resolve
+    from runtime.simulate import run_start
+
+    lib = load(config.structure)
+    _, _, x0 = run_start(config, lib, np.array(config.plant), np.zeros(1))
+    return resolve(config, lib, x0[:config.robot.n])
+
+
+def _tune_force(args: argparse.Namespace) -> int:
+    from codegen.config import load_config
+    from runtime.tuning import settling_time
+
+    config = load_config(args.config)
+    res = _resolved(config)
     if res.loops is None:
         print(f"{config.path.name}: the force controller has fixed gains; nothing is tuned")
-        return 0
+        return EXIT_PASS
     for j, loop, g in zip(config.sigma, res.loops, res.pid):
         print(f"joint {j + 1}: loop gamma/(T s^2 + F s + K) with T={loop.T:.4g}, F={loop.F:.4g}, "
               f"K={loop.K:.4g}, gamma={loop.gamma:.4g}")
         print(f"  PID kp={g.kp:.6g} ki={g.ki:.6g} kd={g.kd:.6g} tf={g.tf:g}: "
               f"2 % settling time {settling_time(loop, g):.3f} s")
-    return 0
+    return EXIT_PASS
 
 
 def _export_scenario(args: argparse.Namespace) -> int:
+    from codegen.config import ConfigError, load_config
+    from runtime.errors import ControllerFault
+    from runtime.firmware import scenario_header
+    from runtime.library import load
+    from runtime.outputs import atomic_path
+    from runtime.simulate import simulate
+
     config = load_config(args.config)
-    lib = load(config.structure)
-    short = dataclasses.replace(config, simulation=dataclasses.replace(
-        config.simulation, t_end=config.simulation.control_period))
-    text = scenario_header(config, lib, simulate(short, lib))
+    if config.drivers != config.alpha:
+        raise ConfigError(f"{config.path.name}: export-scenario writes q^d as one sinusoid per position joint, but "
+                          f"with sigma = \"auto\" the position joints {[j + 1 for j in config.alpha]} follow a motion "
+                          f"solved on the surface; give the reference on the position joints instead")
     out = Path(args.out)
+    if out.is_dir():
+        raise UsageError(f"--out {args.out}: is a directory; name the header file to write")
+    lib = load(config.structure)
+    try:
+        result = simulate(config, lib)
+    except ControllerFault as fault:
+        raise ConfigError(f"{config.path.name}: not exported, the scenario does not reach t_end: {fault}") from None
     with atomic_path(out) as tmp:
-        tmp.write_text(text)
-    print(f"wrote {out}")
-    return 0
+        tmp.write_text(scenario_header(config, lib, result))
+    print(f"wrote {out} (the scenario runs to t_end = {config.simulation.t_end:g} s)")
+    return EXIT_PASS
 
 
 def _precision(args: argparse.Namespace) -> int:
-    from runtime import precision
+    from codegen.config import load_config
+    from runtime import interrupts, precision
+    from runtime.library import load
+    from runtime.outputs import write_json
+    from runtime.simulate import simulate
 
     config = load_config(args.config)
+    out = _out_dir(args.out)
     double = load(config.structure)
     single = load(config.structure, precision="float")
     p = precision.controller_precision(simulate(config, double), double, single)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     s = precision.summary(p, config.simulation.metrics_from)
-    write_json(s, out / "precision.json")
-    precision.draw(p, out / "precision.png")
+    with interrupts.deferred():  # both files or neither
+        write_json(s, out / "precision.json")
+        precision.draw(p, out / "precision.png")
     for k, v in s.items():
         print(f"{k}: {v:.3g}")
     print(f"wrote {out}/precision.json and precision.png")
-    return 0
+    return EXIT_PASS
 
 
 def _select_joints(args: argparse.Namespace) -> int:
     from codegen import selection
+    from codegen.config import ConfigError, load_config
     from codegen.motion import SurfaceError
 
     # With sigma = "auto" the table is wanted most when no candidate is sound, and
@@ -130,14 +249,29 @@ def _select_joints(args: argparse.Namespace) -> int:
     table, best = selection.report(config, candidates)
     print(f"{config.path.name}: candidate force-controlled joints along the desired motion")
     print(table)
-    return 0 if best is not None and (config.sigma_auto or best == config.sigma) else 3
+    sound = best is not None and (config.sigma_auto or best == config.sigma)
+    print("verdict: PASS, the config's sigma keeps Assumptions 2 and 3 along the motion (it says nothing of "
+          "tracking: `simulate` checks the targets)" if sound else
+          "verdict: FAIL, the config's sigma is not the best sound candidate")
+    return EXIT_PASS if sound else EXIT_MISSED
 
 
 def _bounds(args: argparse.Namespace) -> int:
+    from codegen.config import load_config
     from runtime import bounds
+    from runtime.errors import ControllerFault
+    from runtime.library import load
+    from runtime.simulate import simulate
 
     config = load_config(args.config)
-    result = simulate(config, load(config.structure))
+    stopped = None
+    try:
+        result = simulate(config, load(config.structure))
+    except ControllerFault as fault:
+        result, stopped = fault.result, fault
+        if len(result.t) < 3:
+            print(f"error: {fault}; too few samples before it to check the bounds", file=sys.stderr)
+            return EXIT_STOPPED
     b = bounds.check(result)
     print(f"{config.path.name}: the real uncertainty terms against the bounds over the whole run, "
           f"t = 0 to {result.t[-1]:g} s (the differenced terms of rho2, rho3 from the second sample)")
@@ -151,7 +285,10 @@ def _bounds(args: argparse.Namespace) -> int:
         print(f"  {'':<29}after metrics_from = {config.simulation.metrics_from:g} s: held in "
               f"{r['held_fraction_after_metrics_from']:.2%}; worst ratio {r['worst_ratio_after_metrics_from']:.3g}"
               f" at t={r['worst_t_after_metrics_from']:.4g} s")
-    return 0
+    if stopped:
+        print(f"stopped: {stopped}; the figures above cover the run up to it", file=sys.stderr)
+        return EXIT_STOPPED
+    return EXIT_PASS
 
 
 def _whole_run(b: dict) -> str:
@@ -165,12 +302,29 @@ def _whole_run(b: dict) -> str:
             f"{b['worst_ratio_whole_run']:.3g}, {since}")
 
 
+def _sweep_verdict(summary: dict, variant: str = "robust") -> str:
+    s = summary["variants"][variant]
+    required = summary["pass_rate_required"]
+    word = "PASS" if summary["pass"] else "FAIL"
+    return (f"verdict: {word}, {s['pass_rate']:.1%} of the {s['draws']} draws met every target "
+            f"({'at least' if summary['pass'] else 'below'} the required {required:.1%}, [targets] pass_rate)")
+
+
+def _interrupted_sweep(stop, what: str) -> int:
+    print(f"interrupted: {stop.saved} of {stop.total} draws are saved in {stop.table}; {what}", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
 def _suggest_bounds(args: argparse.Namespace) -> int:
     from runtime import sweep
+    from runtime.outputs import write_json
 
-    out = Path(args.out)
-    s = sweep.suggest_bounds(args.config, args.draws, args.margin, args.seed, out, args.workers,
-                             progress=sys.stderr.isatty(), affine=args.affine)
+    out = _out_dir(args.out)
+    try:
+        s = sweep.suggest_bounds(args.config, args.draws, args.margin, args.seed, out, args.workers,
+                                 progress=sys.stderr.isatty(), affine=args.affine)
+    except sweep.SweepInterrupted as stop:
+        return _interrupted_sweep(stop, "run the same command again to continue where it stopped")
     write_json({k: v for k, v in s.items() if k != "fragment"}, out / "suggest.json")
     print(s["fragment"], end="")
     v = s["verify"]
@@ -179,34 +333,47 @@ def _suggest_bounds(args: argparse.Namespace) -> int:
         terms = ", ".join(f"{t:.4g}" for t in r["largest_terms"])
         ratios = ", ".join(f"{w:.3g}" for w in r["worst_ratio"])
         print(f"  round {k}, under {under}: largest terms {terms}; worst term/bound {ratios}")
-    print(f"verified on {v['draws']} fresh draws: {v['completed']} completed, pass rate {v['pass_rate']:.1%}, "
+    print(f"checked on {v['draws']} fresh draws: {v['completed']} completed, pass rate {v['pass_rate']:.1%}, "
           f"failures {v['failed'] or 'none'}")
+    held_everywhere = True
     for name, b in v.get("bounds", {}).items():
-        print(f"  {name}: after metrics_from always held in {b['draws_where_it_always_held']:.1%} of draws, worst "
-              f"ratio {b['worst_ratio']:.3g}; {_whole_run(b)}")
+        always = round(b["draws_where_it_always_held"] * v["completed"])
+        held_everywhere &= always == v["draws"]
+        print(f"  {name}: after metrics_from held on every sample in {always} of the {v['draws']} fresh draws "
+              f"({always / v['draws']:.1%}), worst ratio {b['worst_ratio']:.3g}; {_whole_run(b)}")
     print(f"wrote {out}/bounds.toml and suggest.json")
-    return 0
+    if not held_everywhere:
+        print("verdict: FAIL, a fitted bound did not hold on every fresh draw: fit on more draws or raise --margin")
+        return EXIT_MISSED
+    print("verdict: PASS, every fitted bound held on every sample after metrics_from in every fresh draw")
+    return EXIT_PASS
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from codegen.config import load_config
     from runtime import sweep
+    from runtime.figure import draw
+    from runtime.outputs import write_json
+    from runtime.simulate import simulate
 
     variants = ["robust"] + [v for v in (args.compare.split(",") if args.compare else []) if v]
-    out = Path(args.out)
-    start = time.perf_counter()
-    table = sweep.run_sweep(args.config, args.draws, args.box, args.sampler, args.seed, out, variants,
-                            args.workers, args.scheduler, args.resume, progress=sys.stderr.isatty(),
-                            check_bounds=args.bounds, unmodelled_friction=args.unmodelled_friction)
+    out = _out_dir(args.out)
+    try:
+        table = sweep.run_sweep(args.config, args.draws, args.box, args.sampler, args.seed, out, variants,
+                                args.workers, args.scheduler, args.resume, progress=sys.stderr.isatty(),
+                                check_bounds=args.bounds, unmodelled_friction=args.unmodelled_friction)
+    except sweep.SweepInterrupted as stop:
+        return _interrupted_sweep(stop, "continue with the same command and --resume")
     rows = sweep.read_table(table)
     config = load_config(args.config)
-    summary = sweep.summarize(rows, config.targets)
-    summary["wall_time_s"] = time.perf_counter() - start
+    summary = sweep.summarize(rows, config)
+    summary["wall_time_s"] = time.perf_counter() - STARTED
     write_json(summary, out / "summary.json")
-    sweep.plot(rows, out / "cdf.png", config.targets)
-    figures = "cdf.png"
+    sweep.plot(rows, out / "cdf.png", config)
+    figures = ["cdf.png"]
     if args.bounds:
         sweep.plot_bounds(rows, out / "bounds.png")
-        figures += ", bounds.png"
+        figures.append("bounds.png")
     robust = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
     if robust:
         worst = max(robust, key=lambda r: r["position_error_max"])
@@ -216,20 +383,27 @@ def _sweep(args: argparse.Namespace) -> int:
         draw(simulate(config, lib, plant=sweep.plant_for(config, args.unmodelled_friction),
                       model=sweep.model_for(config, factors), sensor_seed=sweep.sensor_seed_for(config, worst["draw"])),
              out / "worst_draw.png")
+        figures.append("worst_draw.png")
     for variant, s in summary["variants"].items():
         print(f"{variant}: {s['completed']}/{s['draws']} completed, pass rate {s['pass_rate']:.1%}; worst "
               f"position error {s['worst_position_error_max']:.3g} rad, worst force RMS "
-              f"{s['worst_force_error_rms_relative']:.2%} of peak; failures {s['failed'] or 'none'}")
+              f"{s['worst_force_error_rms_relative']:.2%} of peak (worst constraint); failures {s['failed'] or 'none'}")
+        each = ", ".join(f"{k} {v:.1%}" for k, v in s["pass_rate_each"].items())
+        print(f"  passed per target: {each}")
         for name, b in s.get("bounds", {}).items():
             print(f"  {name}: after metrics_from held on {b['held_fraction_mean']:.1%} of samples (mean over draws), "
                   f"always held in {b['draws_where_it_always_held']:.1%} of draws, worst ratio "
                   f"{b['worst_ratio']:.3g}; {_whole_run(b)}")
-    print(f"wrote {table}, summary.json, {figures} and worst_draw.png in {summary['wall_time_s']:.0f} s")
-    return 0
+    print(f"wrote {table.name}, summary.json, {', '.join(figures)} in {out}/ in {summary['wall_time_s']:.0f} s")
+    print(_sweep_verdict(summary))
+    return EXIT_PASS if summary["pass"] else EXIT_MISSED
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from codegen.config import load_config
+    from runtime.errors import ControllerFault
     from runtime.figure import draw_side_by_side
+    from runtime.simulate import simulate
 
     results = []
     for path in args.configs:
@@ -241,40 +415,58 @@ def _compare(args: argparse.Namespace) -> int:
             results.append(fault.result)
     draw_side_by_side(results, Path(args.out))
     print(f"wrote {args.out}")
-    return 0
+    return EXIT_PASS
 
 
 def _frontier(args: argparse.Namespace) -> int:
+    from codegen.config import load_config
     from runtime import frontier
 
     config = load_config(args.config)
-    limits = [float(v) for v in args.tau_max.split(",") if v]
-    bits = [int(v) for v in args.bits.split(",") if v]
-    if any(v <= 0 for v in limits) or any(not 4 <= b <= 32 for b in bits):
-        raise ValueError(f"--tau-max must be > 0 and --bits in 4..32, got {args.tau_max!r} and {args.bits!r}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        limits = [float(v) for v in args.tau_max.split(",") if v]
+        bits = [int(v) for v in args.bits.split(",") if v]
+    except ValueError:
+        raise UsageError(f"--tau-max and --bits must be comma-separated numbers, got {args.tau_max!r} and "
+                         f"{args.bits!r}") from None
+    if any(not v > 0 for v in limits) or any(not 4 <= b <= 32 for b in bits):
+        raise UsageError(f"--tau-max must be > 0 and --bits in 4..32, got {args.tau_max!r} and {args.bits!r}")
+    out = _out_dir(args.out)
 
     def say(r: dict) -> None:
         print(f"  {r['sweep']} = {r['value']:g}: {r['status']}, position error {r['position_error_max']:.3g} rad, "
-              f"force RMS {r['force_error_rms_relative_worst']:.2%}, |tau| <= {r['tau_max_whole_run']:.3g} N m",
+              f"force RMS {r['force_error_rms_relative']:.2%}, |tau| <= {r['tau_max_whole_run']:.3g} N m",
               flush=True)
 
     rows = frontier.frontier(config, limits, bits, progress=say)
     frontier.write(rows, out / "frontier.csv")
     frontier.plot(rows, config, out / "frontier.png")
     print(f"wrote {out}/frontier.csv and frontier.png")
-    return 0
+    return EXIT_PASS
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m runtime", description=__doc__.splitlines()[0])
-    parser.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("simulate", help="simulate a config with its generated library")
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors in one line (the usage is one ``--help`` away)."""
+
+    def error(self, message: str):
+        print(f"error: {self.prog}: {message} (see --help)", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def parser() -> argparse.ArgumentParser:
+    top = _Parser(prog="python -m runtime", description=__doc__.splitlines()[0])
+    top.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = sub.add_parser("simulate", help="simulate a config with its generated library; PASS/FAIL per target")
     p.add_argument("config")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    p.add_argument("--format", choices=("csv", "npz"), default="csv",
+                   help="trajectory.csv, or trajectory.npz: one lossless array per CSV column (default csv)")
+    p.add_argument("--precision", type=_digits, default=17, metavar="DIGITS",
+                   help="significant digits in the CSV (default 17: a double reads back exactly)")
+    p.add_argument("--decimate", type=_positive_int, default=1, metavar="N",
+                   help="keep every N-th sample (and the last) in the outputs; metrics use every sample")
     p.set_defaults(run=_simulate)
     p = sub.add_parser("tune-force", help="show the force PID tuning of a config")
     p.add_argument("config")
@@ -286,13 +478,14 @@ def main(argv: list[str] | None = None) -> int:
     p = sub.add_parser("bounds", help="check rho1..rho3 against the real uncertainty terms")
     p.add_argument("config")
     p.set_defaults(run=_bounds)
-    p = sub.add_parser("sweep", help="Monte Carlo over the uncertainty box, on Dask")
+    p = sub.add_parser("sweep", help="Monte Carlo over the uncertainty box, on Dask; PASS/FAIL on the pass rate")
     p.add_argument("config")
-    p.add_argument("--draws", type=int, required=True)
-    p.add_argument("--box", type=float, default=0.10, help="relative half-width of the box (default 0.10)")
+    p.add_argument("--draws", type=_positive_int, required=True)
+    p.add_argument("--box", type=_open_fraction, default=0.10, help="relative half-width of the box, in (0, 1) "
+                   "(default 0.10)")
     p.add_argument("--sampler", default="random-sign", choices=SAMPLERS)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default: all cores)")
     p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
     p.add_argument("--compare", default="", help="baselines on the same draws, comma-separated: nominal (rho = 0), "
                    "rigid (computed torque + PI force, joints assumed rigid)")
@@ -304,12 +497,12 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(run=_sweep)
     p = sub.add_parser("suggest-bounds", help="fit rho1..rho3 (constant or affine) on draws, verify on fresh ones")
     p.add_argument("config")
-    p.add_argument("--draws", type=int, required=True)
+    p.add_argument("--draws", type=_positive_int, required=True)
     p.add_argument("--margin", type=float, default=0.2, help="relative margin over the largest term (default 0.2)")
     p.add_argument("--affine", action="store_true",
                    help="fit each rho as const + coefficients on the error norms it may use (a linear program)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=None)
+    p.add_argument("--workers", type=_positive_int, default=None)
     p.add_argument("--out", required=True)
     p.set_defaults(run=_suggest_bounds)
     p = sub.add_parser("select-joints", help="score every choice of force-controlled joints")
@@ -329,20 +522,43 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("config")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(run=_precision)
-    args = parser.parse_args(argv)
+    return top
+
+
+def _user_fixable(exc: BaseException) -> int | None:
+    """The exit status of an error a user can fix (one line), or None for a bug (a traceback)."""
+    if isinstance(exc, (ValueError, OSError)):  # ConfigError, SurfaceError, RunTooLarge, UsageError, ...
+        return EXIT_BAD_INPUT
+    library = sys.modules.get("runtime.library")
+    if library is not None and isinstance(exc, library.LibraryError):
+        return EXIT_BAD_INPUT
+    errors = sys.modules.get("runtime.errors")
+    if errors is not None and isinstance(exc, errors.ControllerFault):
+        return EXIT_STOPPED
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     try:
         return args.run(args)
-    except (ConfigError, LibraryError, InitialStateError, ValueError) as exc:
-        if args.debug:
-            raise
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt:
         if args.debug:
             raise
-        print("interrupted before any sample was computed; nothing written", file=sys.stderr)
-        return 130
+        # Commands that write answer their own interrupts; any other wrote nothing yet.
+        print(f"interrupted: {args.command} was stopped before it wrote anything", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        status = _user_fixable(exc)
+        if args.debug or status is None:
+            raise
+        print(f"{'error' if status == EXIT_BAD_INPUT else 'stopped'}: {exc}", file=sys.stderr)
+        return status
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:  # before main's own handler is in place
+        print("interrupted while starting; nothing was written", file=sys.stderr)
+        sys.exit(EXIT_INTERRUPTED)

@@ -1,4 +1,10 @@
-"""Tracking metrics of a run, measured after the transient (``metrics_from``)."""
+"""Tracking metrics of a run, per joint and per constraint, never pooled.
+
+Errors are measured after the transient (``metrics_from``); what the wall and
+the motors saw (``lambda_min``, ``tau_max_whole_run``, ``tau_saturated_fraction``)
+over the whole run from t = 0. :class:`Accumulator` takes a run chunk by chunk,
+so a decimated run (``--decimate``) still has its metrics on every sample.
+"""
 
 from __future__ import annotations
 
@@ -6,59 +12,114 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from codegen.config import Config
 from codegen.control import TAU_SATURATED
 
 if TYPE_CHECKING:
     from runtime.simulate import SimulationResult
 
 
-def _max(a: np.ndarray) -> float:
-    return float(np.max(np.abs(a))) if a.size else float("nan")
+def _max(a: np.ndarray) -> np.ndarray:
+    return np.max(np.abs(a), axis=0) if len(a) else np.zeros(a.shape[1])
 
 
-def _rms(a: np.ndarray) -> float:
-    with np.errstate(over="ignore"):  # a diverged baseline's RMS is honestly inf
-        return float(np.sqrt(np.mean(a**2))) if a.size else float("nan")
+class Accumulator:
+    """Running maxima, sums of squares and minima of one run, column by column.
+
+    ``add`` takes a chunk of consecutive samples: their times, the log and
+    reference signals (as in :class:`runtime.simulate.SimulationResult`) and
+    their status bits. ``metrics`` gives the dict of :func:`metrics`.
+    """
+
+    def __init__(self, config: Config):
+        self.config = config
+        n, m, na = config.robot.n, config.robot.m, len(config.alpha)
+        self.n_kept = self.n_all = self.n_saturated = 0
+        self.pos_max, self.pos_sq = np.zeros(na), np.zeros(na)
+        self.force_max, self.force_sq = np.zeros(m), np.zeros(m)
+        self.phi_max, self.tau_max = np.zeros(m), np.zeros(n)
+        self.tau_applied_max = np.zeros(n)
+        self.lambda_min = np.full(m, np.inf)
+
+    def add(self, t: np.ndarray, signals: dict[str, np.ndarray], row_status: np.ndarray) -> None:
+        cfg = self.config
+        keep = t >= cfg.simulation.metrics_from
+        e_pos = signals["q"][:, list(cfg.alpha)][keep] - signals["qd"][keep]
+        e_force = signals["lambda"][keep] - signals["lambda_d"][keep]
+        # A diverged baseline's squares overflow to inf, which is honestly its RMS.
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.pos_sq += np.sum(e_pos**2, axis=0)
+            self.force_sq += np.sum(e_force**2, axis=0)
+        self.pos_max = np.maximum(self.pos_max, _max(e_pos))
+        self.force_max = np.maximum(self.force_max, _max(e_force))
+        self.phi_max = np.maximum(self.phi_max, _max(signals["phi"][keep]))
+        self.tau_max = np.maximum(self.tau_max, _max(signals["tau"][keep]))
+        self.n_kept += int(np.count_nonzero(keep))
+        tau_applied = signals.get("tau_applied", signals["tau"])
+        self.tau_applied_max = np.maximum(self.tau_applied_max, _max(tau_applied))
+        if len(t):
+            self.lambda_min = np.minimum(self.lambda_min, np.min(signals["lambda"], axis=0))
+        self.n_all += len(t)
+        self.n_saturated += int(np.count_nonzero(row_status & TAU_SATURATED))
+
+    def metrics(self) -> dict[str, float]:
+        cfg = self.config
+        nan = float("nan")
+        kept, every = self.n_kept, self.n_all
+
+        def rms(sq: np.ndarray) -> np.ndarray:
+            return np.sqrt(sq / kept) if kept else np.full(sq.shape, nan)
+
+        def worst(a: np.ndarray) -> float:
+            return float(np.max(a)) if kept and a.size else nan
+
+        pos_max = self.pos_max if kept else np.full(self.pos_max.shape, nan)
+        force_max = self.force_max if kept else np.full(self.force_max.shape, nan)
+        pos_rms, force_rms = rms(self.pos_sq), rms(self.force_sq)
+        peaks = np.array([max(abs(v) for v in p.value) for p in cfg.lambda_d])
+        force_rel = force_rms / peaks
+        out: dict[str, float] = {
+            # The worst joint's and the worst constraint's figure: a bound on all of them.
+            "position_error_max": worst(pos_max),
+            "position_error_rms": worst(pos_rms),
+            "force_error_max": worst(force_max),
+            "force_error_rms": worst(force_rms),
+            "force_error_rms_relative": worst(force_rel),
+            "constraint_residual_max": worst(self.phi_max),
+            "tau_max": worst(self.tau_max),
+            "samples": kept,
+            "samples_computed": every,
+            "lambda_min": float(np.min(self.lambda_min)) if every else nan,
+            "tau_max_whole_run": float(np.max(self.tau_applied_max)) if every else nan,
+            "tau_saturated_fraction": self.n_saturated / every if every else nan,
+        }
+        for i, j in enumerate(cfg.alpha):
+            out[f"position_error_max_q{j + 1}"] = float(pos_max[i])
+            out[f"position_error_rms_q{j + 1}"] = float(pos_rms[i])
+        for i in range(cfg.robot.m):
+            out[f"force_error_max_{i + 1}"] = float(force_max[i])
+            out[f"force_error_rms_{i + 1}"] = float(force_rms[i])
+            out[f"force_error_rms_relative_{i + 1}"] = float(force_rel[i])
+            out[f"lambda_min_{i + 1}"] = float(self.lambda_min[i]) if every else nan
+        return out
 
 
 def metrics(result: "SimulationResult") -> dict[str, float]:
-    """Position and force errors, residual and torque peak from ``metrics_from`` on.
+    """Position and force errors, residual and torque peaks of a whole run.
 
-    Position errors are over every alpha joint (rad); force errors over every
-    constraint, in the units of lambda; ``force_error_rms_relative`` divides by
-    the peak |lambda^d| of the whole reference. Per-joint and per-constraint
-    figures follow (``position_error_max_q<j>``, ``force_error_rms_relative_<i>``,
-    each relative to that constraint's own peak, and the worst of these,
-    ``force_error_rms_relative_worst``). Over the whole run from t = 0:
-    ``lambda_min`` (and per constraint), the largest torque the actuators
+    From ``metrics_from`` on, per alpha joint j (rad): ``position_error_max_q<j>``
+    and ``position_error_rms_q<j>``; per constraint i (units of lambda):
+    ``force_error_max_<i>``, ``force_error_rms_<i>`` and
+    ``force_error_rms_relative_<i>``, the last divided by that constraint's own
+    peak |lambda^d_i|. The unsuffixed keys are the worst joint's or the worst
+    constraint's, never a pool of several: ``force_error_rms_relative`` is the
+    largest of the per-constraint ones. ``constraint_residual_max`` is max |phi|,
+    ``tau_max`` the largest command. Over the whole run from t = 0:
+    ``lambda_min`` (and ``lambda_min_<i>``), the largest torque the actuators
     applied ``tau_max_whole_run``, and the share of samples the controller
-    clipped, ``tau_saturated_fraction``.
+    clipped, ``tau_saturated_fraction``. ``samples`` counts the samples from
+    ``metrics_from`` on, ``samples_computed`` all of them.
     """
-    cfg = result.config
-    keep = result.t >= cfg.simulation.metrics_from
-    e_pos = result["q"][:, list(cfg.alpha)][keep] - result["qd"][keep]
-    e_force = result["lambda"][keep] - result["lambda_d"][keep]
-    peak = max(max(abs(v) for v in p.value) for p in cfg.lambda_d)
-    per_joint = {f"position_error_max_q{j + 1}": _max(e_pos[:, i]) for i, j in enumerate(cfg.alpha)}
-    per_constraint = {f"force_error_rms_relative_{i + 1}": _rms(e_force[:, i]) / max(abs(v) for v in p.value)
-                      for i, p in enumerate(cfg.lambda_d)}
-    # Over the whole run from t = 0: what the wall and the motors saw.
-    lam, tau = result["lambda"], result.signals.get("tau_applied", result["tau"])
-    whole = {"lambda_min": float(np.min(lam)) if lam.size else float("nan"),
-             **{f"lambda_min_{i + 1}": float(np.min(lam[:, i])) if lam.size else float("nan") for i in range(lam.shape[1])},
-             "tau_max_whole_run": _max(tau),
-             "tau_saturated_fraction": float(np.mean(result.row_status & TAU_SATURATED > 0)) if tau.size else float("nan")}
-    return {
-        "position_error_max": _max(e_pos),
-        "position_error_rms": _rms(e_pos),
-        "force_error_max": _max(e_force),
-        "force_error_rms": _rms(e_force),
-        "force_error_rms_relative": _rms(e_force) / peak if peak else float("nan"),
-        "constraint_residual_max": _max(result["phi"][keep]),
-        "tau_max": _max(result["tau"][keep]),
-        "samples": int(np.count_nonzero(keep)),
-        "force_error_rms_relative_worst": max(per_constraint.values()),
-        **per_joint,
-        **per_constraint,
-        **whole,
-    }
+    acc = Accumulator(result.config)
+    acc.add(result.t, result.signals, result.row_status)
+    return acc.metrics()

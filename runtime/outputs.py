@@ -1,7 +1,9 @@
-"""Write a run's public outputs: trajectory.csv, run.json, metrics.json, figure.png.
+"""Write a run's public outputs: trajectory.csv (or .npz), run.json, metrics.json, figure.png.
 
 Every file is written to a temporary name in the same directory and renamed
-into place, so an interrupted run never leaves a half-written file that looks whole.
+into place, so an interrupted run never leaves a half-written file that looks
+whole. :func:`write_run` writes a run's files as one transaction: into a
+staging directory first, then all renamed into place together.
 """
 
 from __future__ import annotations
@@ -9,15 +11,22 @@ from __future__ import annotations
 import json
 import os
 import platform
+import shutil
 import tempfile
 from contextlib import contextmanager
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
+from runtime import interrupts
 from runtime.simulate import SimulationResult
+
+FORMATS = ("csv", "npz")
+# Enough digits for a double to read back bit-identical.
+LOSSLESS_DIGITS = 17
 
 
 def _default_mode() -> int:
@@ -71,12 +80,61 @@ def csv_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
     return cols
 
 
-def write_csv(result: SimulationResult, path: Path) -> None:
+def write_csv(result: SimulationResult, path: Path, digits: int = LOSSLESS_DIGITS) -> None:
+    """The columns of :func:`csv_columns` with ``digits`` significant digits (17: lossless)."""
     cols = csv_columns(result)
     data = np.column_stack([c for _, c in cols])
     with atomic_path(path) as tmp:
         np.savetxt(tmp, data, delimiter=",", header=",".join(n for n, _ in cols),
-                   comments="", fmt="%.12g")
+                   comments="", fmt=f"%.{digits}g")
+
+
+def write_npz(result: SimulationResult, path: Path) -> None:
+    """The columns of :func:`csv_columns`, one array each under its CSV name, lossless."""
+    with atomic_path(path) as tmp, open(tmp, "wb") as f:
+        np.savez(f, **dict(csv_columns(result)))
+
+
+@dataclass(frozen=True)
+class Written:
+    """What :func:`write_run` left in the output directory."""
+
+    files: tuple[str, ...]    # the names now in place, in the order written
+    interrupted: bool         # Ctrl-C came while writing (the files were finished all the same)
+    abandoned_at: str | None  # a second Ctrl-C came while writing this file: nothing was replaced
+
+
+def write_run(out: Path, steps: list[tuple[str, Callable[[Path], None]]],
+              last: tuple[str, Callable[[Path, "Written"], None]]) -> Written:
+    """Write a run's files as one transaction, so an interrupt never mixes old and new files.
+
+    Each step ``(name, write)`` writes ``name`` at the path it is given, in a
+    staging directory inside ``out``; ``last`` (run.json) is written after them
+    and told what was written. A first Ctrl-C lets the files finish (a notice says
+    so); a second abandons them all and leaves ``out`` as it was. Then every file
+    is renamed into place together.
+    """
+    stage = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
+    names: list[str] = []
+    current = None
+    try:
+        with interrupts.deferred(second=True, notice="finishing the output files; press Ctrl-C again "
+                                 "to abandon them (the output directory is then left as it was)") as request:
+            for name, write in steps:
+                current = name
+                write(stage / name)
+                names.append(name)
+            current = last[0]
+            written = Written(files=tuple(names + [last[0]]), interrupted=request.requested, abandoned_at=None)
+            last[1](stage / last[0], written)
+        with interrupts.deferred():  # the renames are quick: let them all happen
+            for name in written.files:
+                os.replace(stage / name, out / name)
+        return written
+    except KeyboardInterrupt:
+        return Written(files=(), interrupted=True, abandoned_at=current)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _versions() -> dict[str, str]:

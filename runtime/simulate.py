@@ -3,21 +3,24 @@
 from __future__ import annotations
 
 import dataclasses
+import math
+import os
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from codegen.config import Config
+from runtime import interrupts
 from runtime.errors import describe, fatal_mask, fault_for
 from runtime.initial import consistent_initial_state
 from runtime.library import Library, load
-from runtime.metrics import metrics
+from runtime.metrics import Accumulator
 from runtime.references import reference_array
 from runtime.resolve import Resolved, resolve
 
 # Plant substeps per C call: a few milliseconds, so Ctrl-C and progress act
-# quickly and an interrupt loses at most one chunk, while the calls stay free.
+# quickly between chunks, while the calls stay free.
 CHUNK_WORK = 20_000
 
 
@@ -65,9 +68,14 @@ class SimulationResult:
         return describe(self.status)
 
 
-def run_start(config: Config, lib: Library, p_plant: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The sample times, the reference rows and the plant's consistent start, shared by every loop."""
-    t = np.arange(config.simulation.n_steps + 1) * config.simulation.control_period
+def run_start(config: Config, lib: Library, p_plant: np.ndarray,
+              t: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sample times, the reference rows and the plant's consistent start, shared by every loop.
+
+    ``t`` defaults to every sample of the run; the start needs only its first.
+    """
+    if t is None:
+        t = np.arange(config.simulation.n_steps + 1) * config.simulation.control_period
     ref, q_sigma_guess = reference_array(config, t)
     r = lib.manifest.layouts["reference"]
     x0 = consistent_initial_state(
@@ -77,11 +85,62 @@ def run_start(config: Config, lib: Library, p_plant: np.ndarray) -> tuple[np.nda
     return t, ref, x0
 
 
+def _available_memory() -> float:
+    """Bytes this process may still allocate, by the kernel's MemAvailable."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_AVPHYS_PAGES"))
+
+
+def memory_estimate(config: Config, lib: Library, decimate: int = 1) -> tuple[int, float]:
+    """The rows a run keeps and the bytes it needs at its peak.
+
+    The kept rows (log, reference, time and status) are held twice while the
+    chunks are joined, and once more while an output is formatted. A reference
+    solved on the contact surface (``sigma = "auto"``) is computed for every
+    sample, kept or not.
+    """
+    lay = lib.manifest.layouts
+    n_samples = config.simulation.n_steps + 1
+    rows = -(-n_samples // decimate) + 1
+    per_row = 8 * (lay["log"].size + lay["reference"].size + 2)
+    solved = 0 if config.drivers == config.alpha else 4 * 8 * n_samples * (lay["reference"].size + config.robot.n)
+    return rows, 3.0 * rows * per_row + solved
+
+
+class RunTooLarge(ValueError):
+    """A run whose kept samples would not fit in memory; the message says how to make it fit."""
+
+
+def check_memory(config: Config, lib: Library, decimate: int = 1) -> None:
+    """Refuse, before allocating, a run that cannot fit in the memory available.
+
+    Raises
+    ------
+    RunTooLarge
+        Naming the estimate, what is available and the ways out.
+    """
+    rows, need = memory_estimate(config, lib, decimate)
+    free = _available_memory()
+    if need > free:
+        sim = config.simulation
+        factor = math.ceil(decimate * need / free)
+        raise RunTooLarge(
+            f"{config.path.name}: [simulation] t_end = {sim.t_end:g} s keeps {rows:,} samples and needs about "
+            f"{need / 2**30:.3g} GiB, more than the {free / 2**30:.3g} GiB available; keep fewer rows with "
+            f"--decimate {factor} (metrics still use every sample) or shorten t_end")
+
+
 def simulate(config: Config, lib: Library | None = None,
              progress: Callable[[int, int], None] | None = None, *,
              plant: np.ndarray | None = None, model: np.ndarray | None = None,
              controller: Resolved | None = None, sensor_seed: int | None = None,
-             chunk: int | None = None) -> SimulationResult:
+             chunk: int | None = None, decimate: int = 1) -> SimulationResult:
     """Simulate ``config`` with its generated library; the loop runs inside C.
 
     Parameters
@@ -103,60 +162,90 @@ def simulate(config: Config, lib: Library | None = None,
     chunk : int, optional
         Samples per C call (by default about CHUNK_WORK plant substeps); the
         result does not depend on it.
+    decimate : int, optional
+        Keep every ``decimate``-th sample (and the last one) in the result's
+        arrays. The metrics are computed on every sample all the same.
 
     Raises
     ------
+    RunTooLarge
+        If the kept samples would not fit in memory (checked before allocating).
     runtime.errors.ControllerFault
         On a fatal status; its ``result`` holds the run up to and including that sample.
     SimulationInterrupted
         On Ctrl-C; its ``result`` holds the samples computed so far.
     """
+    if isinstance(decimate, bool) or not isinstance(decimate, int) or decimate < 1:
+        raise ValueError(f"decimate must be an integer >= 1, got {decimate!r}")
     lib = lib or load(config.structure)
+    check_memory(config, lib, decimate)
     sim = config.simulation
     p_plant = np.array(config.plant if plant is None else plant, dtype=float)
-    t, ref, x0 = run_start(config, lib, p_plant)
-    n_samples = len(t)
+    n_samples = sim.n_steps + 1
+    # A sinusoid reference is evaluated chunk by chunk, so a long decimated run never
+    # holds it whole; a motion solved on the surface is solved once, for every sample.
+    solved = config.drivers != config.alpha
+    _, ref_all, x0 = run_start(config, lib, p_plant, None if solved else np.zeros(1))
+
+    def rows_of(start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:
+        t = np.arange(start, stop) * sim.control_period
+        return t, ref_all[start:stop] if solved else reference_array(config, t)[0]
+
     layouts = lib.manifest.layouts
     r = layouts["reference"]
     res = resolve(config, lib, x0[:config.robot.n], model) if controller is None else controller
     res = dataclasses.replace(res, p_plant=p_plant)
-    logs, statuses, status = [], [], 0
+    kept: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    last = None
+    acc = Accumulator(config)
+    status, any_status = 0, 0
     x, xk, hw = x0, np.zeros(layouts["state"].size), np.zeros(layouts["hardware_state"].size)
     seed = config.sensors.seed if sensor_seed is None else sensor_seed
     contact_fatal = config.simulation.stops_on_contact_loss
     fatal = fatal_mask(contact_fatal)
-    interrupted = False
-    try:
-        chunk = chunk or max(1, CHUNK_WORK // sim.substeps)
+    chunk = chunk or max(1, CHUNK_WORK // sim.substeps)
+    with interrupts.deferred() as interrupt:
         for start in range(0, n_samples, chunk):
             stop = min(start + chunk, n_samples)
+            t, ref = rows_of(start, stop)
             status, log, row_status, x, xk, hw = lib.simulate(
-                stop - start, sim.substeps, x, xk, hw, ref[start:stop],
-                res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw, k0=start, seed=seed)
-            logs.append(log)
-            statuses.append(row_status)
+                stop - start, sim.substeps, x, xk, hw, ref, res.p_plant, res.p_model, res.p_ctrl,
+                res.p_sim, res.p_hw, k0=start, seed=seed)
+            done = len(log)
+            t, ref = t[:done], ref[:done]
+            acc.add(t, _signals(layouts, log, ref), row_status)
+            any_status |= status | (int(np.bitwise_or.reduce(row_status)) if done else 0)
+            keep = (np.arange(start, start + done) % decimate) == 0
+            kept.append((t[keep], log[keep], ref[keep], row_status[keep]))
+            if done:
+                last = (t[-1:], log[-1:], ref[-1:], row_status[-1:], bool(keep[-1]))
             if progress:
                 progress(stop, n_samples)
-            if status & fatal:
+            if status & fatal or interrupt.requested:
                 break
-    except KeyboardInterrupt:
-        interrupted = True
-    log = np.concatenate(logs) if logs else np.zeros((0, layouts["log"].size))
-    row_status = np.concatenate(statuses) if statuses else np.zeros(0, dtype=np.intc)
-    done = len(log)
-    signals = {b.name: log[:, b.offset:b.stop] for b in layouts["log"].blocks}
-    signals.update({b.name: ref[:done, b.offset:b.stop] for b in r.blocks})
-    result = SimulationResult(config=config, t=t[:done], signals=signals,
-                              status=int(np.bitwise_or.reduce(row_status)) | status if done else status,
-                              row_status=row_status, resolved=res, x0=x0)
-    result.metrics.update(metrics(result))
-    if interrupted:
+    if last is not None and not last[4]:  # the last sample computed is always kept
+        kept.append(last[:4])
+    t, log, ref, row_status = (np.concatenate([k[i] for k in kept]) if kept else None for i in range(4))
+    if t is None:
+        t, log = np.zeros(0), np.zeros((0, layouts["log"].size))
+        ref, row_status = np.zeros((0, r.size)), np.zeros(0, dtype=np.intc)
+    result = SimulationResult(config=config, t=t, signals=_signals(layouts, log, ref),
+                              status=any_status, row_status=row_status, resolved=res, x0=x0)
+    result.metrics.update(acc.metrics())
+    if interrupt.requested:
         raise SimulationInterrupted(result)
-    fault = fault_for(result.status, t=float(result.t[-1]) if done else 0.0,
+    fault = fault_for(result.status, t=float(result.t[-1]) if len(t) else 0.0,
                       values=_last_values(result), result=result, contact_fatal=contact_fatal)
     if fault is not None:
         raise fault
     return result
+
+
+def _signals(layouts, log: np.ndarray, ref: np.ndarray) -> dict[str, np.ndarray]:
+    """The log's and the reference's blocks by name, as views into their rows."""
+    signals = {b.name: log[:, b.offset:b.stop] for b in layouts["log"].blocks}
+    signals.update({b.name: ref[:, b.offset:b.stop] for b in layouts["reference"].blocks})
+    return signals
 
 
 def _last_values(result: SimulationResult) -> str:

@@ -24,34 +24,34 @@ from typing import Iterable
 import numpy as np
 from scipy.stats import qmc
 
-from codegen.config import Config, Targets, load_config
+from codegen.config import Config, load_config
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
+from runtime import interrupts, verdict
 
 SAMPLERS = ("random-sign", "uniform", "lhs")
 VARIANTS = ("robust", "nominal", "rigid")
+SCHEDULER_TIMEOUT = "5s"
+# Every draw's metrics: the worst joint's and constraint's, then each of them (metric_keys).
 METRICS = ("position_error_max", "position_error_rms", "force_error_max", "force_error_rms",
-           "force_error_rms_relative", "force_error_rms_relative_worst", "constraint_residual_max", "tau_max",
-           "lambda_min", "tau_max_whole_run", "tau_saturated_fraction")
+           "force_error_rms_relative", "constraint_residual_max", "tau_max", "lambda_min", "tau_max_whole_run",
+           "tau_saturated_fraction")
 
 
-def thresholds(targets: Targets) -> dict[str, float]:
-    """The upper limits a draw's metrics must stay within to pass (force: every constraint)."""
-    out = {"position_error_max": targets.position_error_max,
-           "force_error_rms_relative_worst": targets.force_error_rms_relative,
-           "constraint_residual_max": targets.constraint_residual_max}
-    if np.isfinite(targets.tau_max):
-        out["tau_max_whole_run"] = targets.tau_max
-    return out
+def metric_keys(config: Config) -> list[str]:
+    """METRICS, then the per-joint and per-constraint figures the verdict checks."""
+    return [*METRICS, *(f"position_error_max_q{j + 1}" for j in config.alpha),
+            *(f"{k}_{i + 1}" for i in range(config.robot.m)
+              for k in ("force_error_rms_relative", "lambda_min"))]
 
 
-def passes(row: dict, targets: Targets) -> bool:
-    """A completed draw that met every target of ``targets`` (lambda_min: strictly above)."""
-    return (row["status"] == "ok" and all(row[k] <= v for k, v in thresholds(targets).items())
-            and not row["lambda_min"] <= targets.lambda_min)
+def draw_checks(row: dict, config: Config) -> list[verdict.Check]:
+    """A draw's verdict, as ``simulate`` would give it: its status is its stop, if not "ok"."""
+    return verdict.checks(row, config, stopped=None if row["status"] == "ok" else row["status"])
 
 
-# The paper-scenario targets (the defaults of [targets]).
-THRESHOLDS = thresholds(Targets())
+def passes(row: dict, config: Config) -> bool:
+    """A draw that met every target of ``config``."""
+    return verdict.passed(draw_checks(row, config))
 
 
 def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: int) -> np.ndarray:
@@ -133,7 +133,7 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
         else:
             result = simulate(cfg, lib, plant=plant, model=model_for(config, factors),
                               sensor_seed=sensor_seed_for(config, draw))
-        row.update(status="ok", detail="", **{k: result.metrics[k] for k in METRICS})
+        row.update(status="ok", detail="", **{k: result.metrics[k] for k in metric_keys(config)})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
             from runtime import bounds
             checked = bounds.check(result)
@@ -148,15 +148,16 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
                 row["samples"] = bounds.fit_samples(checked, result.t >= cfg.simulation.metrics_from)
     except ControllerFault as fault:
         m = fault.result.metrics if fault.result is not None else {}
-        row.update(status=type(fault).__name__, detail=str(fault)[:200], **{k: m.get(k, float("nan")) for k in METRICS})
+        row.update(status=type(fault).__name__, detail=str(fault)[:200],
+                   **{k: m.get(k, float("nan")) for k in metric_keys(config)})
     except Exception as exc:  # noqa: BLE001 - a crashed draw is recorded, the sweep goes on
         summary = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        row.update(status="crashed", detail=summary[:200], **{k: float("nan") for k in METRICS})
+        row.update(status="crashed", detail=summary[:200], **{k: float("nan") for k in metric_keys(config)})
     return row
 
 
 def columns(config: Config, check_bounds: bool = False) -> list[str]:
-    return ["draw", "variant", "status", *METRICS, *(BOUND_COLUMNS if check_bounds else ()),
+    return ["draw", "variant", "status", *metric_keys(config), *(BOUND_COLUMNS if check_bounds else ()),
             *[f"d_{k}" for k in config.robot.uncertain], "detail"]
 
 
@@ -165,6 +166,14 @@ def _done(path: Path) -> set[tuple[int, str]]:
         return set()
     with open(path, newline="") as f:
         return {(int(r["draw"]), r["variant"]) for r in csv.DictReader(f)}
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep: ``saved`` of ``total`` rows are in ``table``, and ``--resume`` continues."""
+
+    def __init__(self, table: Path, saved: int, total: int):
+        super().__init__(f"{saved} of {total} draws saved in {table}")
+        self.table, self.saved, self.total = table, saved, total
 
 
 def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int, out: Path,
@@ -180,6 +189,11 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     from dask.distributed import Client, LocalCluster, as_completed
     from tqdm import tqdm
 
+    for name, value, ok in (("--draws", draws, isinstance(draws, int) and draws >= 1),
+                            ("--box", box, 0 < box < 1),
+                            ("--workers", workers, workers is None or (isinstance(workers, int) and workers >= 1))):
+        if not ok:
+            raise ValueError(f"{name} must be {'in (0, 1)' if name == '--box' else 'an integer >= 1'}, got {value!r}")
     config = load_config(config_path)
     if not unmodelled_friction >= 0:
         raise ValueError(f"--unmodelled-friction must be >= 0 (N m s/rad), got {unmodelled_friction!r}")
@@ -196,8 +210,11 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     meta_path = out / "sweep.json"
     if resume and meta_path.exists():
         before = json.loads(meta_path.read_text())
-        if {k: before.get(k) for k in meta} != meta:
-            raise ValueError(f"--resume: {out} holds a different sweep ({before}); use a new --out")
+        differ = [k for k in meta if before.get(k) != meta[k]]
+        if differ:
+            k = differ[0]
+            raise ValueError(f"--resume: {out} holds a sweep with {k} = {before.get(k)!r}, this one has "
+                             f"{k} = {meta[k]!r}; pass the same settings, or use a new --out")
     elif table.exists():
         raise ValueError(f"{table} exists: pass --resume to continue it, or choose another --out")
     meta_path.write_text(json.dumps(meta, indent=2) + "\n")
@@ -213,11 +230,16 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
             raise ValueError(f"--resume: {table} has other columns than this version writes; use a new --out")
     cluster = None
     if scheduler:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"--scheduler {scheduler}: no Dask scheduler answered within {SCHEDULER_TIMEOUT} "
+                             f"({type(exc).__name__}); check the address and that `dask scheduler` runs there") from None
     else:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                processes=True, dashboard_address=None)
         client = Client(cluster)
+    saved = len(done)
     try:
         path = str(Path(config_path).resolve())
         futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples, unmodelled_friction,
@@ -232,11 +254,15 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
                 if "samples" in row:
                     (out / "samples").mkdir(exist_ok=True)
                     np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
-                writer.writerow(row)
-                f.flush()
-                os.fsync(f.fileno())
+                with interrupts.deferred():  # a row is in the table whole, or not at all
+                    writer.writerow(row)
+                    f.flush()
+                    os.fsync(f.fileno())
+                saved += 1
                 bar.update(1)
             bar.close()
+    except KeyboardInterrupt:
+        raise SweepInterrupted(table, saved, draws * len(variants)) from None
     finally:
         client.close()
         if cluster is not None:
@@ -249,30 +275,33 @@ def read_table(table: Path) -> list[dict]:
         rows = list(csv.DictReader(f))
     for r in rows:
         r["draw"] = int(r["draw"])
-        for k in METRICS + BOUND_COLUMNS:
-            if k in r:
-                r[k] = float(r[k]) if r[k] != "" else float("nan")
+        for k in r.keys() - {"draw", "variant", "status", "detail"}:  # metrics, bounds, factors
+            r[k] = float(r[k]) if r[k] != "" else float("nan")
     return sorted(rows, key=lambda r: (r["draw"], r["variant"]))
 
 
-def summarize(rows: list[dict], targets: Targets = Targets()) -> dict:
-    """Pass rates against the config's targets, per variant, and the worst draws."""
-    limits = thresholds(targets)
-    out = {"thresholds": {**limits, "lambda_min_above": targets.lambda_min}, "variants": {}}
+def summarize(rows: list[dict], config: Config) -> dict:
+    """Pass rates against the config's targets, per variant and per target, and the worst draws.
+
+    ``verdict`` is PASS when the robust law's pass rate reaches ``[targets] pass_rate``.
+    """
+    limits = {c.key: {"limit": c.limit, "relation": ">" if c.above else "<="}
+              for c in verdict.checks({k: float("nan") for k in metric_keys(config)}, config)}
+    out: dict = {"targets": limits, "pass_rate_required": config.targets.pass_rate, "variants": {}}
     for variant in sorted({r["variant"] for r in rows}):
         rs = [r for r in rows if r["variant"] == variant]
         ok = [r for r in rs if r["status"] == "ok"]
-        passed = [r for r in ok if passes(r, targets)]
+        each = [draw_checks(r, config) for r in rs]
         worst = sorted(ok, key=lambda r: -r["position_error_max"])[:5]
         out["variants"][variant] = {
             "draws": len(rs),
             "completed": len(ok),
             "failed": {s: sum(1 for r in rs if r["status"] == s) for s in {r["status"] for r in rs} - {"ok"}},
-            "pass_rate": len(passed) / len(rs) if rs else float("nan"),
-            "pass_rate_each": {**{k: sum(1 for r in ok if r[k] <= v) / len(rs) for k, v in limits.items()},
-                               "lambda_min": sum(1 for r in ok if r["lambda_min"] > targets.lambda_min) / len(rs)},
+            "pass_rate": sum(verdict.passed(c) for c in each) / len(rs) if rs else float("nan"),
+            "pass_rate_each": {key: sum(next(c for c in cs if c.key == key).passed for cs in each) / len(rs)
+                               for key in limits} if rs else {},
             "worst_position_error_max": max((r["position_error_max"] for r in ok), default=float("nan")),
-            "worst_force_error_rms_relative": max((r["force_error_rms_relative_worst"] for r in ok),
+            "worst_force_error_rms_relative": max((r["force_error_rms_relative"] for r in ok),
                                                   default=float("nan")),
             "worst_draws": [{"draw": r["draw"], "position_error_max": r["position_error_max"],
                              "force_error_rms_relative": r["force_error_rms_relative"]} for r in worst],
@@ -295,10 +324,12 @@ def summarize(rows: list[dict], targets: Targets = Targets()) -> dict:
                         draws_where_it_holds_at_the_end=float(np.mean(np.isfinite(since))),
                         # NaN if it failed on the last sample of some draw
                         latest_holds_from=float(np.max(since)) if np.all(np.isfinite(since)) else float("nan"))
+    robust = out["variants"].get("robust")
+    out["pass"] = bool(robust and robust["pass_rate"] >= config.targets.pass_rate)
     return out
 
 
-def plot(rows: list[dict], path: Path, targets: Targets = Targets()) -> None:
+def plot(rows: list[dict], path: Path, config: Config) -> None:
     """CDFs of the position and force errors per variant, over *all* of a variant's draws:
     a curve that tops out below 1 is the share of draws that completed."""
     import matplotlib
@@ -306,9 +337,10 @@ def plot(rows: list[dict], path: Path, targets: Targets = Targets()) -> None:
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 3, figsize=(16, 4.2), gridspec_kw={"width_ratios": [1, 1, 0.8]})
-    _outcomes(rows, axes[2], targets)
+    targets = config.targets
+    _outcomes(rows, axes[2], config)
     for ax, (metric, limit, unit) in zip(axes, (("position_error_max", targets.position_error_max, "rad"),
-                                                ("force_error_rms_relative_worst", targets.force_error_rms_relative,
+                                                ("force_error_rms_relative", targets.force_error_rms_relative,
                                                  "of peak lambda_d, worst constraint"))):
         for variant in sorted({r["variant"] for r in rows}):
             rs = [r for r in rows if r["variant"] == variant]
@@ -330,7 +362,7 @@ def plot(rows: list[dict], path: Path, targets: Targets = Targets()) -> None:
     plt.close(fig)
 
 
-def _outcomes(rows: list[dict], ax, targets: Targets) -> None:
+def _outcomes(rows: list[dict], ax, config: Config) -> None:
     """One stacked bar per variant: passed, completed but missed a target, or stopped (by status)."""
     variants = sorted({r["variant"] for r in rows})
     stops = sorted({r["status"] for r in rows} - {"ok"})
@@ -339,7 +371,7 @@ def _outcomes(rows: list[dict], ax, targets: Targets) -> None:
     for v in variants:
         rs = [r for r in rows if r["variant"] == v]
         ok = [r for r in rs if r["status"] == "ok"]
-        passed = sum(passes(r, targets) for r in ok)
+        passed = sum(passes(r, config) for r in ok)
         counts["passed"].append(passed / len(rs))
         counts["missed a target"].append((len(ok) - passed) / len(rs))
         for st in stops:
@@ -427,7 +459,7 @@ def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: 
                             for i, name in enumerate(("rho1", "rho2", "rho3"))])
         rho = fitted if rho is None else np.maximum(rho, fitted)
     _, rows = sweep_with(rho, seed + 1, out / "verify")
-    verify = summarize(rows, load_config(config_path).targets)["variants"]["robust"]
+    verify = summarize(rows, config)["variants"]["robust"]
     kind = "affine" if affine else "constant"
     fragment = (f"# Fitted by `python -m runtime suggest-bounds {Path(config_path).name} --draws {draws} "
                 f"--margin {margin}{' --affine' if affine else ''}`:\n# {kind} bounds, {len(history)} fixed-point "

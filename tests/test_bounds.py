@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 
 import paper_numpy as ref
+from codegen.config import load_config
 from runtime import bounds
 from runtime.simulate import simulate
 
@@ -125,7 +126,7 @@ def test_a_sweep_row_keeps_the_after_metrics_from_columns_and_adds_the_whole_run
         assert row[f"{name}_worst_whole_run"] >= row[f"{name}_worst"]
         assert row[f"{name}_held_whole_run"] <= 1.0 and row[f"{name}_held"] == 1.0
         assert 0.0 <= row[f"{name}_holds_from"] <= 3.0
-    s = sweep.summarize([row])["variants"]["robust"]["bounds"]
+    s = sweep.summarize([row], load_config(PAPER))["variants"]["robust"]["bounds"]
     assert s["rho3"]["worst_ratio_whole_run"] == row["rho3_worst_whole_run"]
     assert s["rho3"]["latest_holds_from"] == row["rho3_holds_from"]
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import subprocess
 import sys
 
@@ -99,7 +100,7 @@ BAD_CONFIGS = [
     ([("K5 = 50.0", "K55 = 50.0")], "[control.K5] is missing (is 'K55' a typo for it?)"),
     ([("seed = 1", "seed = 1\nsed = 2")], "[model.sed] is not a known key (did you mean 'seed'?)"),
     ([("t_end = 10.0", "t_end = \"ten\"")], "[simulation.t_end] must be a number, got 'ten'"),
-    ([("offset = 0.4", "offset = -0.6")], "out of reach"),
+    ([("offset = 0.4", "offset = -0.6")], "[reference] the desired motion leaves the contact surface at t=0.00 s"),
 ]
 
 
@@ -110,7 +111,7 @@ def test_bad_configs_through_the_cli(tmp_path, changes, message):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
     assert message in lines[0]
-    assert "case.toml" in lines[0] or "out of reach" in message
+    assert "case.toml" in lines[0]
     assert not (tmp_path / "o" / "trajectory.csv").exists()
 
 
@@ -120,13 +121,16 @@ def test_missing_config_file(tmp_path):
 
 
 def test_run_toward_the_assumption_2_singularity_stops_and_keeps_the_trajectory(tmp_path):
-    """q1 -> 0.19 brings q1 + q2 to pi/2, where J_sigma = l2 cos(q1 + q2) vanishes.
+    """q1 -> 0.21 brings q1 + q2 near pi/2, where J_sigma = l2 cos(q1 + q2) vanishes.
 
-    Near it the wall would also let go (lambda < 0); the run is told to only warn of that.
+    The motion stays reachable (at q1 = 0.19 it would leave the wall, which
+    ``simulate`` refuses before simulating), and the guard at |J_sigma| = 0.2
+    stops it. Near it the wall would also let go (lambda < 0); the run is told
+    to only warn of that.
     """
     cfg = _config(tmp_path, [("offset = 0.4, amplitude = 0.1, omega = 1.0",
-                              "offset = 0.33, amplitude = 0.14, omega = 1.0"),
-                             ("[simulation]", "[guards]\ndet_J_sigma_min = 0.02\n\n[simulation]\n"
+                              "offset = 0.33, amplitude = 0.12, omega = 1.0"),
+                             ("[simulation]", "[guards]\ndet_J_sigma_min = 0.2\n\n[simulation]\n"
                               "contact_lost = \"warn\"")])
     out = tmp_path / "o"
     proc = _run("simulate", str(cfg), "--out", str(out), "--no-figure")
@@ -156,8 +160,11 @@ def test_ctrl_c_saves_the_partial_run(tmp_path):
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
-    assert "interrupted: saved the" in err and "Traceback" not in err
+    assert re.fullmatch(r"interrupted at t=[0-9.]+ s: saved the \d+ samples computed of 100001: "
+                        r"trajectory.csv, metrics.json, run.json in .*/\n", err), err
     data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     assert 0 < len(data) < 100001
     assert np.all(np.isfinite(data["tau1"]))
-    assert json.loads((out / "run.json").read_text())["stopped"] == "interrupted (Ctrl-C)"
+    run = json.loads((out / "run.json").read_text())
+    assert run["interrupted"] is True and run["stopped"] is None and run["samples_kept"] == len(data)
+    assert run["verdict"] == "FAIL"

@@ -35,6 +35,11 @@ BAD = [
     ([(("plant", "l1"), "long")], r"\[plant.l1\] must be a number"),
     ([(("plant", "mass1"), 1.0)], r"\[plant.mass1\] is not a known key"),
     ([(("plant", "a"), None)], r"\[plant.a\] is missing"),
+    # "kl" for "k1": a lookalike, too far apart for difflib alone
+    ([(("plant", "k1"), None), (("plant", "kl"), 10.0)], r"\[plant.k1\] is missing \(is 'kl' a typo for it\?\)"),
+    ([(("plant", "lc1"), 1.5)], r"\[plant.lc1\] must be within the link, 0 <= lc <= l = 1.0, got 1.5"),
+    ([(("reference", "q"), [{"joint": 1, "offset": 0.4, "omega": 1.0}])], r"\[reference.q\[0\].amplitude\] is missing"),
+    ([(("targets",), {"pass_rate": 1.5})], r"\[targets.pass_rate\] must be a fraction in \(0, 1\]"),
     ([(("control", "K1"), -8.0)], r"\[control.K1\] must be > 0"),
     ([(("control", "K2"), [1.0, 2.0])], r"\[control.K2\] must have 1 entries"),
     ([(("control", "eps"), [0.1, 0.0, 0.1])], r"\[control.eps\] must be > 0"),
@@ -42,9 +47,9 @@ BAD = [
     ([(("control", "sigma"), [3])], r"\[control.sigma\] joint indices must be distinct and in 1..2"),
     ([(("control", "sigma"), [1, 2])], r"\[control.sigma\] must be a list of 1 joint"),
     ([(("control", "sigma"), "automatic")], r"\[control.sigma\] must be a list of 1 joint indices \(1-based\) or \"auto\""),
-    ([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 3, "offset": 0.4}])],
+    ([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 3, "offset": 0.4, "amplitude": 0.0, "omega": 0.0}])],
      r"\[reference.q\[0\].joint\] must be a joint in 1..2"),
-    ([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 1, "offset": -0.5}])],
+    ([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 1, "offset": -0.5, "amplitude": 0.0, "omega": 0.0}])],
      r"\[control.sigma\] \"auto\" failed: the desired motion leaves the contact surface at t=0.00 s"),
     ([(("control", "rho1"), {"const": 1.0, "e3": 1.0})], r"\[control.rho1.e3\] is not a known key"),
     ([(("control", "rho3"), -1.0)], r"\[control.rho3\] must be >= 0"),
@@ -59,7 +64,7 @@ BAD = [
     ([(("force", "kp"), 1.0)], r"\[force.kp\] cannot be combined with settling_time"),
     ([(("force", "settling_time"), None)], r"\[force.settling_time\] is needed"),
     ([(("force", "discretization"), "euler")], r"\[force.discretization\] must be one of"),
-    ([(("reference", "q"), [{"joint": 2, "offset": 0.4}])], r"must be a position-controlled joint \[1\]"),
+    ([(("reference", "q"), [{"joint": 2, "offset": 0.4, "amplitude": 0.0, "omega": 0.0}])], r"must be a position-controlled joint \[1\]"),
     ([(("reference", "lambda"), [{"t": [0.0, 0.0], "value": [1.0, 2.0]}])], r"must be strictly increasing"),
     ([(("robot",), "three_link")], r"\[robot\] must be 'planar' or one of \['paper_two_link'\]"),
 ]
@@ -90,7 +95,7 @@ def test_sigma_auto_runs_the_joint_selection():
 
 def test_sigma_auto_accepts_a_reference_on_any_joint():
     """Driving joint 2 instead: it is still the best force joint, so q1^d becomes a derived reference."""
-    cfg = parse(_with([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 2, "offset": 1.7}]),
+    cfg = parse(_with([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 2, "offset": 1.7, "amplitude": 0.0, "omega": 0.0}]),
                        (("initial", "q_sigma_guess"), [0.3])]), PAPER)
     assert cfg.sigma == (1,) and cfg.alpha == (0,) and cfg.drivers == (1,)
 

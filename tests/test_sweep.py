@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from codegen.config import parse
+from codegen.config import load_config, parse
 from conftest import PAPER
 from runtime import sweep
 
@@ -62,16 +62,19 @@ def test_resume_completes_without_recomputing_or_duplicating(tmp_path, serial):
     rows = _rows(table)
     assert len(rows) == 4 and len({r[0] for r in rows}) == 4
     assert {int(r[0]): float(r[3]) for r in rows} == {r["draw"]: r["position_error_max"] for r in serial}
-    with pytest.raises(ValueError, match="different sweep"):
+    with pytest.raises(ValueError, match=r"holds a sweep with draws = 4, this one has draws = 5"):
         sweep.run_sweep(str(PAPER), 5, 0.1, "uniform", 11, out, ["robust"], workers=1, resume=True, progress=False)
 
 
 def test_summary_counts_passes_and_failures(serial):
     rows = [dict(r) for r in serial] + [dict(serial[0], draw=9, status="JSigmaSingular", position_error_max=np.nan)]
-    s = sweep.summarize(rows)["variants"]["robust"]
+    s = sweep.summarize(rows, load_config(PAPER))["variants"]["robust"]
     assert s["draws"] == 5 and s["completed"] == 4 and s["failed"] == {"JSigmaSingular": 1}
-    passed = sum(all(r[k] <= v for k, v in sweep.THRESHOLDS.items()) for r in serial)
+    # The paper's targets, written out: joint 1 within 5e-3 rad, constraint 1 within 3 % rms, |phi| <= 1e-8.
+    passed = sum(r["position_error_max_q1"] <= 5e-3 and r["force_error_rms_relative_1"] <= 0.03
+                 and r["constraint_residual_max"] <= 1e-8 for r in serial)
     assert s["pass_rate"] == passed / 5
+    assert s["pass_rate_each"]["stop"] == 4 / 5
 
 
 def test_a_crashing_draw_is_recorded_not_raised(monkeypatch):
@@ -112,7 +115,7 @@ def test_affine_suggestion_is_a_config_fragment_the_config_accepts(tmp_path):
 def test_a_thousand_draws_meet_the_paper_targets(tmp_path):
     """Issue 7's campaign: >= 99 % of 1,000 random-sign +-10 % draws meet the pipeline targets."""
     table = sweep.run_sweep(str(PAPER), 1000, 0.1, "random-sign", 0, tmp_path, ["robust"], progress=False)
-    s = sweep.summarize(sweep.read_table(table))["variants"]["robust"]
+    s = sweep.summarize(sweep.read_table(table), load_config(PAPER))["variants"]["robust"]
     assert s["draws"] == 1000
     assert s["pass_rate"] >= 0.99, s
 

@@ -1,0 +1,52 @@
+"""Ctrl-C as a request the code answers at a safe point, instead of an exception anywhere.
+
+Inside :func:`deferred`, SIGINT sets ``requested``; the code checks it where
+stopping loses nothing (between C calls, between files). With ``second``, a
+second Ctrl-C raises KeyboardInterrupt at once, for a user who will not wait.
+Off the main thread signals cannot be caught; there the flag stays down and
+Ctrl-C reaches the main thread as usual.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+from contextlib import contextmanager
+from typing import Iterator
+
+
+class Request:
+    """Whether Ctrl-C was pressed inside the block, and how often."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    @property
+    def requested(self) -> bool:
+        return self.count > 0
+
+
+@contextmanager
+def deferred(second: bool = False, notice: str = "") -> Iterator[Request]:
+    """SIGINT only sets the returned flag; with ``second``, the second one raises KeyboardInterrupt.
+
+    ``notice`` is printed to stderr on the first Ctrl-C (what happens now, how to abandon).
+    """
+    request = Request()
+
+    def handler(signum, frame):  # noqa: ARG001 - the signal module's signature
+        request.count += 1
+        if second and request.count > 1:
+            raise KeyboardInterrupt
+        if notice and request.count == 1:
+            print(notice, file=sys.stderr, flush=True)
+
+    try:
+        previous = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread
+        yield request
+        return
+    try:
+        yield request
+    finally:
+        signal.signal(signal.SIGINT, previous)
