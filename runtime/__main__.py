@@ -61,12 +61,24 @@ def _out_dir(text: str) -> Path:
     return out
 
 
+# The reach check follows the motion in 0.01 s Newton steps, about 0.3 ms each:
+# beyond this horizon it would take longer than the run itself.
+REACH_HORIZON = 100.0
+
+
 def _check_reachable(config) -> None:
     """The desired motion on the plant's surface, before anything is simulated (a few tenths of a second)."""
+    import dataclasses
+
     from codegen.config import ConfigError
     from codegen.motion import SurfaceError
     from codegen.selection import coarse_motion
 
+    sim = config.simulation
+    if sim.t_end > REACH_HORIZON:
+        print(f"note: the desired motion's reach is checked up to t = {REACH_HORIZON:g} s of {sim.t_end:g} s",
+              file=sys.stderr)
+        config = dataclasses.replace(config, simulation=dataclasses.replace(sim, t_end=REACH_HORIZON))
     try:
         coarse_motion(config)
     except SurfaceError as exc:
@@ -90,9 +102,9 @@ def _simulate(args: argparse.Namespace) -> int:
 
     config = load_config(args.config)
     out = _out_dir(args.out)
-    _check_reachable(config)
     lib = load(config.structure)
     check_memory(config, lib, args.decimate)
+    _check_reachable(config)
     sim = config.simulation
     print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
           f"{lib.path.name} ...", flush=True)
@@ -342,10 +354,16 @@ def _suggest_bounds(args: argparse.Namespace) -> int:
         print(f"  {name}: after metrics_from held on every sample in {always} of the {v['draws']} fresh draws "
               f"({always / v['draws']:.1%}), worst ratio {b['worst_ratio']:.3g}; {_whole_run(b)}")
     print(f"wrote {out}/bounds.toml and suggest.json")
+    required = s["pass_rate_required"]
     if not held_everywhere:
         print("verdict: FAIL, a fitted bound did not hold on every fresh draw: fit on more draws or raise --margin")
         return EXIT_MISSED
-    print("verdict: PASS, every fitted bound held on every sample after metrics_from in every fresh draw")
+    if not v["pass_rate"] >= required:
+        print(f"verdict: FAIL, the bounds held, but only {v['pass_rate']:.1%} of the fresh draws met every target "
+              f"under them (required {required:.1%}): the law needs larger rho than the terms it bounds")
+        return EXIT_MISSED
+    print(f"verdict: PASS, every fitted bound held on every sample after metrics_from in every fresh draw, and "
+          f"{v['pass_rate']:.1%} of them met every target")
     return EXIT_PASS
 
 

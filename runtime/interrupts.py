@@ -50,3 +50,17 @@ def deferred(second: bool = False, notice: str = "") -> Iterator[Request]:
         yield request
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
+def ignored() -> Iterator[None]:
+    """SIGINT ignored inside the block, and in every process started inside it (they inherit it)."""
+    try:
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)

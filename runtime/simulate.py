@@ -129,7 +129,7 @@ def check_memory(config: Config, lib: Library, decimate: int = 1) -> None:
     free = _available_memory()
     if need > free:
         sim = config.simulation
-        factor = math.ceil(decimate * need / free)
+        factor = math.ceil(2 * decimate * need / free)  # to half of what is free: room for the rest
         raise RunTooLarge(
             f"{config.path.name}: [simulation] t_end = {sim.t_end:g} s keeps {rows:,} samples and needs about "
             f"{need / 2**30:.3g} GiB, more than the {free / 2**30:.3g} GiB available; keep fewer rows with "

@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import logging
 import os
 import traceback
 from functools import lru_cache
@@ -70,6 +71,8 @@ def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: in
 def _worker_state(config_path: str):
     """Per process, once: the config and its library."""
     from runtime.library import load
+    # A draw cancelled by Ctrl-C is the user's wish; the worker need not warn of it.
+    logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
     config = load_config(config_path)
     return config, load(config.structure, say=lambda msg: None)
 
@@ -236,8 +239,11 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
             raise ValueError(f"--scheduler {scheduler}: no Dask scheduler answered within {SCHEDULER_TIMEOUT} "
                              f"({type(exc).__name__}); check the address and that `dask scheduler` runs there") from None
     else:
-        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=None)
+        # The workers inherit an ignored SIGINT, so a Ctrl-C at the terminal (sent to the whole
+        # process group) reaches only this process, which stops the sweep in order.
+        with interrupts.ignored():
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
         client = Client(cluster)
     saved = len(done)
     try:
@@ -461,12 +467,16 @@ def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: 
     _, rows = sweep_with(rho, seed + 1, out / "verify")
     verify = summarize(rows, config)["variants"]["robust"]
     kind = "affine" if affine else "constant"
+    held = ", ".join(f"{name} held on {round(b['draws_where_it_always_held'] * verify['completed'])} of {draws}"
+                     for name, b in verify.get("bounds", {}).items())
     fragment = (f"# Fitted by `python -m runtime suggest-bounds {Path(config_path).name} --draws {draws} "
                 f"--margin {margin}{' --affine' if affine else ''}`:\n# {kind} bounds, {len(history)} fixed-point "
-                f"rounds; verified on {draws} fresh draws.\n[control]\n"
+                f"rounds; checked on {draws} fresh draws after metrics_from: {held or 'no draw completed'};\n"
+                f"# {verify['pass_rate']:.1%} of them met every target.\n[control]\n"
                 + "".join(f"rho{i + 1} = {_toml_bound(i, rho[i])}\n" for i in range(3)))
     (out / "bounds.toml").write_text(fragment)
     return {"rho": rho.tolist(), "affine": affine, "rounds": history, "verify": verify, "fragment": fragment,
+            "pass_rate_required": config.targets.pass_rate,
             "shipped_rho": config.control.rho.tolist()}
 
 

@@ -40,6 +40,8 @@ class Check:
 
         if self.key == "stop":
             return f"{'PASS' if self.passed else 'FAIL'}  {self.label:<30} {self.detail}"
+        if math.isnan(self.value):
+            return f"{'FAIL':<4}  {self.label:<30} {'not measured':>12} (the run stopped before metrics_from)"
         return f"{'PASS' if self.passed else 'FAIL'}  {self.label:<30} {show(self.value):>12} {relation} {show(self.limit)}"
 
 

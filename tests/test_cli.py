@@ -168,3 +168,297 @@ def test_ctrl_c_saves_the_partial_run(tmp_path):
     run = json.loads((out / "run.json").read_text())
     assert run["interrupted"] is True and run["stopped"] is None and run["samples_kept"] == len(data)
     assert run["verdict"] == "FAIL"
+
+
+# Issue 12's cases, each through the CLI: (name, argv builder, exit status, text the one stderr line holds).
+# The builders get tmp_path and return the arguments after `python -m runtime`.
+def _auto(tmp_path, old_new=()):
+    text = (ROOT / "configs" / "three_link_wall_normal_auto.toml").read_text()
+    for old, new in old_new:
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / "auto.toml"
+    path.write_text(text)
+    return path
+
+
+def _diverging(tmp_path):
+    """The other elbow branch: the paper's gains lose the contact at t = 0.95 s there."""
+    return _config(tmp_path, [("q_sigma_guess = [1.8]", "q_sigma_guess = [0.5]")])
+
+
+def _existing_sweep(tmp_path):
+    out = tmp_path / "s"
+    out.mkdir(exist_ok=True)
+    (out / "sweep.json").write_text(json.dumps({"config": str(PAPER), "draws": 4}))
+    return out
+
+
+ISSUE_12 = [
+    ("wrong elbow branch", lambda p: ["simulate", str(_diverging(p)), "--out", str(p / "o")], 1,
+     "stopped: contact lost: the true lambda went negative"),
+    ("tune-force on a diverging config", lambda p: ["tune-force", str(_diverging(p))], 0, None),
+    ("bounds on a diverging config", lambda p: ["bounds", str(_diverging(p))], 1, "stopped: contact lost"),
+    ("export-scenario of sigma = auto", lambda p: ["export-scenario", str(_auto(p)), "--out", str(p / "s.h")], 2,
+     "with sigma = \"auto\" the position joints [1] follow a motion solved on the surface"),
+    ("export-scenario that diverges", lambda p: ["export-scenario", str(_diverging(p)), "--out", str(p / "s.h")], 2,
+     "not exported, the scenario does not reach t_end: contact lost"),
+    ("--out naming a file", lambda p: ["simulate", str(PAPER), "--out", str(PAPER)], 2,
+     f"--out {PAPER}: is an existing file"),
+    ("t_end = 1e5", lambda p: ["simulate", str(_config(p, [("t_end = 10.0", "t_end = 1e5")])), "--out", str(p / "o")],
+     2, "[simulation] t_end = 100000 s keeps 1,000,000,002 samples"),
+    ("lc1 beyond l1", lambda p: ["simulate", str(_config(p, [("lc1 = 0.5 ", "lc1 = 1.5 ")])), "--out", str(p / "o")],
+     2, "[plant.lc1] must be within the link, 0 <= lc <= l = 1.0, got 1.5"),
+    ("sinusoid without amplitude", lambda p: ["simulate", str(_config(p, [("amplitude = 0.1, ", "")])),
+                                              "--out", str(p / "o")], 2, "[reference.q[0].amplitude] is missing"),
+    ("--box 1.5", lambda p: ["sweep", str(PAPER), "--draws", "2", "--box", "1.5", "--out", str(p / "s")], 2,
+     "argument --box: must be a number in (0, 1), got '1.5'"),
+    ("--box -0.1", lambda p: ["sweep", str(PAPER), "--draws", "2", "--box", "-0.1", "--out", str(p / "s")], 2,
+     "argument --box: must be a number in (0, 1), got '-0.1'"),
+    ("--draws 0", lambda p: ["sweep", str(PAPER), "--draws", "0", "--out", str(p / "s")], 2,
+     "argument --draws: must be an integer >= 1, got '0'"),
+    ("--workers 0", lambda p: ["sweep", str(PAPER), "--draws", "2", "--workers", "0", "--out", str(p / "s")], 2,
+     "argument --workers: must be an integer >= 1, got '0'"),
+    ("suggest-bounds --draws 0", lambda p: ["suggest-bounds", str(PAPER), "--draws", "0", "--out", str(p / "s")], 2,
+     "argument --draws: must be an integer >= 1"),
+    ("typo kl for k1", lambda p: ["simulate", str(_config(p, [("k1 = 10.0 ", "kl = 10.0 ")])), "--out", str(p / "o")],
+     2, "[plant.k1] is missing (is 'kl' a typo for it?)"),
+    ("--resume with other settings", lambda p: ["sweep", str(PAPER), "--draws", "5", "--resume",
+                                                "--out", str(_existing_sweep(p))], 2,
+     "holds a sweep with draws = 4, this one has draws = 5"),
+    ("motion leaving the wall mid-run", lambda p: ["simulate", str(_config(
+        p, [("offset = 0.4, amplitude = 0.1, omega = 1.0", "offset = 0.33, amplitude = 0.14, omega = 1.0")])),
+        "--out", str(p / "o")], 2,
+     "[reference] the desired motion leaves the contact surface at t=4.31 s"),
+    ("bad --scheduler address", lambda p: ["sweep", str(PAPER), "--draws", "1", "--scheduler", "tcp://127.0.0.1:9",
+                                           "--out", str(p / "s")], 2,
+     "--scheduler tcp://127.0.0.1:9: no Dask scheduler answered within 5s"),
+    ("pooled constraints", lambda p: ["simulate", str(_auto(p, [("settling_time = 1.5", "settling_time = 2.0")])),
+                                      "--out", str(p / "o"), "--no-figure"], 3, None),
+]
+
+
+@pytest.mark.parametrize("name,argv,status,message", ISSUE_12, ids=[c[0] for c in ISSUE_12])
+def test_issue_12_cases_through_the_cli(tmp_path, name, argv, status, message):
+    import time
+
+    start = time.perf_counter()
+    args = argv(tmp_path)
+    proc = _run(*args)
+    assert proc.returncode == status, (proc.stdout, proc.stderr)
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    if message is None:
+        assert lines == [], proc.stderr
+    else:
+        assert len(lines) == 1 and message in lines[0], proc.stderr
+    if status == 2 and args[0] == "simulate":
+        assert not (tmp_path / "o" / "trajectory.csv").exists(), "bad input must be refused before writing"
+    assert time.perf_counter() - start < 60, "a refusal should come quickly (the scheduler within seconds)"
+
+
+def test_two_constraints_are_judged_each_on_its_own(tmp_path):
+    """With 2 s settling, constraint 1 misses 3 % while constraint 2 is far inside: a pool of the two passed."""
+    out = tmp_path / "o"
+    proc = _run("simulate", str(_auto(tmp_path, [("settling_time = 1.5", "settling_time = 2.0")])), "--out", str(out),
+                "--no-figure")
+    assert proc.returncode == 3
+    m = json.loads((out / "metrics.json").read_text())
+    f1, f2 = m["force_error_rms_relative_1"], m["force_error_rms_relative_2"]
+    assert f1 > 0.03 > f2 and m["force_error_rms_relative"] == max(f1, f2)
+    data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
+    keep = data["t"] >= 3.0
+    peaks = (10.0, 1.0)
+    for i, key in ((1, f1), (2, f2)):  # each against its own peak lambda^d, from the CSV alone
+        e = data[f"lambda{i}"][keep] - data[f"lambda_d{i}"][keep]
+        assert np.isclose(np.sqrt(np.mean(e**2)) / peaks[i - 1], key, rtol=1e-9)
+    verdicts = {t["key"]: t["pass"] for t in m["verdict"]["targets"]}
+    assert verdicts["force_error_rms_relative_1"] is False and verdicts["force_error_rms_relative_2"] is True
+    assert m["verdict"]["pass"] is False
+    assert "FAIL  force error lambda1 rms / peak" in proc.stdout and "PASS  force error lambda2" in proc.stdout
+    assert "verdict: FAIL, 1 of 5 targets missed: force error lambda1 rms / peak" in proc.stdout
+
+
+def test_the_shipped_two_constraint_config_passes(tmp_path):
+    proc = _run("simulate", str(ROOT / "configs" / "three_link_wall_normal_auto.toml"), "--out", str(tmp_path),
+                "--no-figure")
+    assert proc.returncode == 0, proc.stdout
+    assert "verdict: PASS, all 5 targets met" in proc.stdout
+
+
+def test_a_missed_torque_target_fails_with_exit_3(tmp_path):
+    """[targets] tau_max is judged on what the motors applied, over the whole run."""
+    cfg = _config(tmp_path, [("[simulation]", "[targets]\ntau_max = 5.0\n\n[simulation]")])
+    proc = _run("simulate", str(cfg), "--out", str(tmp_path / "o"), "--no-figure")
+    assert proc.returncode == 3
+    data = np.genfromtxt(tmp_path / "o" / "trajectory.csv", delimiter=",", names=True)
+    assert np.max(np.abs([data["tau1"], data["tau2"]])) > 5.0
+    assert "FAIL  |tau| applied max, from t = 0" in proc.stdout
+
+
+def test_summary_prints_the_loop_and_the_whole_command_time(outdir):
+    run = json.loads((outdir / "run.json").read_text())
+    assert 0 < run["loop_time_s"] < run["wall_time_s"]
+    assert run["verdict"] == "PASS" and run["files"] == ["trajectory.csv", "metrics.json", "figure.png", "run.json"]
+
+
+def test_npz_is_lossless_and_csv_at_17_digits_reads_back_the_same(tmp_path, outdir):
+    proc = _run("simulate", str(PAPER), "--out", str(tmp_path), "--format", "npz", "--no-figure")
+    assert proc.returncode == 0, proc.stderr
+    z = np.load(tmp_path / "trajectory.npz")
+    with open(outdir / "trajectory.csv") as f:
+        header = next(csv.reader(f))
+    assert list(z.keys()) == header
+    data = np.loadtxt(outdir / "trajectory.csv", delimiter=",", skiprows=1)
+    for i, name in enumerate(header):
+        assert np.array_equal(data[:, i], z[name]), name  # bit-identical: 17 digits round-trip a double
+
+
+def test_precision_sets_the_csv_digits(tmp_path):
+    proc = _run("simulate", str(PAPER), "--out", str(tmp_path), "--precision", "6", "--no-figure", "--decimate", "1000")
+    assert proc.returncode == 0, proc.stderr
+    row = (tmp_path / "trajectory.csv").read_text().splitlines()[5].split(",")
+    assert max(len(v.lstrip("-").replace(".", "").split("e")[0].lstrip("0")) for v in row) <= 6
+    proc = _run("simulate", str(PAPER), "--out", str(tmp_path), "--precision", "18")
+    assert proc.returncode == 2 and "argument --precision: must be 1..17" in proc.stderr
+
+
+def test_decimate_keeps_every_nth_row_and_metrics_on_every_sample(tmp_path, outdir):
+    proc = _run("simulate", str(PAPER), "--out", str(tmp_path), "--decimate", "7", "--no-figure")
+    assert proc.returncode == 0, proc.stderr
+    full = np.genfromtxt(outdir / "trajectory.csv", delimiter=",", names=True)
+    kept = np.genfromtxt(tmp_path / "trajectory.csv", delimiter=",", names=True)
+    rows = list(range(0, 100001, 7)) + [100000]  # every 7th, and the last
+    assert np.array_equal(kept["t"], full["t"][rows]) and np.array_equal(kept["tau1"], full["tau1"][rows])
+    m_full = json.loads((outdir / "metrics.json").read_text())
+    m_kept = json.loads((tmp_path / "metrics.json").read_text())
+    assert m_kept == m_full
+    assert json.loads((tmp_path / "run.json").read_text())["samples_kept"] == len(rows)
+
+
+def _paper_for(tmp_path, t_end: float):
+    return _config(tmp_path, [("t_end = 10.0", f"t_end = {t_end}")], name=f"t{t_end:g}.toml")
+
+
+def _start(args):
+    import os
+    return subprocess.Popen([sys.executable, "-m", "runtime", *args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+
+
+def _wait_for_stage(out, pattern, proc, timeout=120):
+    import time
+    end = time.time() + timeout
+    while time.time() < end and proc.poll() is None:
+        for d in out.glob(".staging-*"):
+            if list(d.glob(pattern)):
+                return
+        time.sleep(0.01)
+    raise AssertionError(f"{pattern} never appeared in the staging directory")
+
+
+def test_ctrl_c_while_writing_the_csv_finishes_the_files(tmp_path):
+    import signal
+
+    out = tmp_path / "o"
+    out.mkdir()
+    proc = _start(["simulate", str(_paper_for(tmp_path, 30.0)), "--out", str(out), "--no-figure"])
+    _wait_for_stage(out, ".trajectory.csv.*", proc)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("interrupted while writing: finished all of trajectory.csv, "
+                                                   "metrics.json, run.json")
+    assert len((out / "trajectory.csv").read_text().splitlines()) == 300002  # header and every sample
+    run = json.loads((out / "run.json").read_text())
+    assert run["interrupted"] is True and run["samples_computed"] == 300001
+    assert not list(out.glob(".*"))
+
+
+def test_ctrl_c_twice_while_writing_leaves_the_previous_files(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "trajectory.csv").write_text("an earlier run\n")
+    proc = _start(["simulate", str(_paper_for(tmp_path, 30.0)), "--out", str(out), "--no-figure"])
+    _wait_for_stage(out, ".trajectory.csv.*", proc)
+    proc.send_signal(signal.SIGINT)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err
+    assert "interrupted again while writing trajectory.csv: abandoned this run's files" in err
+    assert sorted(p.name for p in out.iterdir()) == ["trajectory.csv"]
+    assert (out / "trajectory.csv").read_text() == "an earlier run\n"
+
+
+def test_ctrl_c_while_drawing_the_figure_finishes_it(tmp_path):
+    import signal
+
+    out = tmp_path / "o"
+    out.mkdir()
+    proc = _start(["simulate", str(_paper_for(tmp_path, 30.0)), "--out", str(out), "--format", "npz"])
+    _wait_for_stage(out, "metrics.json", proc)  # written just before the figure
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err
+    assert "finished all of trajectory.npz, metrics.json, figure.png, run.json" in err
+    assert (out / "figure.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert json.loads((out / "metrics.json").read_text())["verdict"]["pass"] is True
+
+
+def test_ctrl_c_during_a_sweep_counts_the_saved_draws(tmp_path):
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "s"
+    proc = subprocess.Popen([sys.executable, "-m", "runtime", "sweep", str(PAPER), "--draws", "60", "--workers", "1",
+                             "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    table = out / "draws.csv"
+    end = time.time() + 120
+    while not (table.exists() and len(table.read_text().splitlines()) >= 3) and time.time() < end:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole process group, the Dask workers too
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err
+    saved = len(table.read_text().splitlines()) - 1
+    assert 2 <= saved < 60
+    assert err.strip() == (f"interrupted: {saved} of 60 draws are saved in {table}; "
+                           "continue with the same command and --resume")
+
+
+@pytest.mark.parametrize("delay", [0.05, 0.3, 1.0])
+def test_ctrl_c_while_starting_is_one_line(tmp_path, delay):
+    import signal
+    import time
+
+    proc = _start(["simulate", str(PAPER), "--out", str(tmp_path / "o"), "--no-figure"])
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err
+    if proc.returncode == 0:
+        return  # the whole run beat the signal
+    assert proc.returncode == 130, err
+    assert err.strip().splitlines()[-1].startswith("interrupted"), err
+
+
+def test_suggest_bounds_states_how_often_each_bound_held_and_fails_when_one_did_not(tmp_path):
+    out = tmp_path / "s"
+    proc = _run("suggest-bounds", str(PAPER), "--draws", "3", "--workers", "2", "--out", str(out))
+    assert "Traceback" not in proc.stderr
+    held = [int(n) for n in re.findall(r"held on every sample in (\d+) of the 3 fresh draws", proc.stdout)]
+    assert len(held) == 3, proc.stdout
+    verify = json.loads((out / "suggest.json").read_text())["verify"]
+    for name, k in zip(("rho1", "rho2", "rho3"), held):  # the printed counts are the table's
+        rows = list(csv.DictReader(open(out / "verify" / "draws.csv")))
+        assert k == sum(r["status"] == "ok" and float(r[f"{name}_held"]) == 1.0 for r in rows)
+    fragment = (out / "bounds.toml").read_text()
+    assert f"rho1 held on {held[0]} of 3, rho2 held on {held[1]} of 3, rho3 held on {held[2]} of 3" in fragment
+    honest = all(k == 3 for k in held) and verify["pass_rate"] >= 0.99
+    assert proc.returncode == (0 if honest else 3), proc.stdout
+    assert ("verdict: PASS" if honest else "verdict: FAIL") in proc.stdout
