@@ -197,6 +197,7 @@ def _existing_sweep(tmp_path):
 ISSUE_12 = [
     ("wrong elbow branch", lambda p: ["simulate", str(_diverging(p)), "--out", str(p / "o")], 1,
      "stopped: contact lost: the true lambda went negative"),
+    ("select-joints on the other branch", lambda p: ["select-joints", str(_diverging(p))], 0, None),
     ("tune-force on a diverging config", lambda p: ["tune-force", str(_diverging(p))], 0, None),
     ("bounds on a diverging config", lambda p: ["bounds", str(_diverging(p))], 1, "stopped: contact lost"),
     ("export-scenario of sigma = auto", lambda p: ["export-scenario", str(_auto(p)), "--out", str(p / "s.h")], 2,
@@ -250,6 +251,9 @@ def test_issue_12_cases_through_the_cli(tmp_path, name, argv, status, message):
     lines = proc.stderr.strip().splitlines()
     if message is None:
         assert lines == [], proc.stderr
+        if args[0] == "select-joints":  # sound sigma, and it says that is not a tracking verdict
+            assert "verdict: PASS, the config's sigma keeps Assumptions 2 and 3" in proc.stdout
+            assert "it says nothing of tracking" in proc.stdout
     else:
         assert len(lines) == 1 and message in lines[0], proc.stderr
     if status == 2 and args[0] == "simulate":
