@@ -112,6 +112,18 @@ def start_blend(t, T) -> tuple[ca.SX, ca.SX]:
     return s, ds
 
 
+def rho_ramps(t, T) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The factors on rho1, rho2, rho3 during a bumpless start: 0 at t = 0, full by t = T.
+
+    Inner loops first, as in cascade control: rho3 is full at T/3, rho2 at 2T/3,
+    rho1 at T. Each virtual control's derivative is then covered by the next
+    bound before the outer loop asks for it (rho2 covers theta'^d of (18), rho3
+    covers beta'). Ramped together, the outer loop's high gain rho1^2/eps1 came
+    while rho2, rho3 were still small, and the arm rang at about 12 Hz.
+    """
+    return tuple(1 - start_blend(t, T * k / 3)[0] for k in (3, 2, 1))  # type: ignore[return-value]
+
+
 def model_accelerations(robot: Robot, q, dq, theta, dtheta, lam, tau, J, p_model) -> ca.SX:
     """[q''; theta''] the model predicts from (1) with the measured lambda and J = J(q), and from (2)."""
     spring = robot.stiffness(p_model) * (q - theta)
@@ -259,18 +271,17 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     e2 = e2 - dblend * o1  # the derivative of the faded e1 offset, so r1 stays consistent
     r1 = ca.vertcat(e1, e2)                             # (15)
     signals = {"r1": r1, "dq": dq}
-    # The robust gains come in as the start offsets fade out: full from t = start_time on.
-    ramp = 1 - blend
-    rho1 = ramp * rho_bound(0, G.rho, signals)
+    ramp = rho_ramps(x.t, G.start_time[0])
+    rho1 = ramp[0] * rho_bound(0, G.rho, signals)
     th_d_a = theta_d_alpha(D_hat, g_hat, ref.ddqd, e1, e2, r1, B1_, G, rho1)
     e3, o3 = faded(theta_a - th_d_a, 2 * na, na)        # (16)
     signals["e3"] = e3
-    rho2 = ramp * rho_bound(1, G.rho, signals)
+    rho2 = ramp[1] * rho_bound(1, G.rho, signals)
     beta_ = beta(B1_, r1, e3, G, rho2)
     e4, o4 = faded(dtheta_a - beta_, 3 * na, na)        # (17)
     e4 = e4 - dblend * o3
     signals["e4"] = e4
-    rho3 = ramp * rho_bound(2, G.rho, signals)
+    rho3 = ramp[2] * rho_bound(2, G.rho, signals)
     T_aa, F_aa, K_aa = (split(d(p_model), a) for d in
                         (robot.motor_inertia, robot.motor_friction, robot.stiffness))
     tau_a = tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G, rho3)

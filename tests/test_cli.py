@@ -447,6 +447,9 @@ def test_ctrl_c_while_starting_is_one_line(tmp_path, delay):
     assert "Traceback" not in err
     if proc.returncode == 0:
         return  # the whole run beat the signal
+    if proc.returncode == -signal.SIGINT:  # before the interpreter handles signals at all: killed, silently
+        assert err == ""
+        return
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("interrupted"), err
 

@@ -112,6 +112,20 @@ def test_bumpless_start_gives_the_holding_torque_then_the_papers_law(paper_resul
     np.testing.assert_array_equal(a, b)
 
 
+def test_rho_come_in_inner_loop_first(paper_result):
+    """During the start, rho3 is full at T/3, rho2 at 2T/3, rho1 at T, each on a quintic smoothstep."""
+    cfg = paper_result.config
+    T, t = cfg.control.start_time, paper_result.t
+    full = cfg.control.rho[:, 0]
+    for i, end in enumerate((T, 2 * T / 3, T / 3)):
+        x = np.clip(t / end, 0, 1)
+        expected = full[i] * x**3 * (10 - 15 * x + 6 * x**2)  # 1 - s(t), written out
+        np.testing.assert_allclose(paper_result["rho"][:, i], expected, rtol=1e-12, atol=1e-12)
+    # At T/2: rho1 half in (the smoothstep is symmetric), rho2 at x = 3/4: 0.75^3 (10 - 11.25 + 3.375), rho3 full.
+    k = np.searchsorted(t, T / 2)
+    np.testing.assert_allclose(paper_result["rho"][k] / full, [0.5, 0.896484375, 1.0], rtol=1e-12)
+
+
 def test_force_controller_does_not_wind_up_while_clipped(paper_result, lib, model):
     """A constant force error with tau_sigma clipped at 1 N m for 2 s: with L_aw = Bc Dc^-1 the
     integrator stays where the clipped torque puts it; with L_aw = 0 it runs away."""
