@@ -150,6 +150,7 @@ class Control:
     rho: np.ndarray  # 3 x len(RHO_SIGNALS) coefficients
     tau_max: tuple[float, ...]  # per joint, 0 = no limit
     start_time: float  # s over which the first sample's errors fade out (0: the paper's law from t = 0)
+    KI: tuple[float, ...] = ()  # 1/s: the reference shifts by -KI * integral of e1 (0: the paper's law)
 
 
 @dataclass(frozen=True)
@@ -450,6 +451,7 @@ def _control(t: _Table, na: int, m: int) -> Control:
         Q1=Q1, rho=np.vstack([_rho(t, i) for i in range(3)]),
         tau_max=t.vector("tau_max", na + m, 0.0, nonnegative=True),
         start_time=t.number("start_time", 0.5, nonnegative=True),
+        KI=t.vector("KI", na, 0.0, nonnegative=True),
     )
 
 

@@ -39,6 +39,7 @@ class Gains:
     period: ca.SX
     start_time: ca.SX
     estimator: ca.SX
+    KI: ca.SX
 
     @classmethod
     def unpack(cls, p_ctrl: ca.SX, layout: Layout) -> "Gains":
@@ -63,6 +64,17 @@ def theta_d_alpha(D_hat, g_hat, ddqd, e1, e2, r1, B1_, G: Gains, rho1) -> ca.SX:
     """theta^d_alpha = D (q''^d - K1 e1 - K2 e2) + g - B1^T P1 r1 rho1^2 / eps1 (18)."""
     return (D_hat @ (ddqd - G.K1 * e1 - G.K2 * e2) + g_hat
             - B1_.T @ G.P1 @ r1 * rho1**2 / G.eps[0])
+
+
+def integral_shaping(e1, e2, ddqd, z, G: Gains) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """e1, e2 and q''^d for the reference q^d - KI z, where z is the integral of e1.
+
+    KI = 0, the default, is the paper's law. With KI > 0 the law tracks a
+    reference shifted by KI z; whatever steady offset the model error leaves
+    there, z integrates it away, at the rate KI (1/s), which must stay well
+    below the closed loop's bandwidth. Theorem 1 holds for the shifted reference.
+    """
+    return e1 + G.KI * z, e2 + G.KI * e1, ddqd - G.KI * e2
 
 
 def beta(B1_, r1, e3, G: Gains, rho2) -> ca.SX:
@@ -205,6 +217,7 @@ class State(NamedTuple):
     pos_hat: ca.SX
     vel_hat: ca.SX
     tau_prev: ca.SX
+    z: ca.SX
 
 
 @dataclass(frozen=True)
@@ -269,11 +282,13 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     e1, o1 = faded(q_a - ref.qd, 0, na)                 # (13)
     e2, o2 = faded(dq_a - ref.dqd, na, na)              # (14)
     e2 = e2 - dblend * o1  # the derivative of the faded e1 offset, so r1 stays consistent
+    z_next = x.z + G.period * e1
+    e1, e2, ddqd = integral_shaping(e1, e2, ref.ddqd, x.z, G)
     r1 = ca.vertcat(e1, e2)                             # (15)
     signals = {"r1": r1, "dq": dq}
     ramp = rho_ramps(x.t, G.start_time[0])
     rho1 = ramp[0] * rho_bound(0, G.rho, signals)
-    th_d_a = theta_d_alpha(D_hat, g_hat, ref.ddqd, e1, e2, r1, B1_, G, rho1)
+    th_d_a = theta_d_alpha(D_hat, g_hat, ddqd, e1, e2, r1, B1_, G, rho1)
     e3, o3 = faded(theta_a - th_d_a, 2 * na, na)        # (16)
     signals["e3"] = e3
     rho2 = ramp[1] * rho_bound(1, G.rho, signals)
@@ -307,8 +322,10 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     pulling = CONTACT_LOST * (ca.mmin(lam) < 0)
     flags = guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + saturated + pulling
     t_next = ca.fmin(x.t + G.period, G.start_time[0] + G.period)
+    # The integral holds while any torque is clipped (conditional integration): no wind-up.
+    z_next = x.z + (z_next - x.z) * (saturated == 0)
     state = State(xc=xc_next, started=ca.SX(1), t=t_next, offset=ca.vertcat(o1, o2, o3, o4, o6),
-                  pos_hat=pos_next, vel_hat=vel_est, tau_prev=tau_c)
+                  pos_hat=pos_next, vel_hat=vel_est, tau_prev=tau_c, z=z_next)
     return ControlOutput(flags=flags, tau=tau_c, state=state, theta_d=theta_d,
                          rho=ca.vertcat(rho1, rho2, rho3), beta=beta_, e5=e5, e6=e6,
                          dq_used=dq, dtheta_used=dtheta)

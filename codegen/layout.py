@@ -85,6 +85,7 @@ def control_layout(n: int, m: int, n_xc: int) -> Layout:
         ("guard", (len(GUARDS), 1)), ("tau_max", (n, 1)),
         ("L_aw", (n_xc, m)), ("xc_start", (n_xc, m)),
         ("period", (1, 1)), ("start_time", (1, 1)), ("estimator", (len(ESTIMATOR), 1)),
+        ("KI", (na, 1)),
     )
 
 
@@ -101,12 +102,12 @@ def state_layout(n: int, m: int, n_xc: int) -> Layout:
     errors (e1, e2, e3, e4, e6) captured at the first sample for the bumpless
     start; ``pos_hat`` and ``vel_hat`` the velocity estimator's [q; theta] and
     [q'; theta']; ``tau_prev`` the last torque commanded, which drives the
-    model-based estimator.
+    model-based estimator; ``z`` the integral of e1 (the KI extension of (18)).
     """
     na = n - m
     return Layout.of(("xc", (n_xc, 1)), ("started", (1, 1)), ("t", (1, 1)),
                      ("offset", (4 * na + m, 1)), ("pos_hat", (2 * n, 1)), ("vel_hat", (2 * n, 1)),
-                     ("tau_prev", (n, 1)))
+                     ("tau_prev", (n, 1)), ("z", (na, 1)))
 
 
 def simulation_layout() -> Layout:

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 941de339b52f5499
- * SX operations: controller 675, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 83b613132986f9f4
+ * SX operations: controller 688, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
  *
@@ -26,24 +26,24 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "941de339b52f5499"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "83b613132986f9f4"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
 #define FJR_PAPER_TWO_LINK_S2_C2_NX 8        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NXC 2      /* force-controller state */
-#define FJR_PAPER_TWO_LINK_S2_C2_NXK 19      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2.json) */
+#define FJR_PAPER_TWO_LINK_S2_C2_NXK 20      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2.json) */
 #define FJR_PAPER_TWO_LINK_S2_C2_NHW 43      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PAPER_TWO_LINK_S2_C2_NHWS 156    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PAPER_TWO_LINK_S2_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PAPER_TWO_LINK_S2_C2_NP 18        /* robot parameters (plant and model alike) */
-#define FJR_PAPER_TWO_LINK_S2_C2_NCTRL 51  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PAPER_TWO_LINK_S2_C2_NCTRL 52  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PAPER_TWO_LINK_S2_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PAPER_TWO_LINK_S2_C2_NMEAS 9  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NREF 4    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NDIAG 12  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NLOG 35    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 89    /* largest work array of any generated function */
+#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 91    /* largest work array of any generated function */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2    /* offset of rho (3) in diag */
 

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 05e40f1a93b91776
- * SX operations: controller 2221, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: e6496ec32030a90d
+ * SX operations: controller 2234, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <string.h>
 

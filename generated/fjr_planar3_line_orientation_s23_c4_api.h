@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 05e40f1a93b91776
- * SX operations: controller 2221, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: e6496ec32030a90d
+ * SX operations: controller 2234, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
  *
@@ -26,24 +26,24 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "05e40f1a93b91776"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "e6496ec32030a90d"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NX 12        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXC 4      /* force-controller state */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXK 27      /* whole controller state (layout "state" in fjr_planar3_line_orientation_s23_c4.json) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXK 28      /* whole controller state (layout "state" in fjr_planar3_line_orientation_s23_c4.json) */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NHW 66      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NHWS 242    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NP 28        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 92  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 93  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS 14  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NREF 5    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 53    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 257    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 259    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_RHO 3    /* offset of rho (3) in diag */
 

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 1f551b7d56d72729
- * SX operations: controller 2127, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: 3aa199cf8361321a
+ * SX operations: controller 2152, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
  *
@@ -26,24 +26,24 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "1f551b7d56d72729"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "3aa199cf8361321a"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
 #define FJR_PLANAR3_LINE_S3_C2_NX 12        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PLANAR3_LINE_S3_C2_NXC 2      /* force-controller state */
-#define FJR_PLANAR3_LINE_S3_C2_NXK 28      /* whole controller state (layout "state" in fjr_planar3_line_s3_c2.json) */
+#define FJR_PLANAR3_LINE_S3_C2_NXK 30      /* whole controller state (layout "state" in fjr_planar3_line_s3_c2.json) */
 #define FJR_PLANAR3_LINE_S3_C2_NHW 62      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PLANAR3_LINE_S3_C2_NHWS 225    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR3_LINE_S3_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR3_LINE_S3_C2_NP 27        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR3_LINE_S3_C2_NCTRL 68  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR3_LINE_S3_C2_NCTRL 70  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR3_LINE_S3_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR3_LINE_S3_C2_NMEAS 13  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR3_LINE_S3_C2_NREF 7    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR3_LINE_S3_C2_NDIAG 16  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR3_LINE_S3_C2_NLOG 49    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR3_LINE_S3_C2_SZ_W 256    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_S3_C2_SZ_W 260    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_RHO 3    /* offset of rho (3) in diag */
 

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 87d5818d3ec42c36
- * SX operations: controller 4125, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: c8c780ad3b36bf82
+ * SX operations: controller 4162, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <string.h>
 

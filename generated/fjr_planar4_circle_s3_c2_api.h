@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 87d5818d3ec42c36
- * SX operations: controller 4125, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: c8c780ad3b36bf82
+ * SX operations: controller 4162, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
  *
@@ -26,24 +26,24 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "87d5818d3ec42c36"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "c8c780ad3b36bf82"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NX 16        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NXC 2      /* force-controller state */
-#define FJR_PLANAR4_CIRCLE_S3_C2_NXK 37      /* whole controller state (layout "state" in fjr_planar4_circle_s3_c2.json) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NXK 40      /* whole controller state (layout "state" in fjr_planar4_circle_s3_c2.json) */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NHW 81      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NHWS 294    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR4_CIRCLE_S3_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NP 36        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR4_CIRCLE_S3_C2_NCTRL 93  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NCTRL 96  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NMEAS 17  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NDIAG 20  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NLOG 63    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 424    /* largest work array of any generated function */
+#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 430    /* largest work array of any generated function */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_RHO 4    /* offset of rho (3) in diag */
 

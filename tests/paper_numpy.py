@@ -73,10 +73,11 @@ def D_g(q, dq, theta_s, p, a, s):
     return D, g
 
 
-def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,)):
-    """One sample of the law; ``gains`` is a dict of K1..K5, eps, rho (3x5), P1, Ac, Bc, Cc, Dc, guard, tau_max, L_aw.
+def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,), z=None):
+    """One sample of the law; ``gains`` is a dict of K1..K5, KI, eps, rho (3x5), P1, Ac, Bc, Cc, Dc, guard,
+    tau_max, L_aw, period; ``z`` the integral of e1 (zeros by default).
 
-    Returns tau, xc_next, theta_d, rho, beta, e5, e6 and the guard/saturation status bits.
+    Returns tau, xc_next, theta_d, rho, beta, e5, e6, the guard/saturation status bits and z_next.
     """
     a, s = list(a), list(s)
     n = 2
@@ -88,6 +89,11 @@ def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,)):
     B1 = np.vstack([np.zeros((na, na)), np.linalg.inv(D)])                      # (19)
     e1 = q[a] - qd                                                              # (13)
     e2 = dq[a] - dqd                                                            # (14)
+    # The KI extension: the law tracks qd - KI z, z the integral of e1 (z' = e1).
+    z = np.zeros(na) if z is None else np.asarray(z, dtype=float)
+    KI = G.get("KI", np.zeros(na))
+    z_next = z + G["period"][0] * e1
+    e1, e2, ddqd = e1 + KI * z, e2 + KI * e1, ddqd - KI * e2
     r1 = np.concatenate([e1, e2])                                               # (15)
     c = G["rho"]
     rho1 = c[0, 0] + c[0, 1] * np.linalg.norm(r1) + c[0, 4] * np.linalg.norm(dq)
@@ -118,7 +124,8 @@ def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,)):
     resid = np.max(np.abs(phi(q, p_model)))
     flags = (4 * (abs(np.linalg.det(J(q, p_model)[s, :])) < det_J_min) + 8 * (abs(np.linalg.det(D)) < det_D_min)
              + 16 * (phi_max > 0 and resid > phi_max) + 32 * saturated)
-    return tau, xc_next, theta_d, np.array([rho1, rho2, rho3]), beta, e5, e6, float(flags)
+    z_next = z_next if not saturated else z  # the integral holds while clipped
+    return tau, xc_next, theta_d, np.array([rho1, rho2, rho3]), beta, e5, e6, float(flags), z_next
 
 
 def augmented(q, dq, theta, p, a=0.0, b=0.0):
@@ -149,7 +156,7 @@ def plant_rk4(x, tau, p, h, a, b):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-VECTORS = {"K1", "K2", "K3", "K4", "K5", "eps", "guard", "tau_max", "period", "start_time", "estimator"}
+VECTORS = {"K1", "K2", "K3", "K4", "K5", "KI", "eps", "guard", "tau_max", "period", "start_time", "estimator"}
 
 
 def gains(p_ctrl, layout):

@@ -25,12 +25,14 @@ def test_compiled_controller_matches_numpy(lib, model, envelope):
     diag = model.diagnostics
     for _ in range(500):
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
+        z = envelope.rng.uniform(-0.1, 0.1, 1)
         p_model, p_ctrl = envelope.params(), envelope.p_ctrl(layout)
         tau, xk_next, d, flags = (o.copy() for o in lib.controller(
-            meas, r, envelope.controller_state(model.state, xc), p_model, p_ctrl))
+            meas, r, envelope.controller_state(model.state, xc, z), p_model, p_ctrl))
         xc_next = xk_next[model.state["xc"].offset:model.state["xc"].stop]
-        want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, layout))
-        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in diag.blocks[:5]) + (flags,)
+        z_next = xk_next[model.state["z"].offset:model.state["z"].stop]
+        want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, layout), z=z)
+        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in diag.blocks[:5]) + (flags, z_next)
         _compare(got, want)
         # With the estimator off the law uses the measured velocities, and says so.
         np.testing.assert_array_equal(d[diag["dq_used"].offset:diag["dtheta_used"].stop], meas[2:4].tolist() + meas[6:8].tolist())
@@ -43,12 +45,14 @@ def test_symbolic_controller_matches_numpy_for_the_other_split(config, envelope)
     for _ in range(200):
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
         meas[:2] = [envelope.rng.uniform(0.2, 0.6), envelope.rng.uniform(1.5, 2.1)]
+        z = envelope.rng.uniform(-0.1, 0.1, 1)
         p_model, p_ctrl = envelope.params(), envelope.p_ctrl(m.control)
         tau, xk_next, d, flags = (np.array(o).ravel() for o in f(
-            meas, r, envelope.controller_state(m.state, xc), p_model, p_ctrl))
+            meas, r, envelope.controller_state(m.state, xc, z), p_model, p_ctrl))
         xc_next = xk_next[m.state["xc"].offset:m.state["xc"].stop]
-        want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, m.control), a=(1,), s=(0,))
-        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks[:5]) + (flags,)
+        z_next = xk_next[m.state["z"].offset:m.state["z"].stop]
+        want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, m.control), a=(1,), s=(0,), z=z)
+        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks[:5]) + (flags, z_next)
         _compare(got, want)
 
 
@@ -195,3 +199,23 @@ def test_velocity_estimator_is_the_observer_it_says(lib, model, envelope):
     lag = 2 * zeta / w  # first-order lag of the estimate at low frequency
     true_late = 0.35 * np.cos(7 * (t[late] - lag))
     assert np.max(np.abs(np.array(est)[late] - true_late)) < 0.01
+
+
+def test_the_integral_of_e1_advances_by_period_e1_and_holds_while_clipped(paper_result, lib, model):
+    """z' = e1 past the start (conditional integration: z holds on a sample whose torque is clipped)."""
+    res = paper_result.resolved
+    k = 50000
+    meas = np.concatenate([paper_result[s][k] for s in ("q", "dq", "theta", "dtheta", "lambda")])
+    r = np.concatenate([paper_result[s][k] for s in ("qd", "dqd", "ddqd", "lambda_d")])
+    lay, ctrl = model.state, model.control
+    xk = np.zeros(lay.size)
+    xk[lay["started"].offset], xk[lay["t"].offset] = 1.0, 10.0
+    xk[lay["z"].offset] = 0.25
+    p = res.p_ctrl.copy()
+    p[ctrl["KI"].offset] = 3.0
+    period = p[ctrl["period"].offset]
+    z_next = lib.controller(meas, r, xk, res.p_model, p)[1][lay["z"].offset]
+    assert z_next == pytest.approx(0.25 + period * (meas[0] - r[0]), rel=1e-14, abs=0)
+    p[ctrl["tau_max"].offset:ctrl["tau_max"].stop] = 1e-3  # every torque clipped
+    _, xk_next, _, flags = lib.controller(meas, r, xk, res.p_model, p)
+    assert int(np.asarray(flags).ravel()[0]) & 32 and xk_next[lay["z"].offset] == 0.25

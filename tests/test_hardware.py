@@ -137,3 +137,52 @@ def test_impossible_hardware_is_refused_naming_the_key(tables, key):
     with pytest.raises(ConfigError) as refused:
         parse(data, PAPER)
     assert f"[{key}]" in str(refused.value) and "\n" not in str(refused.value)
+
+
+def _full(path: Path, **tables):
+    """``path`` as shipped (10 s, metrics after 3 s), with tables replaced or merged."""
+    data = tomllib.loads(path.read_text())
+    for key, value in tables.items():
+        data.setdefault(key, {}).update(value)
+    return parse(data, path)
+
+
+@pytest.mark.parametrize("seed", range(1, 7))
+def test_hardware_config_meets_its_targets(seed):
+    """Issue 11: seeds 1-6 (model draw and sensor noise), every target of the config's [targets]."""
+    from runtime import verdict
+
+    cfg = _full(HARDWARE, model={"seed": seed}, sensors={"seed": seed})
+    result = simulate(cfg)
+    checks = verdict.checks(result.metrics, cfg)
+    assert verdict.passed(checks), [c.line() for c in checks if not c.passed]
+    # The targets of the issue, written out, on the run's own arrays.
+    after = result.t >= 3.0
+    assert np.max(np.abs(result["q"][after, 0] - result["qd"][after, 0])) <= 5e-3
+    e = result["lambda"][after, 0] - result["lambda_d"][after, 0]
+    assert np.sqrt(np.mean(e**2)) <= 0.05 * 10.0
+    assert np.max(np.abs(result["tau_applied"])) <= 30.0 and np.min(result["lambda"]) > 0
+
+
+def test_the_integral_removes_the_offset_the_model_error_leaves():
+    """Seed 2 of the hardware config: without KI the low robust gain leaves a steady 7-9e-3 rad;
+    with it the mean error after 3 s is a few percent of that, and the integral holds the difference."""
+    off = simulate(_full(HARDWARE, model={"seed": 2}, sensors={"seed": 2}, control={"KI": 0.0}))
+    on = simulate(_full(HARDWARE, model={"seed": 2}, sensors={"seed": 2}))
+    after = off.t >= 3.0
+    bias_off = np.mean(off["q"][after, 0] - off["qd"][after, 0])
+    bias_on = np.mean(on["q"][after, 0] - on["qd"][after, 0])
+    assert bias_off > 5e-3 and abs(bias_on) < 0.05 * bias_off
+    assert on.metrics["position_error_max"] < 0.25 * off.metrics["position_error_max"]
+
+
+@pytest.mark.slow
+def test_hardware_config_passes_on_a_thousand_draws(tmp_path):
+    """Issue 11's campaign: >= 99 % of 1,000 random-sign +-10 % draws meet every hardware target."""
+    from codegen.config import load_config
+    from runtime import sweep
+
+    table = sweep.run_sweep(str(HARDWARE), 1000, 0.1, "random-sign", 0, tmp_path, ["robust"], progress=False)
+    s = sweep.summarize(sweep.read_table(table), load_config(HARDWARE))
+    assert s["variants"]["robust"]["draws"] == 1000
+    assert s["variants"]["robust"]["pass_rate"] >= 0.99, s
