@@ -19,7 +19,7 @@ from runtime.errors import ControllerFault
 from runtime.outputs import atomic_path
 from runtime.simulate import simulate
 
-COLUMNS = ("sweep", "value", "status", "position_error_max", "force_error_rms",
+COLUMNS = ("sweep", "value", "status", "position_error_max", "force_error_rms_relative",
            "tau_max_whole_run", "tau_saturated_fraction", "lambda_min")
 
 
@@ -82,7 +82,7 @@ def plot(rows: list[dict], config: Config, path: Path) -> None:
         rs = [r for r in rows if r["sweep"] == sweep]
         for row, (metric, target, unit) in enumerate(
                 (("position_error_max", tg.position_error_max, "rad"),
-                 ("force_error_rms", tg.force_error_rms_relative, "of peak lambda_d"))):
+                 ("force_error_rms_relative", tg.force_error_rms_relative, "of peak lambda_d"))):
             ax = axes[row, col]
             ok = [r for r in rs if r["status"] == "ok"]
             ax.semilogy([r["value"] for r in ok], [r[metric] for r in ok], "o-", label="completed")

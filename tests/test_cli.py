@@ -469,3 +469,23 @@ def test_suggest_bounds_states_how_often_each_bound_held_and_fails_when_one_did_
     honest = all(k == 3 for k in held) and verify["pass_rate"] >= 0.99
     assert proc.returncode == (0 if honest else 3), proc.stdout
     assert ("verdict: PASS" if honest else "verdict: FAIL") in proc.stdout
+
+
+def test_frontier_rows_are_the_runs_of_simulate(tmp_path):
+    """One torque limit and one encoder resolution: each row holds what `simulate` reports for that setting."""
+    hardware = ROOT / "configs" / "paper_fig4_hardware.toml"
+    proc = _run("frontier", str(hardware), "--tau-max", "25", "--bits", "18", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    rows = list(csv.DictReader(open(tmp_path / "frontier.csv")))
+    assert [(r["sweep"], float(r["value"])) for r in rows] == [("tau_max", 25.0), ("encoder_bits", 18.0)]
+    text = hardware.read_text()
+    limited = tmp_path / "limited.toml"
+    limited.write_text(text.replace("tau_max = [30.0, 30.0]  # N m (hw)", "tau_max = [25.0, 25.0]  # N m (hw)")
+                       .replace("tau_max = [30.0, 30.0]      # N m", "tau_max = [25.0, 25.0]      # N m"))
+    out = tmp_path / "sim"
+    _run("simulate", str(limited), "--out", str(out), "--no-figure")
+    m = json.loads((out / "metrics.json").read_text())
+    for key in ("position_error_max", "force_error_rms_relative", "tau_max_whole_run", "lambda_min"):
+        assert float(rows[0][key]) == pytest.approx(m[key], rel=1e-12), key
+    assert float(rows[0]["tau_max_whole_run"]) <= 25.0
+    assert (tmp_path / "frontier.png").read_bytes()[:4] == b"\x89PNG"
