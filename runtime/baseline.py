@@ -78,7 +78,6 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, plant: np.ndar
         When the plant state goes non-finite (the baseline diverged); the result
         holds the run up to there.
     """
-    from runtime.metrics import metrics
     lib = lib or load(config.structure)
     mf, sim = lib.manifest, config.simulation
     n, m = mf.n, mf.m

@@ -489,3 +489,18 @@ def test_frontier_rows_are_the_runs_of_simulate(tmp_path):
         assert float(rows[0][key]) == pytest.approx(m[key], rel=1e-12), key
     assert float(rows[0]["tau_max_whole_run"]) <= 25.0
     assert (tmp_path / "frontier.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_hardware_run_decimated_to_npz_keeps_its_sensor_columns_and_metrics(tmp_path):
+    """The hardware scenario through the new outputs: every measured and estimated column, lossless,
+    and metrics that do not depend on --decimate."""
+    hardware = ROOT / "configs" / "paper_fig4_hardware.toml"
+    full, thin = tmp_path / "full", tmp_path / "thin"
+    assert _run("simulate", str(hardware), "--out", str(full), "--no-figure", "--format", "npz").returncode == 0
+    proc = _run("simulate", str(hardware), "--out", str(thin), "--no-figure", "--format", "npz", "--decimate", "10")
+    assert proc.returncode == 0, proc.stderr
+    a, b = np.load(full / "trajectory.npz"), np.load(thin / "trajectory.npz")
+    for name in ("tau_applied1", "q1_meas", "theta2_meas", "lambda1_meas", "dq1_est", "dtheta2_est"):
+        assert name in b and np.array_equal(b[name], a[name][::10]), name
+    assert json.loads((thin / "metrics.json").read_text()) == json.loads((full / "metrics.json").read_text())
+    assert "verdict: PASS, all 6 targets met" in proc.stdout
