@@ -1,7 +1,7 @@
 """Float against double: the generated controller in both precisions on one trajectory.
 
-The float controller gets exactly the measurements, references and force-
-controller states that the double controller saw along a double-precision
+The float controller gets exactly the measurements, references and controller
+states that the double controller saw along a double-precision
 closed-loop run, so the difference is the controller's own rounding, not a
 different trajectory.
 """
@@ -32,14 +32,14 @@ def controller_precision(result: SimulationResult, double: Library, single: Libr
     res = result.resolved
     meas = np.column_stack([result[k] for k in ("q", "dq", "theta", "dtheta", "lambda")])
     ref = np.column_stack([result[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])
-    xc = np.zeros(double.manifest.n_xc)
+    xk = np.zeros(double.manifest.layouts["state"].size)  # the controller's whole state, as after init
     tau_d = np.zeros_like(result["tau"])
     tau_f = np.zeros_like(result["tau"])
     for k in range(len(result.t)):
-        td, xc_next, _, _ = double.controller(meas[k], ref[k], xc, res.p_model, res.p_ctrl)
+        td, xk_next, _, _ = double.controller(meas[k], ref[k], xk, res.p_model, res.p_ctrl)
         tau_d[k] = td
-        tau_f[k] = single.controller(meas[k], ref[k], xc, res.p_model, res.p_ctrl)[0]
-        xc = xc_next.copy()
+        tau_f[k] = single.controller(meas[k], ref[k], xk, res.p_model, res.p_ctrl)[0]
+        xk = xk_next.copy()
     return {"t": result.t, "tau_double": tau_d, "tau_float": tau_f}
 
 

@@ -504,3 +504,12 @@ def test_hardware_run_decimated_to_npz_keeps_its_sensor_columns_and_metrics(tmp_
         assert name in b and np.array_equal(b[name], a[name][::10]), name
     assert json.loads((thin / "metrics.json").read_text()) == json.loads((full / "metrics.json").read_text())
     assert "verdict: PASS, all 6 targets met" in proc.stdout
+
+
+def test_precision_compares_the_builds_along_the_run(tmp_path):
+    """`precision` feeds both builds the same states: tau2 differs by rounding, tau1 by the amplified rounding."""
+    proc = _run("precision", str(PAPER), "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads((tmp_path / "precision.json").read_text())
+    assert 0 < s["tau2_max_abs_dtau"] < 1e-3 < s["tau1_max_abs_dtau"]  # tau1 carries the gain chain
+    assert (tmp_path / "precision.png").read_bytes()[:4] == b"\x89PNG"
