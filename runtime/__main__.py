@@ -21,8 +21,10 @@ EXIT_PASS, EXIT_STOPPED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2
 SAMPLERS = ("random-sign", "uniform", "lhs")  # runtime.sweep.SAMPLERS, without importing it for --help
 
 
-class UsageError(ValueError):
-    """A bad option value, reported in one line with the option's name."""
+def _input_error(message: str) -> Exception:
+    """A bad option value, reported in one line with the option's name (runtime.errors.InputError)."""
+    from runtime.errors import InputError
+    return InputError(message)
 
 
 def _positive_int(text: str) -> int:
@@ -56,7 +58,7 @@ def _out_dir(text: str) -> Path:
     """``--out`` as a directory, made if missing; an existing file is refused."""
     out = Path(text)
     if out.exists() and not out.is_dir():
-        raise UsageError(f"--out {text}: is an existing file; name a directory (it is made if missing)")
+        raise _input_error(f"--out {text}: is an existing file; name a directory (it is made if missing)")
     out.mkdir(parents=True, exist_ok=True)
     return out
 
@@ -212,7 +214,7 @@ def _export_scenario(args: argparse.Namespace) -> int:
                           f"solved on the surface; give the reference on the position joints instead")
     out = Path(args.out)
     if out.is_dir():
-        raise UsageError(f"--out {args.out}: is a directory; name the header file to write")
+        raise _input_error(f"--out {args.out}: is a directory; name the header file to write")
     lib = load(config.structure)
     try:
         result = simulate(config, lib)
@@ -445,10 +447,10 @@ def _frontier(args: argparse.Namespace) -> int:
         limits = [float(v) for v in args.tau_max.split(",") if v]
         bits = [int(v) for v in args.bits.split(",") if v]
     except ValueError:
-        raise UsageError(f"--tau-max and --bits must be comma-separated numbers, got {args.tau_max!r} and "
+        raise _input_error(f"--tau-max and --bits must be comma-separated numbers, got {args.tau_max!r} and "
                          f"{args.bits!r}") from None
     if any(not v > 0 for v in limits) or any(not 4 <= b <= 32 for b in bits):
-        raise UsageError(f"--tau-max must be > 0 and --bits in 4..32, got {args.tau_max!r} and {args.bits!r}")
+        raise _input_error(f"--tau-max must be > 0 and --bits in 4..32, got {args.tau_max!r} and {args.bits!r}")
     out = _out_dir(args.out)
 
     def say(r: dict) -> None:
@@ -544,11 +546,17 @@ def parser() -> argparse.ArgumentParser:
 
 
 def _user_fixable(exc: BaseException) -> int | None:
-    """The exit status of an error a user can fix (one line), or None for a bug (a traceback)."""
-    if isinstance(exc, (ValueError, OSError)):  # ConfigError, SurfaceError, RunTooLarge, UsageError, ...
-        return EXIT_BAD_INPUT
-    library = sys.modules.get("runtime.library")
-    if library is not None and isinstance(exc, library.LibraryError):
+    """The exit status of an error a user can fix (one line), or None for a bug (a traceback).
+
+    Only the project's own input errors count: a ValueError from deep inside
+    NumPy is a bug, and shows its traceback.
+    """
+    kinds = [OSError]
+    for module, name in (("codegen.config", "ConfigError"), ("codegen.motion", "SurfaceError"),
+                         ("runtime.errors", "InputError"), ("runtime.library", "LibraryError")):
+        if module in sys.modules:
+            kinds.append(getattr(sys.modules[module], name))
+    if isinstance(exc, tuple(kinds)):
         return EXIT_BAD_INPUT
     errors = sys.modules.get("runtime.errors")
     if errors is not None and isinstance(exc, errors.ControllerFault):

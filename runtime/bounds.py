@@ -30,6 +30,7 @@ from codegen.functions import Model
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
 from codegen.motion import map_columns
 from codegen.spec import Structure
+from runtime.errors import InputError
 
 
 @lru_cache(maxsize=None)
@@ -203,6 +204,6 @@ def fit_bound(i: int, samples: np.ndarray, margin: float, affine: bool,
                  b_ub=np.concatenate([-term, np.full(len(A_cap), cap * (1 + 1e-6))]),
                  bounds=(0, None), method="highs")
     if not lp.success:
-        raise ValueError(f"fitting an affine rho{i + 1} failed: {lp.message}")
+        raise InputError(f"fitting an affine rho{i + 1} failed: {lp.message}")
     row[cols] = np.maximum(lp.x, 0.0) / scale  # HiGHS may return -1e-7 within its tolerance; configs need >= 0
     return row

@@ -12,6 +12,10 @@ from typing import Any
 from codegen import control as bits
 
 
+class InputError(ValueError):
+    """A bad argument, option or setting a user can fix; the message names it, in one line."""
+
+
 class ControllerFault(RuntimeError):
     """A fatal status from the generated code. ``status`` holds all bits, ``t`` the time."""
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from codegen.config import Config
 from runtime import interrupts
-from runtime.errors import describe, fatal_mask, fault_for
+from runtime.errors import InputError, describe, fatal_mask, fault_for
 from runtime.initial import consistent_initial_state
 from runtime.library import Library, load
 from runtime.metrics import Accumulator
@@ -113,7 +113,7 @@ def memory_estimate(config: Config, lib: Library, decimate: int = 1) -> tuple[in
     return rows, 3.0 * rows * per_row + solved
 
 
-class RunTooLarge(ValueError):
+class RunTooLarge(InputError):
     """A run whose kept samples would not fit in memory; the message says how to make it fit."""
 
 

@@ -28,6 +28,7 @@ from scipy.stats import qmc
 from codegen.config import Config, load_config
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
 from runtime import interrupts, verdict
+from runtime.errors import InputError
 
 SAMPLERS = ("random-sign", "uniform", "lhs")
 VARIANTS = ("robust", "nominal", "rigid")
@@ -58,7 +59,7 @@ def passes(row: dict, config: Config) -> bool:
 def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: int) -> np.ndarray:
     """Relative perturbations in [-box, box], one row per draw."""
     if sampler not in SAMPLERS:
-        raise ValueError(f"--sampler must be one of {list(SAMPLERS)}, got {sampler!r}")
+        raise InputError(f"--sampler must be one of {list(SAMPLERS)}, got {sampler!r}")
     rng = np.random.default_rng(seed)
     if sampler == "random-sign":
         return box * rng.choice([-1.0, 1.0], size=(n_draws, n_params))
@@ -196,14 +197,14 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
                             ("--box", box, 0 < box < 1),
                             ("--workers", workers, workers is None or (isinstance(workers, int) and workers >= 1))):
         if not ok:
-            raise ValueError(f"{name} must be {'in (0, 1)' if name == '--box' else 'an integer >= 1'}, got {value!r}")
+            raise InputError(f"{name} must be {'in (0, 1)' if name == '--box' else 'an integer >= 1'}, got {value!r}")
     config = load_config(config_path)
     if not unmodelled_friction >= 0:
-        raise ValueError(f"--unmodelled-friction must be >= 0 (N m s/rad), got {unmodelled_friction!r}")
+        raise InputError(f"--unmodelled-friction must be >= 0 (N m s/rad), got {unmodelled_friction!r}")
     variants = list(variants)
     for v in variants:
         if v not in VARIANTS:
-            raise ValueError(f"--compare: unknown variant {v!r}; known: {list(VARIANTS[1:])}")
+            raise InputError(f"--compare: unknown variant {v!r}; known: {list(VARIANTS[1:])}")
     out.mkdir(parents=True, exist_ok=True)
     table = out / "draws.csv"
     meta = {"config": str(config_path), "draws": draws, "box": box, "sampler": sampler, "seed": seed,
@@ -216,10 +217,10 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
         differ = [k for k in meta if before.get(k) != meta[k]]
         if differ:
             k = differ[0]
-            raise ValueError(f"--resume: {out} holds a sweep with {k} = {before.get(k)!r}, this one has "
+            raise InputError(f"--resume: {out} holds a sweep with {k} = {before.get(k)!r}, this one has "
                              f"{k} = {meta[k]!r}; pass the same settings, or use a new --out")
     elif table.exists():
-        raise ValueError(f"{table} exists: pass --resume to continue it, or choose another --out")
+        raise InputError(f"{table} exists: pass --resume to continue it, or choose another --out")
     meta_path.write_text(json.dumps(meta, indent=2) + "\n")
     factors = draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
     done = _done(table)
@@ -230,13 +231,13 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
         with open(table, newline="") as f:
             header = next(csv.reader(f), None)
         if header is not None and header != cols:  # e.g. a --bounds table from before the whole-run columns
-            raise ValueError(f"--resume: {table} has other columns than this version writes; use a new --out")
+            raise InputError(f"--resume: {table} has other columns than this version writes; use a new --out")
     cluster = None
     if scheduler:
         try:
             client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         except (OSError, TimeoutError) as exc:
-            raise ValueError(f"--scheduler {scheduler}: no Dask scheduler answered within {SCHEDULER_TIMEOUT} "
+            raise InputError(f"--scheduler {scheduler}: no Dask scheduler answered within {SCHEDULER_TIMEOUT} "
                              f"({type(exc).__name__}); check the address and that `dask scheduler` runs there") from None
     else:
         # The workers inherit an ignored SIGINT, so a Ctrl-C at the terminal (sent to the whole
@@ -453,7 +454,7 @@ def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: 
         where = out / f"fit{k}"
         ok, _ = sweep_with(rho, seed, where)
         if not ok:
-            raise ValueError(f"fit round {k}: no draw completed with rho={rho}; nothing to fit bounds to")
+            raise InputError(f"fit round {k}: no draw completed with rho={rho}; nothing to fit bounds to")
         worst = [max(r[f"{n}_worst"] for r in ok) for n in ("rho1", "rho2", "rho3")]
         history.append({"rho": None if rho is None else rho.tolist(), "worst_ratio": worst, "completed": len(ok),
                         "largest_terms": [max(r[f"{n}_term"] for r in ok) for n in ("rho1", "rho2", "rho3")]})

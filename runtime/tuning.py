@@ -27,6 +27,8 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.signal import cont2discrete, lfilter, ss2tf, tf2ss
 
+from runtime.errors import InputError
+
 
 class PIDGains(NamedTuple):
     """One sigma channel: C(s) = kp + ki/s + kd s / (tf s + 1)."""
@@ -120,7 +122,7 @@ def tune_for_settling(loop: SigmaLoop, target: float, tf: float, ratio: float = 
         If no design with gains of the loop's sign reaches the target.
     """
     if loop.gamma == 0 or not np.isfinite(loop.gamma):
-        raise ValueError(f"sigma loop gain gamma={loop.gamma!r}: K5 K / J_sigma = 1, the force loop is not controllable")
+        raise InputError(f"sigma loop gain gamma={loop.gamma!r}: K5 K / J_sigma = 1, the force loop is not controllable")
 
     def design(w: float) -> PIDGains:
         return dominant_pole_gains(loop, w, ratio, tf)
@@ -140,7 +142,7 @@ def tune_for_settling(loop: SigmaLoop, target: float, tf: float, ratio: float = 
         if prev is not None and prev[1] * v <= 0:
             return design(brentq(mismatch, prev[0], w, xtol=1e-4 * w0))
         prev = (w, v)
-    raise ValueError(f"no PID with tf={tf} and pole ratio {ratio} settles the sigma loop in {target} s "
+    raise InputError(f"no PID with tf={tf} and pole ratio {ratio} settles the sigma loop in {target} s "
                      f"(gamma={loop.gamma:.4g})")
 
 
