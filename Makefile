@@ -17,6 +17,7 @@ LIBS := $(patsubst %,$(BUILD)/lib%.so,$(NAMES)) $(patsubst %,$(BUILD)/lib%_float
 
 FW := examples/firmware
 FW_SCENARIO := $(FW)/paper_fig4_scenario.h
+FW_REF := $(FW)/reference.h
 PAPER := fjr_paper_two_link_s2_c2
 PAPER_SRC := generated/$(PAPER).c generated/$(PAPER)_api.c
 FW_SRC := $(FW)/main.c $(PAPER_SRC)
@@ -25,7 +26,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench
+.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench realtime-c realtime
 
 all: build
 
@@ -87,16 +88,33 @@ test-slow: $(VENV)/.installed
 # The C-only example on the host, in double and in float.
 firmware: build/firmware/paper_fig4 build/firmware/paper_fig4_float
 
-build/firmware/paper_fig4: $(FW_SRC) generated/*.h $(FW_SCENARIO)
+build/firmware/paper_fig4: $(FW_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/firmware
 	$(CC) $(STRICT) $(CFLAGS) -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
+
+# The wall-clock loop in C only (Linux), and beside it the Python loop, on the paper scenario.
+RT_RATE ?= 10000
+RT_DURATION ?= 10
+RT_SPIN ?= 90
+build/realtime/loop: examples/realtime/loop.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
+	@mkdir -p build/realtime
+	$(CC) $(STRICT) $(CFLAGS) -Igenerated -I$(FW) examples/realtime/loop.c $(PAPER_SRC) -o $@ -lm
+
+realtime-c: build/realtime/loop
+	@mkdir -p out/realtime
+	build/realtime/loop $(RT_RATE) $(RT_DURATION) $(RT_SPIN) > out/realtime/realtime_c.json
+	@echo "wrote out/realtime/realtime_c.json"
+
+realtime: $(VENV)/.installed realtime-c
+	$(PY) -m runtime realtime configs/paper_fig4.toml --rate $(RT_RATE) --duration $(RT_DURATION) --spin $(RT_SPIN) \
+		--out out/realtime --compare out/realtime/realtime_c.json
 
 # The float controller against the double one on the paper trajectory (figure and figures).
 precision: $(VENV)/.installed
 	$(MAKE) build
 	$(PY) -m runtime precision configs/paper_fig4.toml --out out/precision
 
-build/firmware/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO)
+build/firmware/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/firmware
 	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
 
@@ -114,11 +132,11 @@ build/arm/m4f.txt: $(PAPER_SRC) generated/*.h
 	  echo "# undefined symbols"; $(ARM_EABI_CC:gcc=nm) -u --format=just-symbols build/arm/m4f/*.o | sort -u; } > $@
 	@cat $@
 
-build/arm/paper_fig4: $(FW_SRC) generated/*.h $(FW_SCENARIO)
+build/arm/paper_fig4: $(FW_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/arm
 	$(ARM_LINUX_CC) $(STRICT) -O2 -static -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
 
-build/arm/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO)
+build/arm/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/arm
 	$(ARM_LINUX_CC) $(STRICT) -O2 -static -DFJR_FLOAT -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
 

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 83b613132986f9f4
+ * Model hash: 995b493951ffcca6
  * SX operations: controller 688, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "83b613132986f9f4"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "995b493951ffcca6"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -115,6 +115,23 @@ int fjr_paper_two_link_s2_c2_plant_measure(const fjr_paper_two_link_s2_c2_plant_
 
 /* One RK4 substep of the true plant with tau held. */
 int fjr_paper_two_link_s2_c2_plant_step(const fjr_paper_two_link_s2_c2_plant_params *pp, const casadi_real *tau, fjr_paper_two_link_s2_c2_plant_state *x);
+
+/* The simulated robot one sample at a time, the two halves of fjr_paper_two_link_s2_c2_simulate
+ * around fjr_paper_two_link_s2_c2_step, for a loop that runs the controller itself (a wall-clock
+ * loop). robot_read, at global sample k: the true signals and what the sensors
+ * of p_hw report (each NMEAS, packed q, dq, theta, dtheta, lambda), the true
+ * phi (m), and *first (the robot's first sample); it returns the plant's
+ * status bits (contact lost by the true lambda, the true J_sigma and D against
+ * p_ctrl's guards) or an evaluation error. robot_write: tau through the
+ * actuators (applied, n), then substeps RK4 steps of the plant state x (NX).
+ * Called in turn with fjr_paper_two_link_s2_c2_step, they give fjr_paper_two_link_s2_c2_simulate's bits. */
+int fjr_paper_two_link_s2_c2_robot_read(long long k, unsigned long long seed, const casadi_real *x, casadi_real *hw,
+                    const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                    const casadi_real *p_ctrl, casadi_real *truth, casadi_real *meas, casadi_real *phi,
+                    int *first);
+int fjr_paper_two_link_s2_c2_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
+                     const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                     casadi_real *applied);
 
 /* Simulation: n_steps samples from the plant state x0, controller state xk0
  * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 3aa199cf8361321a
+ * Model hash: e63053cbde6cbfc1
  * SX operations: controller 2152, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "3aa199cf8361321a"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "e63053cbde6cbfc1"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
@@ -115,6 +115,23 @@ int fjr_planar3_line_s3_c2_plant_measure(const fjr_planar3_line_s3_c2_plant_para
 
 /* One RK4 substep of the true plant with tau held. */
 int fjr_planar3_line_s3_c2_plant_step(const fjr_planar3_line_s3_c2_plant_params *pp, const casadi_real *tau, fjr_planar3_line_s3_c2_plant_state *x);
+
+/* The simulated robot one sample at a time, the two halves of fjr_planar3_line_s3_c2_simulate
+ * around fjr_planar3_line_s3_c2_step, for a loop that runs the controller itself (a wall-clock
+ * loop). robot_read, at global sample k: the true signals and what the sensors
+ * of p_hw report (each NMEAS, packed q, dq, theta, dtheta, lambda), the true
+ * phi (m), and *first (the robot's first sample); it returns the plant's
+ * status bits (contact lost by the true lambda, the true J_sigma and D against
+ * p_ctrl's guards) or an evaluation error. robot_write: tau through the
+ * actuators (applied, n), then substeps RK4 steps of the plant state x (NX).
+ * Called in turn with fjr_planar3_line_s3_c2_step, they give fjr_planar3_line_s3_c2_simulate's bits. */
+int fjr_planar3_line_s3_c2_robot_read(long long k, unsigned long long seed, const casadi_real *x, casadi_real *hw,
+                    const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                    const casadi_real *p_ctrl, casadi_real *truth, casadi_real *meas, casadi_real *phi,
+                    int *first);
+int fjr_planar3_line_s3_c2_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
+                     const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                     casadi_real *applied);
 
 /* Simulation: n_steps samples from the plant state x0, controller state xk0
  * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps

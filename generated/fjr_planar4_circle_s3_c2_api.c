@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: c8c780ad3b36bf82
+ * Model hash: 77bb71be8114f263
  * SX operations: controller 4162, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <string.h>
@@ -247,6 +247,79 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
+/* The simulated robot at sample k, before the controller runs: the true
+ * signals, what its sensors report, the true phi, whether this is the robot's
+ * first sample, and its own status bits: contact lost by the true lambda, and
+ * the true J_sigma and D against the controller's guard thresholds (limits). */
+static int robot_read(const fjr_planar4_circle_s3_c2_plant_params *pp, const casadi_real *p_hw, const casadi_real *limits,
+                      casadi_real *hw, unsigned long long seed, long long k, const fjr_planar4_circle_s3_c2_plant_state *x,
+                      fjr_planar4_circle_s3_c2_measurement *truth, fjr_planar4_circle_s3_c2_measurement *meas, casadi_real *phi, int *first,
+                      int *plant_status) {
+  casadi_real guard[2];
+  int i, status = fjr_planar4_circle_s3_c2_plant_measure(pp, x, truth, phi, guard);
+
+  if (status) return status;
+  *first = hw[FJR_PLANAR4_CIRCLE_S3_C2_HWS_FILLED] == FJR_R(0.0);
+  sense(p_hw, hw, seed, k, truth, meas);
+  *plant_status = FJR_PLANAR4_CIRCLE_S3_C2_OK;
+  for (i = 0; i < FJR_PLANAR4_CIRCLE_S3_C2_M; ++i) {
+    if (truth->lambda[i] < FJR_R(0.0)) *plant_status |= FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST;
+  }
+  if (guard[0] < limits[0]) *plant_status |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR;
+  if (guard[1] < limits[1]) *plant_status |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR;
+  return FJR_PLANAR4_CIRCLE_S3_C2_OK;
+}
+
+/* The command through the actuators over one control period of substeps RK4
+ * steps, then (if advance) those steps of the plant with the applied torque held. */
+static int robot_write(const fjr_planar4_circle_s3_c2_plant_params *pp, const casadi_real *p_hw, casadi_real *hw,
+                       long long substeps, int advance, int first, const casadi_real *tau,
+                       fjr_planar4_circle_s3_c2_plant_state *x, casadi_real *applied) {
+  long long j;
+  int status = FJR_PLANAR4_CIRCLE_S3_C2_OK;
+
+  actuate(p_hw, hw, (casadi_real)substeps * pp->p_sim[0], first, tau, applied);
+  for (j = 0; advance && j < substeps; ++j) {
+    status = fjr_planar4_circle_s3_c2_plant_step(pp, applied, x);
+    if (status) break;
+  }
+  return status;
+}
+
+int fjr_planar4_circle_s3_c2_robot_read(long long k, unsigned long long seed, const casadi_real *x, casadi_real *hw,
+                    const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                    const casadi_real *p_ctrl, casadi_real *truth, casadi_real *meas, casadi_real *phi,
+                    int *first) {
+  fjr_planar4_circle_s3_c2_plant_params pp;
+  fjr_planar4_circle_s3_c2_plant_state xs;
+  fjr_planar4_circle_s3_c2_measurement t, m;
+  int plant = FJR_PLANAR4_CIRCLE_S3_C2_OK, status;
+
+  memcpy(pp.p_plant, p_plant, sizeof pp.p_plant);
+  memcpy(pp.p_sim, p_sim, sizeof pp.p_sim);
+  unpack_state(x, &xs);
+  status = robot_read(&pp, p_hw, p_ctrl + FJR_PLANAR4_CIRCLE_S3_C2_GUARD_OFFSET, hw, seed, k, &xs, &t, &m, phi, first, &plant);
+  if (status) return status;
+  pack_measurement(&t, truth);
+  pack_measurement(&m, meas);
+  return plant;
+}
+
+int fjr_planar4_circle_s3_c2_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
+                     const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                     casadi_real *applied) {
+  fjr_planar4_circle_s3_c2_plant_params pp;
+  fjr_planar4_circle_s3_c2_plant_state xs;
+  int status;
+
+  memcpy(pp.p_plant, p_plant, sizeof pp.p_plant);
+  memcpy(pp.p_sim, p_sim, sizeof pp.p_sim);
+  unpack_state(x, &xs);
+  status = robot_write(&pp, p_hw, hw, substeps, 1, first, tau, &xs, applied);
+  pack_state(&xs, x);
+  return status;
+}
+
 int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
@@ -259,13 +332,12 @@ int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, lon
   fjr_planar4_circle_s3_c2_state state;
   fjr_planar4_circle_s3_c2_measurement truth, meas;
   fjr_planar4_circle_s3_c2_reference r;
-  casadi_real tau[FJR_PLANAR4_CIRCLE_S3_C2_N], applied[FJR_PLANAR4_CIRCLE_S3_C2_N], diag[FJR_PLANAR4_CIRCLE_S3_C2_NDIAG], phi[FJR_PLANAR4_CIRCLE_S3_C2_M], guard[2];
+  casadi_real tau[FJR_PLANAR4_CIRCLE_S3_C2_N], applied[FJR_PLANAR4_CIRCLE_S3_C2_N], diag[FJR_PLANAR4_CIRCLE_S3_C2_NDIAG], phi[FJR_PLANAR4_CIRCLE_S3_C2_M];
   casadi_real hw[FJR_PLANAR4_CIRCLE_S3_C2_NHWS];
   const casadi_real *limits = p_ctrl + FJR_PLANAR4_CIRCLE_S3_C2_GUARD_OFFSET;
-  const casadi_real dt = (casadi_real)substeps * p_sim[0];
   const int contact_fatal = p_hw[FJR_PLANAR4_CIRCLE_S3_C2_HW_CONTACT_FATAL] != FJR_R(0.0);
-  long long k, j;
-  int i, first, status = FJR_PLANAR4_CIRCLE_S3_C2_OK, worst = FJR_PLANAR4_CIRCLE_S3_C2_OK;
+  long long k;
+  int first, fatal, plant, moved, status = FJR_PLANAR4_CIRCLE_S3_C2_OK, worst = FJR_PLANAR4_CIRCLE_S3_C2_OK;
 
   memcpy(params.p_model, p_model, sizeof params.p_model);
   memcpy(params.p_ctrl, p_ctrl, sizeof params.p_ctrl);
@@ -279,10 +351,8 @@ int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, lon
     casadi_real *row = log + k * FJR_PLANAR4_CIRCLE_S3_C2_NLOG;
     const casadi_real *rk = ref + k * FJR_PLANAR4_CIRCLE_S3_C2_NREF;
 
-    status = fjr_planar4_circle_s3_c2_plant_measure(&pp, &x, &truth, phi, guard);
+    status = robot_read(&pp, p_hw, limits, hw, seed, k0 + k, &x, &truth, &meas, phi, &first, &plant);
     if (status) break;
-    first = hw[FJR_PLANAR4_CIRCLE_S3_C2_HWS_FILLED] == FJR_R(0.0);
-    sense(p_hw, hw, seed, k0 + k, &truth, &meas);
     memcpy(r.qd, rk, sizeof(casadi_real) * FJR_PLANAR4_CIRCLE_S3_C2_NA);
     memcpy(r.dqd, rk + FJR_PLANAR4_CIRCLE_S3_C2_NA, sizeof(casadi_real) * FJR_PLANAR4_CIRCLE_S3_C2_NA);
     memcpy(r.ddqd, rk + 2 * FJR_PLANAR4_CIRCLE_S3_C2_NA, sizeof(casadi_real) * FJR_PLANAR4_CIRCLE_S3_C2_NA);
@@ -290,14 +360,9 @@ int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, lon
     memset(diag, 0, sizeof diag);
     status = fjr_planar4_circle_s3_c2_step(&params, &meas, &r, &state, tau, diag);
     /* The step flags the measured lambda; the simulation judges contact by the true one. */
-    status &= ~FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST;
-    for (i = 0; i < FJR_PLANAR4_CIRCLE_S3_C2_M; ++i) {
-      if (truth.lambda[i] < FJR_R(0.0)) status |= FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST;
-    }
-    /* The same thresholds as the controller's guards, on the true plant. */
-    if (guard[0] < limits[0]) status |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR;
-    if (guard[1] < limits[1]) status |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR;
-    actuate(p_hw, hw, dt, first, tau, applied);
+    status = (status & ~FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST) | plant;
+    fatal = (status & FJR_PLANAR4_CIRCLE_S3_C2_FATAL) || (contact_fatal && (status & FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST));
+    moved = robot_write(&pp, p_hw, hw, substeps, !fatal, first, tau, &x, applied);
     pack_measurement(&truth, row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q);
     memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_TAU, tau, sizeof tau);
     memcpy(row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_THETA_D, diag, sizeof diag);  /* diag's blocks follow theta_d in the log */
@@ -307,11 +372,8 @@ int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, lon
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;
-    if ((status & FJR_PLANAR4_CIRCLE_S3_C2_FATAL) || (contact_fatal && (status & FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST))) break;
-    for (j = 0; j < substeps; ++j) {
-      status = fjr_planar4_circle_s3_c2_plant_step(&pp, applied, &x);
-      if (status) break;
-    }
+    if (fatal) break;
+    status = moved;
     if (status) break;
   }
   pack_state(&x, x_out);

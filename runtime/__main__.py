@@ -465,6 +465,85 @@ def _frontier(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not v > 0 or not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+    return v
+
+
+def _realtime(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from codegen.config import load_config
+    from runtime import realtime
+    from runtime.controller import Controller
+    from runtime.library import load
+    from runtime.outputs import write_csv, write_json
+    from runtime.references import reference_array
+    from runtime.resolve import resolve
+    from runtime.simulate import run_start
+
+    config = load_config(args.config)
+    out = _out_dir(args.out)
+    if sys.platform != "linux":
+        raise _input_error("realtime needs Linux (clock_nanosleep with TIMER_ABSTIME)")
+    cycles = int(round(args.rate * args.duration))
+    if cycles < 1:
+        raise _input_error(f"--rate {args.rate:g} --duration {args.duration:g} is {cycles} cycles; give at least one")
+    lib = load(config.structure)
+    sim = config.simulation
+    _, _, x0 = run_start(config, lib, np.array(config.plant), np.zeros(1))
+    res = resolve(config, lib, x0[:config.robot.n])
+    ref, _ = reference_array(config, np.arange(cycles) * sim.control_period)
+    controller = Controller(lib, res.p_model, res.p_ctrl)
+    robot = realtime.SimulatedRobot(config, lib, res, controller, x0, ref, config.sensors.seed)
+    notes = realtime.prepare(args.priority, args.cpu, args.lock_memory)
+    if abs(args.rate * sim.control_period - 1) > 1e-9:
+        notes.append(f"--rate {args.rate:g} Hz is not 1/control_period ({1 / sim.control_period:g} Hz): the simulated "
+                     f"robot still advances {sim.control_period:g} s per cycle")
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"realtime {config.path.name}: {cycles} cycles at {args.rate:g} Hz against the simulated robot "
+          f"(policy {args.policy}, stop after {args.max_misses} consecutive misses) ...", flush=True)
+    loop = realtime.run(controller, robot.read, robot.write, ref, args.rate, args.duration, policy=args.policy,
+                        max_misses=args.max_misses, spin_us=args.spin)
+    loop.notes = notes
+    stats = loop.statistics()
+    result = robot.result()
+    others = {}
+    if args.compare:
+        others = {Path(p).stem: json.loads(Path(p).read_text()) for p in args.compare}
+    from runtime import interrupts
+    with interrupts.deferred():  # the files of one run together
+        write_json(stats, out / "realtime.json")
+        write_csv(result, out / "trajectory.csv")
+        realtime.draw(stats, others, out / "latency.png")
+    lat, comp = stats["wakeup_latency_us"], stats["compute_us"]
+    print(f"{'us':<16}{'min':>8}{'mean':>8}{'p50':>8}{'p99':>8}{'p99.9':>8}{'max':>9}")
+    for name, d in (("wake-up latency", lat), ("compute", comp)):
+        print(f"{name:<16}" + "".join(f"{d.get(k, float('nan')):>8.1f}" for k in ("min", "mean", "p50", "p99", "p99.9"))
+              + f"{d.get('max', float('nan')):>9.1f}")
+    print(f"cycles {stats['cycles']}/{cycles}, missed deadlines {stats['missed_deadlines']} "
+          f"({stats['missed_fraction']:.3%}), longest run {stats['longest_consecutive_misses']}, "
+          f"latency over {realtime.HISTOGRAM_US} us: {stats['latency_histogram_us']['overflow']}")
+    print(f"wrote realtime.json, trajectory.csv and latency.png in {out}/")
+    if loop.status != "ok":
+        print(f"stopped: {loop.status}: {loop.detail}; τ = 0 sent, {stats['cycles']} cycles kept", file=sys.stderr)
+        return EXIT_STOPPED
+    if stats["missed_fraction"] > args.miss_budget:
+        print(f"verdict: FAIL, {stats['missed_fraction']:.3%} of deadlines missed, above --miss-budget "
+              f"{args.miss_budget:.3%}")
+        return EXIT_MISSED
+    print(f"verdict: PASS, {stats['missed_fraction']:.3%} of deadlines missed (budget {args.miss_budget:.3%})")
+    return EXIT_PASS
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse, with its errors in one line (the usage is one ``--help`` away)."""
 
@@ -538,6 +617,25 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--bits", default="14,16,18,20,22", help="encoder resolutions in bits (default 14,16,18,20,22)")
     p.add_argument("--out", required=True, help="output directory")
     p.set_defaults(run=_frontier)
+    p = sub.add_parser("realtime", help="the controller at a wall-clock rate against the simulated robot")
+    p.add_argument("config")
+    p.add_argument("--rate", type=_positive_float, required=True, help="cycles per second (Hz)")
+    p.add_argument("--duration", type=_positive_float, required=True, help="seconds")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--policy", choices=("hold", "stop"), default="hold",
+                   help="on a missed deadline: send the last on-time torque (default), or stop")
+    p.add_argument("--max-misses", type=_positive_int, default=20, metavar="N",
+                   help="consecutive misses after which hold stops too (default 20, as libfranka)")
+    p.add_argument("--priority", type=_positive_int, default=None, metavar="P", help="SCHED_FIFO priority")
+    p.add_argument("--cpu", type=int, default=None, metavar="C", help="pin the loop to CPU C")
+    p.add_argument("--lock-memory", action="store_true", help="mlockall before the loop")
+    p.add_argument("--spin", type=float, default=0.0, metavar="US",
+                   help="busy-wait the last US microseconds before each deadline (default 0)")
+    p.add_argument("--miss-budget", type=float, default=0.01, metavar="F",
+                   help="the share of missed deadlines that still passes (default 0.01)")
+    p.add_argument("--compare", nargs="*", default=(), metavar="JSON",
+                   help="other loops' realtime.json to draw beside this one (e.g. the C-only loop's)")
+    p.set_defaults(run=_realtime)
     p = sub.add_parser("precision", help="compare the float and double controller builds")
     p.add_argument("config")
     p.add_argument("--out", required=True, help="output directory")

@@ -213,7 +213,7 @@ def simulate(config: Config, lib: Library | None = None,
                 res.p_sim, res.p_hw, k0=start, seed=seed)
             done = len(log)
             t, ref = t[:done], ref[:done]
-            acc.add(t, _signals(layouts, log, ref), row_status)
+            acc.add(t, log_signals(layouts, log, ref), row_status)
             any_status |= status | (int(np.bitwise_or.reduce(row_status)) if done else 0)
             keep = (np.arange(start, start + done) % decimate) == 0
             kept.append((t[keep], log[keep], ref[keep], row_status[keep]))
@@ -229,7 +229,7 @@ def simulate(config: Config, lib: Library | None = None,
     if t is None:
         t, log = np.zeros(0), np.zeros((0, layouts["log"].size))
         ref, row_status = np.zeros((0, r.size)), np.zeros(0, dtype=np.intc)
-    result = SimulationResult(config=config, t=t, signals=_signals(layouts, log, ref),
+    result = SimulationResult(config=config, t=t, signals=log_signals(layouts, log, ref),
                               status=any_status, row_status=row_status, resolved=res, x0=x0)
     result.metrics.update(acc.metrics())
     if interrupt.requested:
@@ -241,7 +241,7 @@ def simulate(config: Config, lib: Library | None = None,
     return result
 
 
-def _signals(layouts, log: np.ndarray, ref: np.ndarray) -> dict[str, np.ndarray]:
+def log_signals(layouts, log: np.ndarray, ref: np.ndarray) -> dict[str, np.ndarray]:
     """The log's and the reference's blocks by name, as views into their rows."""
     signals = {b.name: log[:, b.offset:b.stop] for b in layouts["log"].blocks}
     signals.update({b.name: ref[:, b.offset:b.stop] for b in layouts["reference"].blocks})

@@ -210,6 +210,79 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
+/* The simulated robot at sample k, before the controller runs: the true
+ * signals, what its sensors report, the true phi, whether this is the robot's
+ * first sample, and its own status bits: contact lost by the true lambda, and
+ * the true J_sigma and D against the controller's guard thresholds (limits). */
+static int robot_read(const ${P}_plant_params *pp, const casadi_real *p_hw, const casadi_real *limits,
+                      casadi_real *hw, unsigned long long seed, long long k, const ${P}_plant_state *x,
+                      ${P}_measurement *truth, ${P}_measurement *meas, casadi_real *phi, int *first,
+                      int *plant_status) {
+  casadi_real guard[2];
+  int i, status = ${P}_plant_measure(pp, x, truth, phi, guard);
+
+  if (status) return status;
+  *first = hw[${PU}_HWS_FILLED] == FJR_R(0.0);
+  sense(p_hw, hw, seed, k, truth, meas);
+  *plant_status = ${PU}_OK;
+  for (i = 0; i < ${PU}_M; ++i) {
+    if (truth->lambda[i] < FJR_R(0.0)) *plant_status |= ${PU}_CONTACT_LOST;
+  }
+  if (guard[0] < limits[0]) *plant_status |= ${PU}_PLANT_J_SIGMA_SINGULAR;
+  if (guard[1] < limits[1]) *plant_status |= ${PU}_PLANT_D_SINGULAR;
+  return ${PU}_OK;
+}
+
+/* The command through the actuators over one control period of substeps RK4
+ * steps, then (if advance) those steps of the plant with the applied torque held. */
+static int robot_write(const ${P}_plant_params *pp, const casadi_real *p_hw, casadi_real *hw,
+                       long long substeps, int advance, int first, const casadi_real *tau,
+                       ${P}_plant_state *x, casadi_real *applied) {
+  long long j;
+  int status = ${PU}_OK;
+
+  actuate(p_hw, hw, (casadi_real)substeps * pp->p_sim[0], first, tau, applied);
+  for (j = 0; advance && j < substeps; ++j) {
+    status = ${P}_plant_step(pp, applied, x);
+    if (status) break;
+  }
+  return status;
+}
+
+int ${P}_robot_read(long long k, unsigned long long seed, const casadi_real *x, casadi_real *hw,
+                    const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                    const casadi_real *p_ctrl, casadi_real *truth, casadi_real *meas, casadi_real *phi,
+                    int *first) {
+  ${P}_plant_params pp;
+  ${P}_plant_state xs;
+  ${P}_measurement t, m;
+  int plant = ${PU}_OK, status;
+
+  memcpy(pp.p_plant, p_plant, sizeof pp.p_plant);
+  memcpy(pp.p_sim, p_sim, sizeof pp.p_sim);
+  unpack_state(x, &xs);
+  status = robot_read(&pp, p_hw, p_ctrl + ${PU}_GUARD_OFFSET, hw, seed, k, &xs, &t, &m, phi, first, &plant);
+  if (status) return status;
+  pack_measurement(&t, truth);
+  pack_measurement(&m, meas);
+  return plant;
+}
+
+int ${P}_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
+                     const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                     casadi_real *applied) {
+  ${P}_plant_params pp;
+  ${P}_plant_state xs;
+  int status;
+
+  memcpy(pp.p_plant, p_plant, sizeof pp.p_plant);
+  memcpy(pp.p_sim, p_sim, sizeof pp.p_sim);
+  unpack_state(x, &xs);
+  status = robot_write(&pp, p_hw, hw, substeps, 1, first, tau, &xs, applied);
+  pack_state(&xs, x);
+  return status;
+}
+
 int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
@@ -222,13 +295,12 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
   ${P}_state state;
   ${P}_measurement truth, meas;
   ${P}_reference r;
-  casadi_real tau[${PU}_N], applied[${PU}_N], diag[${PU}_NDIAG], phi[${PU}_M], guard[2];
+  casadi_real tau[${PU}_N], applied[${PU}_N], diag[${PU}_NDIAG], phi[${PU}_M];
   casadi_real hw[${PU}_NHWS];
   const casadi_real *limits = p_ctrl + ${PU}_GUARD_OFFSET;
-  const casadi_real dt = (casadi_real)substeps * p_sim[0];
   const int contact_fatal = p_hw[${PU}_HW_CONTACT_FATAL] != FJR_R(0.0);
-  long long k, j;
-  int i, first, status = ${PU}_OK, worst = ${PU}_OK;
+  long long k;
+  int first, fatal, plant, moved, status = ${PU}_OK, worst = ${PU}_OK;
 
   memcpy(params.p_model, p_model, sizeof params.p_model);
   memcpy(params.p_ctrl, p_ctrl, sizeof params.p_ctrl);
@@ -242,10 +314,8 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
     casadi_real *row = log + k * ${PU}_NLOG;
     const casadi_real *rk = ref + k * ${PU}_NREF;
 
-    status = ${P}_plant_measure(&pp, &x, &truth, phi, guard);
+    status = robot_read(&pp, p_hw, limits, hw, seed, k0 + k, &x, &truth, &meas, phi, &first, &plant);
     if (status) break;
-    first = hw[${PU}_HWS_FILLED] == FJR_R(0.0);
-    sense(p_hw, hw, seed, k0 + k, &truth, &meas);
     memcpy(r.qd, rk, sizeof(casadi_real) * ${PU}_NA);
     memcpy(r.dqd, rk + ${PU}_NA, sizeof(casadi_real) * ${PU}_NA);
     memcpy(r.ddqd, rk + 2 * ${PU}_NA, sizeof(casadi_real) * ${PU}_NA);
@@ -253,14 +323,9 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
     memset(diag, 0, sizeof diag);
     status = ${P}_step(&params, &meas, &r, &state, tau, diag);
     /* The step flags the measured lambda; the simulation judges contact by the true one. */
-    status &= ~${PU}_CONTACT_LOST;
-    for (i = 0; i < ${PU}_M; ++i) {
-      if (truth.lambda[i] < FJR_R(0.0)) status |= ${PU}_CONTACT_LOST;
-    }
-    /* The same thresholds as the controller's guards, on the true plant. */
-    if (guard[0] < limits[0]) status |= ${PU}_PLANT_J_SIGMA_SINGULAR;
-    if (guard[1] < limits[1]) status |= ${PU}_PLANT_D_SINGULAR;
-    actuate(p_hw, hw, dt, first, tau, applied);
+    status = (status & ~${PU}_CONTACT_LOST) | plant;
+    fatal = (status & ${PU}_FATAL) || (contact_fatal && (status & ${PU}_CONTACT_LOST));
+    moved = robot_write(&pp, p_hw, hw, substeps, !fatal, first, tau, &x, applied);
     pack_measurement(&truth, row + ${PU}_LOG_Q);
     memcpy(row + ${PU}_LOG_TAU, tau, sizeof tau);
     memcpy(row + ${PU}_LOG_THETA_D, diag, sizeof diag);  /* diag's blocks follow theta_d in the log */
@@ -270,11 +335,8 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
     if (status_log) status_log[k] = status;
     *n_done = k + 1;
     worst |= status;
-    if ((status & ${PU}_FATAL) || (contact_fatal && (status & ${PU}_CONTACT_LOST))) break;
-    for (j = 0; j < substeps; ++j) {
-      status = ${P}_plant_step(&pp, applied, &x);
-      if (status) break;
-    }
+    if (fatal) break;
+    status = moved;
     if (status) break;
   }
   pack_state(&x, x_out);

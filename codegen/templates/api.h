@@ -109,6 +109,23 @@ int ${P}_plant_measure(const ${P}_plant_params *pp, const ${P}_plant_state *x,
 /* One RK4 substep of the true plant with tau held. */
 int ${P}_plant_step(const ${P}_plant_params *pp, const casadi_real *tau, ${P}_plant_state *x);
 
+/* The simulated robot one sample at a time, the two halves of ${P}_simulate
+ * around ${P}_step, for a loop that runs the controller itself (a wall-clock
+ * loop). robot_read, at global sample k: the true signals and what the sensors
+ * of p_hw report (each NMEAS, packed q, dq, theta, dtheta, lambda), the true
+ * phi (m), and *first (the robot's first sample); it returns the plant's
+ * status bits (contact lost by the true lambda, the true J_sigma and D against
+ * p_ctrl's guards) or an evaluation error. robot_write: tau through the
+ * actuators (applied, n), then substeps RK4 steps of the plant state x (NX).
+ * Called in turn with ${P}_step, they give ${P}_simulate's bits. */
+int ${P}_robot_read(long long k, unsigned long long seed, const casadi_real *x, casadi_real *hw,
+                    const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                    const casadi_real *p_ctrl, casadi_real *truth, casadi_real *meas, casadi_real *phi,
+                    int *first);
+int ${P}_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
+                     const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                     casadi_real *applied);
+
 /* Simulation: n_steps samples from the plant state x0, controller state xk0
  * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
  * per sample, through the actuators and sensors of p_hw. k0 is the global

@@ -11,36 +11,13 @@
 #define SCENARIO "paper_fig4_scenario.h"
 #endif
 #include SCENARIO
+#include "reference.h"
 
 #ifdef FJR_FLOAT
 #define FMT "%.9g"
 #else
 #define FMT "%.17g"
 #endif
-
-static void reference(casadi_real t, SC(reference) *r) {
-  int i, k;
-  for (i = 0; i < SC_NA; ++i) {
-    casadi_real arg = SC_QD_OMEGA[i] * t + SC_QD_PHASE[i];
-    casadi_real a = SC_QD_AMPLITUDE[i];
-    r->qd[i] = SC_QD_OFFSET[i] + a * FJR_MATH(sin)(arg);
-    r->dqd[i] = a * SC_QD_OMEGA[i] * FJR_MATH(cos)(arg);
-    r->ddqd[i] = -a * SC_QD_OMEGA[i] * SC_QD_OMEGA[i] * FJR_MATH(sin)(arg);
-  }
-  for (i = 0; i < SC_M; ++i) {
-    const casadi_real *kt = SC_LD_T + i * SC_KNOTS, *kv = SC_LD_VALUE + i * SC_KNOTS;
-    int n = SC_LD_COUNT[i];
-    if (t <= kt[0]) {
-      r->lambda_d[i] = kv[0];
-    } else if (t >= kt[n - 1]) {
-      r->lambda_d[i] = kv[n - 1];
-    } else {
-      for (k = 1; t > kt[k]; ++k) {
-      }
-      r->lambda_d[i] = kv[k - 1] + (kv[k] - kv[k - 1]) * (t - kt[k - 1]) / (kt[k] - kt[k - 1]);
-    }
-  }
-}
 
 static void put(const casadi_real *v, int n) {
   int i;

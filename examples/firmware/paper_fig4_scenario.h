@@ -1,5 +1,5 @@
 /* GENERATED FILE - DO NOT EDIT. Written by `python -m runtime export-scenario paper_fig4.toml`.
- * The scenario of paper_fig4.toml resolved for fjr_paper_two_link_s2_c2_api.h (model hash 83b613132986f9f4).
+ * The scenario of paper_fig4.toml resolved for fjr_paper_two_link_s2_c2_api.h (model hash 995b493951ffcca6).
  */
 #ifndef SCENARIO_H
 #define SCENARIO_H
@@ -17,6 +17,10 @@
 #define SC_NDIAG FJR_PAPER_TWO_LINK_S2_C2_NDIAG
 #define SC_DIAG_THETA_D FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D
 #define SC_DIAG_RHO FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO
+#define SC_NHW FJR_PAPER_TWO_LINK_S2_C2_NHW
+#define SC_NHWS FJR_PAPER_TWO_LINK_S2_C2_NHWS
+#define SC_NMEAS FJR_PAPER_TWO_LINK_S2_C2_NMEAS
+#define SC_SENSOR_SEED 0ULL
 #define SC_FATAL FJR_PAPER_TWO_LINK_S2_C2_FATAL
 #define SC_MODEL_HASH FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH
 #define SC_SZ_W FJR_PAPER_TWO_LINK_S2_C2_SZ_W
@@ -26,12 +30,14 @@
 #define SC_KNOTS 6
 
 static const char SC_CSV_HEADER[] = "t,q1,q2,dq1,dq2,theta1,theta2,dtheta1,dtheta2,lambda1,tau1,tau2,qd1,dqd1,ddqd1,lambda_d1,rho1,rho2,rho3,phi1,thetad1,thetad2,status";
-static const char SC_MODEL_HASH_EXPECTED[] = "83b613132986f9f4";
+static const char SC_MODEL_HASH_EXPECTED[] = "995b493951ffcca6";
 
 static const casadi_real SC_P_PLANT[SC_NP] = {FJR_R(1.0), FJR_R(1.0), FJR_R(0.08333333333333333), FJR_R(0.08333333333333333), FJR_R(1.0), FJR_R(1.0), FJR_R(0.5), FJR_R(0.5), FJR_R(9.81), FJR_R(10.0), FJR_R(10.0), FJR_R(0.5), FJR_R(0.5), FJR_R(0.1), FJR_R(0.1), FJR_R(1.2), FJR_R(0.1), FJR_R(0.1)};
 static const casadi_real SC_P_MODEL[SC_NP] = {FJR_R(0.9), FJR_R(1.1), FJR_R(0.09166666666666667), FJR_R(0.09166666666666667), FJR_R(0.9), FJR_R(0.9), FJR_R(0.55), FJR_R(0.55), FJR_R(8.829), FJR_R(9.0), FJR_R(11.0), FJR_R(0.45), FJR_R(0.45), FJR_R(0.11000000000000001), FJR_R(0.09000000000000001), FJR_R(1.08), FJR_R(0.1), FJR_R(0.1)};
 static const casadi_real SC_P_CTRL[SC_NCTRL] = {FJR_R(8.0), FJR_R(16.0), FJR_R(10.0), FJR_R(10.0), FJR_R(50.0), FJR_R(0.1), FJR_R(0.1), FJR_R(0.1), FJR_R(10.0), FJR_R(5.0), FJR_R(20.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(1.281250000000002), FJR_R(0.06250000000000014), FJR_R(0.06250000000000014), FJR_R(0.035156250000000014), FJR_R(1.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.9900497512437813), FJR_R(0.0001), FJR_R(0.009950248756218907), FJR_R(0.047781922675880724), FJR_R(-0.6724080364961593), FJR_R(0.6999105249731936), FJR_R(0.001), FJR_R(1e-06), FJR_R(0.0), FJR_R(INFINITY), FJR_R(INFINITY), FJR_R(0.00014287540540104034), FJR_R(0.014216458248859736), FJR_R(20.928416940927708), FJR_R(0.0), FJR_R(0.0001), FJR_R(2.0), FJR_R(0.0), FJR_R(0.0), FJR_R(1.0), FJR_R(0.0), FJR_R(0.0)};
 static const casadi_real SC_P_SIM[SC_NSIM] = {FJR_R(0.0001), FJR_R(20.0), FJR_R(20.0)};
+/* the simulated actuators and sensors (P_robot_read, P_robot_write, P_simulate) */
+static const casadi_real SC_P_HW[SC_NHW] = {FJR_R(INFINITY), FJR_R(INFINITY), FJR_R(INFINITY), FJR_R(INFINITY), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(0.0), FJR_R(1.0)};
 static const casadi_real SC_X0[SC_NX] = {FJR_R(0.4), FJR_R(1.7964479956057657), FJR_R(0.1), FJR_R(0.057278122729947964), FJR_R(-0.402619851720712), FJR_R(1.1071049839710152), FJR_R(0.1), FJR_R(0.057278122729947964)};
 /* q^d_j(t) = offset + amplitude sin(omega t + phase), per position joint, in alpha order */
 static const casadi_real SC_QD_OFFSET[SC_NA] = {FJR_R(0.4)};
