@@ -126,3 +126,57 @@ def test_D_guard_and_saturation_flags(lib, resolved, model, paper_result):
     tau = ctrl.step(meas, r)
     assert ctrl.status == bits.TAU_SATURATED
     assert abs(tau[0]) == 1.0
+
+
+def _running(lib, resolved, paper_result, k=2000):
+    """A controller some steps into the paper run (nonzero force state, estimator and offsets)."""
+    ctrl = Controller(lib, resolved.p_model, resolved.p_ctrl)
+    for j in range(0, k, 100):
+        meas = np.concatenate([paper_result[s][j] for s in ("q", "dq", "theta", "dtheta", "lambda")])
+        r = np.concatenate([paper_result[s][j] for s in ("qd", "dqd", "ddqd", "lambda_d")])
+        ctrl.step(meas, r)
+    meas = np.concatenate([paper_result[s][k] for s in ("q", "dq", "theta", "dtheta", "lambda")])
+    r = np.concatenate([paper_result[s][k] for s in ("qd", "dqd", "ddqd", "lambda_d")])
+    return ctrl, meas, r
+
+
+@pytest.mark.parametrize("block,index,value,bit,exc", [
+    ("eps", 0, 0.0, bits.NONFINITE_OUTPUT, errors.NonFiniteOutput),   # rho1^2 / 0 in (18)
+    ("guard", 0, 1e9, bits.J_SIGMA_SINGULAR, errors.JSigmaSingular),  # every J_sigma is "near singular"
+    ("guard", 1, 1e9, bits.D_SINGULAR, errors.DSingular),
+])
+def test_each_fatal_bit_from_the_c_gives_zero_torque_and_an_untouched_state(lib, model, resolved, paper_result,
+                                                                            block, index, value, bit, exc):
+    ctrl, meas, r = _running(lib, resolved, paper_result)
+    assert np.any(ctrl.state != 0)
+    before, diag = ctrl.state.copy(), ctrl.diag.copy()
+    ctrl.params[len(lib.manifest.param_names) + model.control[block].offset + index] = value
+    with pytest.raises(exc):
+        ctrl.step(meas, r)
+    assert ctrl.status & bit
+    np.testing.assert_array_equal(ctrl.tau, 0.0)
+    np.testing.assert_array_equal(ctrl.state, before)  # the force state and the rest: not advanced
+    np.testing.assert_array_equal(ctrl.diag, diag)
+
+
+def test_the_plant_guard_bits_come_from_the_true_plant_alone(lib, model, resolved, paper_result):
+    """P_robot_read judges the true J_sigma and D against the controller's thresholds, without the controller."""
+    from runtime import realtime
+
+    config = paper_result.config
+    ref_rows = np.column_stack([paper_result[s][:3] for s in ("qd", "dqd", "ddqd", "lambda_d")])
+
+    def plant_bits(guard):
+        p_ctrl = resolved.p_ctrl.copy()
+        g = model.control["guard"]
+        p_ctrl[g.offset:g.offset + 2] = guard
+        res = dataclasses.replace(resolved, p_ctrl=p_ctrl)
+        ctrl = Controller(lib, res.p_model, p_ctrl)
+        robot = realtime.SimulatedRobot(config, lib, res, ctrl, paper_result.x0, ref_rows, 0)
+        robot.read()
+        return robot.plant_status
+
+    assert plant_bits([1e-3, 1e-6]) == 0
+    assert plant_bits([1e9, 1e-6]) == bits.PLANT_J_SIGMA_SINGULAR
+    assert plant_bits([1e-3, 1e9]) == bits.PLANT_D_SINGULAR
+    assert errors.fault_for(bits.PLANT_D_SINGULAR).__class__ is errors.PlantDSingular

@@ -111,3 +111,25 @@ def test_passive_plant_conserves_energy(lib):
         worst = max(worst, abs(energy(x) - e0))
     assert worst <= 1e-5 * max(abs(e0), 1.0), worst
     assert worst > 0  # the check is live: the energy is computed from the integrated state
+
+
+def test_baumgarte_terms_off_the_wall(envelope):
+    """Off the constraint, the augmented solve gives J^T q'' + J'^T q' + 2 a J^T q' + b^2 phi = 0
+    for random a and b (a mutant writing b phi or a J^T q' fails it); M q'' + ... = -J lambda holds too."""
+    rng = np.random.default_rng(7)
+    a_s, b_s = ca.SX.sym("a"), ca.SX.sym("b")
+    ddq, lam = dyn.augmented_accelerations(ROBOT, q_s, dq_s, th_s, p_s, ca.vertcat(a_s, b_s))
+    f = ca.Function("f", [q_s, dq_s, th_s, p_s, a_s, b_s], [ddq, lam])
+    for _ in range(100):
+        x, p = envelope.state(), envelope.params()
+        q = x[:2] + rng.uniform(-0.05, 0.05, 2)  # off the wall
+        dq, th = x[2:4] + rng.uniform(-0.3, 0.3, 2), x[4:6]
+        a, b = rng.uniform(0.5, 40), rng.uniform(0.5, 40)
+        acc, l = (np.array(v).ravel() for v in f(q, dq, th, p, a, b))
+        Jm, phi = ref.J(q, p), ref.phi(q, p)
+        assert abs(phi[0]) > 1e-4
+        lhs = Jm.T @ acc + ref.Jdot_t_dq(q, dq, p) + 2 * a * (Jm.T @ dq) + b**2 * phi
+        np.testing.assert_allclose(lhs, 0, atol=1e-9 * max(1.0, b**2 * abs(phi[0])))
+        M, h = ref.M_h(q, dq, p)
+        K, _, _ = ref.KTF(p)
+        np.testing.assert_allclose(M @ acc + h + K * (q - th) + Jm @ l, 0, atol=1e-9)

@@ -31,3 +31,15 @@ def test_pack_is_column_major_and_rejects_missing_blocks(model):
     del blocks["K5"]
     with pytest.raises(ValueError, match="K5"):
         pack(layout, **blocks)
+
+
+def test_P1_equals_the_hand_solved_value_for_the_paper_gains():
+    """K1 = 8, K2 = 16, Q1 = I, with A1 built here from e1'' = -K1 e1 - K2 e1' (not runtime.resolve.A1).
+
+    A1^T P + P A1 = -I by hand: 16 p12 = 1, p11 - 8 p22 - 16 p12 = 0, 2 p12 - 32 p22 = -1,
+    so p12 = 1/16, p22 = 9/256 and p11 = 1 + 9/32.
+    """
+    A = np.array([[0.0, 1.0], [-8.0, -16.0]])
+    P = P1(np.array([8.0]), np.array([16.0]), np.eye(2))
+    np.testing.assert_allclose(P, [[1.28125, 0.0625], [0.0625, 0.03515625]], rtol=0, atol=1e-14)  # 2e-15 achieved
+    np.testing.assert_allclose(A.T @ P + P @ A, -np.eye(2), atol=1e-14)
