@@ -88,3 +88,30 @@ def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model):
         np.testing.assert_allclose(result["q"][k], x[:2], rtol=0, atol=1e-9)
         np.testing.assert_allclose(result["tau"][k], tau, rtol=1e-8, atol=1e-8)
         x = ref.plant_rk4(x, tau, res.p_plant, h, a, b)
+
+
+def test_references_and_metrics_against_the_configs_formulas(paper_result):
+    """q1^d = 0.4 + 0.1 sin t and the knots of lambda^d, written out here from paper_fig4.toml,
+    and the metrics recomputed from the run's own arrays."""
+    r, t = paper_result, paper_result.t
+    np.testing.assert_allclose(r["qd"][:, 0], 0.4 + 0.1 * np.sin(t), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r["dqd"][:, 0], 0.1 * np.cos(t), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(r["ddqd"][:, 0], -0.1 * np.sin(t), rtol=0, atol=1e-15)
+    knots = [(0.0, 5.0), (2.0, 5.0), (4.0, 10.0), (6.0, 10.0), (7.0, 7.0), (10.0, 7.0)]
+    lam_d = np.empty_like(t)
+    for i, ti in enumerate(t):
+        for (t0, v0), (t1, v1) in zip(knots, knots[1:]):
+            if t0 <= ti <= t1:
+                lam_d[i] = v0 + (v1 - v0) * (ti - t0) / (t1 - t0)
+                break
+    np.testing.assert_allclose(r["lambda_d"][:, 0], lam_d, rtol=0, atol=1e-12)
+    after = t >= 3.0
+    e = r["q"][after, 0] - (0.4 + 0.1 * np.sin(t[after]))
+    f = r["lambda"][after, 0] - lam_d[after]
+    m = r.metrics
+    assert m["position_error_max"] == pytest.approx(np.max(np.abs(e)), rel=1e-12)
+    assert m["position_error_rms"] == pytest.approx(np.sqrt(np.mean(e**2)), rel=1e-12)
+    assert m["force_error_rms_relative"] == pytest.approx(np.sqrt(np.mean(f**2)) / 10.0, rel=1e-12)
+    assert m["constraint_residual_max"] == pytest.approx(np.max(np.abs(r["phi"][after])), rel=1e-12)
+    assert m["samples"] == np.count_nonzero(after) and m["samples_computed"] == len(t)
+    assert m["lambda_min"] == pytest.approx(np.min(r["lambda"]), rel=0)
