@@ -69,22 +69,35 @@ def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, subst
             x = lib.plant_rk4(x, tau, res.p_plant, res.p_sim)[0].copy()
 
 
-def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model):
+def _asymmetric(config):
+    """paper_fig4 with the symmetries that hide bugs broken: K3 != K4, three different eps,
+    omega != 1 with a phase, unequal links, and the integral on."""
+    names = config.robot.param_names
+    plant = list(config.plant)
+    plant[names.index("l2")], plant[names.index("lc2")] = 0.9, 0.4
+    q = dataclasses.replace(config.q_d[0], omega=1.3, phase=0.4)
+    return dataclasses.replace(config, plant=tuple(plant), q_d=(q,), control=dataclasses.replace(
+        config.control, K3=(12.0,), K4=(7.0,), eps=(0.1, 0.15, 0.2), KI=(2.0,)))
+
+
+@pytest.mark.parametrize("variant", ["paper", "asymmetric"])
+def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model, variant):
     """0.05 s of the whole loop, controller and plant both in plain NumPy from the paper
     (with the bumpless start off: the paper's law from the first sample)."""
     import paper_numpy as ref
 
-    cfg = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.05),
-                              control=dataclasses.replace(config.control, start_time=0.0))
+    base = config if variant == "paper" else _asymmetric(config)
+    cfg = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation, t_end=0.05),
+                              control=dataclasses.replace(base.control, start_time=0.0))
     result = simulate(cfg, lib)
     res = result.resolved
     gains = ref.gains(res.p_ctrl, model.control)
     h, a, b = res.p_sim
-    x, xc = result.x0.copy(), np.zeros(2)
+    x, xc, z = result.x0.copy(), np.zeros(2), np.zeros(1)
     for k in range(len(result.t)):
         _, lam = ref.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
         r = np.array([result[key][k, 0] for key in ("qd", "dqd", "ddqd", "lambda_d")])
-        tau, xc, *_ = ref.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains)
+        tau, xc, *_, z = ref.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains, z=z)
         np.testing.assert_allclose(result["q"][k], x[:2], rtol=0, atol=1e-9)
         np.testing.assert_allclose(result["tau"][k], tau, rtol=1e-8, atol=1e-8)
         x = ref.plant_rk4(x, tau, res.p_plant, h, a, b)
