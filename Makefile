@@ -26,7 +26,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench realtime-c realtime
+.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench realtime-c realtime mutants
 
 all: build
 
@@ -80,6 +80,10 @@ demo: $(VENV)/.installed
 test: $(VENV)/.installed
 	$(MAKE) build
 	$(PY) -m pytest -m "not slow" -q
+
+# The mutation gate: every curated bug of tests/mutants.py must make its tests fail.
+mutants: $(VENV)/.installed
+	$(PY) tests/mutants.py
 
 test-slow: $(VENV)/.installed
 	$(MAKE) build

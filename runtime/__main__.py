@@ -99,7 +99,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from runtime.errors import ControllerFault
     from runtime.figure import draw
     from runtime.library import load
-    from runtime.outputs import run_record, write_csv, write_json, write_npz, write_run
+    from runtime.outputs import LOSSLESS_DIGITS, run_record, write_csv, write_json, write_npz, write_run
     from runtime.simulate import SimulationInterrupted, check_memory, simulate
 
     config = load_config(args.config)
@@ -127,7 +127,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
     def write_trajectory(path: Path) -> None:
         if args.format == "csv":
-            write_csv(result, path, args.precision)
+            write_csv(result, path, args.precision or LOSSLESS_DIGITS)
         else:
             write_npz(result, path)
 
@@ -562,7 +562,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
     p.add_argument("--format", choices=("csv", "npz"), default="csv",
                    help="trajectory.csv, or trajectory.npz: one lossless array per CSV column (default csv)")
-    p.add_argument("--precision", type=_digits, default=17, metavar="DIGITS",
+    p.add_argument("--precision", type=_digits, default=None, metavar="DIGITS",
                    help="significant digits in the CSV (default 17: a double reads back exactly)")
     p.add_argument("--decimate", type=_positive_int, default=1, metavar="N",
                    help="keep every N-th sample (and the last) in the outputs; metrics use every sample")

@@ -180,3 +180,14 @@ def test_the_plant_guard_bits_come_from_the_true_plant_alone(lib, model, resolve
     assert plant_bits([1e9, 1e-6]) == bits.PLANT_J_SIGMA_SINGULAR
     assert plant_bits([1e-3, 1e9]) == bits.PLANT_D_SINGULAR
     assert errors.fault_for(bits.PLANT_D_SINGULAR).__class__ is errors.PlantDSingular
+
+
+def test_a_non_finite_controller_state_is_a_non_finite_input(lib, resolved, paper_result):
+    ctrl, meas, r = _running(lib, resolved, paper_result)
+    ctrl.state[ctrl.state.size // 2] = np.inf
+    before = ctrl.state.copy()
+    with pytest.raises(errors.NonFiniteInput):
+        ctrl.step(meas, r)
+    assert ctrl.status == bits.NONFINITE_INPUT
+    np.testing.assert_array_equal(ctrl.tau, 0.0)
+    np.testing.assert_array_equal(ctrl.state, before)

@@ -86,22 +86,41 @@ def test_ideal_sensors_written_out_change_nothing():
     np.testing.assert_array_equal(a["q_meas"], a["q"])
 
 
-def test_actuator_limit_rate_and_lag_against_their_recurrences():
-    dt = 1e-4
-    r = simulate(_config(actuators={"tau_max": [8.0, 0.0], "rate_max": [0.0, 50.0], "lag": [0.002, 0.0]},
-                         control={"start_time": 0.0}))
-    tau, applied = r["tau"], r["tau_applied"]
+def _actuator_recurrence(tau, dt, limit, rate, lag):
+    """The applied torque written out: lag, then rate limit, then torque limit; the first command as is."""
     want = np.empty_like(tau)
-    want[0] = np.clip(tau[0], [-8, -np.inf], [8, np.inf])
     prev = tau[0].copy()  # the actuator already gives the first command
     for k in range(len(tau)):
         v = tau[k].copy()
-        v[0] = prev[0] + (1 - math.exp(-dt / 0.002)) * (v[0] - prev[0])
-        v[1] = prev[1] + np.clip(v[1] - prev[1], -50 * dt, 50 * dt)
-        v[0] = np.clip(v[0], -8, 8)
+        for j in range(tau.shape[1]):
+            if lag[j] > 0:
+                v[j] = prev[j] + (1 - math.exp(-dt / lag[j])) * (v[j] - prev[j])
+            v[j] = prev[j] + np.clip(v[j] - prev[j], -rate[j] * dt, rate[j] * dt)
+            v[j] = np.clip(v[j], -limit[j], limit[j])
         want[k] = prev = v
+    return want
+
+
+def test_actuator_lag_and_rate_limit_against_their_recurrences():
+    """Each model where it binds: the lag on joint 1 (the command moves faster than 20 ms), the
+    rate limit on joint 2 (20 N m/s, below what the start asks)."""
+    dt = 1e-4
+    r = simulate(_config(t_end=0.5, actuators={"rate_max": [0.0, 20.0], "lag": [0.02, 0.0]}))
+    tau, applied = r["tau"], r["tau_applied"]
+    want = _actuator_recurrence(tau, dt, [np.inf, np.inf], [np.inf, 20.0], [0.02, 0.0])
     np.testing.assert_allclose(applied, want, rtol=1e-12, atol=1e-12)
-    assert np.abs(tau[:, 0]).max() > 8  # the command did exceed the limit the plant enforced
+    assert np.abs(applied[:, 0] - tau[:, 0]).max() > 1e-2  # the lag did act
+    steps = np.abs(np.diff(applied[:, 1]))
+    assert np.count_nonzero(np.isclose(steps, 20.0 * dt, rtol=1e-9)) > 100  # and the rate limit bound
+
+
+def test_actuator_torque_limit_against_its_recurrence():
+    dt = 1e-4
+    r = simulate(_config(actuators={"tau_max": [8.0, 0.0]}, control={"start_time": 0.0}))
+    tau, applied = r["tau"], r["tau_applied"]
+    want = _actuator_recurrence(tau, dt, [8.0, np.inf], [np.inf, np.inf], [0.0, 0.0])
+    np.testing.assert_allclose(applied, want, rtol=1e-12, atol=1e-12)
+    assert tau[:, 0].min() < -8 and np.abs(applied[:, 0]).max() == 8.0  # the command did exceed the limit
 
 
 def test_a_pulling_wall_stops_the_run_by_default_and_only_warns_when_asked():
@@ -186,3 +205,16 @@ def test_hardware_config_passes_on_a_thousand_draws(tmp_path):
     s = sweep.summarize(sweep.read_table(table), load_config(HARDWARE))
     assert s["variants"]["robust"]["draws"] == 1000
     assert s["variants"]["robust"]["pass_rate"] >= 0.99, s
+
+
+def test_noise_is_independent_across_channels():
+    """Each channel draws its own normal (SplitMix64 on seed, sample and channel): q1 and theta1
+    with the same sigma get uncorrelated noise, and so do the two joints."""
+    sigma = 1e-3
+    r = simulate(_config(t_end=1.0, sensors={"seed": 5, "q": {"noise": sigma}, "theta": {"noise": sigma}},
+                         control={"start_time": 0.0}))
+    e_q = r["q_meas"] - r["q"]
+    e_th = r["theta_meas"] - r["theta"]
+    n = len(e_q)
+    for a, b in ((e_q[:, 0], e_th[:, 0]), (e_q[:, 0], e_q[:, 1]), (e_th[:, 0], e_th[:, 1])):
+        assert abs(np.corrcoef(a, b)[0, 1]) < 4 / math.sqrt(n)

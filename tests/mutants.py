@@ -1,0 +1,195 @@
+"""`make mutants`: small plausible bugs that the test suite must catch, one at a time.
+
+Each mutant replaces one exact snippet in a scratch clone of the committed tree
+(``git clone`` of HEAD, sharing this checkout's venv). A mutant in ``codegen/``
+regenerates every shipped structure and rebuilds the libraries first, so the
+bug reaches the C. Then the tests named for it run with ``-x``; the mutant is
+caught when they fail. Before any mutant, the same tests must pass on the
+unmutated clone, and a mutant whose tree does not build, or whose snippet is
+not found exactly once, is an error of the list, not a kill.
+
+The list holds at least one bug per equation group, per status bit, per sensor
+and actuator model and per runtime stage, and the seven of issue 16's table.
+It is a curated list rather than mutmut or cosmic-ray: most of the law lives
+in generated C, which those tools cannot reach without a regeneration per
+mutant, and a named bug per place says what each test is for.
+
+Usage: ``python tests/mutants.py [NAME ...]`` (all by default). Exit 0 when
+every mutant is caught, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+CONTROL = ("tests/test_control.py", "tests/test_controller.py", "tests/test_simulate.py")
+API = ("tests/test_controller.py", "tests/test_hardware.py", "tests/test_realtime.py")
+HARDWARE = ("tests/test_hardware.py",)
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+
+
+MUTANTS = (
+    # The control law, eq. by eq. (codegen/control.py)
+    Mutant("e1 sign (13)", "codegen/control.py", "faded(q_a - ref.qd, 0, na)", "faded(ref.qd - q_a, 0, na)", CONTROL),
+    Mutant("e2 adds q'd (14)", "codegen/control.py", "faded(dq_a - ref.dqd, na, na)", "faded(dq_a + ref.dqd, na, na)",
+           CONTROL),
+    Mutant("g dropped from theta_d (18)", "codegen/control.py",
+           "(D_hat @ (ddqd - G.K1 * e1 - G.K2 * e2) + g_hat", "(D_hat @ (ddqd - G.K1 * e1 - G.K2 * e2)", CONTROL),
+    Mutant("B1 = [0; D] (19)", "codegen/control.py", "ca.solve(D_hat, ca.SX.eye(na))", "D_hat", CONTROL),
+    Mutant("beta uses eps1 (22)", "codegen/control.py", "e3 * rho2**2 / G.eps[1]", "e3 * rho2**2 / G.eps[0]", CONTROL),
+    Mutant("tau_alpha uses K3 for K4 (24)", "codegen/control.py", "(-e3 - G.K4 * e4", "(-e3 - G.K3 * e4", CONTROL),
+    Mutant("e5 sign (45)", "codegen/control.py", "e5 = lam - ref.lambda_d", "e5 = ref.lambda_d - lam", CONTROL),
+    Mutant("theta_d_sigma minus q_sigma (47)", "codegen/control.py", "G.K5 * e5 + q_s", "G.K5 * e5 - q_s", CONTROL),
+    Mutant("force controller D term sign", "codegen/control.py", "G.Cc @ xc + G.Dc @ u", "G.Cc @ xc - G.Dc @ u",
+           CONTROL),
+    Mutant("anti-windup sign", "codegen/control.py", "G.L_aw @ (tau_s_clipped - tau_s)",
+           "G.L_aw @ (tau_s - tau_s_clipped)", CONTROL),
+    Mutant("rho ramps outer loop first", "codegen/control.py", "for k in (3, 2, 1))", "for k in (1, 2, 3))", CONTROL),
+    Mutant("KI shaping integrates e2", "codegen/control.py", "e2 + G.KI * e1", "e2 + G.KI * e2", CONTROL),
+    Mutant("integral not held while clipped", "codegen/control.py", "(z_next - x.z) * (saturated == 0)",
+           "(z_next - x.z)", CONTROL),
+    # Status bits from the law and the API
+    Mutant("J_sigma guard on the D threshold", "codegen/control.py", "(det_J < G.guard[0])", "(det_J < G.guard[1])",
+           API),
+    Mutant("D guard reversed", "codegen/control.py", "(det_D < G.guard[1])", "(det_D > G.guard[1])", API),
+    Mutant("saturation bit never set", "codegen/control.py", "ca.sum1(ca.fabs(tau) > tau_max) > 0",
+           "ca.sum1(ca.fabs(tau) > tau_max) < 0", API),
+    Mutant("NONFINITE_OUTPUT never set", "codegen/templates/api.c", "    status |= ${PU}_NONFINITE_OUTPUT;\n", "", API),
+    Mutant("NONFINITE_INPUT ignores the state", "codegen/templates/api.c",
+           " ||\n      !all_finite(state->x, ${PU}_NXK)) {", ") {", API),
+    Mutant("state advanced before the fatal check", "codegen/templates/api.c",
+           "  status = (int)flags;\n", "  status = (int)flags;\n  memcpy(state->x, x_next, sizeof x_next);\n", API),
+    Mutant("PLANT_J_SIGMA bit dropped", "codegen/templates/api.c",
+           "  if (guard[0] < limits[0]) *plant_status |= ${PU}_PLANT_J_SIGMA_SINGULAR;\n", "", API),
+    Mutant("PLANT_D bit dropped", "codegen/templates/api.c",
+           "  if (guard[1] < limits[1]) *plant_status |= ${PU}_PLANT_D_SINGULAR;\n", "", API),
+    Mutant("contact lost only below -1 N", "codegen/templates/api.c",
+           "if (truth->lambda[i] < FJR_R(0.0))", "if (truth->lambda[i] < FJR_R(-1.0))", HARDWARE),
+    # The simulated sensors and actuators
+    Mutant("encoder rounds instead of floors", "codegen/templates/api.c", "FJR_MATH(floor)(v / quantum[i])",
+           "FJR_MATH(floor)(v / quantum[i] + FJR_R(0.5))", HARDWARE),
+    Mutant("noise shared by all channels", "codegen/templates/api.c", "sigma[i] * gaussian(seed, k, i)",
+           "sigma[i] * gaussian(seed, k, 0)", HARDWARE),
+    Mutant("bias subtracted", "codegen/templates/api.c", "v += bias[i];", "v -= bias[i];", HARDWARE),
+    Mutant("delay one sample short", "codegen/templates/api.c", "long long back = (long long)delay[i];",
+           "long long back = (long long)delay[i] - (delay[i] > FJR_R(0.0));", HARDWARE),
+    Mutant("lag as Euler", "codegen/templates/api.c", "(FJR_R(1.0) - FJR_MATH(exp)(-dt / lag[i]))", "(dt / lag[i])",
+           HARDWARE),
+    Mutant("rate limit doubled", "codegen/templates/api.c", "? prev[i] + rate[i] * dt :",
+           "? prev[i] + 2 * rate[i] * dt :", HARDWARE),
+    Mutant("torque limit only from above", "codegen/templates/api.c", "    if (v < -limit[i]) v = -limit[i];\n", "",
+           HARDWARE),
+    # The plant
+    Mutant("Baumgarte b^2 phi as b phi", "codegen/dynamics.py", "- b**2 * phi)", "- b * phi)",
+           ("tests/test_dynamics.py",)),
+    Mutant("Baumgarte damping halved", "codegen/dynamics.py", "- 2 * a * (J.T @ dq)", "- a * (J.T @ dq)",
+           ("tests/test_dynamics.py",)),
+    # Runtime stages: no regeneration
+    Mutant("A1 with K1 and K2 swapped (21)", "runtime/resolve.py", "[-np.diag(K1), -np.diag(K2)]",
+           "[-np.diag(K2), -np.diag(K1)]", ("tests/test_resolve.py",)),
+    Mutant("reference velocity sign", "runtime/references.py", "np.vstack([qd, dqd, ddqd, lam])",
+           "np.vstack([qd, -dqd, ddqd, lam])", ("tests/test_simulate.py",)),
+    Mutant("initial velocity not tangent", "runtime/initial.py", "dq[s] = -np.linalg.solve(",
+           "dq[s] = 0.0 * np.linalg.solve(", ("tests/test_initial.py",)),
+    Mutant("metrics from after metrics_from", "runtime/metrics.py", "keep = t >= cfg.simulation.metrics_from",
+           "keep = t > cfg.simulation.metrics_from", ("tests/test_simulate.py",)),
+    Mutant("CSV at 12 digits", "runtime/outputs.py", "LOSSLESS_DIGITS = 17", "LOSSLESS_DIGITS = 12",
+           ("tests/test_cli.py::test_npz_is_lossless_and_csv_at_17_digits_reads_back_the_same",)),
+    Mutant("verdict at twice the limit", "runtime/verdict.py", "else self.value <= self.limit",
+           "else self.value <= 2 * self.limit", ("tests/test_cli.py::test_two_constraints_are_judged_each_on_its_own",)),
+)
+
+
+def _run(cmd: list[str], cwd: Path, timeout: float = 1800) -> subprocess.CompletedProcess:
+    return subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+
+
+def _regenerate(scratch: Path) -> subprocess.CompletedProcess:
+    configs = sorted(str(p.relative_to(scratch)) for p in (scratch / "configs").glob("*.toml"))
+    gen = _run([sys.executable, "-m", "codegen", "--out", "generated", *configs], scratch)
+    if gen.returncode:
+        return gen
+    return _run(["make", "-s", "build"], scratch)
+
+
+def _tests(scratch: Path, tests: tuple[str, ...]) -> subprocess.CompletedProcess:
+    return _run([sys.executable, "-m", "pytest", "-x", "-q", "-m", "not slow", "-p", "no:cacheprovider", *tests],
+                scratch)
+
+
+def main(names: list[str]) -> int:
+    chosen = [m for m in MUTANTS if not names or m.name in names]
+    if names and len(chosen) != len(names):
+        known = {m.name for m in MUTANTS}
+        print(f"error: unknown mutant(s) {sorted(set(names) - known)}", file=sys.stderr)
+        return 2
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="mutants-") as tmp:
+        scratch = Path(tmp) / "tree"
+        subprocess.run(["git", "clone", "-q", "--local", str(ROOT), str(scratch)], check=True)
+        (scratch / ".venv").symlink_to(ROOT / ".venv")
+        built = _run(["make", "-s", "build"], scratch)
+        if built.returncode:
+            print(f"error: the unmutated clone does not build:\n{built.stderr[-2000:]}", file=sys.stderr)
+            return 1
+        every = sorted({t for m in chosen for t in m.tests})
+        clean = _tests(scratch, tuple(every))
+        if clean.returncode:
+            print(f"error: the tests fail without any mutant:\n{clean.stdout[-3000:]}", file=sys.stderr)
+            return 1
+        print(f"{len(chosen)} mutants; the {len(every)} test selections pass unmutated "
+              f"({time.perf_counter() - start:.0f} s)", flush=True)
+        survived, broken = [], []
+        for i, m in enumerate(chosen, 1):
+            t0 = time.perf_counter()
+            target = scratch / m.path
+            text = target.read_text()
+            if text.count(m.old) != 1:
+                broken.append(m.name)
+                print(f"[{i}/{len(chosen)}] ERROR {m.name}: the snippet occurs {text.count(m.old)} times in {m.path}")
+                continue
+            target.write_text(text.replace(m.old, m.new))
+            try:
+                if m.path.startswith("codegen/"):
+                    regen = _regenerate(scratch)
+                    if regen.returncode:
+                        broken.append(m.name)
+                        print(f"[{i}/{len(chosen)}] ERROR {m.name}: the mutated tree does not build: "
+                              f"{(regen.stderr or regen.stdout).strip().splitlines()[-1:]}")
+                        continue
+                proc = _tests(scratch, m.tests)
+                caught = proc.returncode != 0
+                if not caught:
+                    survived.append(m.name)
+                failed = [ln for ln in proc.stdout.splitlines() if ln.startswith(("FAILED", "ERROR"))][:1]
+                print(f"[{i}/{len(chosen)}] {'caught  ' if caught else 'SURVIVED'} {m.name} "
+                      f"({time.perf_counter() - t0:.0f} s){': ' + failed[0][:120] if failed else ''}", flush=True)
+            finally:
+                _run(["git", "checkout", "-q", "--", "."], scratch)
+                if m.path.startswith("codegen/"):
+                    _run(["make", "-s", "build"], scratch)
+        total = len(chosen) - len(broken)
+        kills = total - len(survived)
+        print(f"{kills} of {total} mutants caught ({kills / max(total, 1):.0%}); "
+              f"survived: {survived or 'none'}; list errors: {broken or 'none'}; "
+              f"{time.perf_counter() - start:.0f} s")
+    return 0 if not survived and not broken else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
