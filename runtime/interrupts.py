@@ -27,6 +27,20 @@ class Request:
 
 
 @contextmanager
+def _sigint(handler) -> Iterator[None]:
+    """``handler`` for SIGINT inside the block (off the main thread, where it cannot be set: unchanged)."""
+    try:
+        previous = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
 def deferred(second: bool = False, notice: str = "") -> Iterator[Request]:
     """SIGINT only sets the returned flag; with ``second``, the second one raises KeyboardInterrupt.
 
@@ -41,26 +55,12 @@ def deferred(second: bool = False, notice: str = "") -> Iterator[Request]:
         if notice and request.count == 1:
             print(notice, file=sys.stderr, flush=True)
 
-    try:
-        previous = signal.signal(signal.SIGINT, handler)
-    except ValueError:  # not the main thread
+    with _sigint(handler):
         yield request
-        return
-    try:
-        yield request
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 @contextmanager
 def ignored() -> Iterator[None]:
     """SIGINT ignored inside the block, and in every process started inside it (they inherit it)."""
-    try:
-        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except ValueError:  # not the main thread
+    with _sigint(signal.SIG_IGN):
         yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
