@@ -128,3 +128,40 @@ def test_references_and_metrics_against_the_configs_formulas(paper_result):
     assert m["constraint_residual_max"] == pytest.approx(np.max(np.abs(r["phi"][after])), rel=1e-12)
     assert m["samples"] == np.count_nonzero(after) and m["samples_computed"] == len(t)
     assert m["lambda_min"] == pytest.approx(np.min(r["lambda"]), rel=0)
+
+
+def test_generated_closed_loop_matches_numpy_started_off_the_wall(config, lib, model):
+    """The same comparison from a start 2 mm off the wall and moving off it, where the Baumgarte
+    terms of both plants pull it back (the on-wall start hides them: phi = phi' = 0 there)."""
+    import paper_numpy as ref
+
+    cfg = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.05),
+                              control=dataclasses.replace(config.control, start_time=0.0))
+    on_wall = simulate(cfg, lib)
+    res, lay = on_wall.resolved, lib.manifest.layouts
+    x0 = on_wall.x0.copy()
+    x0[1] += 2e-3   # q2: off the wall
+    x0[3] += 0.05   # q2': moving off it
+    refs = np.column_stack([on_wall[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])
+    n = len(refs)
+    status, log, _, _, _, _ = lib.simulate(n, 1, x0, np.zeros(lay["state"].size), np.zeros(lay["hardware_state"].size),
+                                           refs, res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw)
+    assert status & 0x3FF & ~32 == 0 and len(log) == n
+    q_c, tau_c = log[:, lay["log"]["q"].offset:lay["log"]["q"].stop], log[:, lay["log"]["tau"].offset:lay["log"]["tau"].stop]
+    phi_c = log[:, lay["log"]["phi"].offset]
+    gains = ref.gains(res.p_ctrl, model.control)
+    h, a, b = res.p_sim
+    x, xc, z = x0.copy(), np.zeros(2), np.zeros(1)
+    for k in range(n):
+        _, lam = ref.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
+        tau, xc, *_, z = ref.controller(np.concatenate([x, lam]), refs[k], xc, res.p_model, gains, z=z)
+        np.testing.assert_allclose(q_c[k], x[:2], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(tau_c[k], tau, rtol=1e-8, atol=1e-8)
+        x = ref.plant_rk4(x, tau, res.p_plant, h, a, b)
+    # Off the wall, phi follows phi'' + 2 a phi' + b^2 phi = 0; with a = b (critical damping),
+    # phi(t) = (phi0 + (phi0' + a phi0) t) exp(-a t), whatever the controller does.
+    assert a == b and abs(phi_c[0]) > 1e-4
+    phi0 = ref.phi(x0[:2], res.p_plant)[0]
+    dphi0 = (ref.J(x0[:2], res.p_plant).T @ x0[2:4])[0]
+    t = np.arange(n) * h
+    np.testing.assert_allclose(phi_c, (phi0 + (dphi0 + a * phi0) * t) * np.exp(-a * t), rtol=1e-7, atol=1e-12)
