@@ -192,11 +192,9 @@ def simulate(config: Config, lib: Library | None = None,
         return t, ref_all[start:stop] if solved else reference_array(config, t)[0]
 
     layouts = lib.manifest.layouts
-    r = layouts["reference"]
     res = resolve(config, lib, x0[:config.robot.n], model) if controller is None else controller
     res = dataclasses.replace(res, p_plant=p_plant)
     kept: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
-    last = None
     acc = Accumulator(config)
     status, any_status = 0, 0
     x, xk, hw = x0, np.zeros(layouts["state"].size), np.zeros(layouts["hardware_state"].size)
@@ -215,20 +213,17 @@ def simulate(config: Config, lib: Library | None = None,
             t, ref = t[:done], ref[:done]
             acc.add(t, log_signals(layouts, log, ref), row_status)
             any_status |= status | (int(np.bitwise_or.reduce(row_status)) if done else 0)
+            final = bool(status & fatal) or interrupt.requested or stop == n_samples
             keep = (np.arange(start, start + done) % decimate) == 0
+            if done and final:
+                keep[-1] = True  # the last sample computed is always kept
             kept.append((t[keep], log[keep], ref[keep], row_status[keep]))
-            if done:
-                last = (t[-1:], log[-1:], ref[-1:], row_status[-1:], bool(keep[-1]))
             if progress:
                 progress(stop, n_samples)
-            if status & fatal or interrupt.requested:
+            if final:
                 break
-    if last is not None and not last[4]:  # the last sample computed is always kept
-        kept.append(last[:4])
-    t, log, ref, row_status = (np.concatenate([k[i] for k in kept]) if kept else None for i in range(4))
-    if t is None:
-        t, log = np.zeros(0), np.zeros((0, layouts["log"].size))
-        ref, row_status = np.zeros((0, r.size)), np.zeros(0, dtype=np.intc)
+    # The first chunk always runs (a run has at least two samples), so kept is never empty.
+    t, log, ref, row_status = (np.concatenate([k[i] for k in kept]) for i in range(4))
     result = SimulationResult(config=config, t=t, signals=log_signals(layouts, log, ref),
                               status=any_status, row_status=row_status, resolved=res, x0=x0)
     result.metrics.update(acc.metrics())
