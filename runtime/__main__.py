@@ -169,25 +169,14 @@ def _simulate(args: argparse.Namespace) -> int:
     return EXIT_PASS if verdict.passed(checks) else EXIT_MISSED
 
 
-def _resolved(config):
-    """The controller resolved for ``config`` as a run would (PID tuned on the model), without simulating."""
-    import numpy as np
-
-    from runtime.library import load
-    from runtime.resolve import resolve
-    from runtime.simulate import run_start
-
-    lib = load(config.structure)
-    _, _, x0 = run_start(config, lib, np.array(config.plant), np.zeros(1))
-    return resolve(config, lib, x0[:config.robot.n])
-
-
 def _tune_force(args: argparse.Namespace) -> int:
     from codegen.config import load_config
+    from runtime.library import load
+    from runtime.simulate import controller_at_start
     from runtime.tuning import settling_time
 
     config = load_config(args.config)
-    res = _resolved(config)
+    _, res = controller_at_start(config, load(config.structure))
     if res.loops is None:
         print(f"{config.path.name}: the force controller has fixed gains; nothing is tuned")
         return EXIT_PASS
@@ -486,8 +475,7 @@ def _realtime(args: argparse.Namespace) -> int:
     from runtime.library import load
     from runtime.outputs import write_csv, write_json
     from runtime.references import reference_array
-    from runtime.resolve import resolve
-    from runtime.simulate import run_start
+    from runtime.simulate import controller_at_start
 
     config = load_config(args.config)
     out = _out_dir(args.out)
@@ -498,8 +486,7 @@ def _realtime(args: argparse.Namespace) -> int:
         raise _input_error(f"--rate {args.rate:g} --duration {args.duration:g} is {cycles} cycles; give at least one")
     lib = load(config.structure)
     sim = config.simulation
-    _, _, x0 = run_start(config, lib, np.array(config.plant), np.zeros(1))
-    res = resolve(config, lib, x0[:config.robot.n])
+    x0, res = controller_at_start(config, lib)
     ref, _ = reference_array(config, np.arange(cycles) * sim.control_period)
     controller = Controller(lib, res.p_model, res.p_ctrl)
     robot = realtime.SimulatedRobot(config, lib, res, controller, x0, ref, config.sensors.seed)

@@ -27,6 +27,7 @@ import gc
 import os
 import time
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Callable
 
 import numpy as np
@@ -44,6 +45,11 @@ CLOCK_MONOTONIC, TIMER_ABSTIME, PR_SET_TIMERSLACK = 1, 1, 29
 HISTOGRAM_US = 200  # 1 us bins up to here; beyond, the overflow count
 
 
+@lru_cache(maxsize=1)
+def _libc() -> ctypes.CDLL:
+    return ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+
+
 class _Timespec(ctypes.Structure):
     _fields_ = [("tv_sec", ctypes.c_long), ("tv_nsec", ctypes.c_long)]
 
@@ -52,7 +58,7 @@ class Clock:
     """CLOCK_MONOTONIC in ns, and a sleep to an absolute time on it (Linux)."""
 
     def __init__(self) -> None:
-        libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
+        libc = _libc()
         # A normal thread's timers may fire up to 50 us late by default (timer slack): ask for 1 ns.
         libc.prctl(PR_SET_TIMERSLACK, ctypes.c_ulong(1), ctypes.c_ulong(0), ctypes.c_ulong(0), ctypes.c_ulong(0))
         self._sleep = libc.clock_nanosleep
@@ -81,8 +87,7 @@ def prepare(priority: int | None = None, cpu: int | None = None, lock_memory: bo
         except (OSError, ValueError) as exc:
             notes.append(f"--priority {priority}: SCHED_FIFO refused here ({exc}); running at normal priority")
     if lock_memory:
-        libc = ctypes.CDLL(ctypes.util.find_library("c"), use_errno=True)
-        if libc.mlockall(3) != 0:  # MCL_CURRENT | MCL_FUTURE
+        if _libc().mlockall(3) != 0:  # MCL_CURRENT | MCL_FUTURE
             notes.append(f"mlockall: not permitted here ({os.strerror(ctypes.get_errno())}); memory may be paged")
     return notes
 
@@ -232,7 +237,7 @@ class SimulatedRobot:
                  x0: np.ndarray, reference: np.ndarray, seed: int):
         lay = lib.manifest.layouts
         self.config, self.lib, self.res, self.controller = config, lib, resolved, controller
-        self.reference, self.seed, self.x0 = reference, seed, x0
+        self.reference, self.x0 = reference, x0
         n_rows = len(reference)
         self.log = np.zeros((n_rows, lay["log"].size))
         self.row_status = np.zeros(n_rows, dtype=np.intc)
@@ -246,7 +251,6 @@ class SimulatedRobot:
         self.plant_status = 0
         self.k = 0
         self.fatal = fatal_mask(config.simulation.stops_on_contact_loss)
-        self._offsets = {b.name: b for b in lay["log"].blocks}
         f = lib._lib
         self._read, self._write = getattr(f, f"{lib.name}_robot_read"), getattr(f, f"{lib.name}_robot_write")
         vp = ctypes.c_void_p

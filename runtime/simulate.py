@@ -85,6 +85,13 @@ def run_start(config: Config, lib: Library, p_plant: np.ndarray,
     return t, ref, x0
 
 
+def controller_at_start(config: Config, lib: Library) -> tuple[np.ndarray, Resolved]:
+    """The plant's consistent start and the controller resolved there (PID tuned on the model),
+    for a loop that runs the controller itself, without simulating."""
+    _, _, x0 = run_start(config, lib, np.array(config.plant), np.zeros(1))
+    return x0, resolve(config, lib, x0[:config.robot.n])
+
+
 def _available_memory() -> float:
     """Bytes this process may still allocate, by the kernel's MemAvailable."""
     try:

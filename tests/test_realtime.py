@@ -22,16 +22,14 @@ from runtime import realtime
 from runtime.controller import Controller
 from runtime.library import load
 from runtime.references import reference_array
-from runtime.resolve import resolve
-from runtime.simulate import run_start, simulate
+from runtime.simulate import controller_at_start, simulate
 
 pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="clock_nanosleep with TIMER_ABSTIME is Linux's")
 
 
 def _setup(config, cycles):
     lib = load(config.structure)
-    _, _, x0 = run_start(config, lib, np.array(config.plant), np.zeros(1))
-    res = resolve(config, lib, x0[:config.robot.n])
+    x0, res = controller_at_start(config, lib)
     ref, _ = reference_array(config, np.arange(cycles) * config.simulation.control_period)
     controller = Controller(lib, res.p_model, res.p_ctrl)
     robot = realtime.SimulatedRobot(config, lib, res, controller, x0, ref, config.sensors.seed)
