@@ -155,7 +155,7 @@ build/bench/timing: bench/c/timing.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO)
 
 # Memory-safety harness (tests/test_harness.py runs it under valgrind and sanitizers).
 HARNESS_SRC := tests/c/harness.c $(PAPER_SRC)
-harness: build/harness/harness build/harness/harness_asan
+harness: build/harness/harness build/harness/harness_asan build/harness/eval_failed
 
 build/harness/harness: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO)
 	@mkdir -p build/harness
@@ -165,6 +165,12 @@ build/harness/harness_asan: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO)
 	@mkdir -p build/harness
 	$(CC) $(STRICT) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer \
 	  -Igenerated -I$(FW) $(HARNESS_SRC) -o $@ -lm
+
+# EVAL_FAILED from the C: the generated functions wrapped at link time to fail on request.
+WRAPPED := $(foreach f,controller plant_rk4 plant_output,-Wl,--wrap=$(PAPER)_$(f))
+build/harness/eval_failed: tests/c/eval_failed.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO)
+	@mkdir -p build/harness
+	$(CC) $(STRICT) -O1 -g -Igenerated -I$(FW) tests/c/eval_failed.c $(PAPER_SRC) $(WRAPPED) -o $@ -lm
 
 clean:
 	rm -rf build out

@@ -1,4 +1,5 @@
-"""The generated C under valgrind memcheck and ASan/UBSan, with canaries after every buffer."""
+"""The generated C under valgrind memcheck and ASan/UBSan, with canaries after every buffer,
+and its EVAL_FAILED paths driven by functions that fail on request."""
 
 from __future__ import annotations
 
@@ -32,3 +33,10 @@ def test_valgrind_memcheck_reports_nothing(built):
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
     assert "canaries intact" in proc.stdout
+
+
+def test_eval_failed_zeroes_tau_keeps_the_states_and_stops_the_run(built):
+    """tests/c/eval_failed.c: each generated function made to fail once, from the C (ld --wrap)."""
+    proc = subprocess.run([str(built / "eval_failed")], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "all stop cleanly" in proc.stdout
