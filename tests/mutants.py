@@ -32,6 +32,8 @@ ROOT = Path(__file__).resolve().parent.parent
 CONTROL = ("tests/test_control.py", "tests/test_controller.py", "tests/test_simulate.py")
 API = ("tests/test_controller.py", "tests/test_hardware.py", "tests/test_realtime.py")
 HARDWARE = ("tests/test_hardware.py",)
+THEOREM1 = ("tests/test_theorem1.py",)
+EVAL = ("tests/test_harness.py::test_eval_failed_zeroes_tau_keeps_the_states_and_stops_the_run",)
 
 
 @dataclass(frozen=True)
@@ -53,6 +55,11 @@ MUTANTS = (
     Mutant("B1 = [0; D] (19)", "codegen/control.py", "ca.solve(D_hat, ca.SX.eye(na))", "D_hat", CONTROL),
     Mutant("beta uses eps1 (22)", "codegen/control.py", "e3 * rho2**2 / G.eps[1]", "e3 * rho2**2 / G.eps[0]", CONTROL),
     Mutant("tau_alpha uses K3 for K4 (24)", "codegen/control.py", "(-e3 - G.K4 * e4", "(-e3 - G.K3 * e4", CONTROL),
+    # The same kind of bug, caught by the Lyapunov property of Theorem 1 alone
+    Mutant("beta drops B1^T P1 r1 (22)", "codegen/control.py", "return -B1_.T @ G.P1 @ r1 - G.K3 * e3",
+           "return -G.K3 * e3", THEOREM1),
+    Mutant("tau_alpha drops -e3 (24)", "codegen/control.py", "T_aa * (-e3 - G.K4 * e4", "T_aa * (-G.K4 * e4",
+           THEOREM1),
     Mutant("e5 sign (45)", "codegen/control.py", "e5 = lam - ref.lambda_d", "e5 = ref.lambda_d - lam", CONTROL),
     Mutant("theta_d_sigma minus q_sigma (47)", "codegen/control.py", "G.K5 * e5 + q_s", "G.K5 * e5 - q_s", CONTROL),
     Mutant("force controller D term sign", "codegen/control.py", "G.Cc @ xc + G.Dc @ u", "G.Cc @ xc - G.Dc @ u",
@@ -74,6 +81,13 @@ MUTANTS = (
            " ||\n      !all_finite(state->x, ${PU}_NXK)) {", ") {", API),
     Mutant("state advanced before the fatal check", "codegen/templates/api.c",
            "  status = (int)flags;\n", "  status = (int)flags;\n  memcpy(state->x, x_next, sizeof x_next);\n", API),
+    Mutant("EVAL_FAILED leaves tau as the failed call wrote it", "codegen/templates/api.c",
+           "    memset(tau, 0, sizeof(casadi_real) * ${PU}_N);\n    return ${PU}_EVAL_FAILED;",
+           "    return ${PU}_EVAL_FAILED;", EVAL),
+    Mutant("a failed plant step still moves the state", "codegen/templates/api.c",
+           "  if (${P}_plant_rk4(arg, res, iw, w, 0)) return ${PU}_EVAL_FAILED;\n  unpack_state(v_next, x);",
+           "  if (${P}_plant_rk4(arg, res, iw, w, 0)) { unpack_state(v_next, x); return ${PU}_EVAL_FAILED; }\n"
+           "  unpack_state(v_next, x);", EVAL),
     Mutant("PLANT_J_SIGMA bit dropped", "codegen/templates/api.c",
            "  if (guard[0] < limits[0]) *plant_status |= ${PU}_PLANT_J_SIGMA_SINGULAR;\n", "", API),
     Mutant("PLANT_D bit dropped", "codegen/templates/api.c",
