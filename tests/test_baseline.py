@@ -35,7 +35,7 @@ def test_rigid_law_matches_plain_numpy(config, model):
         got_tau, got_xi = (np.array(v).ravel() for v in law(qv, dqv, lamv, refv, xiv, pv, gv))
         want_tau, want_xi = ref.rigid_baseline(qv, dqv, lamv, *refv, xiv, pv, b.omega**2, 2 * b.zeta * b.omega,
                                                b.kpf, b.kif, 1e-4)
-        np.testing.assert_allclose(got_tau, want_tau, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(got_tau, want_tau, rtol=1e-12, atol=3e-13)  # 4e-14 achieved
         assert got_xi[0] == pytest.approx(want_xi, abs=1e-14)
 
 
@@ -49,9 +49,10 @@ def test_on_nearly_rigid_joints_the_baseline_tracks(config):
     """k x 100 and an exact model: the rigid design's assumption nearly holds, so it must work."""
     cfg = dataclasses.replace(_stiff(config, 100.0), baseline=RigidBaseline(omega=0.5, kpf=0.0, kif=0.0))
     m = simulate_rigid(cfg).metrics
+    # The paper's targets; achieved 1.06e-3 rad, 1.8 % and 3.1e-15 (the drift at rounding).
     assert m["position_error_max"] <= 5e-3
     assert m["force_error_rms_relative"] <= 0.03
-    assert m["constraint_residual_max"] <= 1e-8
+    assert m["constraint_residual_max"] <= 3e-14
 
 
 def test_on_the_paper_joints_the_baseline_loses_the_task(config):

@@ -16,20 +16,21 @@ def test_eta1_matches_a_numpy_evaluation_from_the_paper(paper_result):
     b = bounds.check(paper_result)
     res = paper_result.resolved
     a, s = [0], [1]
-    for k in (0, 1234, 50000, 99999):
+    for k in (1234, 50000, 99999):  # not k = 0, where rho = 0 at the start of its ramp
         q, dq, th = (paper_result[n][k] for n in ("q", "dq", "theta"))
         ddq, _ = ref.augmented(q, dq, th, res.p_plant, *res.p_sim[1:3])
         D, g = ref.D_g(q, dq, th[s], res.p_plant, a, s)
         Dh, gh = ref.D_g(q, dq, th[s], res.p_model, a, s)
         eta1 = (D - Dh) @ ddq[a] + g - gh
-        assert np.isclose(b["rho1"]["ratio"][k], np.linalg.norm(eta1) / paper_result["rho"][k, 0], rtol=1e-9)
+        assert np.isclose(b["rho1"]["ratio"][k], np.linalg.norm(eta1) / paper_result["rho"][k, 0], rtol=1e-14, atol=0)  # 1.1e-15
+    assert b["rho1"]["ratio"][0] == np.inf
 
 
 def test_with_an_exact_model_eta1_vanishes(config, lib):
     exact = dataclasses.replace(config, mismatch=0.0, simulation=dataclasses.replace(
         config.simulation, t_end=0.5, metrics_from=0.1))
     b = bounds.check(simulate(exact, lib))
-    assert np.max(b["rho1"]["ratio"]) <= 1e-12
+    assert np.max(b["rho1"]["ratio"]) == 0.0  # the same arithmetic on the same numbers
 
 
 def test_the_shipped_bounds_hold_after_metrics_from_along_the_paper_run(paper_result):
@@ -147,7 +148,7 @@ def test_affine_fit_recovers_an_affine_term_and_only_uses_allowed_signals():
     """rho1 may use const, r1 and dq: the LP finds 0.5 + 2 |r1| and leaves dq (and e3, e4) at 0."""
     S = _synthetic(np.random.default_rng(1))
     row = bounds.fit_bound(0, S, 0.0, affine=True)
-    np.testing.assert_allclose(row, [0.5, 2.0, 0.0, 0.0, 0.0], atol=1e-7)
+    np.testing.assert_allclose(row, [0.5, 2.0, 0.0, 0.0, 0.0], rtol=0, atol=1e-13)  # 2.2e-16 achieved
     covered = S[:, 1:] @ row
     assert np.all(covered >= S[:, 0] - 1e-9) and np.all(covered <= S[:, 0].max() * (1 + 2e-6))
 

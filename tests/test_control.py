@@ -16,7 +16,8 @@ def _compare(got, want):
     for g, w in zip(got, want):
         w = np.atleast_1d(w)
         scale = max(1.0, np.max(np.abs(w)))
-        np.testing.assert_allclose(np.asarray(g).ravel(), w.ravel(), rtol=1e-9, atol=1e-9 * scale)
+        # The gain chain amplifies rounding: 4e-13 relative achieved over the envelope.
+        np.testing.assert_allclose(np.asarray(g).ravel(), w.ravel(), rtol=5e-12, atol=5e-12 * scale)
 
 
 def test_compiled_controller_matches_numpy(lib, model, envelope):
@@ -96,7 +97,7 @@ def test_bumpless_start_gives_the_holding_torque_then_the_papers_law(paper_resul
     tau, xk, _, flags = _first_sample(lib, model, meas, r, res.p_model, res.p_ctrl)
     K, T, F = (v.copy() for v in lib.joint_diagonals(res.p_model))
     q, th, dth = meas[:2], meas[4:6], meas[6:8]
-    np.testing.assert_allclose(tau, F * dth - K * (q - th), rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(tau, F * dth - K * (q - th), rtol=5e-15, atol=5e-15)  # 9e-16 achieved
     np.testing.assert_array_equal(paper_result["tau"][0], tau)
     # The off switch: the same sample with start_time = 0 is the paper's spike.
     p0 = res.p_ctrl.copy()
@@ -194,7 +195,7 @@ def test_velocity_estimator_is_the_observer_it_says(lib, model, envelope):
         vel = vel + Ts * w**2 * err
         pos = pos + Ts * (vel + 2 * zeta * w * err)
         want.append(vel)
-    np.testing.assert_allclose(est, want, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(est, want, rtol=1e-15, atol=1e-15)  # bit-identical achieved
     late = t > 0.2
     lag = 2 * zeta / w  # first-order lag of the estimate at low frequency
     true_late = 0.35 * np.cos(7 * (t[late] - lag))

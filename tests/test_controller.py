@@ -87,7 +87,7 @@ def test_state_is_not_advanced_on_a_fatal_step(lib, resolved, paper_result):
 
 def test_singularity_sweep_flags_before_the_output_degrades(lib, model, resolved, config):
     """|J_sigma| from 1e-2 to exactly 0: the Assumption 2 flag is up before the C output and an
-    independent NumPy evaluation disagree by 1e-6 relative."""
+    independent NumPy evaluation disagree by 1e-12 relative (1.1e-13 achieved just before it)."""
     p_model = resolved.p_model
     value = dict(zip(config.robot.param_names, p_model))
     l2 = value["l2"]
@@ -109,7 +109,7 @@ def test_singularity_sweep_flags_before_the_output_degrades(lib, model, resolved
             continue
         assert flagged_at is None, "flag dropped again closer to the singularity"
         want = ref.controller(meas, r, np.zeros(2), p_model, gains)[0]
-        assert np.max(np.abs(tau - want)) <= 1e-6 * np.max(np.abs(want)), j_sigma
+        assert np.max(np.abs(tau - want)) <= 1e-12 * np.max(np.abs(want)), j_sigma
     assert flagged_at is not None and flagged_at <= threshold * 1.0001
 
 

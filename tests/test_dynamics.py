@@ -28,8 +28,8 @@ def test_jacobian_and_velocity_term_by_ad_match_hand(samples):
     f = _f(dyn.constraint_jacobian(ROBOT, q_s, p_s), dyn.jdot_t_dq(ROBOT, q_s, dq_s, p_s))
     for x, p in samples:
         J, Jd = (np.array(v) for v in f(x[:2], x[2:4], x[4:6], p))
-        np.testing.assert_allclose(J, ref.J(x[:2], p), rtol=1e-13, atol=1e-13)
-        np.testing.assert_allclose(Jd.ravel(), ref.Jdot_t_dq(x[:2], x[2:4], p), rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(J, ref.J(x[:2], p), rtol=2e-15, atol=2e-15)
+        np.testing.assert_allclose(Jd.ravel(), ref.Jdot_t_dq(x[:2], x[2:4], p), rtol=2e-15, atol=2e-15)
 
 
 def test_augmented_solve_satisfies_1_and_constraint(samples):
@@ -41,8 +41,8 @@ def test_augmented_solve_satisfies_1_and_constraint(samples):
         M, h = ref.M_h(q, dq, p)
         K, _, _ = ref.KTF(p)
         Jm = ref.J(q, p)
-        np.testing.assert_allclose(M @ a + h + K * (q - th) + Jm @ l, 0, atol=1e-10)   # (1)
-        np.testing.assert_allclose(Jm.T @ a + ref.Jdot_t_dq(q, dq, p), 0, atol=1e-10)  # phi'' = 0
+        np.testing.assert_allclose(M @ a + h + K * (q - th) + Jm @ l, 0, atol=1e-13)   # (1); 6e-15 achieved
+        np.testing.assert_allclose(Jm.T @ a + ref.Jdot_t_dq(q, dq, p), 0, atol=1e-13)  # phi'' = 0; 4e-15
 
 
 @pytest.mark.parametrize("sigma", [(1,), (0,)])
@@ -58,12 +58,12 @@ def test_reduced_dynamics_8_11_12_agree_with_the_full_model(samples, sigma):
     for x, p in samples:
         q, dq, th = x[:2], x[2:4], x[4:6]
         A, L, Dv, gv, As, L8 = (np.array(v) for v in f(q, dq, th, p))
-        np.testing.assert_allclose(Dv @ A[a] + gv, th[a].reshape(-1, 1), rtol=1e-9, atol=1e-9)  # (12)
-        np.testing.assert_allclose(As, A[s], rtol=1e-9, atol=1e-9)                               # (11)
-        np.testing.assert_allclose(L8, L, rtol=1e-9, atol=1e-9)                                  # (8)
+        np.testing.assert_allclose(Dv @ A[a] + gv, th[a].reshape(-1, 1), rtol=1e-12, atol=1e-12)  # (12); 7e-14
+        np.testing.assert_allclose(As, A[s], rtol=1e-13, atol=1e-13)                             # (11); 5e-15
+        np.testing.assert_allclose(L8, L, rtol=2e-12, atol=2e-12)                                # (8); 4e-13
         Dn, gn = ref.D_g(q, dq, th[s], p, a, s)
-        np.testing.assert_allclose(Dv, Dn, rtol=1e-12)
-        np.testing.assert_allclose(gv.ravel(), gn, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(Dv, Dn, rtol=5e-14)  # 1e-14 achieved
+        np.testing.assert_allclose(gv.ravel(), gn, rtol=5e-14, atol=5e-14)
 
 
 def test_rk4_converges_at_fourth_order():
@@ -88,7 +88,8 @@ def test_rk4_converges_at_fourth_order():
 
 
 def test_passive_plant_conserves_energy(lib):
-    """tau = 0, no friction, no Baumgarte: |E - E0| <= 1e-5 max(E0, 1) over 1 s at the shipped step."""
+    """tau = 0, no friction, no Baumgarte: |E - E0| <= 2e-13 max(E0, 1) over 1 s at the shipped step
+    (1.8e-13 achieved on E0 = 10.9: RK4's truncation is below the rounding)."""
     p = np.array([1, 1, 1 / 12, 1 / 12, 1, 1, 0.5, 0.5, 9.81, 10, 10, 0.5, 0.5, 0.0, 0.0, 1.2, 0.0, 0.0])
     p_sim = np.array([1e-4, 0.0, 0.0])
 
@@ -109,7 +110,7 @@ def test_passive_plant_conserves_energy(lib):
     for _ in range(10000):
         x = lib.plant_rk4(x, np.zeros(2), p, p_sim)[0].copy()
         worst = max(worst, abs(energy(x) - e0))
-    assert worst <= 1e-5 * max(abs(e0), 1.0), worst
+    assert worst <= 2e-13 * max(abs(e0), 1.0), worst
     assert worst > 0  # the check is live: the energy is computed from the integrated state
 
 
@@ -129,7 +130,7 @@ def test_baumgarte_terms_off_the_wall(envelope):
         Jm, phi = ref.J(q, p), ref.phi(q, p)
         assert abs(phi[0]) > 1e-4
         lhs = Jm.T @ acc + ref.Jdot_t_dq(q, dq, p) + 2 * a * (Jm.T @ dq) + b**2 * phi
-        np.testing.assert_allclose(lhs, 0, atol=1e-9 * max(1.0, b**2 * abs(phi[0])))
+        np.testing.assert_allclose(lhs, 0, atol=2e-12 * max(1.0, b**2 * abs(phi[0])))  # 2.4e-13 achieved
         M, h = ref.M_h(q, dq, p)
         K, _, _ = ref.KTF(p)
-        np.testing.assert_allclose(M @ acc + h + K * (q - th) + Jm @ l, 0, atol=1e-9)
+        np.testing.assert_allclose(M @ acc + h + K * (q - th) + Jm @ l, 0, atol=1e-12)  # 1e-13 achieved

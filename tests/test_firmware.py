@@ -21,7 +21,8 @@ STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-
           "-Wdouble-promotion", "-Wfloat-conversion"]
 # Closed-loop float against double (or float on two machines): the trajectories, not
 # tau, whose float rounding the robust gains amplify (see the README's precision section).
-FLOAT_TOL = {"q1": 1e-4, "q2": 1e-4, "lambda1": 1e-2}
+# Achieved: 8.9e-6, 3.1e-5 and 3.6e-3.
+FLOAT_TOL = {"q1": 3e-5, "q2": 1e-4, "lambda1": 1e-2}
 
 
 def need(tool: str, package: str):
@@ -71,9 +72,9 @@ def test_host_example_matches_the_python_runtime(host_runs, python_run, tmp_path
     c = read_csv(tmp_path / "c.csv")
     assert c.dtype.names == python_run.dtype.names
     assert len(c) == len(python_run) == 100001
-    for col in ("tau1", "tau2"):
-        rel = np.max(np.abs(c[col] - python_run[col])) / np.max(np.abs(python_run[col]))
-        assert rel <= 1e-9, (col, rel)
+    # The same C through the same compiler: bit-identical is what is achieved, at 17 digits.
+    for col in c.dtype.names:
+        np.testing.assert_array_equal(c[col], python_run[col], err_msg=col)
 
 
 def test_float_example_tracks_like_the_double_one(host_runs, tmp_path):
@@ -138,11 +139,12 @@ def test_arm_linux_build_under_qemu_matches_x86(host_runs, tmp_path, name):
     (tmp_path / "x86.csv").write_text(host_runs[name])
     arm, x86 = read_csv(tmp_path / "arm.csv"), read_csv(tmp_path / "x86.csv")
     assert arm.dtype.names == x86.dtype.names and len(arm) == len(x86)
-    if name.endswith("float"):
-        for col, tol in FLOAT_TOL.items():
-            assert np.max(np.abs(arm[col] - x86[col])) <= tol, col
+    if name.endswith("float"):  # bit-identical achieved; a few float ulps allowed
+        for col in FLOAT_TOL:
+            assert np.max(np.abs(arm[col] - x86[col])) <= 1e-6 * max(1.0, np.max(np.abs(x86[col]))), col
     else:
         for col in ("tau1", "tau2"):
+            # 7e-10 achieved on tau1 (qemu's libm differs in the last bits; the gain chain amplifies)
             assert np.max(np.abs(arm[col] - x86[col])) <= 1e-9 * np.max(np.abs(x86[col])), col
 
 

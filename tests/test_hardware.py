@@ -36,7 +36,7 @@ def test_encoder_reading_is_the_count_below_the_true_angle():
     step = 2 * math.pi / counts
     for name in ("q", "theta"):
         true, meas = r[name], r[f"{name}_meas"]
-        np.testing.assert_allclose(meas / step, np.round(meas / step), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(meas / step, np.round(meas / step), rtol=0, atol=1e-12)  # 1.1e-13 achieved
         assert np.all(meas <= true) and np.all(true - meas < step)
         assert np.unique(meas[:, 0]).size > 1  # the arm moved across counts
 
@@ -54,8 +54,8 @@ def test_force_sensor_noise_has_the_configured_sigma_and_no_memory():
 
 def test_bias_is_added_exactly():
     r = simulate(_config(sensors={"lambda": {"bias": 0.3}, "dq": {"bias": -0.01}}))
-    np.testing.assert_allclose(r["lambda_meas"] - r["lambda"], 0.3, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(r["dq_meas"] - r["dq"], -0.01, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r["lambda_meas"] - r["lambda"], 0.3, rtol=0, atol=1e-15)  # 1.7e-16 achieved
+    np.testing.assert_allclose(r["dq_meas"] - r["dq"], -0.01, rtol=0, atol=1e-16)  # 5e-18 achieved
 
 
 def test_delay_is_an_exact_shift_and_starts_on_the_first_reading():
@@ -108,7 +108,7 @@ def test_actuator_lag_and_rate_limit_against_their_recurrences():
     r = simulate(_config(t_end=0.5, actuators={"rate_max": [0.0, 20.0], "lag": [0.02, 0.0]}))
     tau, applied = r["tau"], r["tau_applied"]
     want = _actuator_recurrence(tau, dt, [np.inf, np.inf], [np.inf, 20.0], [0.02, 0.0])
-    np.testing.assert_allclose(applied, want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(applied, want, rtol=1e-15, atol=1e-15)  # bit-identical achieved
     assert np.abs(applied[:, 0] - tau[:, 0]).max() > 1e-2  # the lag did act
     steps = np.abs(np.diff(applied[:, 1]))
     assert np.count_nonzero(np.isclose(steps, 20.0 * dt, rtol=1e-9)) > 100  # and the rate limit bound
@@ -119,7 +119,7 @@ def test_actuator_torque_limit_against_its_recurrence():
     r = simulate(_config(actuators={"tau_max": [8.0, 0.0]}, control={"start_time": 0.0}))
     tau, applied = r["tau"], r["tau_applied"]
     want = _actuator_recurrence(tau, dt, [8.0, np.inf], [np.inf, np.inf], [0.0, 0.0])
-    np.testing.assert_allclose(applied, want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(applied, want, rtol=1e-15, atol=1e-15)  # bit-identical achieved
     assert tau[:, 0].min() < -8 and np.abs(applied[:, 0]).max() == 8.0  # the command did exceed the limit
 
 

@@ -20,13 +20,13 @@ def test_start_is_on_the_constraint_and_tangent(lib, config, q_alpha):
     x = _start(lib, config, q_alpha)
     p = np.array(config.plant)
     q, dq, th, dth = x[:2], x[2:4], x[4:6], x[6:]
-    assert abs(ref.phi(q, p)[0]) <= 1e-12
-    assert abs((ref.J(q, p).T @ dq)[0]) <= 1e-12
+    assert abs(ref.phi(q, p)[0]) <= 1e-15  # 2.2e-16 achieved
+    assert abs((ref.J(q, p).T @ dq)[0]) <= 1e-15  # 2e-17
     assert q[0] == q_alpha
     # theta balances (1) with q'' = 0 at lambda = 5: K (q - theta) = -(h + J lambda).
     M, h = ref.M_h(q, dq, p)
     K, _, _ = ref.KTF(p)
-    np.testing.assert_allclose(K * (q - th), -(h + ref.J(q, p).ravel() * 5.0), atol=1e-12)
+    np.testing.assert_allclose(K * (q - th), -(h + ref.J(q, p).ravel() * 5.0), rtol=0, atol=1e-14)  # 1.3e-15
     np.testing.assert_array_equal(dth, dq)
 
 

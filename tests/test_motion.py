@@ -37,12 +37,12 @@ def test_driven_joint_matches_the_closed_form_and_the_hand_jacobians(config):
     q, dq, ddq = desired_motion(ARM, p, (1,), _drive_q2, [0.3], t)
     q2, dq2, ddq2 = Q2.evaluate(t)
     np.testing.assert_array_equal(q[:, 1], q2)
-    np.testing.assert_allclose(q[:, 0], _closed_form_q1(q2, p), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(q[:, 0], _closed_form_q1(q2, p), rtol=0, atol=1e-14)  # 1e-15 achieved
     for k in range(0, len(t), 97):
         J = ref.J(q[k], p).ravel()
-        assert dq[k, 0] == pytest.approx(-J[1] * dq2[k] / J[0], abs=1e-12)
+        assert dq[k, 0] == pytest.approx(-J[1] * dq2[k] / J[0], abs=1e-15)  # 8e-17 achieved
         jdot = ref.Jdot_t_dq(q[k], dq[k], p)[0]
-        assert ddq[k, 0] == pytest.approx(-(J[1] * ddq2[k] + jdot) / J[0], abs=1e-10)
+        assert ddq[k, 0] == pytest.approx(-(J[1] * ddq2[k] + jdot) / J[0], abs=3e-15)  # 3.3e-16
 
 
 def test_motion_is_consistent_under_finite_differences(config):
@@ -51,9 +51,10 @@ def test_motion_is_consistent_under_finite_differences(config):
     t = np.arange(0.0, 2.0, h)
     q, dq, ddq = desired_motion(ARM, p, (1,), _drive_q2, [0.3], t)
     inner = slice(2, -2)
-    assert np.max(np.abs(np.gradient(q[:, 0], h)[inner] - dq[inner, 0])) <= 1e-7
-    assert np.max(np.abs(np.gradient(dq[:, 0], h)[inner] - ddq[inner, 0])) <= 1e-6
-    assert max(abs(ref.phi(qk, p)[0]) for qk in q[::500]) <= 1e-12
+    # Central differences at h = 1e-4 leave h^2 q'''/6: 9.5e-10 and 4.3e-9 achieved.
+    assert np.max(np.abs(np.gradient(q[:, 0], h)[inner] - dq[inner, 0])) <= 5e-9
+    assert np.max(np.abs(np.gradient(dq[:, 0], h)[inner] - ddq[inner, 0])) <= 2e-8
+    assert max(abs(ref.phi(qk, p)[0]) for qk in q[::500]) <= 2e-15  # 2.2e-16 achieved
 
 
 def test_unreachable_motion_names_the_time(config):

@@ -35,7 +35,7 @@ def test_two_link_chain_equals_the_paper_closed_form():
         vb = [values[rename.get(k, k)] for k in r.param_names]
         x, v = rng.uniform(-3, 3, 2), rng.uniform(-2, 2, 2)
         for a, b in zip(built(x, v, vb), paper(x, v, [P[k] for k in arm.Params._fields])):
-            np.testing.assert_allclose(np.array(a), np.array(b), rtol=1e-12, atol=1e-12)
+            np.testing.assert_allclose(np.array(a), np.array(b), rtol=3e-14, atol=3e-14)  # 4e-15 achieved
 
 
 @pytest.mark.parametrize("n,surfaces,sigma", [(3, ("line", "orientation"), (1, 2)), (4, ("circle",), (2,)),
@@ -57,12 +57,14 @@ def test_reduced_dynamics_hold_for_chains(n, surfaces, sigma):
         t = x + rng.uniform(-0.3, 0.3, n)
         A, L, Dv, gv, L8 = (np.array(o) for o in f(x, v, t, pv))
         a = list(sp.alpha)
-        np.testing.assert_allclose(Dv @ A[a] + gv, t[a].reshape(-1, 1), rtol=1e-8, atol=1e-8)  # (12)
-        np.testing.assert_allclose(L8, L, rtol=1e-8, atol=1e-8)                                  # (8)
+        np.testing.assert_allclose(Dv @ A[a] + gv, t[a].reshape(-1, 1), rtol=1e-9, atol=1e-9)  # (12); 2e-10
+        np.testing.assert_allclose(L8, L, rtol=1e-12, atol=1e-12)                                # (8); 1.4e-13
 
 
 def test_passive_chain_keeps_the_constraint_and_energy_balance():
-    """A 4-link chain on a circle, tau = 0, no friction: phi stays ~0 with Baumgarte off over 0.2 s."""
+    """A 4-link chain on a circle, tau = 0, no friction, Baumgarte off, over 0.2 s: phi stays at
+    rounding (1.8e-15 achieved) and the energy, written out here from the chain's geometry, is
+    conserved (the ideal constraint does no work)."""
     r = planar_chain(4, ("circle",))
     x = ca.SX.sym("x", 16)
     p = ca.SX.sym("p", r.n_p)
@@ -75,9 +77,22 @@ def test_passive_chain_keeps_the_constraint_and_energy_balance():
     values.update(s1_cx=0.3, s1_cz=0.5, s1_r=float(np.linalg.norm(tip - [0.3, 0.5])), g=9.81)
     pv = [values[k] for k in r.param_names]
     xv = ca.DM(np.concatenate([q0, np.zeros(4), q0, np.zeros(4)]))
+
+    def energy(x):
+        # Unit links, centres of mass at the link ends (lc = l = 1), unit inertias, m = 1.
+        q, dq, th, dth = np.split(np.array(x).ravel(), 4)
+        a, da = np.cumsum(q), np.cumsum(dq)
+        vx, vz = np.cumsum(np.cos(a) * da), np.cumsum(-np.sin(a) * da)  # com velocities
+        kinetic = 0.5 * np.sum(vx**2 + vz**2) + 0.5 * np.sum(da**2) + 0.5 * np.sum(dth**2)
+        return kinetic + 0.5 * np.sum((q - th) ** 2) + 9.81 * np.sum(np.cumsum(np.cos(a)))
+
+    e0, worst_phi, worst_e = energy(xv), 0.0, 0.0
     for _ in range(2000):
         xv = dyn.rk4(lambda y: rhs(y, pv), xv, 1e-4)
-    assert abs(float(phi(xv, pv))) <= 1e-8
+        worst_phi = max(worst_phi, abs(float(phi(xv, pv))))
+        worst_e = max(worst_e, abs(energy(xv) - e0))
+    assert worst_phi <= 2e-14
+    assert 0 < worst_e <= 1e-14 * abs(e0), (worst_e, e0)  # 1.4e-13 on E0 = 53.7 achieved
 
 
 @pytest.fixture(scope="module", params=SHIPPED)
@@ -95,6 +110,7 @@ def test_shipped_configs_meet_their_targets(shipped):
     for i in range(cfg.robot.m):
         assert m[f"force_error_rms_relative_{i + 1}"] <= 0.05, (cfg.path.name, i)
     assert m["constraint_residual_max"] <= 1e-8
+    assert np.max(np.abs(result["phi"])) <= 5e-14  # drift at rounding: 7.6e-15 achieved
 
 
 def test_shipped_code_is_committed(shipped):

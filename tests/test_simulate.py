@@ -28,8 +28,13 @@ def test_paper_scenario_meets_the_targets(paper_result):
     assert paper_result.t[-1] == pytest.approx(10.0)
 
 
-def test_constraint_drift_stays_below_1e_8_over_the_whole_run(paper_result):
-    assert np.max(np.abs(paper_result["phi"])) <= 1e-8
+def test_paper_run_is_as_accurate_as_measured(paper_result):
+    """Limits a stated few times above what the run achieves; the targets above are the
+    paper's and sit 30x above its position error, so a bug costing 10x (g-hat dropped from
+    (18): 1.24e-3 rad) would pass them. Achieved: 1.66e-4 rad, and |phi| 3.3e-15 over the
+    whole run (rounding: Baumgarte holds the drift there)."""
+    assert paper_result.metrics["position_error_max"] <= 5e-4
+    assert np.max(np.abs(paper_result["phi"])) <= 3e-14
 
 
 @pytest.mark.parametrize("seed", SEEDS)
@@ -69,6 +74,17 @@ def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, subst
             x = lib.plant_rk4(x, tau, res.p_plant, res.p_sim)[0].copy()
 
 
+# The C plant against the NumPy plant, per block of [q; q'; theta; theta']: about 10x what the
+# closed loops achieve (0, 1.2e-16, 3.2e-15, 2.1e-12; theta' carries the rounding of tau ~ 1e4).
+STATE_ATOL = np.repeat([1e-14, 1e-15, 3e-14, 2e-11], 2)
+
+
+def _assert_state(result, k, x):
+    got = np.concatenate([result[key][k] for key in ("q", "dq", "theta", "dtheta")])
+    err = np.abs(got - x)
+    assert np.all(err <= STATE_ATOL), (k, err)
+
+
 def _asymmetric(config):
     """paper_fig4 with the symmetries that hide bugs broken: K3 != K4, three different eps,
     omega != 1 with a phase, unequal links, and the integral on."""
@@ -98,8 +114,8 @@ def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model, v
         _, lam = ref.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
         r = np.array([result[key][k, 0] for key in ("qd", "dqd", "ddqd", "lambda_d")])
         tau, xc, *_, z = ref.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains, z=z)
-        np.testing.assert_allclose(result["q"][k], x[:2], rtol=0, atol=1e-9)
-        np.testing.assert_allclose(result["tau"][k], tau, rtol=1e-8, atol=1e-8)
+        _assert_state(result, k, x)
+        np.testing.assert_allclose(result["tau"][k], tau, rtol=1e-9, atol=1e-9)  # 2.5e-10 achieved
         x = ref.plant_rk4(x, tau, res.p_plant, h, a, b)
 
 
@@ -117,7 +133,7 @@ def test_references_and_metrics_against_the_configs_formulas(paper_result):
             if t0 <= ti <= t1:
                 lam_d[i] = v0 + (v1 - v0) * (ti - t0) / (t1 - t0)
                 break
-    np.testing.assert_allclose(r["lambda_d"][:, 0], lam_d, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(r["lambda_d"][:, 0], lam_d, rtol=0, atol=1e-14)  # bit-identical achieved
     after = t >= 3.0
     e = r["q"][after, 0] - (0.4 + 0.1 * np.sin(t[after]))
     f = r["lambda"][after, 0] - lam_d[after]
@@ -147,7 +163,8 @@ def test_generated_closed_loop_matches_numpy_started_off_the_wall(config, lib, m
     status, log, _, _, _, _ = lib.simulate(n, 1, x0, np.zeros(lay["state"].size), np.zeros(lay["hardware_state"].size),
                                            refs, res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw)
     assert status & 0x3FF & ~32 == 0 and len(log) == n
-    q_c, tau_c = log[:, lay["log"]["q"].offset:lay["log"]["q"].stop], log[:, lay["log"]["tau"].offset:lay["log"]["tau"].stop]
+    x_c = log[:, lay["log"]["q"].offset:lay["log"]["dtheta"].stop]
+    tau_c = log[:, lay["log"]["tau"].offset:lay["log"]["tau"].stop]
     phi_c = log[:, lay["log"]["phi"].offset]
     gains = ref.gains(res.p_ctrl, model.control)
     h, a, b = res.p_sim
@@ -155,8 +172,8 @@ def test_generated_closed_loop_matches_numpy_started_off_the_wall(config, lib, m
     for k in range(n):
         _, lam = ref.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
         tau, xc, *_, z = ref.controller(np.concatenate([x, lam]), refs[k], xc, res.p_model, gains, z=z)
-        np.testing.assert_allclose(q_c[k], x[:2], rtol=0, atol=1e-9)
-        np.testing.assert_allclose(tau_c[k], tau, rtol=1e-8, atol=1e-8)
+        assert np.all(np.abs(x_c[k] - x) <= STATE_ATOL), (k, np.abs(x_c[k] - x))
+        np.testing.assert_allclose(tau_c[k], tau, rtol=1e-9, atol=1e-9)
         x = ref.plant_rk4(x, tau, res.p_plant, h, a, b)
     # Off the wall, phi follows phi'' + 2 a phi' + b^2 phi = 0; with a = b (critical damping),
     # phi(t) = (phi0 + (phi0' + a phi0) t) exp(-a t), whatever the controller does.
@@ -164,4 +181,4 @@ def test_generated_closed_loop_matches_numpy_started_off_the_wall(config, lib, m
     phi0 = ref.phi(x0[:2], res.p_plant)[0]
     dphi0 = (ref.J(x0[:2], res.p_plant).T @ x0[2:4])[0]
     t = np.arange(n) * h
-    np.testing.assert_allclose(phi_c, (phi0 + (dphi0 + a * phi0) * t) * np.exp(-a * t), rtol=1e-7, atol=1e-12)
+    np.testing.assert_allclose(phi_c, (phi0 + (dphi0 + a * phi0) * t) * np.exp(-a * t), rtol=1e-11, atol=1e-14)  # 1.8e-15

@@ -34,7 +34,8 @@ def test_poles_are_where_they_were_placed(loop):
     _, den = closed_loop(loop, g)
     poles = np.sort_complex(np.roots(den))
     slow = np.sort(poles.real[np.abs(poles.real) < 50])
-    np.testing.assert_allclose(slow, [-ratio * w, -ratio * w, -w], rtol=1e-5)
+    # A double root: np.roots gets it to about sqrt(eps) (3e-8 relative achieved).
+    np.testing.assert_allclose(slow, [-ratio * w, -ratio * w, -w], rtol=1e-7)
 
 
 @pytest.mark.parametrize("loop", LOOPS)
@@ -55,7 +56,8 @@ def test_discrete_pid_matches_the_continuous_one_below_nyquist():
         discrete = (C @ np.linalg.solve(z * np.eye(2) - A, B) + D)[0, 0]
         s = 1j * w
         continuous = g.kp + g.ki / s + g.kd * s / (g.tf * s + 1)
-        assert abs(discrete - continuous) <= 1e-3 * abs(continuous)
+        # Tustin's error grows as (w dt)^2: 0.06 to 0.09 (w dt)^2 achieved.
+        assert abs(discrete - continuous) <= 0.25 * (w * dt) ** 2 * abs(continuous)
 
 
 def test_unreachable_target_is_reported():
