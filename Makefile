@@ -26,7 +26,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench realtime-c realtime mutants
+.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench realtime-c realtime mutants tolerances
 
 all: build
 
@@ -84,6 +84,10 @@ test: $(VENV)/.installed
 # The mutation gate: every curated bug of tests/mutants.py must make its tests fail.
 mutants: $(VENV)/.installed
 	$(PY) tests/mutants.py
+
+# How far each assert_allclose sits above what it achieves (tests/tolerances.py).
+tolerances: $(VENV)/.installed
+	PYTHONPATH=tests $(PY) -m pytest -q -m "not slow" -p tolerances -p no:cacheprovider
 
 test-slow: $(VENV)/.installed
 	$(MAKE) build

@@ -35,7 +35,7 @@ def test_rigid_law_matches_plain_numpy(config, model):
         got_tau, got_xi = (np.array(v).ravel() for v in law(qv, dqv, lamv, refv, xiv, pv, gv))
         want_tau, want_xi = ref.rigid_baseline(qv, dqv, lamv, *refv, xiv, pv, b.omega**2, 2 * b.zeta * b.omega,
                                                b.kpf, b.kif, 1e-4)
-        np.testing.assert_allclose(got_tau, want_tau, rtol=1e-12, atol=3e-13)  # 4e-14 achieved
+        np.testing.assert_allclose(got_tau, want_tau, rtol=0, atol=3e-13)  # 4e-14 achieved
         assert got_xi[0] == pytest.approx(want_xi, abs=1e-14)
 
 

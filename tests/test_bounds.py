@@ -148,7 +148,7 @@ def test_affine_fit_recovers_an_affine_term_and_only_uses_allowed_signals():
     """rho1 may use const, r1 and dq: the LP finds 0.5 + 2 |r1| and leaves dq (and e3, e4) at 0."""
     S = _synthetic(np.random.default_rng(1))
     row = bounds.fit_bound(0, S, 0.0, affine=True)
-    np.testing.assert_allclose(row, [0.5, 2.0, 0.0, 0.0, 0.0], rtol=0, atol=1e-13)  # 2.2e-16 achieved
+    np.testing.assert_allclose(row, [0.5, 2.0, 0.0, 0.0, 0.0], rtol=0, atol=1e-15)  # 2.2e-16 achieved
     covered = S[:, 1:] @ row
     assert np.all(covered >= S[:, 0] - 1e-9) and np.all(covered <= S[:, 0].max() * (1 + 2e-6))
 

@@ -97,7 +97,7 @@ def test_bumpless_start_gives_the_holding_torque_then_the_papers_law(paper_resul
     tau, xk, _, flags = _first_sample(lib, model, meas, r, res.p_model, res.p_ctrl)
     K, T, F = (v.copy() for v in lib.joint_diagonals(res.p_model))
     q, th, dth = meas[:2], meas[4:6], meas[6:8]
-    np.testing.assert_allclose(tau, F * dth - K * (q - th), rtol=5e-15, atol=5e-15)  # 9e-16 achieved
+    np.testing.assert_allclose(tau, F * dth - K * (q - th), rtol=0, atol=5e-15)  # 9e-16 achieved
     np.testing.assert_array_equal(paper_result["tau"][0], tau)
     # The off switch: the same sample with start_time = 0 is the paper's spike.
     p0 = res.p_ctrl.copy()

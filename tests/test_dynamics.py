@@ -58,8 +58,8 @@ def test_reduced_dynamics_8_11_12_agree_with_the_full_model(samples, sigma):
     for x, p in samples:
         q, dq, th = x[:2], x[2:4], x[4:6]
         A, L, Dv, gv, As, L8 = (np.array(v) for v in f(q, dq, th, p))
-        np.testing.assert_allclose(Dv @ A[a] + gv, th[a].reshape(-1, 1), rtol=1e-12, atol=1e-12)  # (12); 7e-14
-        np.testing.assert_allclose(As, A[s], rtol=1e-13, atol=1e-13)                             # (11); 5e-15
+        np.testing.assert_allclose(Dv @ A[a] + gv, th[a].reshape(-1, 1), rtol=0, atol=3e-13)  # (12); 7e-14
+        np.testing.assert_allclose(As, A[s], rtol=0, atol=3e-14)                               # (11); 5e-15
         np.testing.assert_allclose(L8, L, rtol=2e-12, atol=2e-12)                                # (8); 4e-13
         Dn, gn = ref.D_g(q, dq, th[s], p, a, s)
         np.testing.assert_allclose(Dv, Dn, rtol=5e-14)  # 1e-14 achieved

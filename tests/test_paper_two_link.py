@@ -70,7 +70,7 @@ def test_codegen_model_matches_lagrangian_numerically():
         M, h = (np.array(v) for v in f(q, dq, p))
         want = np.array(num(*q, *dq, *ddq, *(value[k] for k in
                                              ("m1", "m2", "i1", "i2", "l1", "l2", "lc1", "lc2", "g", "c5", "c6"))))
-        np.testing.assert_allclose(M @ ddq + h.ravel(), want, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(M @ ddq + h.ravel(), want, rtol=0, atol=1e-13)  # 2.8e-14 achieved
 
 
 @pytest.mark.parametrize("q", [(0.4, 1.8), (0.1, 0.2), (-1.0, 2.5)])

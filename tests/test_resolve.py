@@ -42,4 +42,4 @@ def test_P1_equals_the_hand_solved_value_for_the_paper_gains():
     A = np.array([[0.0, 1.0], [-8.0, -16.0]])
     P = P1(np.array([8.0]), np.array([16.0]), np.eye(2))
     np.testing.assert_allclose(P, [[1.28125, 0.0625], [0.0625, 0.03515625]], rtol=0, atol=1e-14)  # 2e-15 achieved
-    np.testing.assert_allclose(A.T @ P + P @ A, -np.eye(2), atol=1e-14)
+    np.testing.assert_allclose(A.T @ P + P @ A, -np.eye(2), rtol=0, atol=1e-14)  # 2.2e-15
