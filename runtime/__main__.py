@@ -47,6 +47,16 @@ def _open_fraction(text: str) -> float:
     return v
 
 
+def _non_negative_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 0, got {text!r}")
+    return v
+
+
 def _digits(text: str) -> int:
     v = _positive_int(text)
     if v > 17:
@@ -386,7 +396,7 @@ def _sweep(args: argparse.Namespace) -> int:
     robust = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
     if robust:
         worst = max(robust, key=lambda r: r["position_error_max"])
-        _, lib = sweep._worker_state(str(Path(args.config).resolve()))
+        _, lib = sweep.worker_state(str(Path(args.config).resolve()))
         factors = sweep.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
                                      args.seed)[worst["draw"]]
         draw(simulate(config, lib, plant=sweep.plant_for(config, args.unmodelled_friction),
@@ -406,6 +416,47 @@ def _sweep(args: argparse.Namespace) -> int:
     print(f"wrote {table.name}, summary.json, {', '.join(figures)} in {out}/ in {summary['wall_time_s']:.0f} s")
     print(_sweep_verdict(summary))
     return EXIT_PASS if summary["pass"] else EXIT_MISSED
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from runtime import autotune
+
+    frontier = autotune.parse_frontier(args.frontier) if args.frontier else None
+    out = _out_dir(args.out)
+    options = dict(draws=args.draws, budget=args.budget, seed=args.seed, workers=args.workers,
+                   scheduler=args.scheduler, resume=args.resume, verify=args.verify, box=args.box,
+                   sampler=args.sampler, integral=not args.no_integral, progress=sys.stderr.isatty())
+    try:
+        if frontier:
+            rows = autotune.tune_frontier(args.config, *frontier, out, **options)
+            for r in rows:
+                print(f"  {r['key']} = {r['value']:g}: cost {r['cost']:.3g}, pass rate {r['pass_rate']:.1%} on fresh "
+                      f"draws, worst position error {r['worst_position_error_max']:.3g} rad, worst force RMS "
+                      f"{r['worst_force_error_rms_relative']:.2%} ({r['tuned']})")
+            print(f"wrote {out}/frontier.csv and frontier.png")
+            return EXIT_PASS
+        result = autotune.tune(args.config, out=out, **options)
+    except autotune.TuneInterrupted as stop:
+        print(f"interrupted: {stop.evaluated} of {stop.budget} candidates are saved in {stop.out}; continue with the "
+              f"same command and --resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    s = result.summary
+    print(f"best: candidate {s['candidate']} of {s['evaluated']} ({s['cut']} cut early), cost {s['cost']:.4g} "
+          f"(start {s['start_cost']:.4g}; <= 1 meets every target on all {s['draws']} draws)")
+    print("  " + ", ".join(f"{k} = {v:.4g}" for k, v in s["best"].items()))
+    print(f"wrote tuned.toml, summary.json, history.csv and convergence.png in {out}/ in {s['wall_time_s']:.0f} s")
+    v = s["verify"]
+    if v is None:
+        met = s["cost"] <= 1.0
+        print(f"verdict: {'PASS' if met else 'FAIL'}, the best candidate {'met' if met else 'missed'} every target "
+              f"on the {s['draws']} tuning draws (no fresh draws: --verify 0)")
+        return EXIT_PASS if met else EXIT_MISSED
+    word = "PASS" if v["pass"] else "FAIL"
+    print(f"verdict: {word}, {v['pass_rate']:.1%} of {v['draws']} fresh draws met every target "
+          f"({'at least' if v['pass'] else 'below'} the required {v['pass_rate_required']:.1%}, [targets] pass_rate); "
+          f"worst position error {v['worst_position_error_max']:.3g} rad, worst force RMS "
+          f"{v['worst_force_error_rms_relative']:.2%}")
+    return EXIT_PASS if v["pass"] else EXIT_MISSED
 
 
 def _compare(args: argparse.Namespace) -> int:
@@ -581,6 +632,23 @@ def parser() -> argparse.ArgumentParser:
                    help="add C N m s/rad of viscous friction to every link of the plant only (default 0)")
     p.add_argument("--out", required=True)
     p.set_defaults(run=_sweep)
+    p = sub.add_parser("tune", help="search the gains for the targets over model draws (CMA-ES, on Dask)")
+    p.add_argument("config")
+    p.add_argument("--draws", type=_positive_int, required=True, help="model draws every candidate is run on")
+    p.add_argument("--budget", type=_positive_int, required=True, help="candidates to evaluate")
+    p.add_argument("--seed", type=int, default=0, help="seeds the draws and CMA-ES (fresh draws: seed + 1)")
+    p.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted search in --out")
+    p.add_argument("--verify", type=_non_negative_int, default=50,
+                   help="fresh draws the best candidate is checked on (default 50; 0: none)")
+    p.add_argument("--box", type=_open_fraction, default=0.10, help="relative half-width of the box (default 0.10)")
+    p.add_argument("--sampler", default="random-sign", choices=SAMPLERS)
+    p.add_argument("--no-integral", action="store_true", help="keep [control] KI as it is (default: search it)")
+    p.add_argument("--frontier", default=None, metavar="KEY=V1,V2,...",
+                   help="tune once per value of tau_max (N m) or encoder_bits, and plot frontier.png")
+    p.add_argument("--out", required=True)
+    p.set_defaults(run=_tune)
     p = sub.add_parser("suggest-bounds", help="fit rho1..rho3 (constant or affine) on draws, verify on fresh ones")
     p.add_argument("config")
     p.add_argument("--draws", type=_positive_int, required=True)

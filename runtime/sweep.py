@@ -18,6 +18,7 @@ import json
 import logging
 import os
 import traceback
+from contextlib import contextmanager
 from functools import lru_cache
 from pathlib import Path
 from typing import Iterable
@@ -69,7 +70,7 @@ def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: in
 
 
 @lru_cache(maxsize=None)
-def _worker_state(config_path: str):
+def worker_state(config_path: str):
     """Per process, once: the config and its library."""
     from runtime.library import load
     # A draw cancelled by Ctrl-C is the user's wish; the worker need not warn of it.
@@ -119,10 +120,17 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
     ``rho`` (3 x len(RHO_SIGNALS) coefficients) replaces the config's bounds;
     ``samples`` adds, under "samples", the points :func:`runtime.bounds.fit_bound` fits on.
     """
+    config, lib = worker_state(config_path)
+    return draw_row(config, lib, draw, factors, variant, check_bounds, rho, samples, unmodelled_friction)
+
+
+def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str = "robust",
+             check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False,
+             unmodelled_friction: float = 0.0) -> dict:
+    """:func:`run_draw` on a loaded ``config`` and its library: ``t_stop`` is t_end, or when the run stopped."""
     from runtime.errors import ControllerFault
     from runtime.simulate import simulate
 
-    config, lib = _worker_state(config_path)
     uncertain = config.robot.uncertain
     row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, factors)}}
     try:
@@ -137,7 +145,8 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
         else:
             result = simulate(cfg, lib, plant=plant, model=model_for(config, factors),
                               sensor_seed=sensor_seed_for(config, draw))
-        row.update(status="ok", detail="", **{k: result.metrics[k] for k in metric_keys(config)})
+        row.update(status="ok", detail="", t_stop=cfg.simulation.t_end,
+                   **{k: result.metrics[k] for k in metric_keys(config)})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
             from runtime import bounds
             checked = bounds.check(result)
@@ -153,15 +162,17 @@ def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, che
     except ControllerFault as fault:
         m = fault.result.metrics if fault.result is not None else {}
         row.update(status=type(fault).__name__, detail=str(fault)[:200],
+                   t_stop=float("nan") if fault.t is None else fault.t,
                    **{k: m.get(k, float("nan")) for k in metric_keys(config)})
     except Exception as exc:  # noqa: BLE001 - a crashed draw is recorded, the sweep goes on
         summary = traceback.format_exception_only(type(exc), exc)[-1].strip()
-        row.update(status="crashed", detail=summary[:200], **{k: float("nan") for k in metric_keys(config)})
+        row.update(status="crashed", detail=summary[:200], t_stop=float("nan"),
+                   **{k: float("nan") for k in metric_keys(config)})
     return row
 
 
 def columns(config: Config, check_bounds: bool = False) -> list[str]:
-    return ["draw", "variant", "status", *metric_keys(config), *(BOUND_COLUMNS if check_bounds else ()),
+    return ["draw", "variant", "status", "t_stop", *metric_keys(config), *(BOUND_COLUMNS if check_bounds else ()),
             *[f"d_{k}" for k in config.robot.uncertain], "detail"]
 
 
@@ -190,7 +201,7 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     With ``samples`` (and ``check_bounds``), each draw's fitting samples go to
     ``out/samples/<draw>.npz``, written before its row, so a resumed sweep has them.
     """
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import as_completed
     from tqdm import tqdm
 
     for name, value, ok in (("--draws", draws, isinstance(draws, int) and draws >= 1),
@@ -232,49 +243,61 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
             header = next(csv.reader(f), None)
         if header is not None and header != cols:  # e.g. a --bounds table from before the whole-run columns
             raise InputError(f"--resume: {table} has other columns than this version writes; use a new --out")
+    saved = len(done)
+    with dask_client(workers, scheduler) as client:
+        try:
+            path = str(Path(config_path).resolve())
+            futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples,
+                                     unmodelled_friction, pure=False) for k, v in todo]
+            with open(table, "a", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=cols, restval="")
+                if fresh:
+                    writer.writeheader()
+                bar = tqdm(total=len(todo), disable=not progress, unit="draw", desc="sweep")
+                for future in as_completed(futures):
+                    row = future.result()
+                    if "samples" in row:
+                        (out / "samples").mkdir(exist_ok=True)
+                        np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
+                    with interrupts.deferred():  # a row is in the table whole, or not at all
+                        writer.writerow(row)
+                        f.flush()
+                        os.fsync(f.fileno())
+                    saved += 1
+                    bar.update(1)
+                bar.close()
+        except KeyboardInterrupt:
+            raise SweepInterrupted(table, saved, draws * len(variants)) from None
+    return table
+
+
+@contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None):
+    """A Dask client on ``scheduler``, or on a local cluster of ``workers`` processes (all cores by default)."""
+    from dask.distributed import Client, LocalCluster
+
     cluster = None
     if scheduler:
         try:
             client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         except (OSError, TimeoutError) as exc:
             raise InputError(f"--scheduler {scheduler}: no Dask scheduler answered within {SCHEDULER_TIMEOUT} "
-                             f"({type(exc).__name__}); check the address and that `dask scheduler` runs there") from None
+                             f"({type(exc).__name__}); check the address and that `dask scheduler` runs there"
+                             ) from None
     else:
         # The workers inherit an ignored SIGINT, so a Ctrl-C at the terminal (sent to the whole
-        # process group) reaches only this process, which stops the sweep in order.
+        # process group) reaches only this process, which stops the work in order.
         with interrupts.ignored():
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                    processes=True, dashboard_address=None)
         client = Client(cluster)
-    saved = len(done)
     try:
-        path = str(Path(config_path).resolve())
-        futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples, unmodelled_friction,
-                                 pure=False) for k, v in todo]
-        with open(table, "a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=cols, restval="")
-            if fresh:
-                writer.writeheader()
-            bar = tqdm(total=len(todo), disable=not progress, unit="draw", desc="sweep")
-            for future in as_completed(futures):
-                row = future.result()
-                if "samples" in row:
-                    (out / "samples").mkdir(exist_ok=True)
-                    np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
-                with interrupts.deferred():  # a row is in the table whole, or not at all
-                    writer.writerow(row)
-                    f.flush()
-                    os.fsync(f.fileno())
-                saved += 1
-                bar.update(1)
-            bar.close()
-    except KeyboardInterrupt:
-        raise SweepInterrupted(table, saved, draws * len(variants)) from None
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
-    return table
+
 
 
 def read_table(table: Path) -> list[dict]:

@@ -1,0 +1,205 @@
+"""`tune`: the search space, where each value lands, the cost, tuned.toml, and resuming."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from codegen.config import load_config
+from conftest import PAPER, ROOT
+from runtime import autotune, sweep
+from runtime.autotune import INFEASIBLE, SCALE, Dimension, apply, draw_cost, space, tuned_toml
+from runtime.resolve import resolve
+
+HARDWARE = ROOT / "configs" / "paper_fig4_hardware.toml"
+
+
+@pytest.fixture(scope="module")
+def hardware():
+    return load_config(HARDWARE)
+
+
+@pytest.fixture(scope="module")
+def short(tmp_path_factory):
+    """paper_fig4_hardware cut to 4 s (metrics from 3 s): a search of a few candidates in seconds."""
+    path = tmp_path_factory.mktemp("short") / "hw4.toml"
+    path.write_text(HARDWARE.read_text().replace("t_end = 10.0", "t_end = 4.0"))
+    return path
+
+
+def test_dimension_is_log_uniform_between_its_bounds():
+    d = Dimension("K1[0]", 0.5, 500.0, 8.0)
+    assert d.to_unit(0.5) == 0.0 and d.to_unit(500.0) == pytest.approx(SCALE, rel=1e-15)
+    assert d.to_unit(math.sqrt(0.5 * 500.0)) == pytest.approx(SCALE / 2, rel=1e-14)  # the geometric mean
+    for x in (0.5, 3.0, 8.0, 123.4, 500.0):
+        assert d.from_unit(d.to_unit(x)) == pytest.approx(x, rel=1e-14)
+    assert d.from_unit(-3.0) == 0.5 and d.from_unit(SCALE + 1) == 500.0  # outside the box: its edge
+
+
+def test_space_is_what_the_issue_lists_started_at_the_configs_values(config, hardware):
+    keys = [d.key for d in space(hardware)]
+    assert keys == ["K1[0]", "K2[0]", "K3[0]", "K4[0]", "K5[0]", "KI[0]", "eps[0]", "eps[1]", "eps[2]",
+                    "rho1", "rho2", "rho3", "settling_time", "pole_ratio", "bandwidth"]
+    start = {d.key: d.start for d in space(hardware)}
+    assert start == {"K1[0]": 8.0, "K2[0]": 16.0, "K3[0]": 10.0, "K4[0]": 10.0, "K5[0]": 50.0, "KI[0]": 5.0,
+                     "eps[0]": 2.0, "eps[1]": 2.0, "eps[2]": 2.0, "rho1": 10.0, "rho2": 5.0, "rho3": 20.0,
+                     "settling_time": 2.0, "pole_ratio": 5.0, "bandwidth": 300.0}
+    # paper_fig4: no estimator, no integral (KI starts at KI_START), and KI left out on request.
+    paper = {d.key: d.start for d in space(config)}
+    assert "bandwidth" not in paper and paper["KI[0]"] == autotune.KI_START
+    assert "KI[0]" not in {d.key for d in space(config, integral=False)}
+    for d in space(hardware):
+        assert d.lower < d.start < d.upper
+
+
+def test_each_value_lands_where_the_law_reads_it(lib, hardware):
+    values = {"K1[0]": 3.0, "K2[0]": 4.0, "K3[0]": 5.0, "K4[0]": 6.0, "K5[0]": 7.0, "KI[0]": 0.5,
+              "eps[0]": 0.1, "eps[1]": 0.2, "eps[2]": 0.3, "rho1": 11.0, "rho2": 12.0, "rho3": 13.0,
+              "settling_time": 1.5, "pole_ratio": 3.0, "bandwidth": 250.0}
+    q0 = np.array([0.4, 1.8])
+    before = resolve(hardware, lib, q0)
+    got = resolve(apply(hardware, values), lib, q0)
+    lay = lib.manifest.layouts["control"]
+
+    def block(p, name):
+        return p[lay[name].offset:lay[name].stop]
+
+    for name in ("K1", "K2", "K3", "K4", "K5", "KI"):
+        np.testing.assert_array_equal(block(got.p_ctrl, name), [values[f"{name}[0]"]], err_msg=name)
+    np.testing.assert_array_equal(block(got.p_ctrl, "eps"), [0.1, 0.2, 0.3])
+    rho = block(got.p_ctrl, "rho").reshape(lay["rho"].shape, order="F")
+    np.testing.assert_array_equal(rho[:, 0], [11.0, 12.0, 13.0])
+    np.testing.assert_array_equal(rho[:, 1:], hardware.control.rho[:, 1:])
+    assert block(got.p_ctrl, "estimator")[1] == 250.0
+    # The force PID is re-tuned for the new settling time and pole ratio (and K5, which its loop gain holds).
+    assert got.pid[0].kp != before.pid[0].kp
+    assert got.pid == resolve(dataclasses.replace(
+        hardware, force=dataclasses.replace(hardware.force, settling_time=1.5, pole_ratio=3.0),
+        control=dataclasses.replace(hardware.control, K5=(7.0,))), lib, q0).pid
+
+
+def test_tuned_toml_is_the_config_with_the_values_and_its_comments(hardware, tmp_path):
+    values = {d.key: d.start * 1.37 for d in space(hardware)}
+    text = tuned_toml(hardware, values, "# header\n")
+    path = tmp_path / "tuned.toml"
+    path.write_text(text)
+    back = load_config(path)
+    want = apply(hardware, values)
+    for f in dataclasses.fields(want.control):
+        np.testing.assert_array_equal(getattr(back.control, f.name), getattr(want.control, f.name), err_msg=f.name)
+    assert back.force == want.force and back.estimator == want.estimator
+    assert back.plant == hardware.plant and back.sensors == hardware.sensors and back.targets == hardware.targets
+    assert text.startswith("# header\n") and "# (hw) 20x paper_fig4" in text and "tuned; was 2.0" in text
+
+
+def _row(status="ok", t_stop=10.0, pos=1e-3, force=0.01, lam=2.0):
+    return {"status": status, "t_stop": t_stop, "position_error_max_q1": pos, "position_error_max": pos,
+            "force_error_rms_relative_1": force, "force_error_rms_relative": force,
+            "constraint_residual_max": 1e-15, "tau_max_whole_run": 20.0, "lambda_min_1": lam, "lambda_min": lam}
+
+
+def test_draw_cost_is_the_worse_error_over_its_target_or_infeasible(hardware):
+    # Targets of paper_fig4_hardware: 5e-3 rad, 5 %, |tau| <= 30, lambda > 0.
+    assert draw_cost(_row(pos=1e-3, force=0.01), hardware) == pytest.approx(0.2)
+    assert draw_cost(_row(pos=1e-3, force=0.04), hardware) == pytest.approx(0.8)
+    assert draw_cost(_row(pos=0.5, force=0.04), hardware) == INFEASIBLE  # capped: feasible stays below infeasible
+    assert draw_cost(_row(status="ContactLost", t_stop=2.5, pos=math.nan), hardware) == pytest.approx(17.5)
+    assert draw_cost(_row(status="crashed", t_stop=math.nan), hardware) == 20.0
+    assert draw_cost(_row(lam=0.0), hardware) == 10.0  # lambda <= 0: infeasible though it ran to the end
+    no_target = dataclasses.replace(hardware, targets=dataclasses.replace(hardware.targets, lambda_min=-math.inf))
+    assert draw_cost(_row(lam=-1.0), no_target) == 10.0  # even when no target names lambda
+    assert draw_cost({**_row(), "tau_max_whole_run": 31.0}, hardware) == 10.0
+    assert autotune.worst_case([_row(force=0.01), _row(force=0.045)], hardware) == pytest.approx(0.9)
+
+
+def _history(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+@pytest.fixture(scope="module")
+def searched(short, tmp_path_factory):
+    out = tmp_path_factory.mktemp("search")
+    result = autotune.tune(short, draws=2, budget=14, out=out, workers=2, verify=3, progress=False)
+    return out, result
+
+
+def test_a_search_starts_at_the_config_and_keeps_its_best(searched, short):
+    out, result = searched
+    rows = _history(out / "history.csv")
+    assert len(rows) == 14 and sorted(int(r["candidate"]) for r in rows) == list(range(14))
+    config = load_config(short)
+    start = next(r for r in rows if r["candidate"] == "0")
+    assert all(float(start[d.key]) == pytest.approx(d.start, rel=1e-12) for d in space(config))
+    # Candidate 0's cost, recomputed here: the config itself on the same two draws, to t_end.
+    factors = sweep.draw_factors(2, len(config.robot.uncertain), 0.10, "random-sign", 0)
+    from runtime.library import Library
+    lib = Library(config.structure)
+    again = [sweep.draw_row(config, lib, k, factors[k]) for k in range(2)]
+    # The start went through log-space (1 ulp on each gain), which the loop amplifies to 6e-11.
+    assert float(start["cost"]) == pytest.approx(autotune.worst_case(again, config), rel=1e-9)
+    best = min(rows, key=lambda r: float(r["cost"]))
+    assert result.cost == float(best["cost"]) <= float(start["cost"])
+    assert result.values == {d.key: float(best[d.key]) for d in space(config)}
+    for name in ("tuned.toml", "summary.json", "convergence.png", "tune.json", "state.pkl"):
+        assert (out / name).stat().st_size > 0, name
+    assert result.summary["verify"]["draws"] == 3 and 0 <= result.summary["verify"]["pass_rate"] <= 1
+
+
+def test_tuned_toml_runs_in_simulate_as_the_best_candidate_did(searched):
+    out, result = searched
+    proc = subprocess.run([sys.executable, "-m", "runtime", "simulate", str(out / "tuned.toml"), "--out",
+                           str(out / "sim"), "--no-figure"], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode in (0, 3), proc.stderr  # it runs to the end; PASS or a missed target
+    assert "verdict:" in proc.stdout
+
+
+def test_resume_continues_with_the_same_candidates(searched, short, tmp_path):
+    """Stopped at 6 of 14 (inside the first generation) and resumed: the history equals the straight run's."""
+    out, _ = searched
+    straight = _history(out / "history.csv")
+    autotune.tune(short, draws=2, budget=6, out=tmp_path, workers=2, verify=0, progress=False)
+    assert len(_history(tmp_path / "history.csv")) == 6
+    with pytest.raises(autotune.InputError, match="pass --resume"):
+        autotune.tune(short, draws=2, budget=14, out=tmp_path, workers=2, verify=0, progress=False)
+    with pytest.raises(autotune.InputError, match="seed = 0, this one has seed = 5"):
+        autotune.tune(short, draws=2, budget=14, out=tmp_path, seed=5, workers=2, verify=0, progress=False,
+                      resume=True)
+    autotune.tune(short, draws=2, budget=14, out=tmp_path, workers=2, verify=0, progress=False, resume=True)
+    resumed = _history(tmp_path / "history.csv")
+    key = lambda r: int(r["candidate"])  # noqa: E731
+    strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_s"} for r in sorted(rs, key=key)]  # noqa: E731
+    assert strip(resumed) == strip(straight)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--budget", "1"], "--budget must be an integer >= 2, got 1"),
+    (["--frontier", "speed=1,2"], "--frontier must be KEY=V1,V2,... with KEY one of ['tau_max', 'encoder_bits']"),
+    (["--frontier", "encoder_bits=12.5"], "--frontier encoder_bits: the values must be integers in 4..32"),
+    (["--frontier", "tau_max=-3"], "--frontier tau_max: the values must be numbers > 0 (N m)"),
+])
+def test_bad_tune_options_get_one_line(tmp_path, args, message):
+    proc = subprocess.run([sys.executable, "-m", "runtime", "tune", str(PAPER), "--draws", "2", "--budget", "4",
+                           "--out", str(tmp_path), *args], capture_output=True, text=True, cwd=ROOT)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"error: {message}"), proc.stderr
+
+
+def test_frontier_config_changes_only_its_setting(hardware, tmp_path):
+    for key, value, check in (
+            ("tau_max", 12.0, lambda c: c.actuators.tau_max == (12.0, 12.0) and c.control.tau_max == (12.0, 12.0)
+             and c.targets.tau_max == 12.0),
+            ("encoder_bits", 14, lambda c: c.sensors.q.quantum == c.sensors.theta.quantum == 2 * math.pi / 2**14
+             and c.sensors.q.delay == 1)):
+        path = tmp_path / f"{key}.toml"
+        path.write_text(autotune.variant_toml(hardware, key, value))
+        c = load_config(path)
+        assert check(c), key
+        assert c.control.K1 == hardware.control.K1 and c.plant == hardware.plant
