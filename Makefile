@@ -26,7 +26,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench realtime-c realtime mutants tolerances
+.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench realtime-c realtime mutants tolerances tune tune-frontier
 
 all: build
 
@@ -116,6 +116,16 @@ realtime-c: build/realtime/loop
 realtime: $(VENV)/.installed realtime-c
 	$(PY) -m runtime realtime configs/paper_fig4.toml --rate $(RT_RATE) --duration $(RT_DURATION) --spin $(RT_SPIN) \
 		--out out/realtime --compare out/realtime/realtime_c.json
+
+# Gain design (issue 17): from paper_fig4's gains to ones that meet the hardware targets, then the
+# best the tuner finds at each torque limit, started from that result.
+TUNE_START := examples/tune/paper_fig4_hardware_paper_gains.toml
+tune: $(VENV)/.installed
+	$(MAKE) build
+	$(PY) -m runtime tune $(TUNE_START) --draws 8 --budget 400 --verify 200 --out out/tune
+tune-frontier: $(VENV)/.installed
+	$(PY) -m runtime tune out/tune/tuned.toml --draws 8 --budget 200 --verify 100 \
+		--frontier tau_max=10,15,20,30 --out out/tune_frontier
 
 # The float controller against the double one on the paper trajectory (figure and figures).
 precision: $(VENV)/.installed

@@ -428,11 +428,12 @@ def _tune(args: argparse.Namespace) -> int:
                    sampler=args.sampler, integral=not args.no_integral, progress=sys.stderr.isatty())
     try:
         if frontier:
-            rows = autotune.tune_frontier(args.config, *frontier, out, **options)
-            for r in rows:
+            def say(r: dict) -> None:
                 print(f"  {r['key']} = {r['value']:g}: cost {r['cost']:.3g}, pass rate {r['pass_rate']:.1%} on fresh "
                       f"draws, worst position error {r['worst_position_error_max']:.3g} rad, worst force RMS "
-                      f"{r['worst_force_error_rms_relative']:.2%} ({r['tuned']})")
+                      f"{r['worst_force_error_rms_relative']:.2%} ({r['tuned']})", flush=True)
+
+            autotune.tune_frontier(args.config, *frontier, out, report=say, **options)
             print(f"wrote {out}/frontier.csv and frontier.png")
             return EXIT_PASS
         result = autotune.tune(args.config, out=out, **options)
@@ -441,8 +442,10 @@ def _tune(args: argparse.Namespace) -> int:
               f"same command and --resume", file=sys.stderr)
         return EXIT_INTERRUPTED
     s = result.summary
-    print(f"best: candidate {s['candidate']} of {s['evaluated']} ({s['cut']} cut early), cost {s['cost']:.4g} "
-          f"(start {s['start_cost']:.4g}; <= 1 meets every target on all {s['draws']} draws)")
+    rr = s["rerank"]
+    print(f"chosen: candidate {s['candidate']} of {s['evaluated']} ({s['cut']} cut early), cost {s['cost']:.4g} on "
+          f"{rr['draws']} draws, the best of {len(rr['finalists'])} finalists (tuning cost {s['tuning_cost']:.4g} on "
+          f"{s['draws']}; the start's {s['start_cost']:.4g}; <= 1 meets every target)")
     print("  " + ", ".join(f"{k} = {v:.4g}" for k, v in s["best"].items()))
     print(f"wrote tuned.toml, summary.json, history.csv and convergence.png in {out}/ in {s['wall_time_s']:.0f} s")
     v = s["verify"]

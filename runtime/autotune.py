@@ -3,12 +3,14 @@
 CMA-ES (the ``cma`` package) searches the law's gains, each in log-space within
 the bounds of :data:`BOUNDS`, for the lowest cost over N model draws from the
 uncertainty box. The default cost (:func:`worst_case`) is the worst over the
-draws of the position and force errors, each over its ``[targets]`` limit; a
-fatal stop, a missed limit target or lambda <= 0 makes a draw infeasible. Every
+draws of the position and force errors, each over its ``[targets]`` limit, plus
+a penalty for a peak torque within 20 % of its limit; a fatal stop, a missed
+limit target or lambda <= 0 makes a draw infeasible. Every
 candidate sees the same draws and the same sensor noise (common random
 numbers). It is first run on one draw to a short horizon, the draw hardest for
 the best candidate so far, and only if it is feasible there on all N draws to
-t_end (the early cut).
+t_end (the early cut). At the end the best few are run again on five times the
+draws, and the best there is chosen (:func:`rerank`).
 
 Evaluations run on Dask, like ``sweep``. The search checkpoints after each ask
 and each tell, and every evaluated candidate is a row of ``history.csv``, so
@@ -52,7 +54,10 @@ SCALE = 10.0  # CMA-ES works on u in [0, SCALE] per dimension, linear in log(val
 SIGMA0 = 1.5  # initial step in u: a factor (upper/lower)^0.15 per dimension, 2.8 for K1
 INFEASIBLE = 10.0  # a feasible draw's cost is capped here; infeasible ones cost 10..20
 SHORT_HORIZON = 0.25  # the early cut runs to metrics_from + this share of the rest
+RERANK_TOP, RERANK_FACTOR = 8, 4  # finalists, run again on (1 + RERANK_FACTOR) x the draws
 KI_START = 1.0  # 1/s, where the integral starts when the config has none
+# Torque headroom: a peak above this share of [targets] tau_max adds TORQUE_WEIGHT per unit of share.
+TORQUE_HEADROOM, TORQUE_WEIGHT = 0.8, 5.0
 
 
 @dataclass(frozen=True)
@@ -118,15 +123,25 @@ def apply(config: Config, values: Mapping[str, float]) -> Config:
 
 
 def draw_cost(row: Mapping[str, float | str], config: Config) -> float:
-    """One draw: the larger of its position and force errors over their targets (capped at
-    INFEASIBLE), or, if infeasible, INFEASIBLE * (2 - the share of t_end it ran)."""
+    """One draw: the larger of its position and force errors over their targets, plus the
+    torque-headroom penalty (capped at INFEASIBLE); if infeasible, INFEASIBLE * (2 - the
+    share of t_end it ran).
+
+    The penalty is TORQUE_WEIGHT * max(0, peak |tau| / [targets] tau_max - TORQUE_HEADROOM),
+    where that target is set: a peak near the limit means the clip acts on draws the search
+    has not seen. A fatal stop, a missed limit (torque, residual, lambda_min) or
+    lambda <= 0 is infeasible. A cost <= 1 meets every target.
+    """
     checks = verdict.checks(row, config, stopped=None if row["status"] == "ok" else str(row["status"]))
-    scored = [c for c in checks if c.key.startswith(("position_error_max_q", "force_error_rms_relative_"))]
-    ratios = [c.value / c.limit for c in scored]
-    feasible = (all(c.passed for c in checks if c not in scored) and all(map(math.isfinite, ratios))
+    errors = [c for c in checks if c.key.startswith(("position_error_max_q", "force_error_rms_relative_"))]
+    ratios = [c.value / c.limit for c in errors]
+    feasible = (all(c.passed for c in checks if c not in errors) and all(map(math.isfinite, ratios))
                 and row["lambda_min"] > 0)
     if feasible:
-        return min(max(ratios), INFEASIBLE)
+        tau_max = config.targets.tau_max
+        penalty = (TORQUE_WEIGHT * max(0.0, row["tau_max_whole_run"] / tau_max - TORQUE_HEADROOM)
+                   if math.isfinite(tau_max) else 0.0)
+        return min(max(ratios) + penalty, INFEASIBLE)
     reached = row["t_stop"] / config.simulation.t_end if math.isfinite(row["t_stop"]) else 0.0
     return INFEASIBLE * (2.0 - min(reached, 1.0))
 
@@ -357,12 +372,48 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
                     state.probe = int(best["worst_draw"])
                 state.pending, state.generation, state.rng = None, state.generation + 1, np.random.get_state()
                 _save(state, state_path)
+            bar.close()
+            extra = sweep.draw_factors(RERANK_FACTOR * draws, len(config.robot.uncertain), box, sampler, seed + 2)
+            finalists = rerank(client, config_path, config, dims, history, np.vstack([factors, extra]), cost,
+                               progress)
     except KeyboardInterrupt:
         bar.close()
         raise TuneInterrupted(out, len(history), budget) from None
-    bar.close()
-    return _finish(config, config_path, dims, history, out, seed, verify, box, sampler, workers, scheduler,
-                   progress, meta)
+    return _finish(config, config_path, dims, history, finalists, out, seed, verify, box, sampler, workers,
+                   scheduler, progress, meta)
+
+
+def rerank(client, config_path: Path, config: Config, dims: Sequence[Dimension], history: Sequence[Mapping],
+           factors: np.ndarray, cost: Callable, progress: bool) -> list[dict]:
+    """The RERANK_TOP best fully run candidates, each run again on the tuning draws and more
+    (``factors``: the tuning draws first), by their cost there, best first.
+
+    A worst case over 8 draws overfits: the search finds gains that those draws tolerate and
+    others do not. The finalists' ranking on five times the draws picks the one that generalises.
+    """
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    full = sorted((r for r in history if r["stage"] == "full"), key=lambda r: r["cost"])[:RERANK_TOP]
+    if not full:  # every candidate was cut: nothing is worth more runs
+        best = min(history, key=lambda r: r["cost"])
+        return [{"candidate": best["candidate"], "tuning_cost": best["cost"], "cost": best["cost"],
+                 "draws_passed": 0}]
+    rows: dict[int, list[dict]] = {r["candidate"]: [] for r in full}
+    futures, task = as_completed(), {}
+    for r in full:
+        values = {d.key: r[d.key] for d in dims}
+        for k in range(len(factors)):
+            fut = client.submit(evaluate, str(config_path), values, k, factors[k], None, pure=False)
+            task[fut.key] = r["candidate"]
+            futures.add(fut)
+    with tqdm(total=len(task), disable=not progress, unit="run", desc="rerank") as bar:
+        for fut in futures:
+            rows[task.pop(fut.key)].append(fut.result())
+            bar.update(1)
+    out = [{"candidate": r["candidate"], "tuning_cost": r["cost"], "cost": float(cost(rows[r["candidate"]], config)),
+            "draws_passed": sum(sweep.passes(x, config) for x in rows[r["candidate"]])} for r in full]
+    return sorted(out, key=lambda f: f["cost"])
 
 
 def tuned_toml(config: Config, values: Mapping[str, float], header: str) -> str:
@@ -401,14 +452,17 @@ def tuned_toml(config: Config, values: Mapping[str, float], header: str) -> str:
     return header + tomlkit.dumps(data)
 
 
-def _finish(config, config_path, dims, history, out, seed, verify, box, sampler, workers, scheduler, progress,
-            meta) -> TuneResult:
-    best = min(history, key=lambda r: r["cost"])
+def _finish(config, config_path, dims, history, finalists, out, seed, verify, box, sampler, workers, scheduler,
+            progress, meta) -> TuneResult:
+    chosen = finalists[0]
+    best = next(r for r in history if r["candidate"] == chosen["candidate"])
     values = {d.key: best[d.key] for d in dims}
+    n_rerank = (1 + RERANK_FACTOR) * meta["draws"]
     header = (f"# Tuned by `python -m runtime tune {config_path.name} --draws {meta['draws']} --budget "
               f"{meta['budget']} --seed {seed}`: candidate {best['candidate']} of {len(history)}, cost "
-              f"{best['cost']:.4g}\n# (the worst over the draws of the position and force errors over their "
-              f"targets; <= 1 meets every target on every draw).\n# Everything else is {config_path.name}'s.\n")
+              f"{chosen['cost']:.4g} on {n_rerank} draws\n# (the worst over the draws of the position and force "
+              f"errors over their targets, plus the torque-headroom penalty; <= 1 meets every target on every "
+              f"draw).\n# Everything else is {config_path.name}'s.\n")
     tuned = out / "tuned.toml"
     with atomic_path(tuned) as tmp:
         tmp.write_text(tuned_toml(config, values, header))
@@ -419,7 +473,8 @@ def _finish(config, config_path, dims, history, out, seed, verify, box, sampler,
                                 scheduler=scheduler, resume=(where / "sweep.json").exists(), progress=progress)
         fresh = sweep.summarize(sweep.read_table(table), load_config(tuned))
     start = next((r for r in history if r["candidate"] == 0), None)
-    summary = {"best": values, "cost": best["cost"], "candidate": best["candidate"], "stage": best["stage"],
+    summary = {"best": values, "cost": chosen["cost"], "candidate": best["candidate"],
+               "tuning_cost": best["cost"], "rerank": {"draws": n_rerank, "seed": seed + 2, "finalists": finalists},
                "start_cost": start["cost"] if start else math.nan, "evaluated": len(history),
                "cut": sum(r["stage"] == "cut" for r in history), "draws": meta["draws"], "seed": seed,
                "bounds": {d.key: [d.lower, d.upper] for d in dims}, "optimizer": "CMA-ES (cma), log-space",
@@ -431,12 +486,13 @@ def _finish(config, config_path, dims, history, out, seed, verify, box, sampler,
                    "failed": fresh["variants"]["robust"]["failed"]},
                "wall_time_s": history[-1]["wall_s"]}
     write_json(summary, out / "summary.json")
-    plot_convergence(history, out / "convergence.png", config_path.name)
-    return TuneResult(values=values, cost=best["cost"], evaluated=len(history), config_path=tuned, summary=summary)
+    plot_convergence(history, out / "convergence.png", config_path.name, chosen=best["candidate"])
+    return TuneResult(values=values, cost=chosen["cost"], evaluated=len(history), config_path=tuned, summary=summary)
 
 
-def plot_convergence(history: Sequence[Mapping], path: Path, title: str) -> None:
-    """Each candidate's cost, cut and fully run ones apart, the best so far, and the line of every target met."""
+def plot_convergence(history: Sequence[Mapping], path: Path, title: str, chosen: int | None = None) -> None:
+    """Each candidate's cost, cut and fully run ones apart, the best so far, the line of every
+    target met, and the ``chosen`` candidate (the reranking's winner)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -449,10 +505,13 @@ def plot_convergence(history: Sequence[Mapping], path: Path, title: str) -> None
     ax.semilogy(idx[cut], c[cut], "x", ms=4, alpha=0.6, color="grey", label="cut on the probe draw")
     order = np.argsort(idx)
     ax.semilogy(idx[order], np.minimum.accumulate(c[order]), "-", color="C3", label="best so far")
+    if chosen is not None:
+        pick = idx == chosen
+        ax.semilogy(idx[pick], c[pick], "*", ms=14, color="gold", mec="k", label="chosen on 5x the draws")
     ax.axhline(1.0, color="green", ls=":", label="every target met on every draw")
     ax.axhline(INFEASIBLE, color="k", ls="--", lw=0.8, label="infeasible above")
     ax.set_xlabel("candidate")
-    ax.set_ylabel("cost: worst error / target over the draws")
+    ax.set_ylabel("cost: worst value / target over the draws")
     ax.set_title(f"tune {title}: {len(history)} candidates, {int(cut.sum())} cut early")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
@@ -507,11 +566,12 @@ def parse_frontier(text: str) -> tuple[str, list[float]]:
 
 
 def tune_frontier(config_path: str | Path, key: str, values: Sequence[float], out: Path,
-                  **options) -> list[dict]:
+                  report: Callable[[dict], None] | None = None, **options) -> list[dict]:
     """:func:`tune` once per value of ``key``; writes frontier.csv and frontier.png in ``out``.
 
     Each value gets its own config (``out/<key>_<value>/base.toml``) and search
-    directory beside it, so ``resume`` continues every point.
+    directory beside it, so ``resume`` continues every point. ``report`` gets
+    each value's row as it finishes; ``options`` are :func:`tune`'s.
     """
     config = load_config(config_path)
     rows = []
@@ -527,6 +587,8 @@ def tune_frontier(config_path: str | Path, key: str, values: Sequence[float], ou
                      "worst_position_error_max": fresh.get("worst_position_error_max", math.nan),
                      "worst_force_error_rms_relative": fresh.get("worst_force_error_rms_relative", math.nan),
                      "tuned": str(result.config_path)})
+        if report:
+            report(rows[-1])
     with atomic_path(out / "frontier.csv") as tmp, open(tmp, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(rows[0]))
         w.writeheader()

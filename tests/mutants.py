@@ -33,6 +33,7 @@ CONTROL = ("tests/test_control.py", "tests/test_controller.py", "tests/test_simu
 API = ("tests/test_controller.py", "tests/test_hardware.py", "tests/test_realtime.py")
 HARDWARE = ("tests/test_hardware.py",)
 THEOREM1 = ("tests/test_theorem1.py",)
+AUTOTUNE = ("tests/test_autotune.py",)
 EVAL = ("tests/test_harness.py::test_eval_failed_zeroes_tau_keeps_the_states_and_stops_the_run",)
 
 
@@ -122,6 +123,15 @@ MUTANTS = (
            "dq[s] = 0.0 * np.linalg.solve(", ("tests/test_initial.py",)),
     Mutant("metrics from after metrics_from", "runtime/metrics.py", "keep = t >= cfg.simulation.metrics_from",
            "keep = t > cfg.simulation.metrics_from", ("tests/test_simulate.py",)),
+    Mutant("tune judges the best draw, not the worst", "runtime/autotune.py",
+           "return max(draw_cost(r, config) for r in rows)", "return min(draw_cost(r, config) for r in rows)",
+           AUTOTUNE),
+    Mutant("tune ranks infeasible runs against their survival", "runtime/autotune.py",
+           "INFEASIBLE * (2.0 - min(reached, 1.0))", "INFEASIBLE * (1.0 + min(reached, 1.0))", AUTOTUNE),
+    Mutant("tune resumes without the optimiser's RNG", "runtime/autotune.py",
+           "        np.random.set_state(state.rng)\n", "", AUTOTUNE),
+    Mutant("tune's early cut lets every candidate through", "runtime/autotune.py",
+           "if draw_cost(row, config) < INFEASIBLE:", "if True:", AUTOTUNE),
     Mutant("CSV at 12 digits", "runtime/outputs.py", "LOSSLESS_DIGITS = 17", "LOSSLESS_DIGITS = 12",
            ("tests/test_cli.py::test_npz_is_lossless_and_csv_at_17_digits_reads_back_the_same",)),
     Mutant("verdict at twice the limit", "runtime/verdict.py", "else self.value <= self.limit",

@@ -105,9 +105,13 @@ def _row(status="ok", t_stop=10.0, pos=1e-3, force=0.01, lam=2.0):
 
 
 def test_draw_cost_is_the_worse_error_over_its_target_or_infeasible(hardware):
-    # Targets of paper_fig4_hardware: 5e-3 rad, 5 %, |tau| <= 30, lambda > 0.
+    # Targets of paper_fig4_hardware: 5e-3 rad, 5 %, |tau| <= 30 (the rows' peak is 20 N m), lambda > 0.
     assert draw_cost(_row(pos=1e-3, force=0.01), hardware) == pytest.approx(0.2)
     assert draw_cost(_row(pos=1e-3, force=0.04), hardware) == pytest.approx(0.8)
+    # A peak of 27 N m is 0.9 of the limit: 5 x (0.9 - 0.8) = 0.5 on top.
+    assert draw_cost({**_row(pos=1e-3, force=0.01), "tau_max_whole_run": 27.0}, hardware) == pytest.approx(0.7)
+    no_tau = dataclasses.replace(hardware, targets=dataclasses.replace(hardware.targets, tau_max=math.inf))
+    assert draw_cost({**_row(pos=1e-3, force=0.01), "tau_max_whole_run": 27.0}, no_tau) == pytest.approx(0.2)
     assert draw_cost(_row(pos=0.5, force=0.04), hardware) == INFEASIBLE  # capped: feasible stays below infeasible
     assert draw_cost(_row(status="ContactLost", t_stop=2.5, pos=math.nan), hardware) == pytest.approx(17.5)
     assert draw_cost(_row(status="crashed", t_stop=math.nan), hardware) == 20.0
@@ -144,9 +148,21 @@ def test_a_search_starts_at_the_config_and_keeps_its_best(searched, short):
     again = [sweep.draw_row(config, lib, k, factors[k]) for k in range(2)]
     # The start went through log-space (1 ulp on each gain), which the loop amplifies to 6e-11.
     assert float(start["cost"]) == pytest.approx(autotune.worst_case(again, config), rel=1e-9)
-    best = min(rows, key=lambda r: float(r["cost"]))
-    assert result.cost == float(best["cost"]) <= float(start["cost"])
-    assert result.values == {d.key: float(best[d.key]) for d in space(config)}
+    # The early cut: candidates infeasible on the probe run are not run on every draw.
+    cut = [r for r in rows if r["stage"] == "cut"]
+    assert cut and all(float(r["cost"]) >= INFEASIBLE and r["status"] != "ok" for r in cut)
+    assert any(float(r["cost"]) < INFEASIBLE for r in rows if r["stage"] == "full")
+    # The finalists: the best fully run candidates, run again on the tuning draws and four times more.
+    # Their worst case over that superset of draws is no better than over the tuning draws.
+    rerank = result.summary["rerank"]
+    full = sorted((r for r in rows if r["stage"] == "full"), key=lambda r: float(r["cost"]))
+    finalists = rerank["finalists"]
+    assert rerank["draws"] == 10 and [f["candidate"] for f in sorted(finalists, key=lambda f: f["tuning_cost"])] \
+        == [int(r["candidate"]) for r in full[:autotune.RERANK_TOP]]
+    assert all(f["cost"] >= f["tuning_cost"] * (1 - 1e-12) for f in finalists)
+    assert finalists == sorted(finalists, key=lambda f: f["cost"]) and result.cost == finalists[0]["cost"]
+    chosen = next(r for r in rows if int(r["candidate"]) == finalists[0]["candidate"])
+    assert result.values == {d.key: float(chosen[d.key]) for d in space(config)}
     for name in ("tuned.toml", "summary.json", "convergence.png", "tune.json", "state.pkl"):
         assert (out / name).stat().st_size > 0, name
     assert result.summary["verify"]["draws"] == 3 and 0 <= result.summary["verify"]["pass_rate"] <= 1
@@ -203,3 +219,30 @@ def test_frontier_config_changes_only_its_setting(hardware, tmp_path):
         c = load_config(path)
         assert check(c), key
         assert c.control.K1 == hardware.control.K1 and c.plant == hardware.plant
+
+
+def test_ctrl_c_during_a_search_keeps_whole_candidates_and_resumes(short, tmp_path):
+    import os
+    import signal
+    import time
+
+    out = tmp_path / "t"
+    cmd = [sys.executable, "-m", "runtime", "tune", str(short), "--draws", "2", "--budget", "30", "--workers", "1",
+           "--verify", "0", "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    history = out / "history.csv"
+    end = time.time() + 120
+    while not (history.exists() and len(history.read_text().splitlines()) >= 4) and time.time() < end:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole process group, the Dask workers too
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err
+    saved = len(_history(history))
+    assert 3 <= saved < 30
+    assert err.strip() == (f"interrupted: {saved} of 30 candidates are saved in {out}; continue with the same "
+                           "command and --resume")
+    done = subprocess.run([*cmd, "--resume"], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode in (0, 3), done.stderr
+    rows = _history(history)
+    assert sorted(int(r["candidate"]) for r in rows) == list(range(30))
