@@ -171,11 +171,10 @@ class TuneInterrupted(KeyboardInterrupt):
 
 @dataclass
 class _State:
-    """What the checkpoint holds: the optimiser, numpy's global RNG (which cma draws from),
-    the generation's candidates if asked and not yet told, and the probe draw."""
+    """What the checkpoint holds: the optimiser (with its own random generator), the
+    generation's candidates if asked and not yet told, and the probe draw."""
 
     es: object
-    rng: tuple
     generation: int = 0
     pending: list | None = None
     probe: int = 0
@@ -281,7 +280,6 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
             raise InputError(f"--resume: {out} holds a search with {k} = {before.get(k)!r}, this one has "
                              f"{k} = {meta[k]!r}; pass the same settings, or use a new --out")
         state: _State = pickle.loads(state_path.read_bytes())
-        np.random.set_state(state.rng)
     elif history_path.exists():
         raise InputError(f"{history_path} exists: pass --resume to continue it, or choose another --out")
     else:
@@ -289,7 +287,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
         x0 = [d.to_unit(d.start) for d in dims]
         es = cma.CMAEvolutionStrategy(x0, SIGMA0, opts)
         es.inject([x0], force=True)  # candidate 0 is the config's own gains
-        state = _State(es=es, rng=np.random.get_state())
+        state = _State(es=es)
         _save(state, state_path)
     write_json(meta, meta_path)
 
@@ -317,7 +315,6 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
             while len(history) < budget:
                 if state.pending is None:
                     state.pending = [list(x) for x in state.es.ask()]
-                    state.rng = np.random.get_state()
                     _save(state, state_path)
                 first = state.generation * len(state.pending)
                 done = {r["candidate"]: r for r in history if r["candidate"] >= first}
@@ -370,7 +367,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
                 best = best_so_far()
                 if best["stage"] == "full":
                     state.probe = int(best["worst_draw"])
-                state.pending, state.generation, state.rng = None, state.generation + 1, np.random.get_state()
+                state.pending, state.generation = None, state.generation + 1
                 _save(state, state_path)
             bar.close()
             extra = sweep.draw_factors(RERANK_FACTOR * draws, len(config.robot.uncertain), box, sampler, seed + 2)

@@ -187,7 +187,7 @@ def test_resume_continues_with_the_same_candidates(searched, short, tmp_path):
     with pytest.raises(autotune.InputError, match="seed = 0, this one has seed = 5"):
         autotune.tune(short, draws=2, budget=14, out=tmp_path, seed=5, workers=2, verify=0, progress=False,
                       resume=True)
-    np.random.seed(12345)  # as in a new process: cma draws from numpy's global generator
+    np.random.seed(12345)  # as in a new process (cma keeps its own generator, pickled with it)
     autotune.tune(short, draws=2, budget=14, out=tmp_path, workers=2, verify=0, progress=False, resume=True)
     resumed = _history(tmp_path / "history.csv")
     key = lambda r: int(r["candidate"])  # noqa: E731
