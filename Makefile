@@ -5,7 +5,8 @@ PY := $(VENV)/bin/python
 CC ?= gcc
 # The firmware gate: strict C99, no warnings, no silent double promotion.
 CFLAGS ?= -O3
-STRICT := -std=c99 -pedantic -Wall -Wextra -Werror -Wshadow -Wvla -Wdouble-promotion -Wfloat-conversion
+# The flags live in one file, which runtime/build.py reads too (an installed copy has no Makefile).
+STRICT := $(shell cat codegen/templates/cflags.txt)
 
 CONFIGS := $(wildcard configs/*.toml)
 # Where `build` reads C and writes libraries; the runtime points these at its

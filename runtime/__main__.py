@@ -594,8 +594,15 @@ class _Parser(argparse.ArgumentParser):
 
 
 def parser() -> argparse.ArgumentParser:
-    top = _Parser(prog="python -m runtime", description=__doc__.splitlines()[0])
+    from runtime.paths import package_version
+
+    prog = "fjr" if Path(sys.argv[0]).name == "fjr" else "python -m runtime"
+    top = _Parser(prog=prog, description=__doc__.splitlines()[0])
     top.add_argument("--debug", action="store_true", help="show tracebacks")
+    top.add_argument("--version", action="version", version=f"fjr-codegen {package_version()}")
+    top.add_argument("--cache", metavar="DIR", default=None,
+                     help="where libraries built on demand go (default: $FJR_CACHE, build/cache in a checkout, "
+                          "else the user cache directory)")
     sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("simulate", help="simulate a config with its generated library; PASS/FAIL per target")
     p.add_argument("config")
@@ -722,6 +729,9 @@ def _user_fixable(exc: BaseException) -> int | None:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    if args.cache:
+        import os
+        os.environ["FJR_CACHE"] = str(Path(args.cache).resolve())  # read by runtime.paths, in Dask workers too
     try:
         return args.run(args)
     except KeyboardInterrupt:
@@ -738,9 +748,14 @@ def main(argv: list[str] | None = None) -> int:
         return status
 
 
-if __name__ == "__main__":
+def cli() -> None:
+    """The ``fjr`` console script, and ``python -m runtime``."""
     try:
         sys.exit(main())
     except KeyboardInterrupt:  # before main's own handler is in place
         print("interrupted while starting; nothing was written", file=sys.stderr)
         sys.exit(EXIT_INTERRUPTED)
+
+
+if __name__ == "__main__":
+    cli()

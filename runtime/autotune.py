@@ -32,6 +32,7 @@ import math
 import os
 import pickle
 import time
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
@@ -51,7 +52,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
     "settling_time": (0.3, 10.0), "pole_ratio": (1.5, 20.0), "bandwidth": (10.0, 5000.0),
 }
 SCALE = 10.0  # CMA-ES works on u in [0, SCALE] per dimension, linear in log(value)
-SIGMA0 = 1.5  # initial step in u: a factor (upper/lower)^0.15 per dimension, 2.8 for K1
+SIGMA0 = 1.0  # initial step in u: a factor (upper/lower)^0.1 per dimension, 2 for K1
 INFEASIBLE = 10.0  # a feasible draw's cost is capped here; infeasible ones cost 10..20
 SHORT_HORIZON = 0.25  # the early cut runs to metrics_from + this share of the rest
 RERANK_TOP, RERANK_FACTOR = 8, 4  # finalists, run again on (1 + RERANK_FACTOR) x the draws
@@ -265,6 +266,9 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     from tqdm import tqdm
 
     _check(draws, budget, verify, box)
+    # A start near a bound is moved by cma's boundary repair, after which cma no longer knows it
+    # as injected and warns at the tell; the candidate is evaluated as asked all the same.
+    warnings.filterwarnings("ignore", category=cma.evolution_strategy.InjectionWarning)
     config_path = Path(config_path).resolve()
     config = load_config(config_path)
     dims = space(config, integral)

@@ -9,8 +9,6 @@ not firmware, so it is not committed to ``generated/``.
 from __future__ import annotations
 
 import hashlib
-import os
-import subprocess
 import tempfile
 from functools import cache
 from pathlib import Path
@@ -22,9 +20,12 @@ from codegen.baseline import closed_loop_step, rigid_layout, rigid_log_layout
 from codegen.config import Config, RigidBaseline, model_parameters
 from codegen.control import NONFINITE_STATE
 from codegen.functions import Model
+from runtime import paths
+from runtime.build import compile_shared
 from runtime.errors import NonFiniteState
-from runtime.library import CACHE, Library, load
+from runtime.library import Library, load
 from runtime.metrics import metrics
+from runtime.outputs import atomic_path
 from runtime.resolve import pack
 from runtime.simulate import SimulationResult, run_start
 
@@ -49,20 +50,14 @@ def compiled_loop(lib: Library, substeps: int) -> ca.Function:
         cg.add(loop)
         cg.generate(tmp + "/")
         source = (Path(tmp) / "rigid_loop.c").read_text()
-    where = CACHE / f"rigid-{hashlib.sha256(source.encode()).hexdigest()[:16]}"
+    where = paths.cache_dir() / f"rigid-{hashlib.sha256(source.encode()).hexdigest()[:16]}"
     so = where / "rigid_loop.so"
     if not so.exists():
         where.mkdir(parents=True, exist_ok=True)
-        # Sweep workers may compile at once: each builds privately, then renames atomically.
-        private = Path(tempfile.mkdtemp(dir=where))
-        (private / "rigid_loop.c").write_text(source)
-        proc = subprocess.run([os.environ.get("CC", "cc"), "-O2", "-fPIC", "-shared", "-o", str(private / so.name),
-                               str(private / "rigid_loop.c"), "-lm"], capture_output=True, text=True)
-        if proc.returncode:
-            raise RuntimeError(f"compiling the rigid baseline failed: {proc.stderr.strip()[-300:]}")
-        os.replace(private / so.name, so)
-        os.replace(private / "rigid_loop.c", where / "rigid_loop.c")
-        private.rmdir()
+        # Sweep workers may compile at once: the source and the library each land atomically.
+        with atomic_path(where / "rigid_loop.c") as tmp:
+            tmp.write_text(source)
+        compile_shared([where / "rigid_loop.c"], so, ["-O2"])
     return ca.external(loop.name(), str(so))
 
 

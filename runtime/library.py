@@ -1,16 +1,15 @@
 """Load a generated shared library and call its functions through ctypes.
 
-The library is found by its structure name in ``build/``; the manifest beside
-the C sources in ``generated/`` gives its layouts. A library whose stamped hash
-differs from what the current generator would produce is refused.
+The library is found by its structure name in ``build/`` (a checkout's ``make
+build``) or in the cache (:mod:`runtime.paths`); the manifest beside the C
+sources gives its layouts. A library whose stamped hash differs from what the
+current generator would produce is refused.
 """
 
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import json
-import subprocess
 import sys
 import time
 from dataclasses import dataclass
@@ -20,23 +19,15 @@ import numpy as np
 
 from codegen.layout import Layout
 from codegen.spec import Structure, model_hash
+from runtime import paths
+from runtime.build import SUFFIX, build_library, source_digest
 
-ROOT = Path(__file__).resolve().parent.parent
-GENERATED = ROOT / "generated"
-BUILD = ROOT / "build"
-
-# The two builds of every library: casadi_real as double (the default) or float (-DFJR_FLOAT).
-PRECISIONS = {"double": (np.float64, ""), "float": (np.float32, "_float")}
+# casadi_real of each build of a library (runtime.build.SUFFIX names their files).
+PRECISIONS = {"double": (np.float64, SUFFIX["double"]), "float": (np.float32, SUFFIX["float"])}
 
 
 class LibraryError(RuntimeError):
     """A generated library that is missing, stale or does not match the config."""
-
-
-def source_digest(name: str, generated: Path = GENERATED) -> str:
-    """Digest of a structure's C sources, as the Makefile stamps it into the library."""
-    files = [f"{name}.c", f"{name}_api.c", f"{name}.h", f"{name}_api.h", "fjr_real.h"]
-    return hashlib.sha256(b"".join((generated / f).read_bytes() for f in files)).hexdigest()[:16]
 
 
 def _ptr(a: np.ndarray) -> ctypes.Array | ctypes._Pointer:
@@ -114,10 +105,12 @@ class Manifest:
 class Library:
     """A loaded generated library for one structure."""
 
-    def __init__(self, structure: Structure, generated: Path = GENERATED, build: Path = BUILD,
+    def __init__(self, structure: Structure, generated: Path | None = None, build: Path | None = None,
                  precision: str = "double"):
         if precision not in PRECISIONS:
             raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
+        generated = paths.GENERATED if generated is None else generated
+        build = paths.build_dir() if build is None else build
         dtype, suffix = PRECISIONS[precision]
         self.precision, self.dtype = precision, dtype
         name = structure.name
@@ -203,36 +196,38 @@ class Library:
         return status, log[:k], row_status[:k], x, xk, hw
 
 
-CACHE = BUILD / "cache"
-
-
 def load(structure: Structure, precision: str = "double", say=None) -> Library:
-    """The library for ``structure``: the committed one, or one generated and built on demand.
+    """The library for ``structure``: committed and built, or generated and built on demand.
 
-    A structure with no code in ``generated/`` (a new robot or split) is
-    generated into ``build/cache/<model hash>/`` and compiled there with the
-    Makefile's own rules, once; later calls reuse it.
+    In a checkout, a committed structure loads from ``make build``'s ``build/``.
+    Otherwise the library is built into the cache (:func:`runtime.paths.cache_dir`)
+    under ``<model hash>/``, once, with the Makefile's flags: from the committed
+    C (an installed copy), or from C generated there first (a new robot or split).
 
     Parameters
     ----------
     say : callable, optional
         Receives one-line progress messages (default: print to stderr).
     """
-    if (GENERATED / f"{structure.name}.json").exists():
+    if precision not in PRECISIONS:
+        raise ValueError(f"precision must be one of {sorted(PRECISIONS)}, got {precision!r}")
+    committed = (paths.GENERATED / f"{structure.name}.json").exists()
+    if committed and paths.CHECKOUT is not None:
         return Library(structure, precision=precision)
-    from codegen.emit import generate  # only needed when there is nothing committed
-
     say = say or (lambda msg: print(msg, file=sys.stderr, flush=True))
-    where = CACHE / model_hash(structure)
-    gen, lib_dir = where / "gen", where / "lib"
-    suffix = PRECISIONS[precision][1] if precision in PRECISIONS else ""
-    if not (lib_dir / f"lib{structure.name}{suffix}.so").exists():
+    where = paths.cache_dir() / model_hash(structure)
+    gen, lib_dir = (paths.GENERATED if committed else where / "gen"), where / "lib"
+    if not (lib_dir / f"lib{structure.name}{SUFFIX[precision]}.so").exists():
         start = time.perf_counter()
-        say(f"no generated code for {structure.name}: generating and compiling it into {where} ...")
-        generate(structure, gen)
-        proc = subprocess.run(["make", "-s", "-C", str(ROOT), "build", f"GEN={gen}", f"BUILD={lib_dir}"],
-                              capture_output=True, text=True)
-        if proc.returncode:
-            raise LibraryError(f"compiling {structure.name} failed: {proc.stderr.strip().splitlines()[-1:]}")
+        if not committed:
+            from codegen.emit import generate  # only needed when there is nothing committed
+
+            say(f"no generated code for {structure.name}: generating it into {gen} ...")
+            generate(structure, gen)
+        say(f"compiling {structure.name} into {lib_dir} ...")
+        try:
+            build_library(structure.name, gen, lib_dir, precision)
+        except RuntimeError as exc:
+            raise LibraryError(str(exc)) from None
         say(f"built {structure.name} in {time.perf_counter() - start:.1f} s")
     return Library(structure, generated=gen, build=lib_dir, precision=precision)

@@ -12,7 +12,7 @@ import pytest
 
 from codegen.emit import generate
 from codegen.functions import all_functions
-from runtime.library import GENERATED
+from runtime.paths import GENERATED
 
 N_SAMPLES = 1000
 

@@ -33,7 +33,7 @@ def test_saturation_alone_is_not_a_fault():
 
 
 def test_bits_agree_with_the_generated_header(config):
-    from runtime.library import GENERATED
+    from runtime.paths import GENERATED
     header = (GENERATED / f"{config.structure.name}_api.h").read_text()
     prefix = config.structure.name.upper()
     for name in ("NONFINITE_INPUT", "NONFINITE_OUTPUT", "J_SIGMA_SINGULAR", "D_SINGULAR",

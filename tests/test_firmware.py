@@ -15,10 +15,10 @@ import pytest
 
 from conftest import PAPER, ROOT
 from runtime.controller import Controller
-from runtime.library import GENERATED
+from runtime.build import strict_flags
+from runtime.paths import GENERATED
 
-STRICT = ["-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wvla",
-          "-Wdouble-promotion", "-Wfloat-conversion"]
+STRICT = strict_flags()  # the Makefile's, from codegen/templates/cflags.txt
 # Closed-loop float against double (or float on two machines): the trajectories, not
 # tau, whose float rounding the robust gains amplify (see the README's precision section).
 # Achieved: 8.9e-6, 3.1e-5 and 3.6e-3.

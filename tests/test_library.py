@@ -8,7 +8,10 @@ import subprocess
 
 import pytest
 
-from runtime.library import BUILD, GENERATED, Library, LibraryError
+from runtime.library import Library, LibraryError
+from runtime.paths import GENERATED, build_dir
+
+BUILD = build_dir()
 
 
 def test_loads_and_reports_its_hash(lib, config):
@@ -71,7 +74,7 @@ def test_structure_change_changes_the_hash(config):
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
 def test_library_built_from_edited_sources_is_refused(tmp_path, config):
     """Same model hash, but the C differs from generated/ (a hand edit): refused, naming the fix."""
-    from runtime.library import source_digest
+    from runtime.build import source_digest
 
     name = config.structure.name
     src = tmp_path / "src"

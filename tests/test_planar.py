@@ -115,7 +115,7 @@ def test_shipped_configs_meet_their_targets(shipped):
 
 def test_shipped_code_is_committed(shipped):
     """`make generate` covers every shipped config: nothing is built on demand for them."""
-    from runtime.library import GENERATED
+    from runtime.paths import GENERATED
     cfg, _ = shipped
     assert (GENERATED / f"{cfg.structure.name}.json").exists()
 
