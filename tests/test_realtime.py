@@ -146,21 +146,25 @@ def test_consecutive_misses_stop_hold_at_max_misses():
 
 
 def test_a_cycle_allocates_nothing_that_outlives_it():
+    """Two windows of 1,800 cycles each: a leak of even one byte per cycle grows both by 1.8 kB.
+    The interpreter may keep a one-off kilobyte in either (a dict resize: 1,040 bytes seen once)."""
     config = load_config(PAPER)
-    controller, robot, ref = _setup(config, 2000)
+    controller, robot, ref = _setup(config, 3800)
+    marks = (200, 2000, 3800)
     seen = {}
 
     def write(tau):
         robot.write(tau)
-        if robot.k in (200, 2000):
+        if robot.k in marks:
             seen[robot.k] = tracemalloc.get_traced_memory()[0]
 
     tracemalloc.start()
     try:
-        realtime.run(controller, robot.read, write, ref, 4000, 0.5, max_misses=10**9)
+        realtime.run(controller, robot.read, write, ref, 4000, 0.95, max_misses=10**9)
     finally:
         tracemalloc.stop()
-    assert seen[2000] - seen[200] < 1024, seen  # 1,800 cycles, not one byte kept per cycle
+    windows = [seen[b] - seen[a] for a, b in zip(marks, marks[1:])]
+    assert min(windows) < 1024 and sum(windows) < 4096, seen
 
 
 def test_policy_and_reference_are_checked():
