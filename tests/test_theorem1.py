@@ -20,7 +20,7 @@ lie on the contact manifold (phi = 0, J^T q' = 0), where the plant's Baumgarte
 terms vanish and (11)-(12) hold, with e3 and e4 placed far from the ball.
 
 The identity is the sharp check (2e-14 achieved; a wrong P1, B1, gain or a
-dropped term of (18), (22) or (24) moves it by 1e-5 or more). The inequality is
+dropped term of (18), (22) or (24) moves it by 1e-8 or more on each arm). The inequality is
 what the theorem states, and it is slack by orders of magnitude: a bound that
 covers beta' makes the rho3^2/eps3 term dominate.
 """
@@ -42,7 +42,7 @@ from runtime.resolve import resolve
 from tests.conftest import ROOT
 
 POINTS = 400
-IDENTITY_TOL = 2e-13  # relative; 1.9e-14 achieved, the smallest mutant found moves it 2e-5
+IDENTITY_TOL = 2e-13  # relative; 1.9e-14 achieved, the smallest mutant found moves it 1.3e-8
 
 
 def _rho(rho1, rho2, rho3):
