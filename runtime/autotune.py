@@ -42,7 +42,7 @@ import numpy as np
 from codegen.config import PID, Config, load_config
 from runtime import interrupts, sweep, verdict
 from runtime.errors import InputError
-from runtime.outputs import atomic_path, write_json
+from runtime.outputs import atomic_path, save_figure, write_json
 
 # Where each gain is searched, log-uniformly (vectors: each entry on its own).
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -516,10 +516,7 @@ def plot_convergence(history: Sequence[Mapping], path: Path, title: str, chosen:
     ax.set_title(f"tune {title}: {len(history)} candidates, {int(cut.sum())} cut early")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 # The settings ``tune --frontier`` sweeps: one tuning per value.
@@ -621,7 +618,4 @@ def plot_frontier(rows: Sequence[Mapping], config: Config, path: Path) -> None:
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     fig.suptitle(f"{config.path.name}: the best the tuner finds at each {key} (labels: pass rate on fresh draws)")
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    save_figure(fig, path)

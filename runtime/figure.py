@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from runtime.outputs import atomic_path  # noqa: E402
+from runtime.outputs import save_figure  # noqa: E402
 from runtime.simulate import SimulationResult  # noqa: E402
 
 
@@ -41,10 +41,7 @@ def _torque_scale(ax, t, tau):
 def _save(fig, cfg, path: Path) -> None:
     fig.suptitle(f"{cfg.path.name}: robust position/force control, {cfg.mismatch:.0%} model mismatch "
                  f"(seed {cfg.seed}), generated C", fontsize=12)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def draw(result: SimulationResult, path: Path) -> None:
@@ -167,7 +164,4 @@ def draw_side_by_side(results: list[SimulationResult], path: Path) -> None:
             if a_.get_legend_handles_labels()[0]:
                 a_.legend(fontsize=7, loc="best")
         _torque_scale(ax[0], t, np.concatenate([r["tau"], r["tau_applied"]], axis=1))
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=90, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=90)

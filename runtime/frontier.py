@@ -16,7 +16,7 @@ from typing import Callable, Iterable
 
 from codegen.config import Actuators, Config, Sensor
 from runtime.errors import ControllerFault
-from runtime.outputs import atomic_path
+from runtime.outputs import atomic_path, save_figure
 from runtime.simulate import simulate
 
 COLUMNS = ("sweep", "value", "status", "position_error_max", "force_error_rms_relative",
@@ -100,7 +100,4 @@ def plot(rows: list[dict], config: Config, path: Path) -> None:
                 ax.set_xscale("log")
             ax.legend(fontsize=7)
     fig.suptitle(f"{config.path.name}: where the targets are met (after {config.simulation.metrics_from:g} s)")
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    save_figure(fig, path)

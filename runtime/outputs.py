@@ -191,6 +191,16 @@ def run_record(result: SimulationResult, library_path: Path, model_hash: str) ->
     }
 
 
+def save_figure(fig, path: Path, dpi: int = 100) -> None:
+    """A matplotlib figure laid out, written to ``path`` as PNG (whole or not at all), and closed."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=dpi, format="png")
+    plt.close(fig)
+
+
 def write_json(obj: dict, path: Path) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(json.dumps(obj, indent=2, default=float) + "\n")

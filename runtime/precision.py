@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from runtime.library import Library  # noqa: E402
-from runtime.outputs import atomic_path  # noqa: E402
+from runtime.outputs import save_figure  # noqa: E402
 from runtime.simulate import SimulationResult  # noqa: E402
 
 
@@ -67,7 +67,4 @@ def draw(p: dict[str, np.ndarray], path: Path) -> None:
     ax.set_title("Generated controller, float vs double, on the same measurements")
     ax.legend()
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)

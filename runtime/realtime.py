@@ -314,7 +314,7 @@ def draw(stats: dict, loops: dict[str, dict], path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from runtime.outputs import atomic_path
+    from runtime.outputs import save_figure
 
     fig, ax = plt.subplots(figsize=(8, 4.2))
     for name, st in {"Python loop": stats, **{f"{st.get('loop', '')} loop ({k})": st for k, st in loops.items()}}.items():
@@ -331,7 +331,4 @@ def draw(stats: dict, loops: dict[str, dict], path) -> None:
     ax.set_title(f"{stats['cycles']} cycles at {stats['rate_hz']:g} Hz")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=100, format="png")
-    plt.close(fig)
+    save_figure(fig, path)

@@ -30,6 +30,7 @@ from codegen.config import Config, load_config
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
 from runtime import interrupts, verdict
 from runtime.errors import InputError
+from runtime.outputs import save_figure
 
 SAMPLERS = ("random-sign", "uniform", "lhs")
 VARIANTS = ("robust", "nominal", "rigid")
@@ -387,9 +388,7 @@ def plot(rows: list[dict], path: Path, config: Config) -> None:
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
     fig.suptitle("Robustness over the uncertainty box: one controller, many plants")
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def _outcomes(rows: list[dict], ax, config: Config) -> None:
@@ -441,9 +440,7 @@ def plot_bounds(rows: list[dict], path: Path) -> None:
     ax.set_title(f"Were the rho upper bounds? {len(ok)} draws")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.15))  # below the curves
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: Path,
