@@ -164,7 +164,7 @@ bench: $(VENV)/.installed
 	$(MAKE) build
 	$(PY) -m bench.run
 
-build/bench/timing: bench/c/timing.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO)
+build/bench/timing: bench/c/timing.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/bench
 	$(CC) $(STRICT) $(CFLAGS) -Igenerated -I$(FW) bench/c/timing.c $(PAPER_SRC) -o $@ -lm
 
@@ -172,18 +172,18 @@ build/bench/timing: bench/c/timing.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO)
 HARNESS_SRC := tests/c/harness.c $(PAPER_SRC)
 harness: build/harness/harness build/harness/harness_asan build/harness/eval_failed
 
-build/harness/harness: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO)
+build/harness/harness: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/harness
 	$(CC) $(STRICT) -O1 -g -Igenerated -I$(FW) $(HARNESS_SRC) -o $@ -lm
 
-build/harness/harness_asan: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO)
+build/harness/harness_asan: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/harness
 	$(CC) $(STRICT) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer \
 	  -Igenerated -I$(FW) $(HARNESS_SRC) -o $@ -lm
 
 # EVAL_FAILED from the C: the generated functions wrapped at link time to fail on request.
 WRAPPED := $(foreach f,controller plant_rk4 plant_output,-Wl,--wrap=$(PAPER)_$(f))
-build/harness/eval_failed: tests/c/eval_failed.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO)
+build/harness/eval_failed: tests/c/eval_failed.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/harness
 	$(CC) $(STRICT) -O1 -g -Igenerated -I$(FW) tests/c/eval_failed.c $(PAPER_SRC) $(WRAPPED) -o $@ -lm
 

@@ -8,6 +8,7 @@
 #include <time.h>
 
 #include "paper_fig4_scenario.h"
+#include "reference.h"
 
 #ifndef CALLS
 #define CALLS 1000000L
@@ -43,14 +44,7 @@ int main(void) {
   double *t = malloc(sizeof(double) * CALLS), overhead, t0, sink = 0;
   long k;
 
-  memcpy(params.p_model, SC_P_MODEL, sizeof params.p_model);
-  memcpy(params.p_ctrl, SC_P_CTRL, sizeof params.p_ctrl);
-  memcpy(pp.p_plant, SC_P_PLANT, sizeof pp.p_plant);
-  memcpy(pp.p_sim, SC_P_SIM, sizeof pp.p_sim);
-  memcpy(x0.q, SC_X0, sizeof x0.q);
-  memcpy(x0.dq, SC_X0 + SC_N, sizeof x0.dq);
-  memcpy(x0.theta, SC_X0 + 2 * SC_N, sizeof x0.theta);
-  memcpy(x0.dtheta, SC_X0 + 3 * SC_N, sizeof x0.dtheta);
+  scenario_start(&params, &pp, &x0);
 
   /* Timer overhead: the median of empty intervals. */
   for (k = 0; k < CALLS; ++k) {

@@ -39,14 +39,7 @@ int main(void) {
     fprintf(stderr, "scenario was exported for another model: re-run export-scenario\n");
     return 2;
   }
-  memcpy(params.p_model, SC_P_MODEL, sizeof params.p_model);
-  memcpy(params.p_ctrl, SC_P_CTRL, sizeof params.p_ctrl);
-  memcpy(pp.p_plant, SC_P_PLANT, sizeof pp.p_plant);
-  memcpy(pp.p_sim, SC_P_SIM, sizeof pp.p_sim);
-  memcpy(x.q, SC_X0, sizeof x.q);
-  memcpy(x.dq, SC_X0 + SC_N, sizeof x.dq);
-  memcpy(x.theta, SC_X0 + 2 * SC_N, sizeof x.theta);
-  memcpy(x.dtheta, SC_X0 + 3 * SC_N, sizeof x.dtheta);
+  scenario_start(&params, &pp, &x);
   SC(init)(&state);
   memset(diag, 0, sizeof diag);
 

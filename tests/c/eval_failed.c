@@ -10,6 +10,7 @@
 #include <string.h>
 
 #include "paper_fig4_scenario.h"
+#include "reference.h"
 
 /* The scenario header names functions (SC) but not every macro of the API header. */
 #define PU(name) FJR_PAPER_TWO_LINK_S2_C2_##name
@@ -70,13 +71,7 @@ static int all_zero(const casadi_real *v, int n) {
   return 1;
 }
 
-static void reference_at(long k, SC(reference) *ref) {
-  casadi_real t = (casadi_real)k * SC_CONTROL_PERIOD;
-  ref->qd[0] = SC_QD_OFFSET[0] + SC_QD_AMPLITUDE[0] * FJR_MATH(sin)(t);
-  ref->dqd[0] = SC_QD_AMPLITUDE[0] * FJR_MATH(cos)(t);
-  ref->ddqd[0] = -SC_QD_AMPLITUDE[0] * FJR_MATH(sin)(t);
-  ref->lambda_d[0] = SC_LD_VALUE[0];
-}
+static void reference_at(long k, SC(reference) *ref) { reference((casadi_real)k * SC_CONTROL_PERIOD, ref); }
 
 #define WARM 2000L  /* samples before the failure, so the states are far from zero */
 #define RUN 600L
@@ -97,14 +92,7 @@ int main(void) {
   long k;
   int i, status;
 
-  memcpy(params.p_model, SC_P_MODEL, sizeof params.p_model);
-  memcpy(params.p_ctrl, SC_P_CTRL, sizeof params.p_ctrl);
-  memcpy(pp.p_plant, SC_P_PLANT, sizeof pp.p_plant);
-  memcpy(pp.p_sim, SC_P_SIM, sizeof pp.p_sim);
-  memcpy(x.q, SC_X0, sizeof x.q);
-  memcpy(x.dq, SC_X0 + SC_N, sizeof x.dq);
-  memcpy(x.theta, SC_X0 + 2 * SC_N, sizeof x.theta);
-  memcpy(x.dtheta, SC_X0 + 3 * SC_N, sizeof x.dtheta);
+  scenario_start(&params, &pp, &x);
   SC(init)(&state);
   for (k = 0; k < WARM; ++k) {
     reference_at(k, &ref);

@@ -5,6 +5,7 @@
 #include <string.h>
 
 #include "paper_fig4_scenario.h"
+#include "reference.h"
 
 #define SAMPLES 100000L
 #define NCANARY 4
@@ -53,14 +54,7 @@ int main(void) {
   }
   ARM(params); ARM(pp); ARM(x); ARM(state); ARM(meas); ARM(ref); ARM(tau); ARM(diag); ARM(phi);
   ARM(w); ARM(iw); ARM(tau_raw); ARM(scratch);
-  memcpy(params.v.p_model, SC_P_MODEL, sizeof params.v.p_model);
-  memcpy(params.v.p_ctrl, SC_P_CTRL, sizeof params.v.p_ctrl);
-  memcpy(pp.v.p_plant, SC_P_PLANT, sizeof pp.v.p_plant);
-  memcpy(pp.v.p_sim, SC_P_SIM, sizeof pp.v.p_sim);
-  memcpy(x.v.q, SC_X0, sizeof x.v.q);
-  memcpy(x.v.dq, SC_X0 + SC_N, sizeof x.v.dq);
-  memcpy(x.v.theta, SC_X0 + 2 * SC_N, sizeof x.v.theta);
-  memcpy(x.v.dtheta, SC_X0 + 3 * SC_N, sizeof x.v.dtheta);
+  scenario_start(&params.v, &pp.v, &x.v);
   SC(init)(&state.v);
 
   for (k = 0; k < SAMPLES; ++k) {
