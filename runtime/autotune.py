@@ -223,15 +223,11 @@ def _ratios(rows: Sequence[Mapping], config: Config) -> tuple[float, float, int]
 
 
 def _check(draws: int, budget: int, verify: int, box: float) -> None:
-    for name, value, ok in (("--draws", draws, isinstance(draws, int) and draws >= 1),
-                            ("--budget", budget, isinstance(budget, int) and budget >= 2),
-                            ("--verify", verify, isinstance(verify, int) and verify >= 0),
-                            ("--box", box, 0 < box < 1)):
-        if not ok:
-            want = "in (0, 1)" if name == "--box" else ("an integer >= 2" if name == "--budget" else
-                                                        "an integer >= 0" if name == "--verify" else
-                                                        "an integer >= 1")
-            raise InputError(f"{name} must be {want}, got {value!r}")
+    for name, value, lowest in (("--draws", draws, 1), ("--budget", budget, 2), ("--verify", verify, 0)):
+        if not (isinstance(value, int) and value >= lowest):
+            raise InputError(f"{name} must be an integer >= {lowest}, got {value!r}")
+    if not 0 < box < 1:
+        raise InputError(f"--box must be in (0, 1), got {box!r}")
 
 
 def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int = 0, workers: int | None = None,

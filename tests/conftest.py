@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -105,3 +106,21 @@ class Envelope:
 @pytest.fixture
 def envelope(config):
     return Envelope(config)
+
+
+def interrupt_after_rows(args, table: Path, rows: int, timeout: float = 120) -> subprocess.CompletedProcess:
+    """``python -m runtime ARGS`` in its own session, Ctrl-C'd as a terminal does (the whole
+    process group, Dask workers too) once ``table`` has ``rows`` rows under its header."""
+    import os
+    import signal
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "runtime", *args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    end = time.time() + timeout
+    while not (table.exists() and len(table.read_text().splitlines()) > rows) and time.time() < end:
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=timeout)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from codegen.config import load_config
-from conftest import PAPER, ROOT
+from conftest import PAPER, ROOT, interrupt_after_rows
 from runtime import autotune, sweep
 from runtime.autotune import INFEASIBLE, SCALE, Dimension, apply, draw_cost, space, tuned_toml
 from runtime.resolve import resolve
@@ -223,27 +223,17 @@ def test_frontier_config_changes_only_its_setting(hardware, tmp_path):
 
 
 def test_ctrl_c_during_a_search_keeps_whole_candidates_and_resumes(short, tmp_path):
-    import os
-    import signal
-    import time
-
     out = tmp_path / "t"
-    cmd = [sys.executable, "-m", "runtime", "tune", str(short), "--draws", "2", "--budget", "30", "--workers", "1",
-           "--verify", "0", "--out", str(out)]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    args = ["tune", str(short), "--draws", "2", "--budget", "30", "--workers", "1", "--verify", "0", "--out", str(out)]
     history = out / "history.csv"
-    end = time.time() + 120
-    while not (history.exists() and len(history.read_text().splitlines()) >= 4) and time.time() < end:
-        time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole process group, the Dask workers too
-    _, err = proc.communicate(timeout=120)
+    proc = interrupt_after_rows(args, history, 3)
+    err = proc.stderr
     assert proc.returncode == 130 and "Traceback" not in err
     saved = len(_history(history))
     assert 3 <= saved < 30
     assert err.strip() == (f"interrupted: {saved} of 30 candidates are saved in {out}; continue with the same "
                            "command and --resume")
-    done = subprocess.run([*cmd, "--resume"], cwd=ROOT, capture_output=True, text=True)
+    done = subprocess.run([sys.executable, "-m", "runtime", *args, "--resume"], cwd=ROOT, capture_output=True, text=True)
     assert done.returncode in (0, 3), done.stderr
     rows = _history(history)
     assert sorted(int(r["candidate"]) for r in rows) == list(range(30))

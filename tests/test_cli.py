@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import PAPER, ROOT
+from conftest import PAPER, ROOT, interrupt_after_rows
 
 
 def _run(*args):
@@ -414,20 +414,10 @@ def test_ctrl_c_while_drawing_the_figure_finishes_it(tmp_path):
 
 
 def test_ctrl_c_during_a_sweep_counts_the_saved_draws(tmp_path):
-    import os
-    import signal
-    import time
-
     out = tmp_path / "s"
-    proc = subprocess.Popen([sys.executable, "-m", "runtime", "sweep", str(PAPER), "--draws", "60", "--workers", "1",
-                             "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
     table = out / "draws.csv"
-    end = time.time() + 120
-    while not (table.exists() and len(table.read_text().splitlines()) >= 3) and time.time() < end:
-        time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole process group, the Dask workers too
-    _, err = proc.communicate(timeout=120)
+    proc = interrupt_after_rows(["sweep", str(PAPER), "--draws", "60", "--workers", "1", "--out", str(out)], table, 2)
+    err = proc.stderr
     assert proc.returncode == 130 and "Traceback" not in err
     saved = len(table.read_text().splitlines()) - 1
     assert 2 <= saved < 60

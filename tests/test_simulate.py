@@ -79,8 +79,7 @@ def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, subst
 STATE_ATOL = np.repeat([1e-14, 1e-15, 3e-14, 2e-11], 2)
 
 
-def _assert_state(result, k, x):
-    got = np.concatenate([result[key][k] for key in ("q", "dq", "theta", "dtheta")])
+def _assert_state(got, x, k):
     err = np.abs(got - x)
     assert np.all(err <= STATE_ATOL), (k, err)
 
@@ -114,7 +113,7 @@ def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model, v
         _, lam = ref.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
         r = np.array([result[key][k, 0] for key in ("qd", "dqd", "ddqd", "lambda_d")])
         tau, xc, *_, z = ref.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains, z=z)
-        _assert_state(result, k, x)
+        _assert_state(np.concatenate([result[key][k] for key in ("q", "dq", "theta", "dtheta")]), x, k)
         np.testing.assert_allclose(result["tau"][k], tau, rtol=1e-9, atol=1e-9)  # 2.5e-10 achieved
         x = ref.plant_rk4(x, tau, res.p_plant, h, a, b)
 
@@ -172,7 +171,7 @@ def test_generated_closed_loop_matches_numpy_started_off_the_wall(config, lib, m
     for k in range(n):
         _, lam = ref.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
         tau, xc, *_, z = ref.controller(np.concatenate([x, lam]), refs[k], xc, res.p_model, gains, z=z)
-        assert np.all(np.abs(x_c[k] - x) <= STATE_ATOL), (k, np.abs(x_c[k] - x))
+        _assert_state(x_c[k], x, k)
         np.testing.assert_allclose(tau_c[k], tau, rtol=1e-9, atol=1e-9)
         x = ref.plant_rk4(x, tau, res.p_plant, h, a, b)
     # Off the wall, phi follows phi'' + 2 a phi' + b^2 phi = 0; with a = b (critical damping),
