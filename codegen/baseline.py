@@ -34,7 +34,7 @@ def rigid_layout(n: int, m: int) -> Layout:
 
 def rigid_log_layout(n: int, m: int) -> Layout:
     """One row of the rigid loop's log: the measurement, tau and the true phi (no diagnostics)."""
-    return Layout.of(*[(b.name, b.shape) for b in measurement_layout(n, m).blocks], ("tau", (n, 1)), ("phi", (m, 1)))
+    return Layout.of(*measurement_layout(n, m).named_shapes(), ("tau", (n, 1)), ("phi", (m, 1)))
 
 
 @dataclass(frozen=True)
@@ -84,8 +84,9 @@ def closed_loop_step(model: Model, substeps: int) -> ca.Function:
     p_rigid = ca.SX.sym("p_rigid", layout.size)
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
     lam, phi, _ = plant_output(model)(x, p_plant, p_sim)
-    qd, dqd, ddqd, lambda_d = (ref[b.offset:b.stop] for b in model.reference.blocks)
-    tau, xi_next = rigid_law(r, sp, x[:n], x[n:2 * n], lam, qd, dqd, ddqd, lambda_d, xi, p_model,
+    qd, dqd, ddqd, lambda_d = model.reference.views(ref)
+    q, dq, _, _ = model.plant_state.views(x)
+    tau, xi_next = rigid_law(r, sp, q, dq, lam, qd, dqd, ddqd, lambda_d, xi, p_model,
                              RigidGains.unpack(p_rigid, layout))
     step = plant_rk4(model)
     x_next = x

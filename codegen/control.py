@@ -12,8 +12,9 @@ from typing import NamedTuple
 import casadi as ca
 
 from codegen.dynamics import D_and_g, Split, constraint_jacobian, motor_accelerations, split
-from codegen.layout import RHO_ALLOWED, RHO_SIGNALS, Layout
+from codegen.layout import GUARDS, RHO_ALLOWED, RHO_SIGNALS, Layout
 from codegen.robot import Robot
+from codegen.status import Status
 
 
 @dataclass(frozen=True)
@@ -176,20 +177,6 @@ class Reference(NamedTuple):
     lambda_d: ca.SX
 
 
-# Status bits. The generated law sets the guard bits; the C API adds the others.
-NONFINITE_INPUT = 1
-NONFINITE_OUTPUT = 2
-J_SIGMA_SINGULAR = 4      # Assumption 2
-D_SINGULAR = 8            # Assumption 3
-CONSTRAINT_RESIDUAL = 16
-TAU_SATURATED = 32        # not fatal: the torque was clipped
-EVAL_FAILED = 64
-NONFINITE_STATE = 128     # simulation only: the plant state went non-finite
-PLANT_J_SIGMA_SINGULAR = 256  # simulation only: the true plant's J_sigma (Assumption 2)
-PLANT_D_SINGULAR = 512        # simulation only: the true plant's D (Assumption 3)
-CONTACT_LOST = 1024           # lambda < 0: a real wall would let go (fatal in simulation unless configured)
-
-
 def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX:
     """Bits for a near-singular J_sigma or D and a large model residual, from p_ctrl thresholds."""
     det_J = ca.fabs(ca.det(J_sigma))
@@ -197,14 +184,16 @@ def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX
     phi_off = ca.mmax(ca.fabs(phi_hat))
     # Comparisons are 0/1; products rather than && or ?: keep the C free of
     # float-to-bool conversions (clang -Wfloat-conversion).
-    return (J_SIGMA_SINGULAR * (det_J < G.guard[0]) + D_SINGULAR * (det_D < G.guard[1])
-            + CONSTRAINT_RESIDUAL * (G.guard[2] > 0) * (phi_off > G.guard[2]))
+    limit = dict(zip(GUARDS, ca.vertsplit(G.guard)))
+    return (Status.J_SIGMA_SINGULAR * (det_J < limit["det_J_sigma_min"])
+            + Status.D_SINGULAR * (det_D < limit["det_D_min"])
+            + Status.CONSTRAINT_RESIDUAL * (limit["phi_max"] > 0) * (phi_off > limit["phi_max"]))
 
 
 def saturate(tau: ca.SX, tau_max: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Clip each torque to +-tau_max (inf for no limit); the flag says whether any was clipped."""
     clipped = ca.fmin(ca.fmax(tau, -tau_max), tau_max)
-    return clipped, TAU_SATURATED * (ca.sum1(ca.fabs(tau) > tau_max) > 0)
+    return clipped, Status.TAU_SATURATED * (ca.sum1(ca.fabs(tau) > tau_max) > 0)
 
 
 class State(NamedTuple):
@@ -319,7 +308,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     theta_d[list(a)] = th_d_a
     theta_d[list(s)] = th_d_s
     J_s = split(J_hat, s)
-    pulling = CONTACT_LOST * (ca.mmin(lam) < 0)
+    pulling = Status.CONTACT_LOST * (ca.mmin(lam) < 0)
     flags = guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + saturated + pulling
     t_next = ca.fmin(x.t + G.period, G.start_time[0] + G.period)
     # The integral holds while any torque is clipped (conditional integration): no wind-up.

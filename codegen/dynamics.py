@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from codegen.layout import plant_state_layout
 from codegen.robot import Robot
 
 
@@ -79,8 +80,7 @@ def motor_accelerations(robot: Robot, q, theta, dtheta, tau, p) -> ca.SX:
 
 def plant_rhs(robot: Robot, x, tau, p, baumgarte) -> ca.SX:
     """x' for the state x = [q; q'; theta; theta'] of (1)-(3)."""
-    n = robot.n
-    q, dq, theta, dtheta = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+    q, dq, theta, dtheta = plant_state_layout(robot.n).views(x)
     ddq, _ = augmented_accelerations(robot, q, dq, theta, p, baumgarte)
     ddtheta = motor_accelerations(robot, q, theta, dtheta, tau, p)
     return ca.vertcat(dq, ddq, dtheta, ddtheta)

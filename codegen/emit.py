@@ -24,6 +24,7 @@ import casadi as ca
 from codegen import layout as L
 from codegen.functions import Model, all_functions
 from codegen.spec import Structure, model_hash
+from codegen.status import FATAL, MEANING, Status
 
 _TEMPLATES = Path(__file__).resolve().parent / "templates"
 
@@ -101,7 +102,7 @@ def _manifest(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> 
         "param_names": list(r.param_names),
         "layouts": {name: getattr(model, name).to_json() for name in
                     ("control", "simulation", "measurement", "reference", "diagnostics", "log",
-                     "state", "hardware", "hardware_state")},
+                     "state", "hardware", "hardware_state", "plant_state")},
         "functions": {f.name(): {"n_instructions": f.n_instructions(),
                                  "in": [f.name_in(i) for i in range(f.n_in())],
                                  "out": [f.name_out(i) for i in range(f.n_out())],
@@ -110,10 +111,42 @@ def _manifest(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> 
     }
 
 
+def _status_macros(pu: str) -> str:
+    """Every status bit of :mod:`codegen.status` as a macro with its meaning, and the FATAL mask."""
+    lines = [f"#define {pu}_OK 0"]
+    for bit in Status:
+        fatal, meaning = MEANING[bit]
+        lines.append(f"#define {pu}_{bit.name} {int(bit)}  /* {'fatal' if fatal else 'warning'}: {meaning} */")
+    lines.append(f"#define {pu}_FATAL ({' | '.join(f'{pu}_{bit.name}' for bit in Status if bit & FATAL)})")
+    return "\n".join(lines)
+
+
+def _offsets(pu: str, prefix: str, layout: L.Layout, where: str = "") -> str:
+    """``#define PU_PREFIX_BLOCK offset`` for each block (with ``where`` said beside each, if given)."""
+    return "\n".join(f"#define {pu}_{prefix}_{b.name.upper()} {b.offset}"
+                     + (f"  /* {b.name} ({b.size}) in {where} */" if where else "") for b in layout.blocks)
+
+
+def _fields(layout: L.Layout) -> str:
+    """A struct's members, one array per block, in the layout's order: ``q[2], dq[2], ...``."""
+    return "casadi_real " + ", ".join(f"{b.name}[{b.size}]" for b in layout.blocks) + ";"
+
+
+def _pack(what: str, struct: str, layout: L.Layout, unpack: bool = True) -> str:
+    """``pack_<what>`` (struct to flat vector) and, if ``unpack``, its inverse, block by block of ``layout``."""
+    to_v = "\n".join(f"  memcpy(v + {b.offset}, s->{b.name}, sizeof s->{b.name});" for b in layout.blocks)
+    out = f"static void pack_{what}(const {struct} *s, casadi_real *v) {{\n{to_v}\n}}\n"
+    if unpack:
+        from_v = "\n".join(f"  memcpy(s->{b.name}, v + {b.offset}, sizeof s->{b.name});" for b in layout.blocks)
+        out += f"\nstatic void unpack_{what}(const casadi_real *v, {struct} *s) {{\n{from_v}\n}}\n"
+    return out
+
+
 def _substitutions(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> dict[str, str]:
     r, s = model.robot, model.structure
+    pu = s.name.upper()
     return {
-        "P": s.name, "PU": s.name.upper(), "GUARD": s.name.upper() + "_API_H", "HASH": digest,
+        "P": s.name, "PU": pu, "GUARD": s.name.upper() + "_API_H", "HASH": digest,
         "N": str(r.n), "M": str(r.m), "NA": str(r.n - r.m), "NX": str(model.n_x), "NXC": str(s.n_xc),
         "NXK": str(model.state.size), "NHW": str(model.hardware.size),
         "NHWS": str(model.hardware_state.size), "MAX_DELAY": str(L.MAX_DELAY),
@@ -125,10 +158,17 @@ def _substitutions(model: Model, digest: str, functions: tuple[ca.Function, ...]
         "SZ_IW": str(max(f.sz_iw() for f in functions)),
         "SZ_W": str(max(f.sz_w() for f in functions)),
         "GUARD_OFFSET": str(model.control["guard"].offset),
-        "OFFSETS": "\n".join(f"#define {s.name.upper()}_{prefix}_{b.name.upper()} {b.offset}"
-                             for prefix, layout in (("HW", model.hardware), ("HWS", model.hardware_state),
-                                                    ("LOG", model.log))
-                             for b in layout.blocks),
+        "STATUS": _status_macros(pu),
+        "DIAG_OFFSETS": _offsets(pu, "DIAG", model.diagnostics, "diag"),
+        "MEASUREMENT_FIELDS": _fields(model.measurement),
+        "REFERENCE_FIELDS": _fields(model.reference),
+        "PLANT_STATE_FIELDS": _fields(model.plant_state),
+        "OFFSETS": "\n".join(_offsets(pu, prefix, layout) for prefix, layout in (
+            ("HW", model.hardware), ("HWS", model.hardware_state), ("LOG", model.log),
+            ("SIM", model.simulation), ("GUARD", L.Layout.of(*[(g, (1, 1)) for g in L.GUARDS])))),
+        "PACK": "\n".join((_pack("measurement", f"{s.name}_measurement", model.measurement, unpack=False),
+                           _pack("reference", f"{s.name}_reference", model.reference),
+                           _pack("state", f"{s.name}_plant_state", model.plant_state))),
     }
 
 

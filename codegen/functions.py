@@ -35,6 +35,7 @@ class Model:
     state: L.Layout
     hardware: L.Layout
     hardware_state: L.Layout
+    plant_state: L.Layout
 
     @classmethod
     def of(cls, structure: Structure) -> "Model":
@@ -50,15 +51,12 @@ class Model:
                    log=L.log_layout(n, m),
                    state=L.state_layout(n, m, structure.n_xc),
                    hardware=L.hardware_layout(n, m),
-                   hardware_state=L.hardware_state_layout(n, m))
+                   hardware_state=L.hardware_state_layout(n, m),
+                   plant_state=L.plant_state_layout(n))
 
     @property
     def n_x(self) -> int:
-        return 4 * self.robot.n
-
-
-def _views(v: ca.SX, layout: L.Layout) -> list[ca.SX]:
-    return [v[b.offset:b.stop] for b in layout.blocks]
+        return self.plant_state.size
 
 
 def _function(name: str, inputs: dict[str, ca.SX], outputs: dict[str, ca.SX]) -> ca.Function:
@@ -80,8 +78,8 @@ def controller(model: Model) -> ca.Function:
     xk = ca.SX.sym("xk", model.state.size)
     p_model = ca.SX.sym("p_model", r.n_p)
     p_ctrl = ca.SX.sym("p_ctrl", model.control.size)
-    out = control_law(r, model.split, Measurement(*_views(meas, model.measurement)),
-                      Reference(*_views(ref, model.reference)), State(*_views(xk, model.state)), p_model,
+    out = control_law(r, model.split, Measurement(*model.measurement.views(meas)),
+                      Reference(*model.reference.views(ref)), State(*model.state.views(xk)), p_model,
                       Gains.unpack(p_ctrl, model.control))
     diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6, out.dq_used, out.dtheta_used)
     return _function(f"{s.name}_controller",
@@ -96,7 +94,7 @@ def plant_rk4(model: Model) -> ca.Function:
     tau = ca.SX.sym("tau", r.n)
     p = ca.SX.sym("p_plant", r.n_p)
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
-    dt, baum = _views(p_sim, model.simulation)
+    dt, baum = model.simulation.views(p_sim)
     # AD needs purely symbolic arguments, so the RK4 stages call the rhs as a Function.
     rhs = ca.Function("rhs", [x, tau, p, p_sim], [plant_rhs(r, x, tau, p, baum)])
     x_next = rk4(lambda xx: rhs(xx, tau, p, p_sim), x, dt)
@@ -111,16 +109,15 @@ def plant_output(model: Model) -> ca.Function:
     simulation monitors for Assumptions 2 and 3 (the controller only sees its model's).
     """
     r = model.robot
-    n = r.n
     x = ca.SX.sym("x", model.n_x)
     p = ca.SX.sym("p_plant", r.n_p)
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
-    _, baum = _views(p_sim, model.simulation)
-    q, dq, theta = x[:n], x[n:2 * n], x[2 * n:3 * n]
+    _, baum = model.simulation.views(p_sim)
+    q, dq, theta, _ = model.plant_state.views(x)
     _, lam = augmented_accelerations(r, q, dq, theta, p, baum)
     J_s = constraint_jacobian(r, q, p)[list(model.split.sigma), :]
     D, _ = D_and_g(r, model.split, q, dq, theta[list(model.split.sigma)], p)
-    guard = ca.vertcat(ca.fabs(ca.det(J_s)), ca.fabs(ca.det(D)))
+    guard = ca.vertcat(ca.fabs(ca.det(J_s)), ca.fabs(ca.det(D)))  # the order of layout.GUARDS
     return _function(f"{model.structure.name}_plant_output",
                      {"x": x, "p_plant": p, "p_sim": p_sim},
                      {"lambda": lam, "phi": r.constraint(q, p), "guard": guard})

@@ -55,6 +55,14 @@ class Layout:
     def names(self) -> tuple[str, ...]:
         return tuple(b.name for b in self.blocks)
 
+    def named_shapes(self, suffix: str = "") -> list[tuple[str, tuple[int, int]]]:
+        """``(name + suffix, shape)`` of each block, to build a layout that embeds this one."""
+        return [(b.name + suffix, b.shape) for b in self.blocks]
+
+    def views(self, v):
+        """The blocks of the flat vector ``v`` (CasADi or NumPy), as column slices in order."""
+        return [v[b.offset:b.stop] for b in self.blocks]
+
     def to_json(self) -> list[dict]:
         return [{"name": b.name, "shape": list(b.shape), "offset": b.offset} for b in self.blocks]
 
@@ -142,10 +150,14 @@ def hardware_state_layout(n: int, m: int) -> Layout:
                      ("history", (n_meas, MAX_DELAY + 1)))
 
 
+def plant_state_layout(n: int) -> Layout:
+    """The plant state x = [q; q'; theta; theta'] of (1)-(3)."""
+    return Layout.of(("q", (n, 1)), ("dq", (n, 1)), ("theta", (n, 1)), ("dtheta", (n, 1)))
+
+
 def measurement_layout(n: int, m: int) -> Layout:
-    """What the controller may measure: q, q', theta, theta', lambda."""
-    return Layout.of(("q", (n, 1)), ("dq", (n, 1)), ("theta", (n, 1)), ("dtheta", (n, 1)),
-                     ("lambda", (m, 1)))
+    """What the controller may measure: the plant state's q, q', theta, theta', and lambda."""
+    return Layout.of(*plant_state_layout(n).named_shapes(), ("lambda", (m, 1)))
 
 
 def reference_layout(n: int, m: int) -> Layout:
@@ -166,6 +178,5 @@ def log_layout(n: int, m: int) -> Layout:
     lambda), the commanded torque, diagnostics, true phi, the torque the actuator
     applied, and what the sensors reported (``*_meas``)."""
     meas, diag = measurement_layout(n, m), diagnostics_layout(n, m)
-    return Layout.of(*[(b.name, b.shape) for b in meas.blocks], ("tau", (n, 1)),
-                     *[(b.name, b.shape) for b in diag.blocks], ("phi", (m, 1)),
-                     ("tau_applied", (n, 1)), *[(f"{b.name}_meas", b.shape) for b in meas.blocks])
+    return Layout.of(*meas.named_shapes(), ("tau", (n, 1)), *diag.named_shapes(), ("phi", (m, 1)),
+                     ("tau_applied", (n, 1)), *meas.named_shapes("_meas"))

@@ -6,6 +6,7 @@ joint split and the force controller's order decide the generated code.
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import json
 from dataclasses import asdict, dataclass
@@ -47,18 +48,50 @@ class Structure:
         return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
 
 
-# Generator sources that cannot change the emitted C (config parsing, the CLI).
-_NOT_EMITTING = {"config.py", "__main__.py", "motion.py", "selection.py", "baseline.py"}
+def _module_file(module: str) -> Path | None:
+    """The source of ``codegen.x.y`` (a module or a package's ``__init__``), None if not ours."""
+    parts = module.split(".")
+    if parts[0] != "codegen":
+        return None
+    base = _CODEGEN_DIR.joinpath(*parts[1:])
+    for path in (base.with_suffix(".py"), base / "__init__.py"):
+        if path.is_file():
+            return path
+    return None
+
+
+def _imports(path: Path) -> set[str]:
+    """The ``codegen`` modules a source file imports (``from codegen import x`` counts x if a module)."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            found.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            found.add(node.module)
+            found.update(f"{node.module}.{a.name}" for a in node.names)
+    return {m for m in found if _module_file(m) is not None}
+
+
+def emitting_sources() -> list[Path]:
+    """Every generator source the emitted C can depend on: what :mod:`codegen.emit` imports,
+    transitively, and the C templates. Parsing, selection and the CLI are left out by
+    construction, so a change to them does not churn the generated files."""
+    seen, todo = set(), ["codegen.emit"]
+    while todo:
+        path = _module_file(todo.pop())
+        if path not in seen:
+            seen.add(path)
+            todo.extend(_imports(path))
+    templates = [p for p in (_CODEGEN_DIR / "templates").iterdir() if p.suffix in (".c", ".h")]
+    return sorted(seen | set(templates))
 
 
 def _codegen_digest() -> str:
-    """Digest of the generator's own sources: a change to them is a change to the C."""
+    """Digest of the emitting sources: a change to them is a change to the C."""
     h = hashlib.sha256()
-    for path in sorted(_CODEGEN_DIR.rglob("*")):
-        if (path.is_file() and path.suffix in (".py", ".c", ".h") and "__pycache__" not in path.parts
-                and path.relative_to(_CODEGEN_DIR).as_posix() not in _NOT_EMITTING):
-            h.update(path.relative_to(_CODEGEN_DIR).as_posix().encode())
-            h.update(path.read_bytes())
+    for path in emitting_sources():
+        h.update(path.relative_to(_CODEGEN_DIR).as_posix().encode())
+        h.update(path.read_bytes())
     return h.hexdigest()
 
 

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 995b493951ffcca6
+ * Model hash: de635a40145d2b8c
  * SX operations: controller 688, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <string.h>
@@ -12,8 +12,9 @@
 #define SZ_ARG 5
 #define SZ_RES 4
 #define SZ_IW 0
-/* Offsets of the blocks of p_hw, of the hardware state and of a log row
- * (layouts "hardware", "hardware_state" and "log"). */
+/* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim
+ * and of the guard thresholds (layouts "hardware", "hardware_state", "log",
+ * "simulation" and codegen.layout.GUARDS). */
 #define FJR_PAPER_TWO_LINK_S2_C2_HW_TAU_LIMIT 0
 #define FJR_PAPER_TWO_LINK_S2_C2_HW_TAU_RATE 2
 #define FJR_PAPER_TWO_LINK_S2_C2_HW_LAG 4
@@ -45,6 +46,11 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_LOG_THETA_MEAS 30
 #define FJR_PAPER_TWO_LINK_S2_C2_LOG_DTHETA_MEAS 32
 #define FJR_PAPER_TWO_LINK_S2_C2_LOG_LAMBDA_MEAS 34
+#define FJR_PAPER_TWO_LINK_S2_C2_SIM_H 0
+#define FJR_PAPER_TWO_LINK_S2_C2_SIM_BAUMGARTE 1
+#define FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN 0
+#define FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN 1
+#define FJR_PAPER_TWO_LINK_S2_C2_GUARD_PHI_MAX 2
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -64,33 +70,41 @@ static int all_finite(const casadi_real *v, int n) {
   return 1;
 }
 
-static void pack_measurement(const fjr_paper_two_link_s2_c2_measurement *m, casadi_real *v) {
-  memcpy(v, m->q, sizeof m->q);
-  memcpy(v + FJR_PAPER_TWO_LINK_S2_C2_N, m->dq, sizeof m->dq);
-  memcpy(v + 2 * FJR_PAPER_TWO_LINK_S2_C2_N, m->theta, sizeof m->theta);
-  memcpy(v + 3 * FJR_PAPER_TWO_LINK_S2_C2_N, m->dtheta, sizeof m->dtheta);
-  memcpy(v + 4 * FJR_PAPER_TWO_LINK_S2_C2_N, m->lambda, sizeof m->lambda);
+/* Structs to and from the flat vectors of the generated functions (layouts in fjr_paper_two_link_s2_c2.json). */
+static void pack_measurement(const fjr_paper_two_link_s2_c2_measurement *s, casadi_real *v) {
+  memcpy(v + 0, s->q, sizeof s->q);
+  memcpy(v + 2, s->dq, sizeof s->dq);
+  memcpy(v + 4, s->theta, sizeof s->theta);
+  memcpy(v + 6, s->dtheta, sizeof s->dtheta);
+  memcpy(v + 8, s->lambda, sizeof s->lambda);
 }
 
-static void pack_reference(const fjr_paper_two_link_s2_c2_reference *r, casadi_real *v) {
-  memcpy(v, r->qd, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NA);
-  memcpy(v + FJR_PAPER_TWO_LINK_S2_C2_NA, r->dqd, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NA);
-  memcpy(v + 2 * FJR_PAPER_TWO_LINK_S2_C2_NA, r->ddqd, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NA);
-  memcpy(v + 3 * FJR_PAPER_TWO_LINK_S2_C2_NA, r->lambda_d, sizeof r->lambda_d);
+static void pack_reference(const fjr_paper_two_link_s2_c2_reference *s, casadi_real *v) {
+  memcpy(v + 0, s->qd, sizeof s->qd);
+  memcpy(v + 1, s->dqd, sizeof s->dqd);
+  memcpy(v + 2, s->ddqd, sizeof s->ddqd);
+  memcpy(v + 3, s->lambda_d, sizeof s->lambda_d);
 }
 
-static void pack_state(const fjr_paper_two_link_s2_c2_plant_state *x, casadi_real *v) {
-  memcpy(v, x->q, sizeof x->q);
-  memcpy(v + FJR_PAPER_TWO_LINK_S2_C2_N, x->dq, sizeof x->dq);
-  memcpy(v + 2 * FJR_PAPER_TWO_LINK_S2_C2_N, x->theta, sizeof x->theta);
-  memcpy(v + 3 * FJR_PAPER_TWO_LINK_S2_C2_N, x->dtheta, sizeof x->dtheta);
+static void unpack_reference(const casadi_real *v, fjr_paper_two_link_s2_c2_reference *s) {
+  memcpy(s->qd, v + 0, sizeof s->qd);
+  memcpy(s->dqd, v + 1, sizeof s->dqd);
+  memcpy(s->ddqd, v + 2, sizeof s->ddqd);
+  memcpy(s->lambda_d, v + 3, sizeof s->lambda_d);
 }
 
-static void unpack_state(const casadi_real *v, fjr_paper_two_link_s2_c2_plant_state *x) {
-  memcpy(x->q, v, sizeof x->q);
-  memcpy(x->dq, v + FJR_PAPER_TWO_LINK_S2_C2_N, sizeof x->dq);
-  memcpy(x->theta, v + 2 * FJR_PAPER_TWO_LINK_S2_C2_N, sizeof x->theta);
-  memcpy(x->dtheta, v + 3 * FJR_PAPER_TWO_LINK_S2_C2_N, sizeof x->dtheta);
+static void pack_state(const fjr_paper_two_link_s2_c2_plant_state *s, casadi_real *v) {
+  memcpy(v + 0, s->q, sizeof s->q);
+  memcpy(v + 2, s->dq, sizeof s->dq);
+  memcpy(v + 4, s->theta, sizeof s->theta);
+  memcpy(v + 6, s->dtheta, sizeof s->dtheta);
+}
+
+static void unpack_state(const casadi_real *v, fjr_paper_two_link_s2_c2_plant_state *s) {
+  memcpy(s->q, v + 0, sizeof s->q);
+  memcpy(s->dq, v + 2, sizeof s->dq);
+  memcpy(s->theta, v + 4, sizeof s->theta);
+  memcpy(s->dtheta, v + 6, sizeof s->dtheta);
 }
 
 void fjr_paper_two_link_s2_c2_init(fjr_paper_two_link_s2_c2_state *state) {
@@ -265,8 +279,8 @@ static int robot_read(const fjr_paper_two_link_s2_c2_plant_params *pp, const cas
   for (i = 0; i < FJR_PAPER_TWO_LINK_S2_C2_M; ++i) {
     if (truth->lambda[i] < FJR_R(0.0)) *plant_status |= FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST;
   }
-  if (guard[0] < limits[0]) *plant_status |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR;
-  if (guard[1] < limits[1]) *plant_status |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR;
+  if (guard[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN]) *plant_status |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR;
+  if (guard[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN] < limits[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN]) *plant_status |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR;
   return FJR_PAPER_TWO_LINK_S2_C2_OK;
 }
 
@@ -278,7 +292,7 @@ static int robot_write(const fjr_paper_two_link_s2_c2_plant_params *pp, const ca
   long long j;
   int status = FJR_PAPER_TWO_LINK_S2_C2_OK;
 
-  actuate(p_hw, hw, (casadi_real)substeps * pp->p_sim[0], first, tau, applied);
+  actuate(p_hw, hw, (casadi_real)substeps * pp->p_sim[FJR_PAPER_TWO_LINK_S2_C2_SIM_H], first, tau, applied);
   for (j = 0; advance && j < substeps; ++j) {
     status = fjr_paper_two_link_s2_c2_plant_step(pp, applied, x);
     if (status) break;
@@ -353,10 +367,7 @@ int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, lon
 
     status = robot_read(&pp, p_hw, limits, hw, seed, k0 + k, &x, &truth, &meas, phi, &first, &plant);
     if (status) break;
-    memcpy(r.qd, rk, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NA);
-    memcpy(r.dqd, rk + FJR_PAPER_TWO_LINK_S2_C2_NA, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NA);
-    memcpy(r.ddqd, rk + 2 * FJR_PAPER_TWO_LINK_S2_C2_NA, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NA);
-    memcpy(r.lambda_d, rk + 3 * FJR_PAPER_TWO_LINK_S2_C2_NA, sizeof r.lambda_d);
+    unpack_reference(rk, &r);
     memset(diag, 0, sizeof diag);
     status = fjr_paper_two_link_s2_c2_step(&params, &meas, &r, &state, tau, diag);
     /* The step flags the measured lambda; the simulation judges contact by the true one. */

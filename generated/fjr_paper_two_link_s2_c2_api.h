@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 995b493951ffcca6
+ * Model hash: de635a40145d2b8c
  * SX operations: controller 688, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "995b493951ffcca6"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "de635a40145d2b8c"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -44,23 +44,28 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_NDIAG 12  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NLOG 35    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
 #define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 91    /* largest work array of any generated function */
-#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
-#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2    /* offset of rho (3) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0  /* theta_d (2) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2  /* rho (3) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_BETA 5  /* beta (1) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_E5 6  /* e5 (1) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_E6 7  /* e6 (1) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_DQ_USED 8  /* dq_used (2) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_DIAG_DTHETA_USED 10  /* dtheta_used (2) in diag */
 
-/* Status bits returned by fjr_paper_two_link_s2_c2_step (and fjr_paper_two_link_s2_c2_simulate). */
+/* Status bits returned by fjr_paper_two_link_s2_c2_step (and fjr_paper_two_link_s2_c2_simulate); any FATAL bit stops the step. */
 #define FJR_PAPER_TWO_LINK_S2_C2_OK 0
-#define FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_INPUT 1       /* fatal: a measurement, reference or state is inf/NaN */
-#define FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_OUTPUT 2      /* fatal: the law produced inf/NaN */
-#define FJR_PAPER_TWO_LINK_S2_C2_J_SIGMA_SINGULAR 4      /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
-#define FJR_PAPER_TWO_LINK_S2_C2_D_SINGULAR 8            /* fatal: |det D(model)| below its threshold (Assumption 3) */
+#define FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_INPUT 1  /* fatal: a measurement, reference or state is inf/NaN */
+#define FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_OUTPUT 2  /* fatal: the law produced inf/NaN */
+#define FJR_PAPER_TWO_LINK_S2_C2_J_SIGMA_SINGULAR 4  /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
+#define FJR_PAPER_TWO_LINK_S2_C2_D_SINGULAR 8  /* fatal: |det D(model)| below its threshold (Assumption 3) */
 #define FJR_PAPER_TWO_LINK_S2_C2_CONSTRAINT_RESIDUAL 16  /* fatal: |phi_model(q)| above its threshold */
-#define FJR_PAPER_TWO_LINK_S2_C2_TAU_SATURATED 32        /* warning: a torque was clipped to its limit */
-#define FJR_PAPER_TWO_LINK_S2_C2_EVAL_FAILED 64          /* fatal: a generated function returned an error */
-#define FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
-#define FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
-#define FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
-#define FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST 1024  /* lambda < 0: a wall would let go (warning in step; in simulation fatal if p_hw says so) */
-#define FJR_PAPER_TWO_LINK_S2_C2_FATAL (0x3FF & ~FJR_PAPER_TWO_LINK_S2_C2_TAU_SATURATED)
+#define FJR_PAPER_TWO_LINK_S2_C2_TAU_SATURATED 32  /* warning: a torque was clipped to its limit */
+#define FJR_PAPER_TWO_LINK_S2_C2_EVAL_FAILED 64  /* fatal: a generated function returned an error */
+#define FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_STATE 128  /* fatal: (simulation only) the plant state went inf/NaN */
+#define FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR 256  /* fatal: (simulation only) the true J_sigma (Assumption 2) */
+#define FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR 512  /* fatal: (simulation only) the true D (Assumption 3) */
+#define FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
+#define FJR_PAPER_TWO_LINK_S2_C2_FATAL (FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_INPUT | FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_OUTPUT | FJR_PAPER_TWO_LINK_S2_C2_J_SIGMA_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_D_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_CONSTRAINT_RESIDUAL | FJR_PAPER_TWO_LINK_S2_C2_EVAL_FAILED | FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_STATE | FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR)
 #define FJR_PAPER_TWO_LINK_S2_C2_GUARD_OFFSET 36  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 
 typedef struct {
@@ -69,11 +74,11 @@ typedef struct {
 } fjr_paper_two_link_s2_c2_params;
 
 typedef struct {
-  casadi_real q[FJR_PAPER_TWO_LINK_S2_C2_N], dq[FJR_PAPER_TWO_LINK_S2_C2_N], theta[FJR_PAPER_TWO_LINK_S2_C2_N], dtheta[FJR_PAPER_TWO_LINK_S2_C2_N], lambda[FJR_PAPER_TWO_LINK_S2_C2_M];
+  casadi_real q[2], dq[2], theta[2], dtheta[2], lambda[1];  /* layout "measurement" in fjr_paper_two_link_s2_c2.json */
 } fjr_paper_two_link_s2_c2_measurement;
 
 typedef struct {
-  casadi_real qd[FJR_PAPER_TWO_LINK_S2_C2_NA], dqd[FJR_PAPER_TWO_LINK_S2_C2_NA], ddqd[FJR_PAPER_TWO_LINK_S2_C2_NA], lambda_d[FJR_PAPER_TWO_LINK_S2_C2_M];
+  casadi_real qd[1], dqd[1], ddqd[1], lambda_d[1];  /* layout "reference" */
 } fjr_paper_two_link_s2_c2_reference;
 
 typedef struct {
@@ -89,7 +94,7 @@ typedef struct {
 } fjr_paper_two_link_s2_c2_plant_params;
 
 typedef struct {
-  casadi_real q[FJR_PAPER_TWO_LINK_S2_C2_N], dq[FJR_PAPER_TWO_LINK_S2_C2_N], theta[FJR_PAPER_TWO_LINK_S2_C2_N], dtheta[FJR_PAPER_TWO_LINK_S2_C2_N];
+  casadi_real q[2], dq[2], theta[2], dtheta[2];  /* layout "plant_state" */
 } fjr_paper_two_link_s2_c2_plant_state;
 
 /* The model hash this code was generated for (checked by the runtime). */

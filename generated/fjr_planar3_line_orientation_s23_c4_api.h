@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 393f08957f9514a7
+ * Model hash: eaa0bba41033e504
  * SX operations: controller 2234, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "393f08957f9514a7"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "eaa0bba41033e504"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
@@ -44,23 +44,28 @@ extern "C" {
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 53    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 259    /* largest work array of any generated function */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_RHO 3    /* offset of rho (3) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_THETA_D 0  /* theta_d (3) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_RHO 3  /* rho (3) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_BETA 6  /* beta (1) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_E5 7  /* e5 (2) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_E6 9  /* e6 (2) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_DQ_USED 11  /* dq_used (3) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_DTHETA_USED 14  /* dtheta_used (3) in diag */
 
-/* Status bits returned by fjr_planar3_line_orientation_s23_c4_step (and fjr_planar3_line_orientation_s23_c4_simulate). */
+/* Status bits returned by fjr_planar3_line_orientation_s23_c4_step (and fjr_planar3_line_orientation_s23_c4_simulate); any FATAL bit stops the step. */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_OK 0
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_INPUT 1       /* fatal: a measurement, reference or state is inf/NaN */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_OUTPUT 2      /* fatal: the law produced inf/NaN */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_J_SIGMA_SINGULAR 4      /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_D_SINGULAR 8            /* fatal: |det D(model)| below its threshold (Assumption 3) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_INPUT 1  /* fatal: a measurement, reference or state is inf/NaN */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_OUTPUT 2  /* fatal: the law produced inf/NaN */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_J_SIGMA_SINGULAR 4  /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_D_SINGULAR 8  /* fatal: |det D(model)| below its threshold (Assumption 3) */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONSTRAINT_RESIDUAL 16  /* fatal: |phi_model(q)| above its threshold */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_TAU_SATURATED 32        /* warning: a torque was clipped to its limit */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EVAL_FAILED 64          /* fatal: a generated function returned an error */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST 1024  /* lambda < 0: a wall would let go (warning in step; in simulation fatal if p_hw says so) */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_FATAL (0x3FF & ~FJR_PLANAR3_LINE_ORIENTATION_S23_C4_TAU_SATURATED)
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_TAU_SATURATED 32  /* warning: a torque was clipped to its limit */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EVAL_FAILED 64  /* fatal: a generated function returned an error */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_STATE 128  /* fatal: (simulation only) the plant state went inf/NaN */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR 256  /* fatal: (simulation only) the true J_sigma (Assumption 2) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR 512  /* fatal: (simulation only) the true D (Assumption 3) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_FATAL (FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_INPUT | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_OUTPUT | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_D_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONSTRAINT_RESIDUAL | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EVAL_FAILED | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_STATE | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR)
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_OFFSET 64  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 
 typedef struct {
@@ -69,11 +74,11 @@ typedef struct {
 } fjr_planar3_line_orientation_s23_c4_params;
 
 typedef struct {
-  casadi_real q[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], dq[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], theta[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], dtheta[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], lambda[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M];
+  casadi_real q[3], dq[3], theta[3], dtheta[3], lambda[2];  /* layout "measurement" in fjr_planar3_line_orientation_s23_c4.json */
 } fjr_planar3_line_orientation_s23_c4_measurement;
 
 typedef struct {
-  casadi_real qd[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA], dqd[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA], ddqd[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA], lambda_d[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M];
+  casadi_real qd[1], dqd[1], ddqd[1], lambda_d[2];  /* layout "reference" */
 } fjr_planar3_line_orientation_s23_c4_reference;
 
 typedef struct {
@@ -89,7 +94,7 @@ typedef struct {
 } fjr_planar3_line_orientation_s23_c4_plant_params;
 
 typedef struct {
-  casadi_real q[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], dq[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], theta[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N], dtheta[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N];
+  casadi_real q[3], dq[3], theta[3], dtheta[3];  /* layout "plant_state" */
 } fjr_planar3_line_orientation_s23_c4_plant_state;
 
 /* The model hash this code was generated for (checked by the runtime). */

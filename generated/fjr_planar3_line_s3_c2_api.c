@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: e63053cbde6cbfc1
+ * Model hash: 0f177b36fcfe5bb0
  * SX operations: controller 2152, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <string.h>
@@ -12,8 +12,9 @@
 #define SZ_ARG 5
 #define SZ_RES 4
 #define SZ_IW 0
-/* Offsets of the blocks of p_hw, of the hardware state and of a log row
- * (layouts "hardware", "hardware_state" and "log"). */
+/* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim
+ * and of the guard thresholds (layouts "hardware", "hardware_state", "log",
+ * "simulation" and codegen.layout.GUARDS). */
 #define FJR_PLANAR3_LINE_S3_C2_HW_TAU_LIMIT 0
 #define FJR_PLANAR3_LINE_S3_C2_HW_TAU_RATE 3
 #define FJR_PLANAR3_LINE_S3_C2_HW_LAG 6
@@ -45,6 +46,11 @@
 #define FJR_PLANAR3_LINE_S3_C2_LOG_THETA_MEAS 42
 #define FJR_PLANAR3_LINE_S3_C2_LOG_DTHETA_MEAS 45
 #define FJR_PLANAR3_LINE_S3_C2_LOG_LAMBDA_MEAS 48
+#define FJR_PLANAR3_LINE_S3_C2_SIM_H 0
+#define FJR_PLANAR3_LINE_S3_C2_SIM_BAUMGARTE 1
+#define FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN 0
+#define FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN 1
+#define FJR_PLANAR3_LINE_S3_C2_GUARD_PHI_MAX 2
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
  * the runtime can refuse a library built from sources other than generated/. */
@@ -64,33 +70,41 @@ static int all_finite(const casadi_real *v, int n) {
   return 1;
 }
 
-static void pack_measurement(const fjr_planar3_line_s3_c2_measurement *m, casadi_real *v) {
-  memcpy(v, m->q, sizeof m->q);
-  memcpy(v + FJR_PLANAR3_LINE_S3_C2_N, m->dq, sizeof m->dq);
-  memcpy(v + 2 * FJR_PLANAR3_LINE_S3_C2_N, m->theta, sizeof m->theta);
-  memcpy(v + 3 * FJR_PLANAR3_LINE_S3_C2_N, m->dtheta, sizeof m->dtheta);
-  memcpy(v + 4 * FJR_PLANAR3_LINE_S3_C2_N, m->lambda, sizeof m->lambda);
+/* Structs to and from the flat vectors of the generated functions (layouts in fjr_planar3_line_s3_c2.json). */
+static void pack_measurement(const fjr_planar3_line_s3_c2_measurement *s, casadi_real *v) {
+  memcpy(v + 0, s->q, sizeof s->q);
+  memcpy(v + 3, s->dq, sizeof s->dq);
+  memcpy(v + 6, s->theta, sizeof s->theta);
+  memcpy(v + 9, s->dtheta, sizeof s->dtheta);
+  memcpy(v + 12, s->lambda, sizeof s->lambda);
 }
 
-static void pack_reference(const fjr_planar3_line_s3_c2_reference *r, casadi_real *v) {
-  memcpy(v, r->qd, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
-  memcpy(v + FJR_PLANAR3_LINE_S3_C2_NA, r->dqd, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
-  memcpy(v + 2 * FJR_PLANAR3_LINE_S3_C2_NA, r->ddqd, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
-  memcpy(v + 3 * FJR_PLANAR3_LINE_S3_C2_NA, r->lambda_d, sizeof r->lambda_d);
+static void pack_reference(const fjr_planar3_line_s3_c2_reference *s, casadi_real *v) {
+  memcpy(v + 0, s->qd, sizeof s->qd);
+  memcpy(v + 2, s->dqd, sizeof s->dqd);
+  memcpy(v + 4, s->ddqd, sizeof s->ddqd);
+  memcpy(v + 6, s->lambda_d, sizeof s->lambda_d);
 }
 
-static void pack_state(const fjr_planar3_line_s3_c2_plant_state *x, casadi_real *v) {
-  memcpy(v, x->q, sizeof x->q);
-  memcpy(v + FJR_PLANAR3_LINE_S3_C2_N, x->dq, sizeof x->dq);
-  memcpy(v + 2 * FJR_PLANAR3_LINE_S3_C2_N, x->theta, sizeof x->theta);
-  memcpy(v + 3 * FJR_PLANAR3_LINE_S3_C2_N, x->dtheta, sizeof x->dtheta);
+static void unpack_reference(const casadi_real *v, fjr_planar3_line_s3_c2_reference *s) {
+  memcpy(s->qd, v + 0, sizeof s->qd);
+  memcpy(s->dqd, v + 2, sizeof s->dqd);
+  memcpy(s->ddqd, v + 4, sizeof s->ddqd);
+  memcpy(s->lambda_d, v + 6, sizeof s->lambda_d);
 }
 
-static void unpack_state(const casadi_real *v, fjr_planar3_line_s3_c2_plant_state *x) {
-  memcpy(x->q, v, sizeof x->q);
-  memcpy(x->dq, v + FJR_PLANAR3_LINE_S3_C2_N, sizeof x->dq);
-  memcpy(x->theta, v + 2 * FJR_PLANAR3_LINE_S3_C2_N, sizeof x->theta);
-  memcpy(x->dtheta, v + 3 * FJR_PLANAR3_LINE_S3_C2_N, sizeof x->dtheta);
+static void pack_state(const fjr_planar3_line_s3_c2_plant_state *s, casadi_real *v) {
+  memcpy(v + 0, s->q, sizeof s->q);
+  memcpy(v + 3, s->dq, sizeof s->dq);
+  memcpy(v + 6, s->theta, sizeof s->theta);
+  memcpy(v + 9, s->dtheta, sizeof s->dtheta);
+}
+
+static void unpack_state(const casadi_real *v, fjr_planar3_line_s3_c2_plant_state *s) {
+  memcpy(s->q, v + 0, sizeof s->q);
+  memcpy(s->dq, v + 3, sizeof s->dq);
+  memcpy(s->theta, v + 6, sizeof s->theta);
+  memcpy(s->dtheta, v + 9, sizeof s->dtheta);
 }
 
 void fjr_planar3_line_s3_c2_init(fjr_planar3_line_s3_c2_state *state) {
@@ -265,8 +279,8 @@ static int robot_read(const fjr_planar3_line_s3_c2_plant_params *pp, const casad
   for (i = 0; i < FJR_PLANAR3_LINE_S3_C2_M; ++i) {
     if (truth->lambda[i] < FJR_R(0.0)) *plant_status |= FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST;
   }
-  if (guard[0] < limits[0]) *plant_status |= FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR;
-  if (guard[1] < limits[1]) *plant_status |= FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR;
+  if (guard[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN]) *plant_status |= FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR;
+  if (guard[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN] < limits[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN]) *plant_status |= FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR;
   return FJR_PLANAR3_LINE_S3_C2_OK;
 }
 
@@ -278,7 +292,7 @@ static int robot_write(const fjr_planar3_line_s3_c2_plant_params *pp, const casa
   long long j;
   int status = FJR_PLANAR3_LINE_S3_C2_OK;
 
-  actuate(p_hw, hw, (casadi_real)substeps * pp->p_sim[0], first, tau, applied);
+  actuate(p_hw, hw, (casadi_real)substeps * pp->p_sim[FJR_PLANAR3_LINE_S3_C2_SIM_H], first, tau, applied);
   for (j = 0; advance && j < substeps; ++j) {
     status = fjr_planar3_line_s3_c2_plant_step(pp, applied, x);
     if (status) break;
@@ -353,10 +367,7 @@ int fjr_planar3_line_s3_c2_simulate(long long n_steps, long long substeps, long 
 
     status = robot_read(&pp, p_hw, limits, hw, seed, k0 + k, &x, &truth, &meas, phi, &first, &plant);
     if (status) break;
-    memcpy(r.qd, rk, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
-    memcpy(r.dqd, rk + FJR_PLANAR3_LINE_S3_C2_NA, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
-    memcpy(r.ddqd, rk + 2 * FJR_PLANAR3_LINE_S3_C2_NA, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NA);
-    memcpy(r.lambda_d, rk + 3 * FJR_PLANAR3_LINE_S3_C2_NA, sizeof r.lambda_d);
+    unpack_reference(rk, &r);
     memset(diag, 0, sizeof diag);
     status = fjr_planar3_line_s3_c2_step(&params, &meas, &r, &state, tau, diag);
     /* The step flags the measured lambda; the simulation judges contact by the true one. */

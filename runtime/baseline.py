@@ -18,7 +18,7 @@ import numpy as np
 
 from codegen.baseline import closed_loop_step, rigid_layout, rigid_log_layout
 from codegen.config import Config, RigidBaseline, model_parameters
-from codegen.control import NONFINITE_STATE
+from codegen.status import Status
 from codegen.functions import Model
 from runtime import paths
 from runtime.build import compile_shared
@@ -95,7 +95,7 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, plant: np.ndar
         bad = ~np.all(np.isfinite(block), axis=1)
         if bad.any():
             rows.append(block[:int(np.argmax(bad))])
-            status = NONFINITE_STATE
+            status = Status.NONFINITE_STATE
             break
         rows.append(block)
         x, xi = np.array(x_all)[:, -1], np.array(xi_all)[:, -1]

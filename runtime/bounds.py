@@ -27,7 +27,7 @@ from scipy.optimize import linprog
 
 from codegen.dynamics import D_and_g, augmented_accelerations
 from codegen.functions import Model
-from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
+from codegen.layout import RHO_ALLOWED, RHO_SIGNALS, plant_state_layout
 from codegen.motion import map_columns
 from codegen.spec import Structure
 from runtime.errors import InputError
@@ -35,20 +35,20 @@ from runtime.errors import InputError
 
 @lru_cache(maxsize=None)
 def _terms(structure: Structure) -> ca.Function:
-    """(x, p_plant, p_model, baumgarte) -> eta1 = (D - D^) q''_a + g - g^, q'' from the true plant (20)."""
+    """(x, p_plant, p_model, p_sim) -> eta1 = (D - D^) q''_a + g - g^, q'' from the true plant (20)."""
     model = Model.of(structure)
     r, sp = model.robot, model.split
-    n = r.n
-    x = ca.SX.sym("x", 4 * n)
+    x = ca.SX.sym("x", model.n_x)
     p, ph = ca.SX.sym("p", r.n_p), ca.SX.sym("ph", r.n_p)
-    baum = ca.SX.sym("baum", 2)
-    q, dq, th = x[:n], x[n:2 * n], x[2 * n:3 * n]
+    p_sim = ca.SX.sym("p_sim", model.simulation.size)
+    _, baum = model.simulation.views(p_sim)
+    q, dq, th, _ = model.plant_state.views(x)
     ddq, _ = augmented_accelerations(r, q, dq, th, p, baum)
     a, s = list(sp.alpha), list(sp.sigma)
     D, g = D_and_g(r, sp, q, dq, th[s], p)
     Dh, gh = D_and_g(r, sp, q, dq, th[s], ph)
     eta1 = (D - Dh) @ ddq[a] + g - gh
-    return ca.Function("terms", [x, p, ph, baum], [eta1])
+    return ca.Function("terms", [x, p, ph, p_sim], [eta1], ["x", "p_plant", "p_model", "p_sim"], ["eta1"])
 
 
 def holds_from(t: np.ndarray, ratio: np.ndarray) -> float:
@@ -107,9 +107,9 @@ def check(result) -> dict:
     """
     cfg, res = result.config, result.resolved
     a = list(cfg.alpha)
-    x = np.column_stack([result[k] for k in ("q", "dq", "theta", "dtheta")])
+    x = np.column_stack([result[k] for k in plant_state_layout(cfg.robot.n).names()])
     N = len(result.t)
-    eta1 = map_columns(_terms(cfg.structure), [x.T], res.p_plant, res.p_model, res.p_sim[1:3])[0].T
+    eta1 = map_columns(_terms(cfg.structure), [x.T], res.p_plant, res.p_model, res.p_sim)[0].T
     dt = cfg.simulation.control_period
     undefined = np.full((1, len(a)), np.nan)  # sample 0: no previous sample to difference against
     dthd = np.vstack([undefined, np.diff(result["theta_d"][:, a], axis=0) / dt])

@@ -1,7 +1,7 @@
 """Typed errors for the status bits of the generated controller and simulation.
 
-The bits are set inside the generated C (see ``generated/*_api.h``); this
-module only names them. :func:`fault_for` picks the exception for a status,
+The bits are declared in :mod:`codegen.status` and set inside the generated C
+(see ``generated/*_api.h``); this module only names them. :func:`fault_for` picks the exception for a status,
 with a message that names the condition, the time and the values.
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from codegen import control as bits
+from codegen.status import FATAL, Status
 
 
 class InputError(ValueError):
@@ -79,36 +79,34 @@ class ContactLost(ControllerFault):
 
 
 # In order of precedence: the first bit present names the fault.
-FAULTS: tuple[tuple[int, type[ControllerFault]], ...] = (
-    (bits.NONFINITE_INPUT, NonFiniteInput),
-    (bits.J_SIGMA_SINGULAR, JSigmaSingular),
-    (bits.D_SINGULAR, DSingular),
-    (bits.CONSTRAINT_RESIDUAL, ConstraintResidual),
-    (bits.PLANT_J_SIGMA_SINGULAR, PlantJSigmaSingular),
-    (bits.PLANT_D_SINGULAR, PlantDSingular),
-    (bits.NONFINITE_OUTPUT, NonFiniteOutput),
-    (bits.EVAL_FAILED, EvalFailed),
-    (bits.NONFINITE_STATE, NonFiniteState),
+FAULTS: tuple[tuple[Status, type[ControllerFault]], ...] = (
+    (Status.NONFINITE_INPUT, NonFiniteInput),
+    (Status.J_SIGMA_SINGULAR, JSigmaSingular),
+    (Status.D_SINGULAR, DSingular),
+    (Status.CONSTRAINT_RESIDUAL, ConstraintResidual),
+    (Status.PLANT_J_SIGMA_SINGULAR, PlantJSigmaSingular),
+    (Status.PLANT_D_SINGULAR, PlantDSingular),
+    (Status.NONFINITE_OUTPUT, NonFiniteOutput),
+    (Status.EVAL_FAILED, EvalFailed),
+    (Status.NONFINITE_STATE, NonFiniteState),
 )
-FATAL = sum(b for b, _ in FAULTS)
 # Fatal only where the config says so ([simulation] contact_lost = "stop", the default).
-CONTACT = (bits.CONTACT_LOST, ContactLost)
+CONTACT = (Status.CONTACT_LOST, ContactLost)
 
 
 def fatal_mask(contact_fatal: bool) -> int:
     """The status bits that stop a run: FATAL, and the contact-lost bit if ``contact_fatal``."""
-    return FATAL | (bits.CONTACT_LOST if contact_fatal else 0)
-STATUS_NAMES = {bits.NONFINITE_INPUT: "non_finite_input", bits.NONFINITE_OUTPUT: "non_finite_output",
-                bits.J_SIGMA_SINGULAR: "j_sigma_singular", bits.D_SINGULAR: "d_singular",
-                bits.CONSTRAINT_RESIDUAL: "constraint_residual", bits.TAU_SATURATED: "tau_saturated",
-                bits.EVAL_FAILED: "eval_failed", bits.NONFINITE_STATE: "non_finite_state",
-                bits.PLANT_J_SIGMA_SINGULAR: "plant_j_sigma_singular", bits.PLANT_D_SINGULAR: "plant_d_singular",
-                bits.CONTACT_LOST: "contact_lost"}
+    return int(FATAL | (Status.CONTACT_LOST if contact_fatal else 0))
+
+
+def status_name(bit: Status) -> str:
+    """``tau_saturated``, ``non_finite_input``: the bit's name as summaries spell it."""
+    return bit.name.lower().replace("nonfinite", "non_finite")
 
 
 def describe(status: int) -> str:
     """'ok', or the names of the bits set, joined by '+'."""
-    return "+".join(v for k, v in STATUS_NAMES.items() if status & k) or "ok"
+    return "+".join(status_name(bit) for bit in Status if status & bit) or "ok"
 
 
 def fault_for(status: int, t: float | None = None, values: str = "", result: Any = None,

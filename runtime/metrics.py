@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from codegen.config import Config
-from codegen.control import TAU_SATURATED
+from codegen.status import Status
 
 if TYPE_CHECKING:
     from runtime.simulate import SimulationResult
@@ -60,7 +60,7 @@ class Accumulator:
         if len(t):
             self.lambda_min = np.minimum(self.lambda_min, np.min(signals["lambda"], axis=0))
         self.n_all += len(t)
-        self.n_saturated += int(np.count_nonzero(row_status & TAU_SATURATED))
+        self.n_saturated += int(np.count_nonzero(row_status & Status.TAU_SATURATED))
 
     def metrics(self) -> dict[str, float]:
         cfg = self.config

@@ -30,9 +30,10 @@ def controller_precision(result: SimulationResult, double: Library, single: Libr
         ``t``, ``tau_double`` and ``tau_float`` (samples x n).
     """
     res = result.resolved
-    meas = np.column_stack([result[k] for k in ("q", "dq", "theta", "dtheta", "lambda")])
-    ref = np.column_stack([result[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])
-    xk = np.zeros(double.manifest.layouts["state"].size)  # the controller's whole state, as after init
+    layouts = double.manifest.layouts
+    meas = np.column_stack([result[k] for k in layouts["measurement"].names()])
+    ref = np.column_stack([result[k] for k in layouts["reference"].names()])
+    xk = np.zeros(layouts["state"].size)  # the controller's whole state, as after init
     tau_d = np.zeros_like(result["tau"])
     tau_f = np.zeros_like(result["tau"])
     for k in range(len(result.t)):

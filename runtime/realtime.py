@@ -33,7 +33,7 @@ from typing import Callable
 import numpy as np
 
 from codegen.config import Config
-from codegen.control import CONTACT_LOST
+from codegen.status import Status
 from runtime.controller import Controller
 from runtime.errors import ControllerFault, fatal_mask, fault_for
 from runtime.library import Library
@@ -280,7 +280,7 @@ class SimulatedRobot:
     def write(self, tau: np.ndarray) -> None:
         c = self.controller
         # The step flags the measured lambda; the simulation judges contact by the true one, as P_simulate.
-        status = (c.status & ~CONTACT_LOST) | self.plant_status
+        status = (c.status & ~int(Status.CONTACT_LOST)) | self.plant_status
         # An address, not tau.ctypes.data_as: that builds a reference cycle per call, and the loop runs without gc.
         self._write(self._substeps, self.first.value, tau.ctypes.data, *self._write_args)
         row = self.log[self.k]

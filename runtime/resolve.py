@@ -13,7 +13,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
 from codegen.config import PID, Config, Sensor, StateSpace, model_parameters
-from codegen.layout import Layout
+from codegen.layout import GUARDS, Layout
 from runtime.library import Library
 from runtime.tuning import PIDGains, SigmaLoop, discretize_pids, tune_for_settling
 
@@ -134,7 +134,7 @@ def resolve(config: Config, lib: Library, q0: np.ndarray, p_model: np.ndarray | 
     est = config.estimator
     p_ctrl = pack(layouts["control"], K1=c.K1, K2=c.K2, K3=c.K3, K4=c.K4, K5=c.K5, eps=c.eps,
                   rho=c.rho, P1=P, Ac=force[0], Bc=force[1], Cc=force[2], Dc=force[3],
-                  guard=[g.det_J_sigma_min, g.det_D_min, g.phi_max],
+                  guard=[getattr(g, k) for k in GUARDS],
                   tau_max=[v if v > 0 else np.inf for v in c.tau_max],
                   L_aw=anti_windup_gain(force[1], force[3]), xc_start=start_map(force[0], force[2]),
                   period=sim.control_period, start_time=c.start_time,

@@ -72,9 +72,10 @@ MUTANTS = (
     Mutant("integral not held while clipped", "codegen/control.py", "(z_next - x.z) * (saturated == 0)",
            "(z_next - x.z)", CONTROL),
     # Status bits from the law and the API
-    Mutant("J_sigma guard on the D threshold", "codegen/control.py", "(det_J < G.guard[0])", "(det_J < G.guard[1])",
+    Mutant("J_sigma guard on the D threshold", "codegen/control.py", '(det_J < limit["det_J_sigma_min"])',
+           '(det_J < limit["det_D_min"])', API),
+    Mutant("D guard reversed", "codegen/control.py", '(det_D < limit["det_D_min"])', '(det_D > limit["det_D_min"])',
            API),
-    Mutant("D guard reversed", "codegen/control.py", "(det_D < G.guard[1])", "(det_D > G.guard[1])", API),
     Mutant("saturation bit never set", "codegen/control.py", "ca.sum1(ca.fabs(tau) > tau_max) > 0",
            "ca.sum1(ca.fabs(tau) > tau_max) < 0", API),
     Mutant("NONFINITE_OUTPUT never set", "codegen/templates/api.c", "    status |= ${PU}_NONFINITE_OUTPUT;\n", "", API),
@@ -90,9 +91,10 @@ MUTANTS = (
            "  if (${P}_plant_rk4(arg, res, iw, w, 0)) { unpack_state(v_next, x); return ${PU}_EVAL_FAILED; }\n"
            "  unpack_state(v_next, x);", EVAL),
     Mutant("PLANT_J_SIGMA bit dropped", "codegen/templates/api.c",
-           "  if (guard[0] < limits[0]) *plant_status |= ${PU}_PLANT_J_SIGMA_SINGULAR;\n", "", API),
+           "  if (guard[${PU}_GUARD_DET_J_SIGMA_MIN] < limits[${PU}_GUARD_DET_J_SIGMA_MIN]) "
+           "*plant_status |= ${PU}_PLANT_J_SIGMA_SINGULAR;\n", "", API),
     Mutant("PLANT_D bit dropped", "codegen/templates/api.c",
-           "  if (guard[1] < limits[1]) *plant_status |= ${PU}_PLANT_D_SINGULAR;\n", "", API),
+           "  if (guard[${PU}_GUARD_DET_D_MIN] < limits[${PU}_GUARD_DET_D_MIN]) *plant_status |= ${PU}_PLANT_D_SINGULAR;\n", "", API),
     Mutant("contact lost only below -1 N", "codegen/templates/api.c",
            "if (truth->lambda[i] < FJR_R(0.0))", "if (truth->lambda[i] < FJR_R(-1.0))", HARDWARE),
     # The simulated sensors and actuators

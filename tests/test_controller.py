@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import paper_numpy as ref
-from codegen import control as bits
+from codegen.status import Status
 from runtime import errors
 from runtime.controller import Controller
 from codegen.config import model_parameters
@@ -68,7 +68,7 @@ def test_a_non_finite_field_gives_the_flag_and_a_finite_safe_output(lib, resolve
     v[field] = bad
     with pytest.raises(errors.NonFiniteInput, match="non-finite input"):
         ctrl.step(v[:9], v[9:])
-    assert ctrl.status & bits.NONFINITE_INPUT
+    assert ctrl.status & Status.NONFINITE_INPUT
     assert np.array_equal(ctrl.tau, np.zeros(2))
 
 
@@ -124,7 +124,7 @@ def test_D_guard_and_saturation_flags(lib, resolved, model, paper_result):
     limited = dict(g, tau_max=np.array([1.0, np.inf]))
     ctrl = Controller(lib, resolved.p_model, pack(model.control, **limited))
     tau = ctrl.step(meas, r)
-    assert ctrl.status == bits.TAU_SATURATED
+    assert ctrl.status == Status.TAU_SATURATED
     assert abs(tau[0]) == 1.0
 
 
@@ -141,9 +141,9 @@ def _running(lib, resolved, paper_result, k=2000):
 
 
 @pytest.mark.parametrize("block,index,value,bit,exc", [
-    ("eps", 0, 0.0, bits.NONFINITE_OUTPUT, errors.NonFiniteOutput),   # rho1^2 / 0 in (18)
-    ("guard", 0, 1e9, bits.J_SIGMA_SINGULAR, errors.JSigmaSingular),  # every J_sigma is "near singular"
-    ("guard", 1, 1e9, bits.D_SINGULAR, errors.DSingular),
+    ("eps", 0, 0.0, Status.NONFINITE_OUTPUT, errors.NonFiniteOutput),   # rho1^2 / 0 in (18)
+    ("guard", 0, 1e9, Status.J_SIGMA_SINGULAR, errors.JSigmaSingular),  # every J_sigma is "near singular"
+    ("guard", 1, 1e9, Status.D_SINGULAR, errors.DSingular),
 ])
 def test_each_fatal_bit_from_the_c_gives_zero_torque_and_an_untouched_state(lib, model, resolved, paper_result,
                                                                             block, index, value, bit, exc):
@@ -177,9 +177,9 @@ def test_the_plant_guard_bits_come_from_the_true_plant_alone(lib, model, resolve
         return robot.plant_status
 
     assert plant_bits([1e-3, 1e-6]) == 0
-    assert plant_bits([1e9, 1e-6]) == bits.PLANT_J_SIGMA_SINGULAR
-    assert plant_bits([1e-3, 1e9]) == bits.PLANT_D_SINGULAR
-    assert errors.fault_for(bits.PLANT_D_SINGULAR).__class__ is errors.PlantDSingular
+    assert plant_bits([1e9, 1e-6]) == Status.PLANT_J_SIGMA_SINGULAR
+    assert plant_bits([1e-3, 1e9]) == Status.PLANT_D_SINGULAR
+    assert errors.fault_for(Status.PLANT_D_SINGULAR).__class__ is errors.PlantDSingular
 
 
 def test_a_non_finite_controller_state_is_a_non_finite_input(lib, resolved, paper_result):
@@ -188,6 +188,6 @@ def test_a_non_finite_controller_state_is_a_non_finite_input(lib, resolved, pape
     before = ctrl.state.copy()
     with pytest.raises(errors.NonFiniteInput):
         ctrl.step(meas, r)
-    assert ctrl.status == bits.NONFINITE_INPUT
+    assert ctrl.status == Status.NONFINITE_INPUT
     np.testing.assert_array_equal(ctrl.tau, 0.0)
     np.testing.assert_array_equal(ctrl.state, before)

@@ -4,39 +4,51 @@ from __future__ import annotations
 
 import pytest
 
-from codegen import control as bits
+from codegen.status import Status
 from runtime import errors
 
 
 @pytest.mark.parametrize("bit,cls,words", [
-    (bits.NONFINITE_INPUT, errors.NonFiniteInput, "non-finite input"),
-    (bits.NONFINITE_OUTPUT, errors.NonFiniteOutput, "non-finite output"),
-    (bits.J_SIGMA_SINGULAR, errors.JSigmaSingular, "Assumption 2"),
-    (bits.D_SINGULAR, errors.DSingular, "Assumption 3"),
-    (bits.CONSTRAINT_RESIDUAL, errors.ConstraintResidual, "residual"),
-    (bits.EVAL_FAILED, errors.EvalFailed, "generated function"),
-    (bits.NONFINITE_STATE, errors.NonFiniteState, "diverged"),
-    (bits.PLANT_J_SIGMA_SINGULAR, errors.PlantJSigmaSingular, "true plant's J_sigma"),
-    (bits.PLANT_D_SINGULAR, errors.PlantDSingular, "true plant's D"),
+    (Status.NONFINITE_INPUT, errors.NonFiniteInput, "non-finite input"),
+    (Status.NONFINITE_OUTPUT, errors.NonFiniteOutput, "non-finite output"),
+    (Status.J_SIGMA_SINGULAR, errors.JSigmaSingular, "Assumption 2"),
+    (Status.D_SINGULAR, errors.DSingular, "Assumption 3"),
+    (Status.CONSTRAINT_RESIDUAL, errors.ConstraintResidual, "residual"),
+    (Status.EVAL_FAILED, errors.EvalFailed, "generated function"),
+    (Status.NONFINITE_STATE, errors.NonFiniteState, "diverged"),
+    (Status.PLANT_J_SIGMA_SINGULAR, errors.PlantJSigmaSingular, "true plant's J_sigma"),
+    (Status.PLANT_D_SINGULAR, errors.PlantDSingular, "true plant's D"),
 ])
 def test_each_fatal_bit_has_its_exception(bit, cls, words):
-    fault = errors.fault_for(bit | bits.TAU_SATURATED, t=1.25, values="q=[0.1]")
+    fault = errors.fault_for(bit | Status.TAU_SATURATED, t=1.25, values="q=[0.1]")
     assert type(fault) is cls
     assert words in str(fault) and "t=1.25 s" in str(fault) and "q=[0.1]" in str(fault)
     assert fault.status & bit
 
 
 def test_saturation_alone_is_not_a_fault():
-    assert errors.fault_for(bits.TAU_SATURATED) is None
-    assert errors.describe(bits.TAU_SATURATED) == "tau_saturated"
+    assert errors.fault_for(Status.TAU_SATURATED) is None
+    assert errors.describe(Status.TAU_SATURATED) == "tau_saturated"
     assert errors.describe(0) == "ok"
 
 
-def test_bits_agree_with_the_generated_header(config):
+def test_the_header_defines_each_bit_once_and_fatal_as_the_api_documents(config):
+    """The macros emitted from codegen.status: one distinct power of two per bit, and FATAL
+    is every bit but the two warnings (saturation, and contact, which only p_hw makes fatal)."""
+    import re
     from runtime.paths import GENERATED
     header = (GENERATED / f"{config.structure.name}_api.h").read_text()
     prefix = config.structure.name.upper()
-    for name in ("NONFINITE_INPUT", "NONFINITE_OUTPUT", "J_SIGMA_SINGULAR", "D_SINGULAR",
-                 "CONSTRAINT_RESIDUAL", "TAU_SATURATED", "EVAL_FAILED", "NONFINITE_STATE",
-                 "PLANT_J_SIGMA_SINGULAR", "PLANT_D_SINGULAR"):
-        assert f"#define {prefix}_{name} {getattr(bits, name)} " in header
+    macros = dict(re.findall(rf"#define {prefix}_(\w+) (\S+)", header))
+    values = [int(macros[bit.name]) for bit in Status]
+    assert values == [1 << k for k in range(len(values))] == [int(bit) for bit in Status]
+    fatal_line = re.search(rf"#define {prefix}_FATAL (.*)", header).group(1)
+    names = re.findall(rf"{prefix}_(\w+)", fatal_line)
+    fatal = sum(int(macros[n]) for n in names)
+    assert len(set(names)) == len(names)
+    assert fatal == (1 << len(values)) - 1 - Status.TAU_SATURATED - Status.CONTACT_LOST == errors.FATAL
+
+
+def test_every_fatal_bit_names_exactly_one_exception():
+    named = [bit for bit, _ in errors.FAULTS]
+    assert sorted(named) == sorted(bit for bit in Status if bit & errors.FATAL)

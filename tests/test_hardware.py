@@ -130,7 +130,7 @@ def test_a_pulling_wall_stops_the_run_by_default_and_only_warns_when_asked():
         simulate(_config(t_end=3.0, **setup))
     r = stop.value.result
     assert r["lambda"][-1, 0] < 0 < r["lambda"][:-1, 0].min()
-    assert r.row_status[-1] & errors.bits.CONTACT_LOST
+    assert r.row_status[-1] & errors.Status.CONTACT_LOST
     warn = _config(t_end=3.0, simulation={"contact_lost": "warn"}, **setup)
     try:
         w = simulate(warn)
@@ -139,7 +139,7 @@ def test_a_pulling_wall_stops_the_run_by_default_and_only_warns_when_asked():
         w = fault.result
     pulled = w["lambda"][:, 0] < 0
     assert pulled.any() and len(w.t) > len(r.t)
-    np.testing.assert_array_equal((w.row_status & errors.bits.CONTACT_LOST) > 0, pulled)
+    np.testing.assert_array_equal((w.row_status & errors.Status.CONTACT_LOST) > 0, pulled)
 
 
 @pytest.mark.parametrize("tables, key", [

@@ -5,8 +5,9 @@
 #define SZ_ARG ${SZ_ARG}
 #define SZ_RES ${SZ_RES}
 #define SZ_IW ${SZ_IW}
-/* Offsets of the blocks of p_hw, of the hardware state and of a log row
- * (layouts "hardware", "hardware_state" and "log"). */
+/* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim
+ * and of the guard thresholds (layouts "hardware", "hardware_state", "log",
+ * "simulation" and codegen.layout.GUARDS). */
 ${OFFSETS}
 
 /* The build stamps a digest of the C sources it compiled (see the Makefile), so
@@ -27,35 +28,8 @@ static int all_finite(const casadi_real *v, int n) {
   return 1;
 }
 
-static void pack_measurement(const ${P}_measurement *m, casadi_real *v) {
-  memcpy(v, m->q, sizeof m->q);
-  memcpy(v + ${PU}_N, m->dq, sizeof m->dq);
-  memcpy(v + 2 * ${PU}_N, m->theta, sizeof m->theta);
-  memcpy(v + 3 * ${PU}_N, m->dtheta, sizeof m->dtheta);
-  memcpy(v + 4 * ${PU}_N, m->lambda, sizeof m->lambda);
-}
-
-static void pack_reference(const ${P}_reference *r, casadi_real *v) {
-  memcpy(v, r->qd, sizeof(casadi_real) * ${PU}_NA);
-  memcpy(v + ${PU}_NA, r->dqd, sizeof(casadi_real) * ${PU}_NA);
-  memcpy(v + 2 * ${PU}_NA, r->ddqd, sizeof(casadi_real) * ${PU}_NA);
-  memcpy(v + 3 * ${PU}_NA, r->lambda_d, sizeof r->lambda_d);
-}
-
-static void pack_state(const ${P}_plant_state *x, casadi_real *v) {
-  memcpy(v, x->q, sizeof x->q);
-  memcpy(v + ${PU}_N, x->dq, sizeof x->dq);
-  memcpy(v + 2 * ${PU}_N, x->theta, sizeof x->theta);
-  memcpy(v + 3 * ${PU}_N, x->dtheta, sizeof x->dtheta);
-}
-
-static void unpack_state(const casadi_real *v, ${P}_plant_state *x) {
-  memcpy(x->q, v, sizeof x->q);
-  memcpy(x->dq, v + ${PU}_N, sizeof x->dq);
-  memcpy(x->theta, v + 2 * ${PU}_N, sizeof x->theta);
-  memcpy(x->dtheta, v + 3 * ${PU}_N, sizeof x->dtheta);
-}
-
+/* Structs to and from the flat vectors of the generated functions (layouts in ${P}.json). */
+${PACK}
 void ${P}_init(${P}_state *state) {
   memset(state, 0, sizeof *state);
 }
@@ -228,8 +202,8 @@ static int robot_read(const ${P}_plant_params *pp, const casadi_real *p_hw, cons
   for (i = 0; i < ${PU}_M; ++i) {
     if (truth->lambda[i] < FJR_R(0.0)) *plant_status |= ${PU}_CONTACT_LOST;
   }
-  if (guard[0] < limits[0]) *plant_status |= ${PU}_PLANT_J_SIGMA_SINGULAR;
-  if (guard[1] < limits[1]) *plant_status |= ${PU}_PLANT_D_SINGULAR;
+  if (guard[${PU}_GUARD_DET_J_SIGMA_MIN] < limits[${PU}_GUARD_DET_J_SIGMA_MIN]) *plant_status |= ${PU}_PLANT_J_SIGMA_SINGULAR;
+  if (guard[${PU}_GUARD_DET_D_MIN] < limits[${PU}_GUARD_DET_D_MIN]) *plant_status |= ${PU}_PLANT_D_SINGULAR;
   return ${PU}_OK;
 }
 
@@ -241,7 +215,7 @@ static int robot_write(const ${P}_plant_params *pp, const casadi_real *p_hw, cas
   long long j;
   int status = ${PU}_OK;
 
-  actuate(p_hw, hw, (casadi_real)substeps * pp->p_sim[0], first, tau, applied);
+  actuate(p_hw, hw, (casadi_real)substeps * pp->p_sim[${PU}_SIM_H], first, tau, applied);
   for (j = 0; advance && j < substeps; ++j) {
     status = ${P}_plant_step(pp, applied, x);
     if (status) break;
@@ -316,10 +290,7 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
 
     status = robot_read(&pp, p_hw, limits, hw, seed, k0 + k, &x, &truth, &meas, phi, &first, &plant);
     if (status) break;
-    memcpy(r.qd, rk, sizeof(casadi_real) * ${PU}_NA);
-    memcpy(r.dqd, rk + ${PU}_NA, sizeof(casadi_real) * ${PU}_NA);
-    memcpy(r.ddqd, rk + 2 * ${PU}_NA, sizeof(casadi_real) * ${PU}_NA);
-    memcpy(r.lambda_d, rk + 3 * ${PU}_NA, sizeof r.lambda_d);
+    unpack_reference(rk, &r);
     memset(diag, 0, sizeof diag);
     status = ${P}_step(&params, &meas, &r, &state, tau, diag);
     /* The step flags the measured lambda; the simulation judges contact by the true one. */

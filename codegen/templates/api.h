@@ -37,23 +37,10 @@ extern "C" {
 #define ${PU}_NDIAG ${NDIAG}  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define ${PU}_NLOG ${NLOG}    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
 #define ${PU}_SZ_W ${SZ_W}    /* largest work array of any generated function */
-#define ${PU}_DIAG_THETA_D 0   /* offset of theta_d (n) in diag */
-#define ${PU}_DIAG_RHO ${N}    /* offset of rho (3) in diag */
+${DIAG_OFFSETS}
 
-/* Status bits returned by ${P}_step (and ${P}_simulate). */
-#define ${PU}_OK 0
-#define ${PU}_NONFINITE_INPUT 1       /* fatal: a measurement, reference or state is inf/NaN */
-#define ${PU}_NONFINITE_OUTPUT 2      /* fatal: the law produced inf/NaN */
-#define ${PU}_J_SIGMA_SINGULAR 4      /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
-#define ${PU}_D_SINGULAR 8            /* fatal: |det D(model)| below its threshold (Assumption 3) */
-#define ${PU}_CONSTRAINT_RESIDUAL 16  /* fatal: |phi_model(q)| above its threshold */
-#define ${PU}_TAU_SATURATED 32        /* warning: a torque was clipped to its limit */
-#define ${PU}_EVAL_FAILED 64          /* fatal: a generated function returned an error */
-#define ${PU}_NONFINITE_STATE 128     /* fatal, simulation only: the plant state went inf/NaN */
-#define ${PU}_PLANT_J_SIGMA_SINGULAR 256  /* fatal, simulation only: the true J_sigma (Assumption 2) */
-#define ${PU}_PLANT_D_SINGULAR 512        /* fatal, simulation only: the true D (Assumption 3) */
-#define ${PU}_CONTACT_LOST 1024  /* lambda < 0: a wall would let go (warning in step; in simulation fatal if p_hw says so) */
-#define ${PU}_FATAL (0x3FF & ~${PU}_TAU_SATURATED)
+/* Status bits returned by ${P}_step (and ${P}_simulate); any FATAL bit stops the step. */
+${STATUS}
 #define ${PU}_GUARD_OFFSET ${GUARD_OFFSET}  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 
 typedef struct {
@@ -62,11 +49,11 @@ typedef struct {
 } ${P}_params;
 
 typedef struct {
-  casadi_real q[${PU}_N], dq[${PU}_N], theta[${PU}_N], dtheta[${PU}_N], lambda[${PU}_M];
+  ${MEASUREMENT_FIELDS}  /* layout "measurement" in ${P}.json */
 } ${P}_measurement;
 
 typedef struct {
-  casadi_real qd[${PU}_NA], dqd[${PU}_NA], ddqd[${PU}_NA], lambda_d[${PU}_M];
+  ${REFERENCE_FIELDS}  /* layout "reference" */
 } ${P}_reference;
 
 typedef struct {
@@ -82,7 +69,7 @@ typedef struct {
 } ${P}_plant_params;
 
 typedef struct {
-  casadi_real q[${PU}_N], dq[${PU}_N], theta[${PU}_N], dtheta[${PU}_N];
+  ${PLANT_STATE_FIELDS}  /* layout "plant_state" */
 } ${P}_plant_state;
 
 /* The model hash this code was generated for (checked by the runtime). */
