@@ -48,8 +48,8 @@ generate: $(VENV)/.installed
 
 build: $(LIBS)
 
-# What the runtime checks against generated/ before loading (runtime/library.py: source_digest).
-digest = $(shell cat $(addprefix $(GEN)/$(1),.c _api.c .h _api.h) $(GEN)/fjr_real.h | sha256sum | cut -c1-16)
+# What the runtime checks against generated/ before loading, from its one definition (runtime/build.py).
+digest = $(shell $(PYTHON) runtime/build.py digest $(1) $(GEN))
 
 $(BUILD)/%.o: $(GEN)/%.c $(GEN)/*.h
 	@mkdir -p $(BUILD)

@@ -13,6 +13,7 @@ import hashlib
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from importlib.resources import files
 from pathlib import Path
@@ -63,3 +64,10 @@ def build_library(name: str, generated: Path, out: Path, precision: str = "doubl
         flags.append("-DFJR_FLOAT")
     return compile_shared([generated / f"{name}.c", generated / f"{name}_api.c"],
                           out / f"lib{name}{SUFFIX[precision]}.so", flags)
+
+
+if __name__ == "__main__":
+    # `python3 runtime/build.py digest NAME DIR`: the Makefile's stamp, from the one definition above.
+    if sys.argv[1:2] != ["digest"] or len(sys.argv) != 4:
+        sys.exit("usage: python3 runtime/build.py digest NAME GENERATED_DIR")
+    print(source_digest(sys.argv[2], Path(sys.argv[3])))
