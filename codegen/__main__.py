@@ -10,7 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from codegen.config import ConfigError, load_config
+from codegen.config import ConfigError
+from codegen.selection import load_chosen
 from codegen.emit import generate
 
 
@@ -20,7 +21,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="generated", help="output directory (default: generated)")
     args = parser.parse_args(argv)
     try:
-        structures = sorted({load_config(c).structure for c in args.configs}, key=lambda s: s.name)
+        structures = sorted({load_chosen(c).structure for c in args.configs}, key=lambda s: s.name)
     except ConfigError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

@@ -3,11 +3,14 @@
 This is the edge: every key is checked here (unknown keys, types, ranges), and
 the rest of the pipeline only sees frozen dataclasses. Errors are
 :class:`ConfigError`, whose message names the file, the key and the value.
+
+Reading is parsing and validation only. ``sigma = "auto"`` is read as "not
+chosen yet" (``sigma`` None); choosing it is a separate step,
+:func:`codegen.selection.choose_sigma`, which the CLIs call after reading.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import difflib
 import enum
 import math
@@ -257,8 +260,8 @@ class Config:
     path: Path
     robot: Robot
     surfaces: tuple[str, ...]  # planar chains only
-    sigma: tuple[int, ...]
-    sigma_auto: bool  # sigma was chosen by the joint-selection algorithm
+    sigma: tuple[int, ...] | None  # None: "auto", until codegen.selection.choose_sigma picks it
+    sigma_auto: bool  # the file asks for the joint-selection algorithm's choice
     plant: tuple[float, ...]
     mismatch: float
     seed: int
@@ -276,8 +279,16 @@ class Config:
     targets: Targets = Targets()
 
     @property
+    def chosen_sigma(self) -> tuple[int, ...]:
+        """sigma, which must have been chosen (:func:`codegen.selection.choose_sigma` for "auto")."""
+        if self.sigma is None:
+            raise ConfigError(f"{self.path.name}: [control] sigma = \"auto\" is not chosen yet: pass the config "
+                              "through codegen.selection.choose_sigma first (the CLIs do)")
+        return self.sigma
+
+    @property
     def alpha(self) -> tuple[int, ...]:
-        return tuple(j for j in range(self.robot.n) if j not in self.sigma)
+        return tuple(j for j in range(self.robot.n) if j not in self.chosen_sigma)
 
     @property
     def drivers(self) -> tuple[int, ...]:
@@ -291,7 +302,7 @@ class Config:
     @property
     def structure(self) -> Structure:
         planar = self.robot.name == "planar"
-        return Structure(robot=self.robot.name, sigma=self.sigma, n_xc=self.force.order,
+        return Structure(robot=self.robot.name, sigma=self.chosen_sigma, n_xc=self.force.order,
                          n_links=self.robot.n if planar else 0, surfaces=self.surfaces)
 
 
@@ -653,7 +664,7 @@ def _planar_plant(t: _Table) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]
     return robot, tuple(kinds), tuple(values[k] for k in robot.param_names)
 
 
-def parse(data: dict, path: Path, *, choose_sigma: bool = True) -> Config:
+def parse(data: dict, path: Path) -> Config:
     """Validate a parsed TOML document; see :func:`load_config`."""
     top = _Table(data, path, "")
     name = top.raw("robot")
@@ -694,8 +705,6 @@ def parse(data: dict, path: Path, *, choose_sigma: bool = True) -> Config:
     sim = _simulation(top.table("simulation"))
     alpha = None if sigma is None else tuple(j for j in range(n) if j not in sigma)
     q_d, lam_d = _reference(top.table("reference"), alpha, n, m)
-    if sigma is None:  # provisional until load_config runs the selection: the drivers are alpha
-        sigma = tuple(j for j in range(n) if j not in {s.joint for s in q_d})
 
     init_t = top.table("initial")
     q_sigma_guess = init_t.vector("q_sigma_guess", m)
@@ -708,19 +717,17 @@ def parse(data: dict, path: Path, *, choose_sigma: bool = True) -> Config:
     actuators = _actuators(top.table("actuators"), n) if top.has("actuators") else None
     targets = _targets(top.table("targets", {}))
     top.done()
-    config = Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
-                    mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
-                    lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
-                    sensors=sensors, actuators=actuators, targets=targets)
-    return _choose_sigma(config) if sigma_auto and choose_sigma else config
+    return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
+                  mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
+                  lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
+                  sensors=sensors, actuators=actuators, targets=targets)
 
 
-def load_config(path: str | Path, *, choose_sigma: bool = True) -> Config:
+def load_config(path: str | Path) -> Config:
     """Read and validate a scenario TOML file.
 
-    With ``sigma = "auto"`` the joint-selection algorithm picks sigma here;
-    ``choose_sigma=False`` keeps the provisional split (the complement of the
-    joints the reference names), for ``select-joints`` to report on.
+    With ``sigma = "auto"`` the config's ``sigma`` is None: pass it through
+    :func:`codegen.selection.choose_sigma` before generating or simulating.
 
     Raises
     ------
@@ -734,16 +741,4 @@ def load_config(path: str | Path, *, choose_sigma: bool = True) -> Config:
         raise ConfigError(f"{path}: no such config file") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path.name}: not valid TOML: {exc}") from None
-    return parse(data, path, choose_sigma=choose_sigma)
-
-
-def _choose_sigma(config: Config) -> Config:
-    """``sigma = "auto"``: the joint-selection algorithm's best candidate."""
-    # Imported here: the selection algorithm itself works on a parsed Config.
-    from codegen.motion import SurfaceError
-    from codegen.selection import choose
-    try:
-        sigma = choose(config)
-    except (SurfaceError, ValueError) as exc:
-        raise ConfigError(f"{config.path.name}: [control.sigma] \"auto\" failed: {exc}") from None
-    return dataclasses.replace(config, sigma=sigma)
+    return parse(data, path)

@@ -7,20 +7,22 @@ true plant and for the controller's model. A candidate fails where either
 comes near singular; the best maximises the product of the two worst cases.
 
 It lives in codegen because ``sigma = "auto"`` makes its answer part of the
-structure to generate; it runs on the CasADi VM.
+structure to generate; it runs on the CasADi VM. :func:`choose_sigma` is the
+step between reading a config and generating or simulating it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from itertools import combinations
 
 import casadi as ca
 import numpy as np
 
-from codegen.config import Config, model_parameters
+from codegen.config import Config, ConfigError, load_config, model_parameters
 from codegen.dynamics import D_and_g, Split, constraint_jacobian
-from codegen.motion import COARSE_DT, desired_motion, map_columns
+from codegen.motion import COARSE_DT, SurfaceError, desired_motion, map_columns
 
 SINGULAR = 1e-3  # sigma_min below which an assumption counts as failed
 
@@ -136,3 +138,26 @@ def choose(config: Config) -> tuple[int, ...]:
         raise ValueError("no candidate sigma keeps Assumptions 2 and 3 along the desired motion: "
                          f"{candidates[0].failure()} even for the best, sigma = {[j + 1 for j in candidates[0].sigma]}")
     return good[0].sigma
+
+
+def choose_sigma(config: Config) -> Config:
+    """``config`` with its sigma chosen: for ``sigma = "auto"`` the best sound candidate, else as given.
+
+    Raises
+    ------
+    ConfigError
+        If the desired motion leaves the surface, or no candidate keeps
+        Assumptions 2 and 3 along it.
+    """
+    if config.sigma is not None:
+        return config
+    try:
+        sigma = choose(config)
+    except (SurfaceError, ValueError) as exc:
+        raise ConfigError(f"{config.path.name}: [control.sigma] \"auto\" failed: {exc}") from None
+    return dataclasses.replace(config, sigma=sigma)
+
+
+def load_chosen(path) -> Config:
+    """:func:`codegen.config.load_config`, then :func:`choose_sigma`: a config ready to generate and run."""
+    return choose_sigma(load_config(path))

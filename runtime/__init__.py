@@ -3,12 +3,16 @@
 >>> import runtime
 >>> result = runtime.simulate(runtime.load_config("configs/paper_fig4.toml"))
 >>> result.metrics["position_error_max"]  # doctest: +SKIP
+
+``load_config`` reads and validates; for ``sigma = "auto"`` pass the config
+through ``runtime.choose_sigma`` first (``runtime.load_chosen`` does both).
 """
 
 import sys
 
 try:
     from codegen.config import ConfigError, load_config
+    from codegen.selection import choose_sigma, load_chosen
     from runtime.initial import InitialStateError
     from runtime.library import Library, LibraryError
     from runtime.simulate import SimulationResult, simulate
@@ -20,4 +24,4 @@ except KeyboardInterrupt:
     raise SystemExit(130) from None
 
 __all__ = ["ConfigError", "InitialStateError", "Library", "LibraryError", "SimulationResult",
-           "load_config", "simulate"]
+           "choose_sigma", "load_chosen", "load_config", "simulate"]

@@ -74,6 +74,12 @@ def _out_dir(text: str) -> Path:
 REACH_HORIZON = 100.0
 
 
+def _load(path):
+    """Read a config and choose its sigma: every verb but select-joints works on a chosen one."""
+    from codegen.selection import load_chosen
+    return load_chosen(path)
+
+
 def _check_reachable(config) -> None:
     """The desired motion on the plant's surface, before anything is simulated (a few tenths of a second)."""
     import dataclasses
@@ -100,7 +106,6 @@ def _progress(done: int, total: int) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from codegen.config import load_config
     from runtime import verdict
     from runtime.errors import ControllerFault
     from runtime.figure import draw
@@ -108,7 +113,7 @@ def _simulate(args: argparse.Namespace) -> int:
     from runtime.outputs import LOSSLESS_DIGITS, run_record, write_csv, write_json, write_npz, write_run
     from runtime.simulate import SimulationInterrupted, check_memory, simulate
 
-    config = load_config(args.config)
+    config = _load(args.config)
     out = _out_dir(args.out)
     lib = load(config.structure)
     check_memory(config, lib, args.decimate)
@@ -176,12 +181,11 @@ def _simulate(args: argparse.Namespace) -> int:
 
 
 def _tune_force(args: argparse.Namespace) -> int:
-    from codegen.config import load_config
     from runtime.library import load
     from runtime.simulate import controller_at_start
     from runtime.tuning import settling_time
 
-    config = load_config(args.config)
+    config = _load(args.config)
     _, res = controller_at_start(config, load(config.structure))
     if res.loops is None:
         print(f"{config.path.name}: the force controller has fixed gains; nothing is tuned")
@@ -195,14 +199,14 @@ def _tune_force(args: argparse.Namespace) -> int:
 
 
 def _export_scenario(args: argparse.Namespace) -> int:
-    from codegen.config import ConfigError, load_config
+    from codegen.config import ConfigError
     from runtime.errors import ControllerFault
     from runtime.firmware import scenario_header
     from runtime.library import load
     from runtime.outputs import atomic_path
     from runtime.simulate import simulate
 
-    config = load_config(args.config)
+    config = _load(args.config)
     if config.drivers != config.alpha:
         raise ConfigError(f"{config.path.name}: export-scenario writes q^d as one sinusoid per position joint, but "
                           f"with sigma = \"auto\" the position joints {[j + 1 for j in config.alpha]} follow a motion "
@@ -222,13 +226,12 @@ def _export_scenario(args: argparse.Namespace) -> int:
 
 
 def _precision(args: argparse.Namespace) -> int:
-    from codegen.config import load_config
     from runtime import interrupts, precision
     from runtime.library import load
     from runtime.outputs import write_json
     from runtime.simulate import simulate
 
-    config = load_config(args.config)
+    config = _load(args.config)
     out = _out_dir(args.out)
     double = load(config.structure)
     single = load(config.structure, precision="float")
@@ -248,9 +251,9 @@ def _select_joints(args: argparse.Namespace) -> int:
     from codegen.config import ConfigError, load_config
     from codegen.motion import SurfaceError
 
-    # With sigma = "auto" the table is wanted most when no candidate is sound, and
-    # loading would then refuse the config: keep the provisional split here.
-    config = load_config(args.config, choose_sigma=False)
+    # Read, not chosen: with sigma = "auto" the table is wanted most when no
+    # candidate is sound, and choosing would then refuse the config.
+    config = load_config(args.config)
     try:
         candidates = selection.evaluate(config)
     except SurfaceError as exc:
@@ -266,13 +269,12 @@ def _select_joints(args: argparse.Namespace) -> int:
 
 
 def _bounds(args: argparse.Namespace) -> int:
-    from codegen.config import load_config
     from runtime import bounds
     from runtime.errors import ControllerFault
     from runtime.library import load
     from runtime.simulate import simulate
 
-    config = load_config(args.config)
+    config = _load(args.config)
     stopped = None
     try:
         result = simulate(config, load(config.structure))
@@ -365,7 +367,6 @@ def _suggest_bounds(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from codegen.config import load_config
     from runtime import sweep
     from runtime.figure import draw
     from runtime.outputs import write_json
@@ -380,7 +381,7 @@ def _sweep(args: argparse.Namespace) -> int:
     except sweep.SweepInterrupted as stop:
         return _interrupted_sweep(stop, "continue with the same command and --resume")
     rows = sweep.read_table(table)
-    config = load_config(args.config)
+    config = _load(args.config)
     summary = sweep.summarize(rows, config)
     summary["wall_time_s"] = time.perf_counter() - STARTED
     write_json(summary, out / "summary.json")
@@ -459,14 +460,13 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
-    from codegen.config import load_config
     from runtime.errors import ControllerFault
     from runtime.figure import draw_side_by_side
     from runtime.simulate import simulate
 
     results = []
     for path in args.configs:
-        config = load_config(path)
+        config = _load(path)
         try:
             results.append(simulate(config))
         except ControllerFault as fault:
@@ -478,10 +478,9 @@ def _compare(args: argparse.Namespace) -> int:
 
 
 def _frontier(args: argparse.Namespace) -> int:
-    from codegen.config import load_config
     from runtime import frontier
 
-    config = load_config(args.config)
+    config = _load(args.config)
     try:
         limits = [float(v) for v in args.tau_max.split(",") if v]
         bits = [int(v) for v in args.bits.split(",") if v]
@@ -519,7 +518,6 @@ def _realtime(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from codegen.config import load_config
     from runtime import realtime
     from runtime.controller import Controller
     from runtime.library import load
@@ -527,7 +525,7 @@ def _realtime(args: argparse.Namespace) -> int:
     from runtime.references import reference_array
     from runtime.simulate import controller_at_start
 
-    config = load_config(args.config)
+    config = _load(args.config)
     out = _out_dir(args.out)
     if sys.platform != "linux":
         raise _input_error("realtime needs Linux (clock_nanosleep with TIMER_ABSTIME)")

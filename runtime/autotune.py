@@ -39,7 +39,8 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from codegen.config import PID, Config, load_config
+from codegen.config import PID, Config
+from codegen.selection import load_chosen
 from runtime import interrupts, sweep, verdict
 from runtime.errors import InputError
 from runtime.outputs import atomic_path, save_figure, write_json
@@ -266,7 +267,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     # as injected and warns at the tell; the candidate is evaluated as asked all the same.
     warnings.filterwarnings("ignore", category=cma.evolution_strategy.InjectionWarning)
     config_path = Path(config_path).resolve()
-    config = load_config(config_path)
+    config = load_chosen(config_path)
     dims = space(config, integral)
     out.mkdir(parents=True, exist_ok=True)
     meta = {"config": str(config_path), "draws": draws, "budget": budget, "seed": seed, "box": box,
@@ -468,7 +469,7 @@ def _finish(config, config_path, dims, history, finalists, out, seed, verify, bo
         where = out / "verify"
         table = sweep.run_sweep(str(tuned), verify, box, sampler, seed + 1, where, workers=workers,
                                 scheduler=scheduler, resume=(where / "sweep.json").exists(), progress=progress)
-        fresh = sweep.summarize(sweep.read_table(table), load_config(tuned))
+        fresh = sweep.summarize(sweep.read_table(table), load_chosen(tuned))
     start = next((r for r in history if r["candidate"] == 0), None)
     summary = {"best": values, "cost": chosen["cost"], "candidate": best["candidate"],
                "tuning_cost": best["cost"], "rerank": {"draws": n_rerank, "seed": seed + 2, "finalists": finalists},
@@ -567,7 +568,7 @@ def tune_frontier(config_path: str | Path, key: str, values: Sequence[float], ou
     directory beside it, so ``resume`` continues every point. ``report`` gets
     each value's row as it finishes; ``options`` are :func:`tune`'s.
     """
-    config = load_config(config_path)
+    config = load_chosen(config_path)
     rows = []
     for v in values:
         where = out / f"{key}_{v:g}"

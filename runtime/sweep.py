@@ -26,7 +26,8 @@ from typing import Iterable
 import numpy as np
 from scipy.stats import qmc
 
-from codegen.config import Config, load_config
+from codegen.config import Config
+from codegen.selection import load_chosen
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS
 from runtime import interrupts, verdict
 from runtime.errors import InputError
@@ -76,7 +77,7 @@ def worker_state(config_path: str):
     from runtime.library import load
     # A draw cancelled by Ctrl-C is the user's wish; the worker need not warn of it.
     logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
-    config = load_config(config_path)
+    config = load_chosen(config_path)
     return config, load(config.structure, say=lambda msg: None)
 
 
@@ -210,7 +211,7 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
                             ("--workers", workers, workers is None or (isinstance(workers, int) and workers >= 1))):
         if not ok:
             raise InputError(f"{name} must be {'in (0, 1)' if name == '--box' else 'an integer >= 1'}, got {value!r}")
-    config = load_config(config_path)
+    config = load_chosen(config_path)
     if not unmodelled_friction >= 0:
         raise InputError(f"--unmodelled-friction must be >= 0 (N m s/rad), got {unmodelled_friction!r}")
     variants = list(variants)
@@ -460,7 +461,7 @@ def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: 
     """
     from runtime.bounds import fit_bound
 
-    config = load_config(config_path)
+    config = load_chosen(config_path)
 
     def sweep_with(rho, seed_, where):
         table = run_sweep(config_path, draws, 0.10, "uniform", seed_, where, workers=workers, progress=progress,

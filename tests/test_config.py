@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import copy
+import subprocess
+import sys
 import dataclasses
 import tomllib
 
@@ -10,6 +12,7 @@ import numpy as np
 import pytest
 
 from codegen.config import ConfigError, load_config, model_parameters, parse
+from codegen.selection import choose_sigma
 from conftest import PAPER
 
 BASE = tomllib.loads(PAPER.read_text())
@@ -73,7 +76,7 @@ BAD = [
 @pytest.mark.parametrize("changes,message", BAD)
 def test_bad_config_is_rejected_with_key_and_file(changes, message):
     with pytest.raises(ConfigError, match=message) as info:
-        parse(_with(changes), PAPER)
+        choose_sigma(parse(_with(changes), PAPER))
     text = str(info.value)
     assert text.startswith("paper_fig4.toml: ")
     assert "\n" not in text
@@ -88,15 +91,33 @@ def test_shipped_config_loads():
 
 def test_sigma_auto_runs_the_joint_selection():
     """The paper's motion (q1 on its sinusoid) with sigma = "auto": the algorithm picks joint 2, as the paper does."""
-    cfg = parse(_with([(("control", "sigma"), "auto")]), PAPER)
+    cfg = choose_sigma(parse(_with([(("control", "sigma"), "auto")]), PAPER))
     assert cfg.sigma_auto and cfg.sigma == (1,) and cfg.drivers == (0,)
     assert cfg.structure == load_config(PAPER).structure
 
 
+def test_reading_auto_leaves_sigma_unchosen_and_says_so_where_it_is_needed():
+    """Reading is parsing only: "auto" stays None until choose_sigma, and using it before fails in one line."""
+    cfg = parse(_with([(("control", "sigma"), "auto")]), PAPER)
+    assert cfg.sigma is None and cfg.sigma_auto and cfg.drivers == (0,)
+    for use in (lambda: cfg.structure, lambda: cfg.alpha):
+        with pytest.raises(ConfigError, match=r"^paper_fig4.toml: \[control\] sigma = \"auto\" is not chosen yet"):
+            use()
+    given = load_config(PAPER)
+    assert choose_sigma(given) is given  # a given sigma passes through
+
+
+def test_the_reader_does_not_import_the_selection_algorithm():
+    code = "import sys, codegen.config; print(sorted(m for m in sys.modules if m.startswith('codegen')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "codegen.selection" not in out and "codegen.motion" not in out and "codegen.config" in out
+
+
 def test_sigma_auto_accepts_a_reference_on_any_joint():
     """Driving joint 2 instead: it is still the best force joint, so q1^d becomes a derived reference."""
-    cfg = parse(_with([(("control", "sigma"), "auto"), (("reference", "q"), [{"joint": 2, "offset": 1.7, "amplitude": 0.0, "omega": 0.0}]),
-                       (("initial", "q_sigma_guess"), [0.3])]), PAPER)
+    cfg = choose_sigma(parse(_with([(("control", "sigma"), "auto"),
+                                    (("reference", "q"), [{"joint": 2, "offset": 1.7, "amplitude": 0.0, "omega": 0.0}]),
+                                    (("initial", "q_sigma_guess"), [0.3])]), PAPER))
     assert cfg.sigma == (1,) and cfg.alpha == (0,) and cfg.drivers == (1,)
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from codegen import dynamics as dyn
-from codegen.config import load_config
+from codegen.selection import load_chosen
 from codegen.robots import paper_two_link as arm
 from codegen.robots.planar import planar_chain
 from codegen.spec import Structure
@@ -97,7 +97,7 @@ def test_passive_chain_keeps_the_constraint_and_energy_balance():
 
 @pytest.fixture(scope="module", params=SHIPPED)
 def shipped(request):
-    cfg = load_config(ROOT / "configs" / f"{request.param}.toml")
+    cfg = load_chosen(ROOT / "configs" / f"{request.param}.toml")
     return cfg, simulate(cfg)
 
 
