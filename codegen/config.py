@@ -23,8 +23,8 @@ import numpy as np
 
 from codegen.layout import MAX_DELAY, RHO_ALLOWED, RHO_SIGNALS
 from codegen.robot import Robot
-from codegen.robots import ROBOTS
-from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES, planar_chain
+from codegen.robots import FAMILIES, Family
+from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES
 from codegen.spec import Structure
 
 
@@ -259,7 +259,7 @@ class Config:
 
     path: Path
     robot: Robot
-    surfaces: tuple[str, ...]  # planar chains only
+    surfaces: tuple[str, ...]  # shaped families (planar chains) only
     sigma: tuple[int, ...] | None  # None: "auto", until codegen.selection.choose_sigma picks it
     sigma_auto: bool  # the file asks for the joint-selection algorithm's choice
     plant: tuple[float, ...]
@@ -301,9 +301,9 @@ class Config:
 
     @property
     def structure(self) -> Structure:
-        planar = self.robot.name == "planar"
+        shaped = FAMILIES[self.robot.name].shaped
         return Structure(robot=self.robot.name, sigma=self.chosen_sigma, n_xc=self.force.order,
-                         n_links=self.robot.n if planar else 0, surfaces=self.surfaces)
+                         n_links=self.robot.n if shaped else 0, surfaces=self.surfaces)
 
 
 def model_parameters(config: Config) -> np.ndarray:
@@ -628,8 +628,8 @@ def _centre_of_mass_on_link(t: _Table, key: str, lc: float, length: float) -> No
         t.fail(key, f"must be within the link, 0 <= lc <= l = {length!r}, got {lc!r}")
 
 
-def _planar_plant(t: _Table) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]:
-    """[plant] of a planar chain: g, and lists of links, joints and surfaces."""
+def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]:
+    """[plant] of a chain built from its links (planar): g, and lists of links, joints and surfaces."""
     links, joints, surfaces = (t.raw(k) for k in ("links", "joints", "surfaces"))
     for key, v in (("links", links), ("joints", joints), ("surfaces", surfaces)):
         if not isinstance(v, list) or not v:
@@ -660,28 +660,30 @@ def _planar_plant(t: _Table) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]
     if len(kinds) >= n:
         t.fail("surfaces", f"need fewer constraints than joints (m < n = {n}), got {len(kinds)}")
     t.done()
-    robot = planar_chain(n, tuple(kinds))
+    robot = family.build(n, tuple(kinds))
     return robot, tuple(kinds), tuple(values[k] for k in robot.param_names)
+
+
+def _fixed_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]:
+    """[plant] of a fixed robot: one number per parameter (link friction may be zero)."""
+    robot = family.build(0, ())
+    plant = tuple(t.number(k, positive=k not in robot.link_friction, nonnegative=True) for k in robot.param_names)
+    values = dict(zip(robot.param_names, plant))
+    for j in range(1, robot.n + 1):
+        if f"lc{j}" in values and f"l{j}" in values:
+            _centre_of_mass_on_link(t, f"lc{j}", values[f"lc{j}"], values[f"l{j}"])
+    t.done()
+    return robot, (), plant
 
 
 def parse(data: dict, path: Path) -> Config:
     """Validate a parsed TOML document; see :func:`load_config`."""
     top = _Table(data, path, "")
     name = top.raw("robot")
-    if name != "planar" and name not in ROBOTS:
-        top.fail("robot", f"must be 'planar' or one of {sorted(ROBOTS)}, got {name!r}")
-    if name == "planar":
-        robot, surfaces, plant = _planar_plant(top.table("plant"))
-    else:
-        robot, surfaces = ROBOTS[name], ()
-        plant_t = top.table("plant")
-        plant = tuple(plant_t.number(k, positive=k not in ("c5", "c6"), nonnegative=True)
-                      for k in robot.param_names)
-        values = dict(zip(robot.param_names, plant))
-        for j in range(1, robot.n + 1):
-            if f"lc{j}" in values and f"l{j}" in values:
-                _centre_of_mass_on_link(plant_t, f"lc{j}", values[f"lc{j}"], values[f"l{j}"])
-        plant_t.done()
+    family = FAMILIES.get(name) if isinstance(name, str) else None
+    if family is None:
+        top.fail("robot", f"must be one of {sorted(FAMILIES)}, got {name!r}")
+    robot, surfaces, plant = (_shaped_plant if family.shaped else _fixed_plant)(top.table("plant"), family)
     n, m = robot.n, robot.m
 
     model_t = top.table("model")

@@ -15,7 +15,7 @@ from codegen.control import Gains, Measurement, Reference, State, control_law
 from codegen.dynamics import (D_and_g, Split, augmented_accelerations, constraint_jacobian,
                               plant_rhs, rk4)
 from codegen.robot import Robot
-from codegen.robots import robot_for
+from codegen.robots import FAMILIES
 from codegen.spec import Structure
 
 
@@ -39,7 +39,7 @@ class Model:
 
     @classmethod
     def of(cls, structure: Structure) -> "Model":
-        robot = robot_for(structure.robot, structure.n_links, structure.surfaces)
+        robot = FAMILIES[structure.robot].build(structure.n_links, structure.surfaces)
         n, m = robot.n, robot.m
         return cls(structure=structure, robot=robot,
                    split=Split.from_sigma(n, structure.sigma),

@@ -14,6 +14,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from codegen.robots import FAMILIES
+
 PREFIX = "fjr"
 _CODEGEN_DIR = Path(__file__).resolve().parent
 
@@ -25,14 +27,14 @@ class Structure:
     Parameters
     ----------
     robot : str
-        ``"planar"`` (built by :func:`codegen.robots.planar.planar_chain`), or
-        the name of a fixed robot in :data:`codegen.robots.ROBOTS`.
+        A family of :data:`codegen.robots.FAMILIES`.
     sigma : tuple of int
         Force-controlled joints, 0-based, sorted, ``m`` of them.
     n_xc : int
         Order of the discrete force controller (2 per sigma joint for a PID).
     n_links, surfaces : int, tuple of str
-        For ``"planar"``: the number of links and the contact surfaces, in order.
+        For a shaped family (planar chains): the number of links and the contact
+        surfaces, in order; 0 and () otherwise.
     """
 
     robot: str
@@ -44,7 +46,7 @@ class Structure:
     @property
     def name(self) -> str:
         """C symbol prefix, e.g. ``fjr_paper_two_link_s2_c2`` or ``fjr_planar3_line_s3_c2`` (sigma 1-based)."""
-        robot = self.robot if self.robot != "planar" else f"planar{self.n_links}_{'_'.join(self.surfaces)}"
+        robot = FAMILIES[self.robot].label(self.n_links, self.surfaces)
         return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
 
 
@@ -98,8 +100,8 @@ def _codegen_digest() -> str:
 def model_hash(structure: Structure) -> str:
     """Hash stamped into the generated C and checked by the runtime before loading."""
     fields = asdict(structure)
-    if structure.robot != "planar":
-        # Keep the fixed robots' hashes as they were before planar chains existed.
+    if not FAMILIES[structure.robot].shaped:
+        # A fixed robot's hash is as it was before shaped families existed.
         del fields["n_links"], fields["surfaces"]
     payload = {"structure": fields, "casadi": ca.__version__, "codegen": _codegen_digest()}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]

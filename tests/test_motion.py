@@ -13,9 +13,9 @@ from codegen.motion import (
     desired_motion,
     on_constraint,
 )
-from codegen.robots import ROBOTS
+from codegen.robots import FAMILIES
 
-ARM = ROBOTS["paper_two_link"]
+ARM = FAMILIES["paper_two_link"].build(0, ())
 Q2 = Sinusoid(joint=1, offset=1.7, amplitude=0.1, omega=1.3, phase=0.2)
 
 
