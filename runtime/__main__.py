@@ -18,7 +18,7 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 EXIT_PASS, EXIT_STOPPED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
-SAMPLERS = ("random-sign", "uniform", "lhs")  # runtime.sweep.SAMPLERS, without importing it for --help
+SAMPLERS = ("random-sign", "uniform", "lhs")  # runtime.analyses.draws.SAMPLERS, without importing it for --help
 
 
 def _input_error(message: str) -> Exception:
@@ -108,7 +108,7 @@ def _progress(done: int, total: int) -> None:
 def _simulate(args: argparse.Namespace) -> int:
     from runtime import verdict
     from runtime.errors import ControllerFault
-    from runtime.figure import draw
+    from runtime.figure import plot_run
     from runtime.library import load
     from runtime.outputs import LOSSLESS_DIGITS, run_record, write_csv, write_json, write_npz, write_run
     from runtime.simulate import SimulationInterrupted, check_memory, simulate
@@ -153,7 +153,7 @@ def _simulate(args: argparse.Namespace) -> int:
     steps = [(trajectory, write_trajectory),
              ("metrics.json", lambda p: write_json({**result.metrics, "verdict": verdict.record(checks)}, p))]
     if not args.no_figure and len(result.t) > 1:
-        steps.append(("figure.png", lambda p: draw(result, p)))
+        steps.append(("figure.png", lambda p: plot_run(result, p)))
     written = write_run(out, steps, ("run.json", write_record))
     if written.abandoned_at:
         print(f"interrupted again while writing {written.abandoned_at}: abandoned this run's files; "
@@ -226,7 +226,8 @@ def _export_scenario(args: argparse.Namespace) -> int:
 
 
 def _precision(args: argparse.Namespace) -> int:
-    from runtime import interrupts, precision
+    from runtime import interrupts
+    from runtime.analyses import precision
     from runtime.library import load
     from runtime.outputs import write_json
     from runtime.simulate import simulate
@@ -239,7 +240,7 @@ def _precision(args: argparse.Namespace) -> int:
     s = precision.summary(p, config.simulation.metrics_from)
     with interrupts.deferred():  # both files or neither
         write_json(s, out / "precision.json")
-        precision.draw(p, out / "precision.png")
+        precision.plot(p, out / "precision.png")
     for k, v in s.items():
         print(f"{k}: {v:.3g}")
     print(f"wrote {out}/precision.json and precision.png")
@@ -269,7 +270,7 @@ def _select_joints(args: argparse.Namespace) -> int:
 
 
 def _bounds(args: argparse.Namespace) -> int:
-    from runtime import bounds
+    from runtime.analyses import bounds
     from runtime.errors import ControllerFault
     from runtime.library import load
     from runtime.simulate import simulate
@@ -327,14 +328,15 @@ def _interrupted_sweep(stop, what: str) -> int:
 
 
 def _suggest_bounds(args: argparse.Namespace) -> int:
-    from runtime import sweep
+    from runtime.analyses import suggest
+    from runtime.analyses.sweep import SweepInterrupted
     from runtime.outputs import write_json
 
     out = _out_dir(args.out)
     try:
-        s = sweep.suggest_bounds(args.config, args.draws, args.margin, args.seed, out, args.workers,
+        s = suggest.suggest_bounds(args.config, args.draws, args.margin, args.seed, out, args.workers,
                                  progress=sys.stderr.isatty(), affine=args.affine)
-    except sweep.SweepInterrupted as stop:
+    except SweepInterrupted as stop:
         return _interrupted_sweep(stop, "run the same command again to continue where it stopped")
     write_json({k: v for k, v in s.items() if k != "fragment"}, out / "suggest.json")
     print(s["fragment"], end="")
@@ -367,8 +369,8 @@ def _suggest_bounds(args: argparse.Namespace) -> int:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from runtime import sweep
-    from runtime.figure import draw
+    from runtime.analyses import draws, sweep, sweep_figures
+    from runtime.figure import plot_run
     from runtime.outputs import write_json
     from runtime.simulate import simulate
 
@@ -385,20 +387,20 @@ def _sweep(args: argparse.Namespace) -> int:
     summary = sweep.summarize(rows, config)
     summary["wall_time_s"] = time.perf_counter() - STARTED
     write_json(summary, out / "summary.json")
-    sweep.plot(rows, out / "cdf.png", config)
+    sweep_figures.plot_errors(rows, out / "cdf.png", config)
     figures = ["cdf.png"]
     if args.bounds:
-        sweep.plot_bounds(rows, out / "bounds.png")
+        sweep_figures.plot_bounds(rows, out / "bounds.png")
         figures.append("bounds.png")
     robust = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
     if robust:
         worst = max(robust, key=lambda r: r["position_error_max"])
-        _, lib = sweep.worker_state(str(Path(args.config).resolve()))
-        factors = sweep.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
+        _, lib = draws.worker_state(str(Path(args.config).resolve()))
+        factors = draws.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
                                      args.seed)[worst["draw"]]
-        draw(simulate(config, lib, plant=sweep.plant_for(config, args.unmodelled_friction),
-                      model=sweep.model_for(config, factors), sensor_seed=sweep.sensor_seed_for(config, worst["draw"])),
-             out / "worst_draw.png")
+        plot_run(simulate(config, lib, plant=draws.plant_for(config, args.unmodelled_friction),
+                          model=draws.model_for(config, factors),
+                          sensor_seed=draws.sensor_seed_for(config, worst["draw"])), out / "worst_draw.png")
         figures.append("worst_draw.png")
     for variant, s in summary["variants"].items():
         print(f"{variant}: {s['completed']}/{s['draws']} completed, pass rate {s['pass_rate']:.1%}; worst "
@@ -416,7 +418,7 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _tune(args: argparse.Namespace) -> int:
-    from runtime import autotune
+    from runtime.analyses import autotune
 
     frontier = autotune.parse_frontier(args.frontier) if args.frontier else None
     out = _out_dir(args.out)
@@ -461,7 +463,7 @@ def _tune(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     from runtime.errors import ControllerFault
-    from runtime.figure import draw_side_by_side
+    from runtime.figure import plot_side_by_side
     from runtime.simulate import simulate
 
     results = []
@@ -472,13 +474,13 @@ def _compare(args: argparse.Namespace) -> int:
         except ControllerFault as fault:
             print(f"{config.path.name}: {fault}; drawing the {len(fault.result.t)} samples before it", file=sys.stderr)
             results.append(fault.result)
-    draw_side_by_side(results, Path(args.out))
+    plot_side_by_side(results, Path(args.out))
     print(f"wrote {args.out}")
     return EXIT_PASS
 
 
 def _frontier(args: argparse.Namespace) -> int:
-    from runtime import frontier
+    from runtime.analyses import frontier
 
     config = _load(args.config)
     try:
@@ -558,7 +560,7 @@ def _realtime(args: argparse.Namespace) -> int:
     with interrupts.deferred():  # the files of one run together
         write_json(stats, out / "realtime.json")
         write_csv(result, out / "trajectory.csv")
-        realtime.draw(stats, others, out / "latency.png")
+        realtime.plot(stats, others, out / "latency.png")
     lat, comp = stats["wakeup_latency_us"], stats["compute_us"]
     print(f"{'us':<16}{'min':>8}{'mean':>8}{'p50':>8}{'p99':>8}{'p99.9':>8}{'max':>9}")
     for name, d in (("wake-up latency", lat), ("compute", comp)):

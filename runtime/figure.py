@@ -44,7 +44,7 @@ def _save(fig, cfg, path: Path) -> None:
     save_figure(fig, path, dpi=110)
 
 
-def draw(result: SimulationResult, path: Path) -> None:
+def plot_run(result: SimulationResult, path: Path) -> None:
     """Fig. 4's panels for the paper's arm; a row per joint for any other robot."""
     if result.config.robot.name == "paper_two_link":
         _fig4(result, path)
@@ -128,7 +128,7 @@ def _fig4(result: SimulationResult, path: Path) -> None:
     _save(fig, cfg, path)
 
 
-def draw_side_by_side(results: list[SimulationResult], path: Path) -> None:
+def plot_side_by_side(results: list[SimulationResult], path: Path) -> None:
     """Several runs of one task in columns: torques (commanded and applied), lambda, and the errors."""
     fig, axes = plt.subplots(4, len(results), figsize=(6.5 * len(results), 11), sharex=True, squeeze=False)
     for col, r in enumerate(results):

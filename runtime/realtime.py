@@ -308,7 +308,7 @@ class SimulatedRobot:
         return result
 
 
-def draw(stats: dict, loops: dict[str, dict], path) -> None:
+def plot(stats: dict, loops: dict[str, dict], path) -> None:
     """Wake-up latency histograms, one curve per loop (e.g. the Python loop and the C-only one)."""
     import matplotlib
     matplotlib.use("Agg")

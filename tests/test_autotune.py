@@ -13,8 +13,8 @@ import pytest
 
 from codegen.config import load_config
 from conftest import PAPER, ROOT, interrupt_after_rows
-from runtime import autotune, sweep
-from runtime.autotune import INFEASIBLE, SCALE, Dimension, apply, draw_cost, space, tuned_toml
+from runtime.analyses import autotune, draws
+from runtime.analyses.autotune import INFEASIBLE, SCALE, Dimension, apply, draw_cost, space, tuned_toml
 from runtime.resolve import resolve
 
 HARDWARE = ROOT / "configs" / "paper_fig4_hardware.toml"
@@ -142,10 +142,10 @@ def test_a_search_starts_at_the_config_and_keeps_its_best(searched, short):
     start = next(r for r in rows if r["candidate"] == "0")
     assert all(float(start[d.key]) == pytest.approx(d.start, rel=1e-12) for d in space(config))
     # Candidate 0's cost, recomputed here: the config itself on the same two draws, to t_end.
-    factors = sweep.draw_factors(2, len(config.robot.uncertain), 0.10, "random-sign", 0)
+    factors = draws.draw_factors(2, len(config.robot.uncertain), 0.10, "random-sign", 0)
     from runtime.library import Library
     lib = Library(config.structure)
-    again = [sweep.draw_row(config, lib, k, factors[k]) for k in range(2)]
+    again = [draws.draw_row(config, lib, k, factors[k]) for k in range(2)]
     # The start went through log-space (1 ulp on each gain), which the loop amplifies to 6e-11.
     assert float(start["cost"]) == pytest.approx(autotune.worst_case(again, config), rel=1e-9)
     # The early cut: candidates infeasible on the probe run are not run on every draw.

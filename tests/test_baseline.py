@@ -12,7 +12,7 @@ import pytest
 
 from codegen.baseline import RigidGains, rigid_law, rigid_layout
 from codegen.config import RigidBaseline
-from runtime.baseline import p_rigid, simulate_rigid
+from runtime.analyses.baseline import p_rigid, simulate_rigid
 from runtime.errors import ControllerFault
 
 

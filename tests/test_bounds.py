@@ -8,7 +8,7 @@ import numpy as np
 
 import paper_numpy as ref
 from codegen.config import load_config
-from runtime import bounds
+from runtime.analyses import bounds
 from runtime.simulate import simulate
 
 
@@ -118,11 +118,11 @@ def test_only_sample_0_is_left_out_and_only_for_the_differenced_terms(paper_resu
 
 def test_a_sweep_row_keeps_the_after_metrics_from_columns_and_adds_the_whole_run_ones():
     from conftest import PAPER
-    from runtime import sweep
+    from runtime.analyses import draws, sweep
 
-    row = sweep.run_draw(str(PAPER), 0, np.zeros(16), "robust", check_bounds=True)
+    row = draws.run_draw(str(PAPER), 0, np.zeros(16), "robust", check_bounds=True)
     assert row["status"] == "ok", row["detail"]
-    assert set(sweep.BOUND_COLUMNS) <= set(row)
+    assert set(draws.BOUND_COLUMNS) <= set(row)
     for name in ("rho1", "rho2", "rho3"):
         assert row[f"{name}_worst_whole_run"] >= row[f"{name}_worst"]
         assert row[f"{name}_held_whole_run"] <= 1.0 and row[f"{name}_held"] == 1.0

@@ -199,7 +199,7 @@ def test_the_integral_removes_the_offset_the_model_error_leaves():
 def test_hardware_config_passes_on_a_thousand_draws(tmp_path):
     """Issue 11's campaign: >= 99 % of 1,000 random-sign +-10 % draws meet every hardware target."""
     from codegen.config import load_config
-    from runtime import sweep
+    from runtime.analyses import sweep
 
     table = sweep.run_sweep(str(HARDWARE), 1000, 0.1, "random-sign", 0, tmp_path, ["robust"], progress=False)
     s = sweep.summarize(sweep.read_table(table), load_config(HARDWARE))

@@ -18,7 +18,7 @@ and each tell, and every evaluated candidate is a row of ``history.csv``, so
 
 A script can supply its own cost::
 
-    from runtime.autotune import tune
+    from runtime.analyses.autotune import tune
     result = tune("my.toml", draws=8, budget=200, out=Path("t"),
                   cost=lambda rows, config: max(r["position_error_max"] for r in rows))
 """
@@ -41,7 +41,10 @@ import numpy as np
 
 from codegen.config import PID, Config
 from codegen.selection import load_chosen
-from runtime import interrupts, sweep, verdict
+from runtime import interrupts, verdict
+from runtime.analyses import sweep
+from runtime.analyses.cluster import dask_client
+from runtime.analyses.draws import draw_factors, draw_row, passes, worker_state
 from runtime.errors import InputError
 from runtime.outputs import atomic_path, save_figure, write_json
 
@@ -156,11 +159,11 @@ def worst_case(rows: Sequence[Mapping[str, float | str]], config: Config) -> flo
 def evaluate(config_path: str, values: Mapping[str, float], draw: int, factors: np.ndarray,
              t_end: float | None = None) -> dict:
     """One candidate on one draw, on a Dask worker (the config and its library load once per process)."""
-    config, lib = sweep.worker_state(config_path)
+    config, lib = worker_state(config_path)
     cfg = apply(config, values)
     if t_end is not None:
         cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, t_end=t_end))
-    return sweep.draw_row(cfg, lib, draw, factors)
+    return draw_row(cfg, lib, draw, factors)
 
 
 class TuneInterrupted(KeyboardInterrupt):
@@ -220,7 +223,7 @@ def _ratios(rows: Sequence[Mapping], config: Config) -> tuple[float, float, int]
     tg = config.targets
     pos = max((r["position_error_max"] for r in rows), default=math.nan) / tg.position_error_max
     force = max((r["force_error_rms_relative"] for r in rows), default=math.nan) / tg.force_error_rms_relative
-    return pos, force, sum(sweep.passes(r, config) for r in rows)
+    return pos, force, sum(passes(r, config) for r in rows)
 
 
 def _check(draws: int, budget: int, verify: int, box: float) -> None:
@@ -292,7 +295,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
         _save(state, state_path)
     write_json(meta, meta_path)
 
-    factors = sweep.draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
+    factors = draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
     short = config.simulation.metrics_from + SHORT_HORIZON * (config.simulation.t_end - config.simulation.metrics_from)
     history = _read_history(history_path)
     cols = _history_columns(dims)
@@ -309,7 +312,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
 
     show()
     try:
-        with sweep.dask_client(workers, scheduler) as client, open(history_path, "a", newline="") as f:
+        with dask_client(workers, scheduler) as client, open(history_path, "a", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=cols)
             if f.tell() == 0:
                 writer.writeheader()
@@ -371,7 +374,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
                 state.pending, state.generation = None, state.generation + 1
                 _save(state, state_path)
             bar.close()
-            extra = sweep.draw_factors(RERANK_FACTOR * draws, len(config.robot.uncertain), box, sampler, seed + 2)
+            extra = draw_factors(RERANK_FACTOR * draws, len(config.robot.uncertain), box, sampler, seed + 2)
             finalists = rerank(client, config_path, config, dims, history, np.vstack([factors, extra]), cost,
                                progress)
     except KeyboardInterrupt:
@@ -410,7 +413,7 @@ def rerank(client, config_path: Path, config: Config, dims: Sequence[Dimension],
             rows[task.pop(fut.key)].append(fut.result())
             bar.update(1)
     out = [{"candidate": r["candidate"], "tuning_cost": r["cost"], "cost": float(cost(rows[r["candidate"]], config)),
-            "draws_passed": sum(sweep.passes(x, config) for x in rows[r["candidate"]])} for r in full]
+            "draws_passed": sum(passes(x, config) for x in rows[r["candidate"]])} for r in full]
     return sorted(out, key=lambda f: f["cost"])
 
 

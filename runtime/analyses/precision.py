@@ -56,7 +56,7 @@ def summary(p: dict[str, np.ndarray], after: float) -> dict[str, float]:
     return out
 
 
-def draw(p: dict[str, np.ndarray], path: Path) -> None:
+def plot(p: dict[str, np.ndarray], path: Path) -> None:
     t, d = p["t"], np.abs(p["tau_float"] - p["tau_double"])
     scale = np.abs(p["tau_double"]).max(axis=0)
     fig, ax = plt.subplots(1, 1, figsize=(8, 4))

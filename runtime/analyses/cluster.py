@@ -1,0 +1,40 @@
+"""The Dask client campaigns run on: a local cluster of worker processes, or a scheduler's address."""
+
+from __future__ import annotations
+
+import os
+from contextlib import contextmanager
+
+from runtime import interrupts
+from runtime.errors import InputError
+
+SCHEDULER_TIMEOUT = "5s"
+
+
+
+@contextmanager
+def dask_client(workers: int | None = None, scheduler: str | None = None):
+    """A Dask client on ``scheduler``, or on a local cluster of ``workers`` processes (all cores by default)."""
+    from dask.distributed import Client, LocalCluster
+
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError) as exc:
+            raise InputError(f"--scheduler {scheduler}: no Dask scheduler answered within {SCHEDULER_TIMEOUT} "
+                             f"({type(exc).__name__}); check the address and that `dask scheduler` runs there"
+                             ) from None
+    else:
+        # The workers inherit an ignored SIGINT, so a Ctrl-C at the terminal (sent to the whole
+        # process group) reaches only this process, which stops the work in order.
+        with interrupts.ignored():
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

@@ -1,0 +1,182 @@
+"""One draw of a robustness campaign: its mismatched model and plant, its run, and its row.
+
+As in the paper and in ``runtime simulate``, the true plant is the config's
+``[plant]`` and each draw perturbs every uncertain parameter of the
+controller's *model* within the box (the contact surface's included). The
+controller is then designed on that model as a user would: P1 from (21) and
+the force PID tuned on the model's linear sigma loop. A draw that fails is a
+row with its reason, not an exception.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import traceback
+from functools import lru_cache
+
+import numpy as np
+from scipy.stats import qmc
+
+from codegen.config import Config
+from codegen.selection import load_chosen
+from runtime import verdict
+from runtime.errors import InputError
+
+SAMPLERS = ("random-sign", "uniform", "lhs")
+
+VARIANTS = ("robust", "nominal", "rigid")
+
+# Every draw's metrics: the worst joint's and constraint's, then each of them (metric_keys).
+METRICS = ("position_error_max", "position_error_rms", "force_error_max", "force_error_rms",
+           "force_error_rms_relative", "constraint_residual_max", "tau_max", "lambda_min", "tau_max_whole_run",
+           "tau_saturated_fraction")
+
+
+
+def metric_keys(config: Config) -> list[str]:
+    """METRICS, then the per-joint and per-constraint figures the verdict checks."""
+    return [*METRICS, *(f"position_error_max_q{j + 1}" for j in config.alpha),
+            *(f"{k}_{i + 1}" for i in range(config.robot.m)
+              for k in ("force_error_rms_relative", "lambda_min"))]
+
+
+
+def draw_checks(row: dict, config: Config) -> list[verdict.Check]:
+    """A draw's verdict, as ``simulate`` would give it: its status is its stop, if not "ok"."""
+    return verdict.checks(row, config, stopped=None if row["status"] == "ok" else row["status"])
+
+
+
+def passes(row: dict, config: Config) -> bool:
+    """A draw that met every target of ``config``."""
+    return verdict.passed(draw_checks(row, config))
+
+
+
+def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: int) -> np.ndarray:
+    """Relative perturbations in [-box, box], one row per draw."""
+    if sampler not in SAMPLERS:
+        raise InputError(f"--sampler must be one of {list(SAMPLERS)}, got {sampler!r}")
+    rng = np.random.default_rng(seed)
+    if sampler == "random-sign":
+        return box * rng.choice([-1.0, 1.0], size=(n_draws, n_params))
+    if sampler == "uniform":
+        return rng.uniform(-box, box, size=(n_draws, n_params))
+    return box * (2 * qmc.LatinHypercube(d=n_params, seed=rng).random(n_draws) - 1)
+
+
+
+@lru_cache(maxsize=None)
+def worker_state(config_path: str):
+    """Per process, once: the config and its library."""
+    from runtime.library import load
+    # A draw cancelled by Ctrl-C is the user's wish; the worker need not warn of it.
+    logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
+    config = load_chosen(config_path)
+    return config, load(config.structure, say=lambda msg: None)
+
+
+
+def model_for(config: Config, factors: np.ndarray) -> np.ndarray:
+    """The model parameters of one draw: plant x (1 + factor) on the uncertain ones."""
+    scale = dict(zip(config.robot.uncertain, 1.0 + np.asarray(factors)))
+    return np.array([v * scale.get(k, 1.0) for k, v in zip(config.robot.param_names, config.plant)])
+
+
+
+def sensor_seed_for(config: Config, draw: int) -> int:
+    """Each draw's sensors get noise of their own, reproducible from the config's seed."""
+    return config.sensors.seed + draw
+
+
+
+def plant_for(config: Config, unmodelled_friction: float) -> np.ndarray:
+    """The true plant: ``[plant]``, with ``unmodelled_friction`` added to every link's viscous
+    friction (N m s/rad), which the model keeps at the config's values."""
+    extra = {k: unmodelled_friction for k in config.robot.link_friction}
+    return np.array([v + extra.get(k, 0.0) for k, v in zip(config.robot.param_names, config.plant)])
+
+
+
+def variant_config(config: Config, variant: str) -> Config:
+    """``robust``: the config's law; ``nominal``: the same law with rho = 0 (nominal backstepping);
+    ``rigid``: the config unchanged, run under the rigid-joint baseline (:mod:`runtime.analyses.baseline`)."""
+    if variant == "nominal":
+        return dataclasses.replace(config, control=dataclasses.replace(config.control, rho=0 * config.control.rho))
+    return config
+
+
+
+# Per bound: held fraction, worst ratio and largest term after metrics_from (what suggest-bounds fits and
+# verifies), then over the whole run from t = 0: held fraction, worst ratio, its time, and holds_from (the
+# first time from which the bound held to the end; NaN if it failed on the last sample). See bounds.check.
+BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3")
+                      for k in ("held", "worst", "term", "held_whole_run", "worst_whole_run", "worst_t_whole_run",
+                                "holds_from"))
+
+
+
+def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, check_bounds: bool = False,
+             rho: np.ndarray | None = None, samples: bool = False, unmodelled_friction: float = 0.0) -> dict:
+    """One closed-loop simulation of a mismatched model; failures become a row, not an exception.
+
+    ``rho`` (3 x len(RHO_SIGNALS) coefficients) replaces the config's bounds;
+    ``samples`` adds, under "samples", the points :func:`runtime.analyses.bounds.fit_bound` fits on.
+    """
+    config, lib = worker_state(config_path)
+    return draw_row(config, lib, draw, factors, variant, check_bounds, rho, samples, unmodelled_friction)
+
+
+
+def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str = "robust",
+             check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False,
+             unmodelled_friction: float = 0.0) -> dict:
+    """:func:`run_draw` on a loaded ``config`` and its library: ``t_stop`` is t_end, or when the run stopped."""
+    from runtime.errors import ControllerFault
+    from runtime.simulate import simulate
+
+    uncertain = config.robot.uncertain
+    row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, factors)}}
+    try:
+        cfg = variant_config(config, variant)
+        if rho is not None:  # bounds under test (suggest-bounds)
+            coeffs = np.asarray(rho, dtype=float).reshape(cfg.control.rho.shape)
+            cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, rho=coeffs))
+        plant = plant_for(config, unmodelled_friction)
+        if variant == "rigid":
+            from runtime.analyses.baseline import simulate_rigid
+            result = simulate_rigid(cfg, lib, plant=plant, model=model_for(config, factors))
+        else:
+            result = simulate(cfg, lib, plant=plant, model=model_for(config, factors),
+                              sensor_seed=sensor_seed_for(config, draw))
+        row.update(status="ok", detail="", t_stop=cfg.simulation.t_end,
+                   **{k: result.metrics[k] for k in metric_keys(config)})
+        if check_bounds and variant == "robust":  # rho = 0 bounds nothing
+            from runtime.analyses import bounds
+            checked = bounds.check(result)
+            for name in ("rho1", "rho2", "rho3"):
+                b = checked[name]
+                row[f"{name}_held"] = b["held_fraction_after_metrics_from"]
+                row[f"{name}_worst"] = b["worst_ratio_after_metrics_from"]
+                row[f"{name}_term"] = b["worst_term_after_metrics_from"]
+                row[f"{name}_held_whole_run"], row[f"{name}_worst_whole_run"] = b["held_fraction"], b["worst_ratio"]
+                row[f"{name}_worst_t_whole_run"], row[f"{name}_holds_from"] = b["worst_t"], b["holds_from"]
+            if samples:
+                row["samples"] = bounds.fit_samples(checked, result.t >= cfg.simulation.metrics_from)
+    except ControllerFault as fault:
+        m = fault.result.metrics if fault.result is not None else {}
+        row.update(status=type(fault).__name__, detail=str(fault)[:200],
+                   t_stop=float("nan") if fault.t is None else fault.t,
+                   **{k: m.get(k, float("nan")) for k in metric_keys(config)})
+    except Exception as exc:  # noqa: BLE001 - a crashed draw is recorded, the sweep goes on
+        summary = traceback.format_exception_only(type(exc), exc)[-1].strip()
+        row.update(status="crashed", detail=summary[:200], t_stop=float("nan"),
+                   **{k: float("nan") for k in metric_keys(config)})
+    return row
+
+
+
+def columns(config: Config, check_bounds: bool = False) -> list[str]:
+    return ["draw", "variant", "status", "t_stop", *metric_keys(config), *(BOUND_COLUMNS if check_bounds else ()),
+            *[f"d_{k}" for k in config.robot.uncertain], "detail"]

@@ -1,0 +1,181 @@
+"""Robustness campaigns: many draws (:mod:`runtime.analyses.draws`), one CSV table, one summary.
+
+Draws run on Dask (:mod:`runtime.analyses.cluster`: a local cluster by
+default, or ``--scheduler tcp://host:port``); each worker loads the library
+once. Every finished draw is appended to ``draws.csv`` and flushed to disk, so
+an interrupted sweep resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+from typing import Iterable
+
+import numpy as np
+
+from codegen.config import Config
+from codegen.selection import load_chosen
+from runtime import interrupts, verdict
+from runtime.analyses.cluster import dask_client
+from runtime.analyses.draws import VARIANTS, columns, draw_checks, draw_factors, metric_keys, run_draw
+from runtime.errors import InputError
+
+def _done(path: Path) -> set[tuple[int, str]]:
+    if not path.exists():
+        return set()
+    with open(path, newline="") as f:
+        return {(int(r["draw"]), r["variant"]) for r in csv.DictReader(f)}
+
+
+
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C during a sweep: ``saved`` of ``total`` rows are in ``table``, and ``--resume`` continues."""
+
+    def __init__(self, table: Path, saved: int, total: int):
+        super().__init__(f"{saved} of {total} draws saved in {table}")
+        self.table, self.saved, self.total = table, saved, total
+
+
+
+def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int, out: Path,
+              variants: Iterable[str] = ("robust",), workers: int | None = None,
+              scheduler: str | None = None, resume: bool = False, progress: bool = True,
+              check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False,
+              unmodelled_friction: float = 0.0) -> Path:
+    """Simulate every (draw, variant) not yet in ``out/draws.csv``, appending each as it finishes.
+
+    With ``samples`` (and ``check_bounds``), each draw's fitting samples go to
+    ``out/samples/<draw>.npz``, written before its row, so a resumed sweep has them.
+    """
+    from dask.distributed import as_completed
+    from tqdm import tqdm
+
+    for name, value, ok in (("--draws", draws, isinstance(draws, int) and draws >= 1),
+                            ("--box", box, 0 < box < 1),
+                            ("--workers", workers, workers is None or (isinstance(workers, int) and workers >= 1))):
+        if not ok:
+            raise InputError(f"{name} must be {'in (0, 1)' if name == '--box' else 'an integer >= 1'}, got {value!r}")
+    config = load_chosen(config_path)
+    if not unmodelled_friction >= 0:
+        raise InputError(f"--unmodelled-friction must be >= 0 (N m s/rad), got {unmodelled_friction!r}")
+    variants = list(variants)
+    for v in variants:
+        if v not in VARIANTS:
+            raise InputError(f"--compare: unknown variant {v!r}; known: {list(VARIANTS[1:])}")
+    out.mkdir(parents=True, exist_ok=True)
+    table = out / "draws.csv"
+    meta = {"config": str(config_path), "draws": draws, "box": box, "sampler": sampler, "seed": seed,
+            "variants": variants, "bounds": check_bounds,
+            "rho": None if rho is None else np.asarray(rho, dtype=float).tolist(),
+            "unmodelled_friction": unmodelled_friction}
+    meta_path = out / "sweep.json"
+    if resume and meta_path.exists():
+        before = json.loads(meta_path.read_text())
+        differ = [k for k in meta if before.get(k) != meta[k]]
+        if differ:
+            k = differ[0]
+            raise InputError(f"--resume: {out} holds a sweep with {k} = {before.get(k)!r}, this one has "
+                             f"{k} = {meta[k]!r}; pass the same settings, or use a new --out")
+    elif table.exists():
+        raise InputError(f"{table} exists: pass --resume to continue it, or choose another --out")
+    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    factors = draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
+    done = _done(table)
+    todo = [(k, v) for k in range(draws) for v in variants if (k, v) not in done]
+    cols = columns(config, check_bounds)
+    fresh = not table.exists()
+    if not fresh:
+        with open(table, newline="") as f:
+            header = next(csv.reader(f), None)
+        if header is not None and header != cols:  # e.g. a --bounds table from before the whole-run columns
+            raise InputError(f"--resume: {table} has other columns than this version writes; use a new --out")
+    saved = len(done)
+    with dask_client(workers, scheduler) as client:
+        try:
+            path = str(Path(config_path).resolve())
+            futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples,
+                                     unmodelled_friction, pure=False) for k, v in todo]
+            with open(table, "a", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=cols, restval="")
+                if fresh:
+                    writer.writeheader()
+                bar = tqdm(total=len(todo), disable=not progress, unit="draw", desc="sweep")
+                for future in as_completed(futures):
+                    row = future.result()
+                    if "samples" in row:
+                        (out / "samples").mkdir(exist_ok=True)
+                        np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
+                    with interrupts.deferred():  # a row is in the table whole, or not at all
+                        writer.writerow(row)
+                        f.flush()
+                        os.fsync(f.fileno())
+                    saved += 1
+                    bar.update(1)
+                bar.close()
+        except KeyboardInterrupt:
+            raise SweepInterrupted(table, saved, draws * len(variants)) from None
+    return table
+
+
+
+def read_table(table: Path) -> list[dict]:
+    with open(table, newline="") as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        r["draw"] = int(r["draw"])
+        for k in r.keys() - {"draw", "variant", "status", "detail"}:  # metrics, bounds, factors
+            r[k] = float(r[k]) if r[k] != "" else float("nan")
+    return sorted(rows, key=lambda r: (r["draw"], r["variant"]))
+
+
+
+def summarize(rows: list[dict], config: Config) -> dict:
+    """Pass rates against the config's targets, per variant and per target, and the worst draws.
+
+    ``verdict`` is PASS when the robust law's pass rate reaches ``[targets] pass_rate``.
+    """
+    limits = {c.key: {"limit": c.limit, "relation": ">" if c.above else "<="}
+              for c in verdict.checks({k: float("nan") for k in metric_keys(config)}, config)}
+    out: dict = {"targets": limits, "pass_rate_required": config.targets.pass_rate, "variants": {}}
+    for variant in sorted({r["variant"] for r in rows}):
+        rs = [r for r in rows if r["variant"] == variant]
+        ok = [r for r in rs if r["status"] == "ok"]
+        each = [draw_checks(r, config) for r in rs]
+        worst = sorted(ok, key=lambda r: -r["position_error_max"])[:5]
+        out["variants"][variant] = {
+            "draws": len(rs),
+            "completed": len(ok),
+            "failed": {s: sum(1 for r in rs if r["status"] == s) for s in {r["status"] for r in rs} - {"ok"}},
+            "pass_rate": sum(verdict.passed(c) for c in each) / len(rs) if rs else float("nan"),
+            "pass_rate_each": {key: sum(next(c for c in cs if c.key == key).passed for cs in each) / len(rs)
+                               for key in limits} if rs else {},
+            "worst_position_error_max": max((r["position_error_max"] for r in ok), default=float("nan")),
+            "worst_force_error_rms_relative": max((r["force_error_rms_relative"] for r in ok),
+                                                  default=float("nan")),
+            "worst_draws": [{"draw": r["draw"], "position_error_max": r["position_error_max"],
+                             "force_error_rms_relative": r["force_error_rms_relative"]} for r in worst],
+        }
+        if ok and "rho1_held" in ok[0] and variant == "robust":  # only the robust law has bounds
+            # The first three keys are after metrics_from; the *_whole_run ones and holds_from from t = 0.
+            out["variants"][variant]["bounds"] = {
+                name: {"held_fraction_mean": float(np.mean([r[f"{name}_held"] for r in ok])),
+                       "draws_where_it_always_held": float(np.mean([r[f"{name}_held"] == 1.0 for r in ok])),
+                       "worst_ratio": float(max(r[f"{name}_worst"] for r in ok))}
+                for name in ("rho1", "rho2", "rho3")}
+            if "rho1_holds_from" in ok[0]:  # tables written before the whole-run columns lack them
+                for name, b in out["variants"][variant]["bounds"].items():
+                    since = np.array([r[f"{name}_holds_from"] for r in ok], dtype=float)
+                    b.update(
+                        held_fraction_mean_whole_run=float(np.mean([r[f"{name}_held_whole_run"] for r in ok])),
+                        draws_where_it_always_held_whole_run=float(np.mean(
+                            [r[f"{name}_held_whole_run"] == 1.0 for r in ok])),
+                        worst_ratio_whole_run=float(max(r[f"{name}_worst_whole_run"] for r in ok)),
+                        draws_where_it_holds_at_the_end=float(np.mean(np.isfinite(since))),
+                        # NaN if it failed on the last sample of some draw
+                        latest_holds_from=float(np.max(since)) if np.all(np.isfinite(since)) else float("nan"))
+    robust = out["variants"].get("robust")
+    out["pass"] = bool(robust and robust["pass_rate"] >= config.targets.pass_rate)
+    return out
