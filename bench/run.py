@@ -22,7 +22,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from codegen.config import load_config
-from codegen.functions import Model, controller, plant_output, plant_rk4
+from codegen.functions import SymbolicModel, controller, plant_output, plant_rk4
 from runtime.controller import Controller
 from runtime.library import BUILD, Library
 from runtime.simulate import simulate
@@ -48,7 +48,7 @@ def timed(fn, repeats: int) -> tuple[list[float], object]:
     return times, out
 
 
-def closed_loop_step(model: Model) -> ca.Function:
+def closed_loop_step(model: SymbolicModel) -> ca.Function:
     """The symbolic closed-loop sample (measure, control, one RK4 substep) as one SX Function."""
     ctrl, out, rk4 = controller(model), plant_output(model), plant_rk4(model)
     n_x, n_xc = model.n_x, model.structure.n_xc
@@ -132,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
 
     config = load_config(PAPER)
     lib = Library(config.structure)
-    model = Model.of(config.structure)
+    model = SymbolicModel.of(config.structure)
     ref_mod = _load_reference()
     full = simulate(config, lib)
     res, x0 = full.resolved, full.x0
@@ -255,7 +255,7 @@ def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
             t0 = time.perf_counter()
             generate(structure, Path(d))
             t_gen = time.perf_counter() - t0
-        m = Model.of(structure)
+        m = SymbolicModel.of(structure)
         ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions()}
         t0 = time.perf_counter()
         lib = load(structure, say=lambda msg: None)

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from codegen.dynamics import Split, constraint_jacobian, sigma_accelerations, split
-from codegen.functions import Model, plant_output, plant_rk4
+from codegen.functions import SymbolicModel, plant_output, plant_rk4
 from codegen.layout import Layout, measurement_layout
 from codegen.robot import Robot
 
@@ -68,7 +68,7 @@ def rigid_law(robot: Robot, sp: Split, q, dq, lam, qd, dqd, ddqd, lambda_d, xi, 
     return tau, xi + G.dt * e_lam
 
 
-def closed_loop_step(model: Model, substeps: int) -> ca.Function:
+def closed_loop_step(model: SymbolicModel, substeps: int) -> ca.Function:
     """One control period of the rigid baseline on the true plant.
 
     (x, xi, ref, p_plant, p_model, p_rigid, p_sim) -> (x_next, xi_next, row), with

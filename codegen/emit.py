@@ -22,7 +22,7 @@ from string import Template
 import casadi as ca
 
 from codegen import layout as L
-from codegen.functions import Model, all_functions
+from codegen.functions import SymbolicModel, all_functions
 from codegen.spec import Structure, model_hash
 from codegen.status import FATAL, MEANING, Status
 
@@ -72,7 +72,7 @@ def precision_clean(source: str) -> str:
     return '#include "fjr_real.h"\n' + "\n".join(out) + "\n"
 
 
-def _banner(model: Model, digest: str, functions: tuple[ca.Function, ...], what: str) -> str:
+def _banner(model: SymbolicModel, digest: str, functions: tuple[ca.Function, ...], what: str) -> str:
     s = model.structure
     ops = ", ".join(f"{f.name().removeprefix(s.name + '_')} {f.n_instructions()}" for f in functions)
     return (
@@ -86,7 +86,7 @@ def _banner(model: Model, digest: str, functions: tuple[ca.Function, ...], what:
     )
 
 
-def _manifest(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> dict:
+def _manifest(model: SymbolicModel, digest: str, functions: tuple[ca.Function, ...]) -> dict:
     r, s = model.robot, model.structure
     return {
         "name": s.name,
@@ -142,7 +142,7 @@ def _pack(what: str, struct: str, layout: L.Layout, unpack: bool = True) -> str:
     return out
 
 
-def _substitutions(model: Model, digest: str, functions: tuple[ca.Function, ...]) -> dict[str, str]:
+def _substitutions(model: SymbolicModel, digest: str, functions: tuple[ca.Function, ...]) -> dict[str, str]:
     r, s = model.robot, model.structure
     pu = s.name.upper()
     return {
@@ -181,7 +181,7 @@ def generate(structure: Structure, out_dir: Path) -> list[Path]:
         The files written, in a fixed order.
     """
     out_dir.mkdir(parents=True, exist_ok=True)
-    model = Model.of(structure)
+    model = SymbolicModel.of(structure)
     digest = model_hash(structure)
     functions = all_functions(model)
     name = structure.name

@@ -20,7 +20,7 @@ from codegen.spec import Structure
 
 
 @dataclass(frozen=True)
-class Model:
+class SymbolicModel:
     """A structure resolved into its robot, split and layouts."""
 
     structure: Structure
@@ -38,7 +38,7 @@ class Model:
     plant_state: L.Layout
 
     @classmethod
-    def of(cls, structure: Structure) -> "Model":
+    def of(cls, structure: Structure) -> "SymbolicModel":
         robot = FAMILIES[structure.robot].build(structure.n_links, structure.surfaces)
         n, m = robot.n, robot.m
         return cls(structure=structure, robot=robot,
@@ -67,7 +67,7 @@ def _function(name: str, inputs: dict[str, ca.SX], outputs: dict[str, ca.SX]) ->
                        list(inputs), list(outputs), {"cse": True})
 
 
-def controller(model: Model) -> ca.Function:
+def controller(model: SymbolicModel) -> ca.Function:
     """One sample of the control law: (meas, ref, xk, p_model, p_ctrl) -> (tau, xk_next, diag, flags).
 
     ``xk`` is the controller state of :func:`codegen.layout.state_layout`.
@@ -87,7 +87,7 @@ def controller(model: Model) -> ca.Function:
                      {"tau": out.tau, "xk_next": ca.vertcat(*out.state), "diag": diag, "flags": out.flags})
 
 
-def plant_rk4(model: Model) -> ca.Function:
+def plant_rk4(model: SymbolicModel) -> ca.Function:
     """One RK4 substep of the true plant with tau held: (x, tau, p_plant, p_sim) -> x_next."""
     r = model.robot
     x = ca.SX.sym("x", model.n_x)
@@ -102,7 +102,7 @@ def plant_rk4(model: Model) -> ca.Function:
                      {"x": x, "tau": tau, "p_plant": p, "p_sim": p_sim}, {"x_next": x_next})
 
 
-def plant_output(model: Model) -> ca.Function:
+def plant_output(model: SymbolicModel) -> ca.Function:
     """What the true plant shows at a state: (x, p_plant, p_sim) -> (lambda, phi, guard).
 
     ``guard`` is (|det J_sigma|, |det D|) of the *true* plant, which the
@@ -123,7 +123,7 @@ def plant_output(model: Model) -> ca.Function:
                      {"lambda": lam, "phi": r.constraint(q, p), "guard": guard})
 
 
-def constraint(model: Model) -> ca.Function:
+def constraint(model: SymbolicModel) -> ca.Function:
     """phi(q) and J(q) for building consistent initial conditions: (q, p) -> (phi, J)."""
     r = model.robot
     q = ca.SX.sym("q", r.n)
@@ -132,7 +132,7 @@ def constraint(model: Model) -> ca.Function:
                      {"phi": r.constraint(q, p), "J": constraint_jacobian(r, q, p)})
 
 
-def static_theta(model: Model) -> ca.Function:
+def static_theta(model: SymbolicModel) -> ca.Function:
     """theta balancing (1) with q'' = 0: theta = q + K^-1 (h(q, q') + J lambda), (q, dq, lambda, p) -> theta."""
     r = model.robot
     q = ca.SX.sym("q", r.n)
@@ -144,7 +144,7 @@ def static_theta(model: Model) -> ca.Function:
                      {"q": q, "dq": dq, "lambda": lam, "p": p}, {"theta": theta})
 
 
-def joint_diagonals(model: Model) -> ca.Function:
+def joint_diagonals(model: SymbolicModel) -> ca.Function:
     """Diagonals of K, T and F, for tuning the linear sigma loop: p -> (K, T, F)."""
     r = model.robot
     p = ca.SX.sym("p", r.n_p)
@@ -152,7 +152,7 @@ def joint_diagonals(model: Model) -> ca.Function:
                      {"K": r.stiffness(p), "T": r.motor_inertia(p), "F": r.motor_friction(p)})
 
 
-def all_functions(model: Model) -> tuple[ca.Function, ...]:
+def all_functions(model: SymbolicModel) -> tuple[ca.Function, ...]:
     """Every function the library exports, in emission order."""
     return (controller(model), plant_rk4(model), plant_output(model),
             constraint(model), static_theta(model), joint_diagonals(model))

@@ -26,7 +26,7 @@ ConstraintFn = Callable[[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
 
 COARSE_DT = 0.01  # s: the sequential Newton's step, small enough to stay on one branch
 CHUNK = 1000  # columns per mapped call: building a CasADi map grows faster than linearly in its size
-SINGULAR = 1e-12  # sigma_min of J_sigma, relative to |J|, below which Newton refuses to step
+NEWTON_SV_MIN = 1e-12  # sigma_min of J_sigma, relative to |J|, below which Newton refuses to step
 
 
 class SurfaceError(ValueError):
@@ -66,7 +66,7 @@ def on_constraint(constraint: ConstraintFn, p: np.ndarray, q: np.ndarray, unknow
             return q, J, True
         J_u = J[u, :]
         # sigma_min, not cond: a 1 x 1 J_sigma has condition number 1 however small it is.
-        if np.linalg.svd(J_u, compute_uv=False).min() <= SINGULAR * max(1.0, np.abs(J).max()):
+        if np.linalg.svd(J_u, compute_uv=False).min() <= NEWTON_SV_MIN * max(1.0, np.abs(J).max()):
             raise SurfaceError(f"J_sigma is singular at q={q.round(4).tolist()}: Assumption 2 fails{where}")
         q[u] -= np.linalg.solve(J_u.T, phi)
     return q, J, False

@@ -24,7 +24,7 @@ from codegen.config import Config, ConfigError, load_config, model_parameters
 from codegen.dynamics import D_and_g, Split, constraint_jacobian
 from codegen.motion import COARSE_DT, SurfaceError, desired_motion, map_columns
 
-SINGULAR = 1e-3  # sigma_min below which an assumption counts as failed
+ASSUMPTION_SV_MIN = 1e-3  # sigma_min below which an assumption counts as failed
 
 
 @dataclass(frozen=True)
@@ -47,7 +47,7 @@ class Candidate:
         for what, values, when, assumption in (("J_sigma", self.j_min, self.j_when, 2),
                                                ("D", self.d_min, self.d_when, 3)):
             worst = min(values, key=values.get)
-            if values[worst] < SINGULAR:
+            if values[worst] < ASSUMPTION_SV_MIN:
                 return (f"{what} near singular (Assumption {assumption}) in the {worst}: "
                         f"sigma_min {values[worst]:.2e} near t={when:.2f} s")
         return None

@@ -398,8 +398,8 @@ def _sweep(args: argparse.Namespace) -> int:
         _, lib = draws.worker_state(str(Path(args.config).resolve()))
         factors = draws.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
                                      args.seed)[worst["draw"]]
-        plot_run(simulate(config, lib, plant=draws.plant_for(config, args.unmodelled_friction),
-                          model=draws.model_for(config, factors),
+        plot_run(simulate(config, lib, p_plant=draws.p_plant_for(config, args.unmodelled_friction),
+                          p_model=draws.p_model_for(config, factors),
                           sensor_seed=draws.sensor_seed_for(config, worst["draw"])), out / "worst_draw.png")
         figures.append("worst_draw.png")
     for variant, s in summary["variants"].items():

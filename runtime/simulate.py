@@ -145,8 +145,8 @@ def check_memory(config: Config, lib: Library, decimate: int = 1) -> None:
 
 def simulate(config: Config, lib: Library | None = None,
              progress: Callable[[int, int], None] | None = None, *,
-             plant: np.ndarray | None = None, model: np.ndarray | None = None,
-             controller: Resolved | None = None, sensor_seed: int | None = None,
+             p_plant: np.ndarray | None = None, p_model: np.ndarray | None = None,
+             sensor_seed: int | None = None,
              chunk: int | None = None, decimate: int = 1) -> SimulationResult:
     """Simulate ``config`` with its generated library; the loop runs inside C.
 
@@ -159,11 +159,9 @@ def simulate(config: Config, lib: Library | None = None,
         or one generated and built on first use (:func:`runtime.library.load`).
     progress : callable ``(done, total)``, optional
         Called after each chunk of samples.
-    plant, model : array, optional
-        True plant or model parameters replacing the config's (a robustness draw).
-    controller : Resolved, optional
-        A controller resolved before (model, gains, tuned PID), kept fixed
-        instead of being resolved from ``config`` for this plant.
+    p_plant, p_model : array, optional
+        The true plant's or the controller's model's parameter vector, replacing
+        the config's (a robustness draw).
     sensor_seed : int, optional
         The sensor noise's seed instead of ``[sensors] seed``.
     chunk : int, optional
@@ -187,7 +185,7 @@ def simulate(config: Config, lib: Library | None = None,
     lib = lib or load(config.structure)
     check_memory(config, lib, decimate)
     sim = config.simulation
-    p_plant = np.array(config.plant if plant is None else plant, dtype=float)
+    p_plant = np.array(config.plant if p_plant is None else p_plant, dtype=float)
     n_samples = sim.n_steps + 1
     # A sinusoid reference is evaluated chunk by chunk, so a long decimated run never
     # holds it whole; a motion solved on the surface is solved once, for every sample.
@@ -199,8 +197,7 @@ def simulate(config: Config, lib: Library | None = None,
         return t, ref_all[start:stop] if solved else reference_array(config, t)[0]
 
     layouts = lib.manifest.layouts
-    res = resolve(config, lib, x0[:config.robot.n], model) if controller is None else controller
-    res = dataclasses.replace(res, p_plant=p_plant)
+    res = dataclasses.replace(resolve(config, lib, x0[:config.robot.n], p_model), p_plant=p_plant)
     kept: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     acc = Accumulator(config)
     status, any_status = 0, 0

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from codegen.config import load_config
-from codegen.functions import Model
+from codegen.functions import SymbolicModel
 from runtime.library import Library
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -28,7 +28,7 @@ def lib(config):
 
 @pytest.fixture(scope="session")
 def model(config):
-    return Model.of(config.structure)
+    return SymbolicModel.of(config.structure)
 
 
 @pytest.fixture(scope="session")

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import paper_numpy as ref
-from codegen.functions import Model, controller
+from codegen.functions import SymbolicModel, controller
 from codegen.spec import Structure
 
 
@@ -41,7 +41,7 @@ def test_compiled_controller_matches_numpy(lib, model, envelope):
 
 def test_symbolic_controller_matches_numpy_for_the_other_split(config, envelope):
     """Joint 1 force-controlled: the law is written for any split, not just the shipped one."""
-    m = Model.of(Structure(robot=config.robot.name, sigma=(0,), n_xc=2))
+    m = SymbolicModel.of(Structure(robot=config.robot.name, sigma=(0,), n_xc=2))
     f = controller(m)
     for _ in range(200):
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)

@@ -51,7 +51,7 @@ def test_rigid_variant_is_a_row_like_the_others():
 
 def test_unmodelled_friction_changes_the_plant_only():
     config = load_config(PAPER)
-    plant = draws.plant_for(config, 0.3)
+    plant = draws.p_plant_for(config, 0.3)
     names = config.robot.param_names
     for k, before, after in zip(names, config.plant, plant):
         assert after == (before + 0.3 if k in ("c5", "c6") else before)

@@ -45,5 +45,5 @@ def test_an_edit_changes_the_hash_only_if_the_emitter_reads_the_file(codegen_cop
 
 def test_a_new_module_the_emitter_does_not_import_leaves_the_hash(codegen_copy):
     before = model_hash(PAPER)
-    (codegen_copy / "analysis.py").write_text("from codegen.functions import Model\n")
+    (codegen_copy / "analysis.py").write_text("from codegen.functions import SymbolicModel\n")
     assert model_hash(PAPER) == before

@@ -36,7 +36,7 @@ from scipy.linalg import solve_continuous_lyapunov
 
 from codegen.config import load_config
 from codegen.dynamics import augmented_accelerations
-from codegen.functions import Model, constraint, controller
+from codegen.functions import SymbolicModel, constraint, controller
 from runtime.library import Library
 from runtime.resolve import resolve
 from tests.conftest import ROOT
@@ -87,7 +87,7 @@ class Theorem1:
 
     def __init__(self, config):
         self.config = config
-        self.model = Model.of(config.structure)
+        self.model = SymbolicModel.of(config.structure)
         lib = Library(config.structure)
         r, a, c = self.model.robot, list(config.alpha), config.control
         n, m, na = r.n, r.m, len(a)

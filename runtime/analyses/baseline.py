@@ -19,7 +19,7 @@ import numpy as np
 from codegen.baseline import closed_loop_step, rigid_layout, rigid_log_layout
 from codegen.config import Config, RigidBaseline, model_parameters
 from codegen.status import Status
-from codegen.functions import Model
+from codegen.functions import SymbolicModel
 from runtime import paths
 from runtime.build import compile_shared
 from runtime.errors import NonFiniteState
@@ -43,7 +43,7 @@ def p_rigid(baseline: RigidBaseline, n: int, m: int, dt: float) -> np.ndarray:
 @cache
 def compiled_loop(lib: Library, substeps: int) -> ca.Function:
     """The rigid closed loop over CHUNK periods, compiled on first use and cached on disk."""
-    model = Model.of(lib.structure)
+    model = SymbolicModel.of(lib.structure)
     loop = closed_loop_step(model, substeps).mapaccum("rigid_loop", CHUNK, [0, 1], [0, 1])
     with tempfile.TemporaryDirectory() as tmp:
         cg = ca.CodeGenerator("rigid_loop.c")
@@ -61,8 +61,8 @@ def compiled_loop(lib: Library, substeps: int) -> ca.Function:
     return ca.external(loop.name(), str(so))
 
 
-def simulate_rigid(config: Config, lib: Library | None = None, *, plant: np.ndarray | None = None,
-                   model: np.ndarray | None = None):
+def simulate_rigid(config: Config, lib: Library | None = None, *, p_plant: np.ndarray | None = None,
+                   p_model: np.ndarray | None = None):
     """Simulate ``config`` under the rigid baseline (gains from ``[baseline]``) instead of the robust law.
 
     The plant, start, references and metrics are those of :func:`runtime.simulate.simulate`.
@@ -76,10 +76,10 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, plant: np.ndar
     lib = lib or load(config.structure)
     mf, sim = lib.manifest, config.simulation
     n, m = mf.n, mf.m
-    p_plant = np.array(config.plant if plant is None else plant, dtype=float)
+    p_plant = np.array(config.plant if p_plant is None else p_plant, dtype=float)
     t, ref, x0 = run_start(config, lib, p_plant)
     n_samples = len(t)
-    p_model = model_parameters(config) if model is None else np.asarray(model, dtype=float)
+    p_model = model_parameters(config) if p_model is None else np.asarray(p_model, dtype=float)
     p_sim = pack(mf.layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
     gains = p_rigid(config.baseline, n, m, sim.control_period)
     loop = compiled_loop(lib, sim.substeps)

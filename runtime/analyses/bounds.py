@@ -26,7 +26,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from codegen.dynamics import D_and_g, augmented_accelerations
-from codegen.functions import Model
+from codegen.functions import SymbolicModel
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS, plant_state_layout
 from codegen.motion import map_columns
 from codegen.spec import Structure
@@ -36,7 +36,7 @@ from runtime.errors import InputError
 @lru_cache(maxsize=None)
 def _terms(structure: Structure) -> ca.Function:
     """(x, p_plant, p_model, p_sim) -> eta1 = (D - D^) q''_a + g - g^, q'' from the true plant (20)."""
-    model = Model.of(structure)
+    model = SymbolicModel.of(structure)
     r, sp = model.robot, model.split
     x = ca.SX.sym("x", model.n_x)
     p, ph = ca.SX.sym("p", r.n_p), ca.SX.sym("ph", r.n_p)

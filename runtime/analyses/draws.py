@@ -78,7 +78,7 @@ def worker_state(config_path: str):
 
 
 
-def model_for(config: Config, factors: np.ndarray) -> np.ndarray:
+def p_model_for(config: Config, factors: np.ndarray) -> np.ndarray:
     """The model parameters of one draw: plant x (1 + factor) on the uncertain ones."""
     scale = dict(zip(config.robot.uncertain, 1.0 + np.asarray(factors)))
     return np.array([v * scale.get(k, 1.0) for k, v in zip(config.robot.param_names, config.plant)])
@@ -91,7 +91,7 @@ def sensor_seed_for(config: Config, draw: int) -> int:
 
 
 
-def plant_for(config: Config, unmodelled_friction: float) -> np.ndarray:
+def p_plant_for(config: Config, unmodelled_friction: float) -> np.ndarray:
     """The true plant: ``[plant]``, with ``unmodelled_friction`` added to every link's viscous
     friction (N m s/rad), which the model keeps at the config's values."""
     extra = {k: unmodelled_friction for k in config.robot.link_friction}
@@ -143,12 +143,12 @@ def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str =
         if rho is not None:  # bounds under test (suggest-bounds)
             coeffs = np.asarray(rho, dtype=float).reshape(cfg.control.rho.shape)
             cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, rho=coeffs))
-        plant = plant_for(config, unmodelled_friction)
+        p_plant = p_plant_for(config, unmodelled_friction)
         if variant == "rigid":
             from runtime.analyses.baseline import simulate_rigid
-            result = simulate_rigid(cfg, lib, plant=plant, model=model_for(config, factors))
+            result = simulate_rigid(cfg, lib, p_plant=p_plant, p_model=p_model_for(config, factors))
         else:
-            result = simulate(cfg, lib, plant=plant, model=model_for(config, factors),
+            result = simulate(cfg, lib, p_plant=p_plant, p_model=p_model_for(config, factors),
                               sensor_seed=sensor_seed_for(config, draw))
         row.update(status="ok", detail="", t_stop=cfg.simulation.t_end,
                    **{k: result.metrics[k] for k in metric_keys(config)})
