@@ -66,36 +66,36 @@ def closed_loop_step(model: SymbolicModel) -> ca.Function:
                        [ca.vertcat(x_next, xc_next)], {"cse": True})
 
 
-def numpy_rk4_loop(ref_mod, x0, refs, res, gains):
-    h, a, b = res.p_sim
+def _zoh_loop(ref_mod, x0, refs, res, gains, advance):
+    """The NumPy controller at each sample time; ``advance(x, tau)`` moves the plant over one period."""
+    _, a, b = res.p_sim
     x, xc = x0.copy(), np.zeros(2)
     xs = np.zeros((len(refs), x0.size))
     for k, r in enumerate(refs):
         xs[k] = x
         _, lam = ref_mod.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
         tau, xc, *_ = ref_mod.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains)
-        x = ref_mod.plant_rk4(x, tau, res.p_plant, h, a, b)
+        x = advance(x, tau)
     return xs
+
+
+def numpy_rk4_loop(ref_mod, x0, refs, res, gains):
+    h, a, b = res.p_sim
+    return _zoh_loop(ref_mod, x0, refs, res, gains, lambda x, tau: ref_mod.plant_rk4(x, tau, res.p_plant, h, a, b))
 
 
 def solve_ivp_loop(ref_mod, x0, refs, res, gains, rtol, atol):
     """The controller at its sample times, the plant by RK45 between them (zero-order hold)."""
     h, a, b = res.p_sim
     K, T, F = ref_mod.KTF(res.p_plant)
-    x, xc = x0.copy(), np.zeros(2)
-    xs = np.zeros((len(refs), x0.size))
-    for k, r in enumerate(refs):
-        xs[k] = x
-        _, lam = ref_mod.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
-        tau, xc, *_ = ref_mod.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains)
 
-        def f(_t, y, tau=tau):
+    def advance(x, tau):
+        def f(_t, y):
             q, dq, th, dth = y[:2], y[2:4], y[4:6], y[6:]
             ddq, _ = ref_mod.augmented(q, dq, th, res.p_plant, a, b)
             return np.concatenate([dq, ddq, dth, (tau - F * dth + K * (q - th)) / T])
-
-        x = solve_ivp(f, (0.0, h), x, method="RK45", rtol=rtol, atol=atol).y[:, -1]
-    return xs
+        return solve_ivp(f, (0.0, h), x, method="RK45", rtol=rtol, atol=atol).y[:, -1]
+    return _zoh_loop(ref_mod, x0, refs, res, gains, advance)
 
 
 def c_harness() -> dict:

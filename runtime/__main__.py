@@ -589,6 +589,14 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
+def _verb(sub, name: str, run, help: str) -> argparse.ArgumentParser:
+    """The parser of a verb that takes one config, and runs ``run(args)``."""
+    p = sub.add_parser(name, help=help)
+    p.add_argument("config")
+    p.set_defaults(run=run)
+    return p
+
+
 def parser() -> argparse.ArgumentParser:
     from runtime.paths import package_version
 
@@ -600,8 +608,7 @@ def parser() -> argparse.ArgumentParser:
                      help="where libraries built on demand go (default: $FJR_CACHE, build/cache in a checkout, "
                           "else the user cache directory)")
     sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
-    p = sub.add_parser("simulate", help="simulate a config with its generated library; PASS/FAIL per target")
-    p.add_argument("config")
+    p = _verb(sub, "simulate", _simulate, "simulate a config with its generated library; PASS/FAIL per target")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--no-figure", action="store_true", help="skip figure.png")
     p.add_argument("--format", choices=("csv", "npz"), default="csv",
@@ -610,19 +617,11 @@ def parser() -> argparse.ArgumentParser:
                    help="significant digits in the CSV (default 17: a double reads back exactly)")
     p.add_argument("--decimate", type=_positive_int, default=1, metavar="N",
                    help="keep every N-th sample (and the last) in the outputs; metrics use every sample")
-    p.set_defaults(run=_simulate)
-    p = sub.add_parser("tune-force", help="show the force PID tuning of a config")
-    p.add_argument("config")
-    p.set_defaults(run=_tune_force)
-    p = sub.add_parser("export-scenario", help="write a config's resolved numbers as a C header")
-    p.add_argument("config")
+    _verb(sub, "tune-force", _tune_force, "show the force PID tuning of a config")
+    p = _verb(sub, "export-scenario", _export_scenario, "write a config's resolved numbers as a C header")
     p.add_argument("--out", required=True, help="header file to write")
-    p.set_defaults(run=_export_scenario)
-    p = sub.add_parser("bounds", help="check rho1..rho3 against the real uncertainty terms")
-    p.add_argument("config")
-    p.set_defaults(run=_bounds)
-    p = sub.add_parser("sweep", help="Monte Carlo over the uncertainty box, on Dask; PASS/FAIL on the pass rate")
-    p.add_argument("config")
+    _verb(sub, "bounds", _bounds, "check rho1..rho3 against the real uncertainty terms")
+    p = _verb(sub, "sweep", _sweep, "Monte Carlo over the uncertainty box, on Dask; PASS/FAIL on the pass rate")
     p.add_argument("--draws", type=_positive_int, required=True)
     p.add_argument("--box", type=_open_fraction, default=0.10, help="relative half-width of the box, in (0, 1) "
                    "(default 0.10)")
@@ -637,9 +636,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--unmodelled-friction", type=float, default=0.0, metavar="C",
                    help="add C N m s/rad of viscous friction to every link of the plant only (default 0)")
     p.add_argument("--out", required=True)
-    p.set_defaults(run=_sweep)
-    p = sub.add_parser("tune", help="search the gains for the targets over model draws (CMA-ES, on Dask)")
-    p.add_argument("config")
+    p = _verb(sub, "tune", _tune, "search the gains for the targets over model draws (CMA-ES, on Dask)")
     p.add_argument("--draws", type=_positive_int, required=True, help="model draws every candidate is run on")
     p.add_argument("--budget", type=_positive_int, required=True, help="candidates to evaluate")
     p.add_argument("--seed", type=int, default=0, help="seeds the draws and CMA-ES (fresh draws: seed + 1)")
@@ -654,9 +651,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--frontier", default=None, metavar="KEY=V1,V2,...",
                    help="tune once per value of tau_max (N m) or encoder_bits, and plot frontier.png")
     p.add_argument("--out", required=True)
-    p.set_defaults(run=_tune)
-    p = sub.add_parser("suggest-bounds", help="fit rho1..rho3 (constant or affine) on draws, verify on fresh ones")
-    p.add_argument("config")
+    p = _verb(sub, "suggest-bounds", _suggest_bounds, "fit rho1..rho3 (constant or affine) on draws, verify on fresh ones")
     p.add_argument("--draws", type=_positive_int, required=True)
     p.add_argument("--margin", type=float, default=0.2, help="relative margin over the largest term (default 0.2)")
     p.add_argument("--affine", action="store_true",
@@ -664,22 +659,16 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=_positive_int, default=None)
     p.add_argument("--out", required=True)
-    p.set_defaults(run=_suggest_bounds)
-    p = sub.add_parser("select-joints", help="score every choice of force-controlled joints")
-    p.add_argument("config")
-    p.set_defaults(run=_select_joints)
+    _verb(sub, "select-joints", _select_joints, "score every choice of force-controlled joints")
     p = sub.add_parser("compare", help="runs of several configs side by side: torque, lambda and the errors")
     p.add_argument("configs", nargs="+")
     p.add_argument("--out", required=True, help="PNG file to write")
     p.set_defaults(run=_compare)
-    p = sub.add_parser("frontier", help="position and force error against the torque limit and encoder bits")
-    p.add_argument("config")
+    p = _verb(sub, "frontier", _frontier, "position and force error against the torque limit and encoder bits")
     p.add_argument("--tau-max", default="10,20,30,50,100", help="torque limits in N m (default 10,20,30,50,100)")
     p.add_argument("--bits", default="14,16,18,20,22", help="encoder resolutions in bits (default 14,16,18,20,22)")
     p.add_argument("--out", required=True, help="output directory")
-    p.set_defaults(run=_frontier)
-    p = sub.add_parser("realtime", help="the controller at a wall-clock rate against the simulated robot")
-    p.add_argument("config")
+    p = _verb(sub, "realtime", _realtime, "the controller at a wall-clock rate against the simulated robot")
     p.add_argument("--rate", type=_positive_float, required=True, help="cycles per second (Hz)")
     p.add_argument("--duration", type=_positive_float, required=True, help="seconds")
     p.add_argument("--out", required=True, help="output directory")
@@ -696,11 +685,8 @@ def parser() -> argparse.ArgumentParser:
                    help="the share of missed deadlines that still passes (default 0.01)")
     p.add_argument("--compare", nargs="*", default=(), metavar="JSON",
                    help="other loops' realtime.json to draw beside this one (e.g. the C-only loop's)")
-    p.set_defaults(run=_realtime)
-    p = sub.add_parser("precision", help="compare the float and double controller builds")
-    p.add_argument("config")
+    p = _verb(sub, "precision", _precision, "compare the float and double controller builds")
     p.add_argument("--out", required=True, help="output directory")
-    p.set_defaults(run=_precision)
     return top
 
 

@@ -191,6 +191,17 @@ def run_record(result: SimulationResult, library_path: Path, model_hash: str) ->
     }
 
 
+def label_axes(ax, xlabel: str, ylabel: str, title: str | None = None, **legend) -> None:
+    """The house style of an axes: labels, an optional title, a light grid on every tick, and a
+    legend (``legend`` as for ``ax.legend``; small type by default)."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    if title is not None:
+        ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(**{"fontsize": 8, **legend})
+
+
 def save_figure(fig, path: Path, dpi: int = 100) -> None:
     """A matplotlib figure laid out, written to ``path`` as PNG (whole or not at all), and closed."""
     import matplotlib.pyplot as plt

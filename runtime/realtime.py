@@ -314,7 +314,7 @@ def plot(stats: dict, loops: dict[str, dict], path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from runtime.outputs import save_figure
+    from runtime.outputs import label_axes, save_figure
 
     fig, ax = plt.subplots(figsize=(8, 4.2))
     for name, st in {"Python loop": stats, **{f"{st.get('loop', '')} loop ({k})": st for k, st in loops.items()}}.items():
@@ -326,9 +326,6 @@ def plot(stats: dict, loops: dict[str, dict], path) -> None:
                       f"{st['missed_deadlines']} missed, {h['overflow']} over {counts.size} us")
     ax.set_yscale("log")
     ax.set_ylim(bottom=0.5)
-    ax.set_xlabel("wake-up latency (us), 1 us bins")
-    ax.set_ylabel("cycles")
-    ax.set_title(f"{stats['cycles']} cycles at {stats['rate_hz']:g} Hz")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    label_axes(ax, "wake-up latency (us), 1 us bins", "cycles",
+               f"{stats['cycles']} cycles at {stats['rate_hz']:g} Hz")
     save_figure(fig, path)

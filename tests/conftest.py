@@ -14,11 +14,17 @@ from runtime.library import Library
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "paper_fig4.toml"
+HARDWARE = ROOT / "configs" / "paper_fig4_hardware.toml"
 
 
 @pytest.fixture(scope="session")
 def config():
     return load_config(PAPER)
+
+
+@pytest.fixture(scope="session")
+def hardware():
+    return load_config(HARDWARE)
 
 
 @pytest.fixture(scope="session")

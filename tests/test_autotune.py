@@ -12,18 +12,10 @@ import numpy as np
 import pytest
 
 from codegen.config import load_config
-from conftest import PAPER, ROOT, interrupt_after_rows
+from conftest import HARDWARE, PAPER, ROOT, interrupt_after_rows
 from runtime.analyses import autotune, draws
 from runtime.analyses.autotune import INFEASIBLE, SCALE, Dimension, apply, draw_cost, space, tuned_toml
 from runtime.resolve import resolve
-
-HARDWARE = ROOT / "configs" / "paper_fig4_hardware.toml"
-
-
-@pytest.fixture(scope="module")
-def hardware():
-    return load_config(HARDWARE)
-
 
 @pytest.fixture(scope="module")
 def short(tmp_path_factory):

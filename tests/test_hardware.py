@@ -11,11 +11,8 @@ import pytest
 
 from codegen.config import ConfigError, parse
 from runtime import errors
+from conftest import HARDWARE, PAPER
 from runtime.simulate import simulate
-
-ROOT = Path(__file__).resolve().parent.parent
-PAPER = ROOT / "configs" / "paper_fig4.toml"
-HARDWARE = ROOT / "configs" / "paper_fig4_hardware.toml"
 
 
 def _config(path: Path = PAPER, t_end: float = 0.2, **tables):

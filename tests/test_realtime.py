@@ -106,12 +106,17 @@ def _slow_on(read, clock, cycles, seconds):
     return slow_read
 
 
-def test_hold_keeps_the_last_torque_on_a_miss_and_carries_on():
-    config = load_config(PAPER)
-    controller, robot, ref = _setup(config, 200)
+def _overrun(late: set[int], cycles: int, **options):
+    """The paper scenario for ``cycles`` at 1 kHz on a punctual clock, the read taking 1.5 ms on ``late``."""
+    controller, robot, ref = _setup(load_config(PAPER), cycles)
     clock = _PunctualClock()
-    loop = realtime.run(controller, _slow_on(robot.read, clock, {50}, 0.0015), robot.write, ref, 1000, 0.2,
-                        policy="hold", clock=clock)
+    loop = realtime.run(controller, _slow_on(robot.read, clock, late, 0.0015), robot.write, ref, 1000,
+                        cycles / 1000, clock=clock, **options)
+    return loop, robot
+
+
+def test_hold_keeps_the_last_torque_on_a_miss_and_carries_on():
+    loop, robot = _overrun({50}, 200, policy="hold")
     assert loop.status == "ok" and loop.cycles == 200
     assert np.flatnonzero(loop.missed).tolist() == [50]
     tau = robot.result()["tau"]
@@ -122,22 +127,14 @@ def test_hold_keeps_the_last_torque_on_a_miss_and_carries_on():
 
 
 def test_stop_policy_stops_at_the_first_miss_with_zero_torque():
-    config = load_config(PAPER)
-    controller, robot, ref = _setup(config, 200)
-    clock = _PunctualClock()
-    loop = realtime.run(controller, _slow_on(robot.read, clock, {30}, 0.0015), robot.write, ref, 1000, 0.2,
-                        policy="stop", clock=clock)
+    loop, robot = _overrun({30}, 200, policy="stop")
     assert loop.status == "deadline" and loop.cycles == 31 and robot.k == 31
     assert np.all(robot.result()["tau"][30] == 0.0)
 
 
 def test_consecutive_misses_stop_hold_at_max_misses():
     """Overruns on cycles 40-59: hold sends the last on-time torque twice, and the third miss stops it."""
-    config = load_config(PAPER)
-    controller, robot, ref = _setup(config, 300)
-    clock = _PunctualClock()
-    loop = realtime.run(controller, _slow_on(robot.read, clock, set(range(40, 60)), 0.0015), robot.write, ref,
-                        1000, 0.3, policy="hold", max_misses=3, clock=clock)
+    loop, robot = _overrun(set(range(40, 60)), 300, policy="hold", max_misses=3)
     assert loop.status == "deadline" and "3 consecutive" in loop.detail
     assert loop.cycles == 43 and loop.statistics()["longest_consecutive_misses"] == 3
     tau = robot.result()["tau"]

@@ -46,7 +46,7 @@ from runtime.analyses import sweep
 from runtime.analyses.cluster import dask_client
 from runtime.analyses.draws import draw_factors, draw_row, passes, worker_state
 from runtime.errors import InputError
-from runtime.outputs import atomic_path, save_figure, write_json
+from runtime.outputs import atomic_path, label_axes, save_figure, write_json
 
 # Where each gain is searched, log-uniformly (vectors: each entry on its own).
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -511,11 +511,8 @@ def plot_convergence(history: Sequence[Mapping], path: Path, title: str, chosen:
         ax.semilogy(idx[pick], c[pick], "*", ms=14, color="gold", mec="k", label="chosen on 5x the draws")
     ax.axhline(1.0, color="green", ls=":", label="every target met on every draw")
     ax.axhline(INFEASIBLE, color="k", ls="--", lw=0.8, label="infeasible above")
-    ax.set_xlabel("candidate")
-    ax.set_ylabel("cost: worst value / target over the draws")
-    ax.set_title(f"tune {title}: {len(history)} candidates, {int(cut.sum())} cut early")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    label_axes(ax, "candidate", "cost: worst value / target over the draws",
+               f"tune {title}: {len(history)} candidates, {int(cut.sum())} cut early")
     save_figure(fig, path)
 
 
@@ -613,9 +610,6 @@ def plot_frontier(rows: Sequence[Mapping], config: Config, path: Path) -> None:
         for r in rows:
             ax.annotate(f"{r['pass_rate']:.0%}", (r["value"], r[metric]), textcoords="offset points",
                         xytext=(4, 4), fontsize=7)
-        ax.set_xlabel("torque limit (N m)" if key == "tau_max" else "encoder bits")
-        ax.set_ylabel(label)
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
+        label_axes(ax, "torque limit (N m)" if key == "tau_max" else "encoder bits", label)
     fig.suptitle(f"{config.path.name}: the best the tuner finds at each {key} (labels: pass rate on fresh draws)")
     save_figure(fig, path)

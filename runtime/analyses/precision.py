@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from runtime.library import Library  # noqa: E402
-from runtime.outputs import save_figure  # noqa: E402
+from runtime.outputs import label_axes, save_figure  # noqa: E402
 from runtime.simulate import SimulationResult  # noqa: E402
 
 
@@ -63,9 +63,6 @@ def plot(p: dict[str, np.ndarray], path: Path) -> None:
     for j in range(d.shape[1]):
         ax.semilogy(t, np.maximum(d[:, j] / scale[j], 1e-12), lw=0.6, label=rf"$\tau_{j + 1}$")
     ax.axhline(np.finfo(np.float32).eps, color="grey", ls=":", lw=1, label="float eps")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(r"$|\tau_{float} - \tau_{double}|$ / max $|\tau|$")
-    ax.set_title("Generated controller, float vs double, on the same measurements")
-    ax.legend()
-    ax.grid(alpha=0.3)
+    label_axes(ax, "t (s)", r"$|\tau_{float} - \tau_{double}|$ / max $|\tau|$",
+               "Generated controller, float vs double, on the same measurements", fontsize=None)
     save_figure(fig, path, dpi=110)

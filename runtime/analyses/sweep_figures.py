@@ -8,7 +8,7 @@ import numpy as np
 
 from codegen.config import Config
 from runtime.analyses.draws import passes
-from runtime.outputs import save_figure
+from runtime.outputs import label_axes, save_figure
 
 def plot_errors(rows: list[dict], path: Path, config: Config) -> None:
     """CDFs of the position and force errors per variant, over *all* of a variant's draws:
@@ -33,10 +33,7 @@ def plot_errors(rows: list[dict], path: Path, config: Config) -> None:
                 ax.plot([], [], label=label + ": no curve")
         ax.axvline(limit, color="red", ls=":", label="target")
         ax.set_ylim(0, 1.02)
-        ax.set_xlabel(f"{metric} ({unit})")
-        ax.set_ylabel("fraction of all draws (CDF)")
-        ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
+        label_axes(ax, f"{metric} ({unit})", "fraction of all draws (CDF)")
     fig.suptitle("Robustness over the uncertainty box: one controller, many plants")
     save_figure(fig, path)
 
@@ -87,9 +84,7 @@ def plot_bounds(rows: list[dict], path: Path) -> None:
                 ax.semilogx(v, np.arange(1, v.size + 1) / every.size, color=f"C{k}", ls=ls,
                             label=f"{what}, {when}{off}")
     ax.axvline(1.0, color="red", ls=":", label="bound reached")
-    ax.set_xlabel("worst term/bound ratio along the run")
-    ax.set_ylabel("fraction of draws (CDF)")
-    ax.set_title(f"Were the rho upper bounds? {len(ok)} draws")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.15))  # below the curves
+    label_axes(ax, "worst term/bound ratio along the run", "fraction of draws (CDF)",
+               f"Were the rho upper bounds? {len(ok)} draws",
+               fontsize=7, ncol=2, loc="upper center", bbox_to_anchor=(0.5, -0.15))  # below the curves
     save_figure(fig, path)
