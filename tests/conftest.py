@@ -12,6 +12,8 @@ from codegen.config import load_config
 from codegen.functions import SymbolicModel
 from runtime.library import Library
 
+pytest_plugins = ["skips"]  # FJR_NO_SKIPS=1: a skip fails (CI)
+
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "paper_fig4.toml"
 HARDWARE = ROOT / "configs" / "paper_fig4_hardware.toml"
