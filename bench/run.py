@@ -14,6 +14,7 @@ import json
 import platform
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -25,7 +26,7 @@ from codegen.config import load_config
 from codegen.functions import SymbolicModel, controller, plant_output, plant_rk4
 from runtime.controller import Controller
 from runtime.library import BUILD, Library
-from runtime.simulate import simulate
+from runtime.loop import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "paper_fig4.toml"
@@ -102,6 +103,27 @@ def c_harness() -> dict:
     subprocess.run(["make", "-s", "build/bench/timing"], cwd=ROOT, check=True)
     out = subprocess.run([str(BUILD / "bench" / "timing")], capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
+
+
+def cli_times(repeats: int = 5) -> dict:
+    """Wall time of whole commands, each against a bare interpreter started the same way, interleaved
+    so that the machine's load falls on all alike: ``--help``, and ``simulate`` of the paper scenario
+    with its figure and CSV."""
+    commands = {"bare_interpreter": [sys.executable, "-c", "pass"],
+                "help": [sys.executable, "-m", "runtime", "--help"],
+                "simulate_paper_fig4": [sys.executable, "-m", "runtime", "simulate", str(PAPER), "--out", ""]}
+    times: dict[str, list[float]] = {k: [] for k in commands}
+    with tempfile.TemporaryDirectory() as tmp:
+        for r in range(repeats):
+            for name, cmd in commands.items():
+                cmd = [tmp + f"/{r}" if c == "" else c for c in cmd]
+                t0 = time.perf_counter()
+                subprocess.run(cmd, cwd=ROOT, check=True, capture_output=True)
+                times[name].append(time.perf_counter() - t0)
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    return {**{k: {"median_s": v, "min_s": float(min(times[k]))} for k, v in med.items()},
+            "help_over_bare_s": med["help"] - med["bare_interpreter"],
+            "simulate_over_bare_s": med["simulate_paper_fig4"] - med["bare_interpreter"], "repeats": repeats}
 
 
 def machine() -> dict:
@@ -206,6 +228,9 @@ def main(argv: list[str] | None = None) -> int:
 
     # Scaling: planar chains of n links on a wall.
     print("scaling: generating and building n-link chains ...", flush=True)
+    results["cli"] = cli_times()
+    print(f"cli: --help {results['cli']['help_over_bare_s']:.2f} s and simulate (figure, CSV) "
+          f"{results['cli']['simulate_over_bare_s']:.2f} s over a bare interpreter", flush=True)
     results["scaling"] = scaling()
     results["scaling_exponents"] = plot_scaling(results["scaling"], ROOT / "bench" / "scaling.png")
 

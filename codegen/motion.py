@@ -16,7 +16,6 @@ from collections.abc import Callable, Sequence
 
 import casadi as ca
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from codegen.dynamics import constraint_jacobian, jdot_t_dq
 from codegen.robot import Robot
@@ -154,7 +153,11 @@ def desired_motion(robot: Robot, p: np.ndarray, drivers: Sequence[int], driver_m
     q_d, dq_d, ddq_d = driver_motion(t)
     qf = np.zeros((n, len(t)))
     qf[d] = q_d
-    qf[o] = CubicSpline(tc, qc[:, o])(t).T
+    if np.array_equal(t, tc[:len(t)]):  # the coarse grid itself (coarse_motion): nothing to interpolate
+        qf[o] = qc[:len(t), o].T
+    else:
+        from scipy.interpolate import CubicSpline  # 0.3 s to import, for the fine grid only
+        qf[o] = CubicSpline(tc, qc[:, o])(t).T
     kin = _kinematics(robot, d)
     for _ in range(2):  # the spline is within ~1e-8 of the surface: two steps reach rounding
         qf = map_columns(kin, [qf, dq_d, ddq_d], p)[2]

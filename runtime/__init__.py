@@ -6,27 +6,29 @@
 
 ``load_config`` reads and validates; for ``sigma = "auto"`` pass the config
 through ``runtime.choose_sigma`` first (``runtime.load_chosen`` does both).
+
+The names load on first use (PEP 562), so that ``import runtime`` and
+``python -m runtime --help`` cost no NumPy or CasADi import.
 """
 
-import sys
+from importlib import import_module
 
-from runtime import interrupts
+# Each public name and the module that defines it.
+_API = {"ConfigError": "codegen.config", "load_config": "codegen.config",
+        "choose_sigma": "codegen.selection", "load_chosen": "codegen.selection",
+        "InitialStateError": "runtime.initial", "Library": "runtime.library", "LibraryError": "runtime.library",
+        "SimulationResult": "runtime.loop", "simulate": "runtime.loop"}
 
-# A Ctrl-C while the extensions load would land inside their C initialisers (numpy
-# then fails with ImportError, or the interpreter kills itself on the way out):
-# hold it until the imports are done, then answer it.
-with interrupts.deferred() as _starting:
-    from codegen.config import ConfigError, load_config
-    from codegen.selection import choose_sigma, load_chosen
-    from runtime.initial import InitialStateError
-    from runtime.library import Library, LibraryError
-    from runtime.simulate import SimulationResult, simulate
-if _starting.requested:
-    # While `python -m runtime` starts, sys.argv[0] is "-m": answer a Ctrl-C as the CLI does.
-    if sys.argv[:1] != ["-m"]:
-        raise KeyboardInterrupt
-    print("interrupted while starting; nothing was written", file=sys.stderr)
-    raise SystemExit(130)
+__all__ = sorted(_API)
 
-__all__ = ["ConfigError", "InitialStateError", "Library", "LibraryError", "SimulationResult",
-           "choose_sigma", "load_chosen", "load_config", "simulate"]
+
+def __getattr__(name: str):
+    if name not in _API:
+        raise AttributeError(f"module 'runtime' has no attribute {name!r}")
+    value = getattr(import_module(_API[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_API})

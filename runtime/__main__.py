@@ -110,8 +110,8 @@ def _simulate(args: argparse.Namespace) -> int:
     from runtime.errors import ControllerFault
     from runtime.figure import plot_run
     from runtime.library import load
-    from runtime.outputs import LOSSLESS_DIGITS, run_record, write_csv, write_json, write_npz, write_run
-    from runtime.simulate import SimulationInterrupted, check_memory, simulate
+    from runtime.outputs import run_record, write_csv, write_json, write_npz, write_run
+    from runtime.loop import SimulationInterrupted, check_memory, simulate
 
     config = _load(args.config)
     out = _out_dir(args.out)
@@ -138,7 +138,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
     def write_trajectory(path: Path) -> None:
         if args.format == "csv":
-            write_csv(result, path, args.precision or LOSSLESS_DIGITS)
+            write_csv(result, path, args.precision)
         else:
             write_npz(result, path)
 
@@ -182,7 +182,7 @@ def _simulate(args: argparse.Namespace) -> int:
 
 def _tune_force(args: argparse.Namespace) -> int:
     from runtime.library import load
-    from runtime.simulate import controller_at_start
+    from runtime.loop import controller_at_start
     from runtime.tuning import settling_time
 
     config = _load(args.config)
@@ -204,7 +204,7 @@ def _export_scenario(args: argparse.Namespace) -> int:
     from runtime.firmware import scenario_header
     from runtime.library import load
     from runtime.outputs import atomic_path
-    from runtime.simulate import simulate
+    from runtime.loop import simulate
 
     config = _load(args.config)
     if config.drivers != config.alpha:
@@ -230,7 +230,7 @@ def _precision(args: argparse.Namespace) -> int:
     from runtime.analyses import precision
     from runtime.library import load
     from runtime.outputs import write_json
-    from runtime.simulate import simulate
+    from runtime.loop import simulate
 
     config = _load(args.config)
     out = _out_dir(args.out)
@@ -238,9 +238,12 @@ def _precision(args: argparse.Namespace) -> int:
     single = load(config.structure, precision="float")
     p = precision.controller_precision(simulate(config, double), double, single)
     s = precision.summary(p, config.simulation.metrics_from)
-    with interrupts.deferred():  # both files or neither
+    with interrupts.deferred() as stop:  # both files or neither
         write_json(s, out / "precision.json")
         precision.plot(p, out / "precision.png")
+    if stop.requested:
+        print(f"interrupted: {out}/precision.json and precision.png were finished first", file=sys.stderr)
+        return EXIT_INTERRUPTED
     for k, v in s.items():
         print(f"{k}: {v:.3g}")
     print(f"wrote {out}/precision.json and precision.png")
@@ -273,7 +276,7 @@ def _bounds(args: argparse.Namespace) -> int:
     from runtime.analyses import bounds
     from runtime.errors import ControllerFault
     from runtime.library import load
-    from runtime.simulate import simulate
+    from runtime.loop import simulate
 
     config = _load(args.config)
     stopped = None
@@ -372,7 +375,7 @@ def _sweep(args: argparse.Namespace) -> int:
     from runtime.analyses import draws, sweep, sweep_figures
     from runtime.figure import plot_run
     from runtime.outputs import write_json
-    from runtime.simulate import simulate
+    from runtime.loop import simulate
 
     variants = ["robust"] + [v for v in (args.compare.split(",") if args.compare else []) if v]
     out = _out_dir(args.out)
@@ -464,7 +467,7 @@ def _tune(args: argparse.Namespace) -> int:
 def _compare(args: argparse.Namespace) -> int:
     from runtime.errors import ControllerFault
     from runtime.figure import plot_side_by_side
-    from runtime.simulate import simulate
+    from runtime.loop import simulate
 
     results = []
     for path in args.configs:
@@ -525,7 +528,7 @@ def _realtime(args: argparse.Namespace) -> int:
     from runtime.library import load
     from runtime.outputs import write_csv, write_json
     from runtime.references import reference_array
-    from runtime.simulate import controller_at_start
+    from runtime.loop import controller_at_start
 
     config = _load(args.config)
     out = _out_dir(args.out)
@@ -557,10 +560,14 @@ def _realtime(args: argparse.Namespace) -> int:
     if args.compare:
         others = {Path(p).stem: json.loads(Path(p).read_text()) for p in args.compare}
     from runtime import interrupts
-    with interrupts.deferred():  # the files of one run together
+    with interrupts.deferred() as stop:  # the files of one run together
         write_json(stats, out / "realtime.json")
         write_csv(result, out / "trajectory.csv")
         realtime.plot(stats, others, out / "latency.png")
+    if stop.requested:
+        print(f"interrupted: realtime.json, trajectory.csv and latency.png in {out} were finished first",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
     lat, comp = stats["wakeup_latency_us"], stats["compute_us"]
     print(f"{'us':<16}{'min':>8}{'mean':>8}{'p50':>8}{'p99':>8}{'p99.9':>8}{'max':>9}")
     for name, d in (("wake-up latency", lat), ("compute", comp)):
@@ -614,7 +621,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--format", choices=("csv", "npz"), default="csv",
                    help="trajectory.csv, or trajectory.npz: one lossless array per CSV column (default csv)")
     p.add_argument("--precision", type=_digits, default=None, metavar="DIGITS",
-                   help="significant digits in the CSV (default 17: a double reads back exactly)")
+                   help="significant digits in the CSV (default: the fewest that read back exactly)")
     p.add_argument("--decimate", type=_positive_int, default=1, metavar="N",
                    help="keep every N-th sample (and the last) in the outputs; metrics use every sample")
     _verb(sub, "tune-force", _tune_force, "show the force PID tuning of a config")
@@ -709,11 +716,27 @@ def _user_fixable(exc: BaseException) -> int | None:
     return None
 
 
+def _load_extensions() -> bool:
+    """Import what every command needs, holding a Ctrl-C until the imports finish: inside
+    numpy's or CasADi's C initialisers it would give an ImportError traceback, or an exit by
+    SIGINT after the message. Returns whether one came."""
+    from importlib import import_module
+
+    from runtime import interrupts
+    with interrupts.deferred() as starting:
+        for module in ("codegen.selection", "runtime.loop"):  # numpy, scipy, casadi; the library and the loop
+            import_module(module)
+    return starting.requested
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.cache:
         import os
         os.environ["FJR_CACHE"] = str(Path(args.cache).resolve())  # read by runtime.paths, in Dask workers too
+    if _load_extensions():
+        print("interrupted while starting; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
     try:
         return args.run(args)
     except KeyboardInterrupt:

@@ -11,7 +11,31 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from runtime.outputs import save_figure  # noqa: E402
-from runtime.simulate import SimulationResult  # noqa: E402
+from runtime.loop import SimulationResult  # noqa: E402
+
+
+# Where Fig. 4's grid and the per-joint grid sit (fractions of the figure), title above.
+MARGINS = {"left": 0.07, "right": 0.985, "bottom": 0.05, "top": 0.93, "wspace": 0.28, "hspace": 0.32}
+# A panel is about 450 pixels wide at the figures' size and dpi: more columns than that.
+COLUMNS = 600
+
+
+def envelope(t: np.ndarray, y: np.ndarray, columns: int = COLUMNS) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, y)`` cut to what a screen shows: in each of ``columns`` runs of samples, the minimum
+    and the maximum, in time order, and the first and last sample. A one-sample spike is drawn
+    as it is (every n-th sample would drop it); a short signal is returned whole. ``y`` may
+    hold one curve per column: the samples kept are those any of them needs."""
+    n = len(t)
+    width = -(-n // columns)
+    if width <= 2:
+        return t, y
+    keep = [np.array([0, n - 1])]
+    start = np.arange(columns) * width
+    for curve in np.reshape(y, (n, -1)).T:
+        pad = np.concatenate([curve, np.repeat(curve[-1:], columns * width - n)]).reshape(columns, width)
+        keep += [start + pad.argmin(axis=1), start + pad.argmax(axis=1)]
+    kept = np.unique(np.minimum(np.concatenate(keep), n - 1))
+    return t[kept], y[kept]
 
 
 def wall_distance(result: SimulationResult) -> np.ndarray:
@@ -22,7 +46,7 @@ def wall_distance(result: SimulationResult) -> np.ndarray:
 
 def _panel(ax, t, title, unit, *curves):
     for y, label, style in curves:
-        ax.plot(t, y, style, label=label, lw=1.2)
+        ax.plot(*envelope(t, y), style, label=label, lw=1.2)
     ax.set_title(title, fontsize=10)
     ax.set_ylabel(unit)
     if len(curves) > 1:
@@ -41,7 +65,8 @@ def _torque_scale(ax, t, tau):
 def _save(fig, cfg, path: Path) -> None:
     fig.suptitle(f"{cfg.path.name}: robust position/force control, {cfg.mismatch:.0%} model mismatch "
                  f"(seed {cfg.seed}), generated C", fontsize=12)
-    save_figure(fig, path, dpi=110)
+    # Fixed margins for the fixed grid: tight_layout took 0.5 s of the 1.2 s this figure cost.
+    save_figure(fig, path, dpi=110, margins=MARGINS)
 
 
 def plot_run(result: SimulationResult, path: Path) -> None:
@@ -135,27 +160,27 @@ def plot_side_by_side(results: list[SimulationResult], path: Path) -> None:
         cfg, t = r.config, r.t
         ax = axes[:, col]
         for i in range(cfg.robot.n):
-            ax[0].plot(t, r["tau"][:, i], lw=0.6, label=f"tau{i + 1} commanded")
-            ax[0].plot(t, r["tau_applied"][:, i], "--", lw=0.8, label=f"tau{i + 1} applied")
+            ax[0].plot(*envelope(t, r["tau"][:, i]), lw=0.6, label=f"tau{i + 1} commanded")
+            ax[0].plot(*envelope(t, r["tau_applied"][:, i]), "--", lw=0.8, label=f"tau{i + 1} applied")
         if cfg.actuators is not None:
             for lim in cfg.actuators.tau_max[:1]:
                 ax[0].axhline(lim, color="red", ls=":", lw=1)
                 ax[0].axhline(-lim, color="red", ls=":", lw=1, label="actuator limit")
         ax[0].set_title(f"{cfg.path.name}: torque", fontsize=10)
         ax[0].set_ylabel("N m")
-        ax[1].plot(t, r["lambda"][:, 0], lw=1, label="lambda (true)")
+        ax[1].plot(*envelope(t, r["lambda"][:, 0]), lw=1, label="lambda (true)")
         if not cfg.sensors.ideal:
-            ax[1].plot(t, r["lambda_meas"][:, 0], lw=0.3, alpha=0.5, label="lambda measured")
-        ax[1].plot(t, r["lambda_d"][:, 0], "k--", lw=1, label="lambda^d")
+            ax[1].plot(*envelope(t, r["lambda_meas"][:, 0]), lw=0.3, alpha=0.5, label="lambda measured")
+        ax[1].plot(*envelope(t, r["lambda_d"][:, 0]), "k--", lw=1, label="lambda^d")
         ax[1].set_title("contact force", fontsize=10)
         ax[1].set_ylabel("N")
         e = np.abs(r["q"][:, list(cfg.alpha)] - r["qd"])
-        ax[2].semilogy(t, np.maximum(e, 1e-12), lw=0.8)
+        ax[2].semilogy(*envelope(t, np.maximum(e, 1e-12)), lw=0.8)
         ax[2].axhline(cfg.targets.position_error_max, color="red", ls=":", label="target")
         ax[2].set_title("|q_alpha - q^d_alpha|", fontsize=10)
         ax[2].set_ylabel("rad")
         ef = np.abs(r["lambda"] - r["lambda_d"]) / max(max(p.value) for p in cfg.lambda_d)
-        ax[3].semilogy(t, np.maximum(ef, 1e-12), lw=0.8)
+        ax[3].semilogy(*envelope(t, np.maximum(ef, 1e-12)), lw=0.8)
         ax[3].set_title("|lambda - lambda^d| / peak lambda^d", fontsize=10)
         ax[3].set_xlabel("t (s)")
         for a_ in ax:

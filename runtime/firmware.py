@@ -15,7 +15,7 @@ import numpy as np
 from codegen.config import Config
 from runtime.library import Library
 from runtime.outputs import csv_columns
-from runtime.simulate import SimulationResult
+from runtime.loop import SimulationResult
 
 
 def _c(v: float) -> str:

@@ -60,6 +60,16 @@ def deferred(second: bool = False, notice: str = "") -> Iterator[Request]:
 
 
 @contextmanager
+def atomic() -> Iterator[None]:
+    """A block a Ctrl-C does not cut: one that comes inside it is raised as KeyboardInterrupt
+    when the block ends (so it is neither half-done nor lost)."""
+    with deferred() as request:
+        yield
+    if request.requested:
+        raise KeyboardInterrupt
+
+
+@contextmanager
 def ignored() -> Iterator[None]:
     """SIGINT ignored inside the block, and in every process started inside it (they inherit it)."""
     with _sigint(signal.SIG_IGN):

@@ -16,7 +16,7 @@ from codegen.config import Config
 from codegen.status import Status
 
 if TYPE_CHECKING:
-    from runtime.simulate import SimulationResult
+    from runtime.loop import SimulationResult
 
 
 def _max(a: np.ndarray) -> np.ndarray:
@@ -27,7 +27,7 @@ class Accumulator:
     """Running maxima, sums of squares and minima of one run, column by column.
 
     ``add`` takes a chunk of consecutive samples: their times, the log and
-    reference signals (as in :class:`runtime.simulate.SimulationResult`) and
+    reference signals (as in :class:`runtime.loop.SimulationResult`) and
     their status bits. ``metrics`` gives the dict of :func:`metrics`.
     """
 

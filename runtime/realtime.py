@@ -38,7 +38,7 @@ from runtime.controller import Controller
 from runtime.errors import ControllerFault, fatal_mask, fault_for
 from runtime.library import Library
 from runtime.resolve import Resolved
-from runtime.simulate import SimulationResult, log_signals
+from runtime.loop import SimulationResult, log_signals
 
 POLICIES = ("hold", "stop")
 CLOCK_MONOTONIC, TIMER_ABSTIME, PR_SET_TIMERSLACK = 1, 1, 29
@@ -230,7 +230,7 @@ class SimulatedRobot:
 
     ``read`` and ``write`` log each cycle as ``simulate`` does (true signals,
     command, the controller's diagnostics, phi, applied torque, measurements),
-    so :meth:`result` is a :class:`runtime.simulate.SimulationResult`.
+    so :meth:`result` is a :class:`runtime.loop.SimulationResult`.
     """
 
     def __init__(self, config: Config, lib: Library, resolved: Resolved, controller: Controller,

@@ -20,14 +20,16 @@ is the target.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
-import control
 import numpy as np
 from scipy.optimize import brentq
 from scipy.signal import cont2discrete, lfilter, ss2tf, tf2ss
 
 from runtime.errors import InputError
+
+if TYPE_CHECKING:  # python-control takes 0.7 s to import: only the checks use it, not a run's design
+    import control
 
 
 class PIDGains(NamedTuple):
@@ -49,10 +51,12 @@ class SigmaLoop:
     gamma: float
 
     def plant(self) -> control.TransferFunction:
+        import control
         return control.tf([self.gamma], [self.T, self.F, self.K])
 
 
 def pid_transfer_function(g: PIDGains) -> control.TransferFunction:
+    import control
     s = control.tf("s")
     return g.kp + g.ki / s + g.kd * s / (g.tf * s + 1)
 
@@ -82,6 +86,7 @@ def _fast_settling_time(loop: SigmaLoop, g: PIDGains, horizon: float, points: in
 
 def settling_time(loop: SigmaLoop, gains: PIDGains, horizon: float = 10.0) -> float:
     """2 % settling time of the closed sigma loop's step response (NaN if not within ``horizon`` s)."""
+    import control
     closed = control.feedback(pid_transfer_function(gains) * loop.plant(), 1)
     t = np.linspace(0.0, horizon, 10001)
     return float(control.step_info(closed, T=t, SettlingTimeThreshold=0.02)["SettlingTime"])

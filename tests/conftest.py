@@ -41,7 +41,7 @@ def model(config):
 
 @pytest.fixture(scope="session")
 def paper_result(config, lib):
-    from runtime.simulate import simulate
+    from runtime.loop import simulate
     return simulate(config, lib)
 
 

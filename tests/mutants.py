@@ -29,7 +29,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 
-CONTROL = ("tests/test_control.py", "tests/test_controller.py", "tests/test_simulate.py")
+CONTROL = ("tests/test_control.py", "tests/test_controller.py", "tests/test_loop.py")
 API = ("tests/test_controller.py", "tests/test_hardware.py", "tests/test_realtime.py")
 HARDWARE = ("tests/test_hardware.py",)
 THEOREM1 = ("tests/test_theorem1.py",)
@@ -120,11 +120,11 @@ MUTANTS = (
     Mutant("A1 with K1 and K2 swapped (21)", "runtime/resolve.py", "[-np.diag(K1), -np.diag(K2)]",
            "[-np.diag(K2), -np.diag(K1)]", ("tests/test_resolve.py",)),
     Mutant("reference velocity sign", "runtime/references.py", "np.vstack([qd, dqd, ddqd, lam])",
-           "np.vstack([qd, -dqd, ddqd, lam])", ("tests/test_simulate.py",)),
+           "np.vstack([qd, -dqd, ddqd, lam])", ("tests/test_loop.py",)),
     Mutant("initial velocity not tangent", "runtime/initial.py", "dq[s] = -np.linalg.solve(",
            "dq[s] = 0.0 * np.linalg.solve(", ("tests/test_initial.py",)),
     Mutant("metrics from after metrics_from", "runtime/metrics.py", "keep = t >= cfg.simulation.metrics_from",
-           "keep = t > cfg.simulation.metrics_from", ("tests/test_simulate.py",)),
+           "keep = t > cfg.simulation.metrics_from", ("tests/test_loop.py",)),
     Mutant("tune judges the best draw, not the worst", "runtime/analyses/autotune.py",
            "return max(draw_cost(r, config) for r in rows)", "return min(draw_cost(r, config) for r in rows)",
            AUTOTUNE),
@@ -134,10 +134,18 @@ MUTANTS = (
            "                if state.pending is None:", "                if True:", AUTOTUNE),
     Mutant("tune's early cut lets every candidate through", "runtime/analyses/autotune.py",
            "if draw_cost(row, config) < INFEASIBLE:", "if True:", AUTOTUNE),
-    Mutant("CSV at 12 digits", "runtime/outputs.py", "LOSSLESS_DIGITS = 17", "LOSSLESS_DIGITS = 12",
-           ("tests/test_cli.py::test_npz_is_lossless_and_csv_at_17_digits_reads_back_the_same",)),
+    Mutant("CSV through float32", "runtime/outputs.py", "np.ascontiguousarray(data, dtype=np.float64)",
+           "np.ascontiguousarray(data, dtype=np.float32)",
+           ("tests/test_cli.py::test_npz_is_lossless_and_csv_reads_back_the_same",)),
+    Mutant("CSV fallback at 12 digits", "runtime/outputs.py", "LOSSLESS_DIGITS = 17", "LOSSLESS_DIGITS = 12",
+           ("tests/test_outputs.py",)),
     Mutant("verdict at twice the limit", "runtime/verdict.py", "else self.value <= self.limit",
            "else self.value <= 2 * self.limit", ("tests/test_cli.py::test_two_constraints_are_judged_each_on_its_own",)),
+    Mutant("a Ctrl-C while a sweep row is written is lost", "runtime/analyses/sweep.py",
+           "                    if stop.requested:", "                    if False:", ("tests/test_interrupts.py",)),
+    Mutant("the figure keeps each column's maximum only", "runtime/figure.py",
+           "keep += [start + pad.argmin(axis=1), start + pad.argmax(axis=1)]",
+           "keep += [start + pad.argmax(axis=1)]", ("tests/test_figure.py",)),
 )
 
 

@@ -9,7 +9,7 @@ import numpy as np
 import paper_numpy as ref
 from codegen.config import load_config
 from runtime.analyses import bounds
-from runtime.simulate import simulate
+from runtime.loop import simulate
 
 
 def test_eta1_matches_a_numpy_evaluation_from_the_paper(paper_result):

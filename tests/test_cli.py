@@ -306,7 +306,7 @@ def test_summary_prints_the_loop_and_the_whole_command_time(outdir):
     assert run["verdict"] == "PASS" and run["files"] == ["trajectory.csv", "metrics.json", "figure.png", "run.json"]
 
 
-def test_npz_is_lossless_and_csv_at_17_digits_reads_back_the_same(tmp_path, outdir):
+def test_npz_is_lossless_and_csv_reads_back_the_same(tmp_path, outdir):
     proc = _run("simulate", str(PAPER), "--out", str(tmp_path), "--format", "npz", "--no-figure")
     assert proc.returncode == 0, proc.stderr
     z = np.load(tmp_path / "trajectory.npz")
@@ -315,7 +315,7 @@ def test_npz_is_lossless_and_csv_at_17_digits_reads_back_the_same(tmp_path, outd
     assert list(z.keys()) == header
     data = np.loadtxt(outdir / "trajectory.csv", delimiter=",", skiprows=1)
     for i, name in enumerate(header):
-        assert np.array_equal(data[:, i], z[name]), name  # bit-identical: 17 digits round-trip a double
+        assert np.array_equal(data[:, i], z[name]), name  # bit-identical: the shortest round-trip form
 
 
 def test_precision_sets_the_csv_digits(tmp_path):

@@ -30,7 +30,7 @@ def test_unknown_sampler_is_refused():
 
 def test_a_crashing_draw_is_recorded_not_raised(monkeypatch):
     import sys
-    simulate_module = sys.modules["runtime.simulate"]  # the package re-exports the function under this name
+    simulate_module = sys.modules["runtime.loop"]
 
     def boom(*args, **kwargs):
         raise RuntimeError("kaboom")

@@ -12,7 +12,7 @@ import pytest
 from codegen.config import ConfigError, parse
 from runtime import errors
 from conftest import HARDWARE, PAPER
-from runtime.simulate import simulate
+from runtime.loop import simulate
 
 
 def _config(path: Path = PAPER, t_end: float = 0.2, **tables):

@@ -15,7 +15,7 @@ from codegen.robots import paper_two_link as arm
 from codegen.robots.planar import planar_chain
 from codegen.spec import Structure
 from conftest import ROOT
-from runtime.simulate import simulate
+from runtime.loop import simulate
 
 SHIPPED = ["three_link_wall", "three_link_wall_normal", "three_link_wall_normal_auto", "four_link_arc"]
 

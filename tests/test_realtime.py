@@ -22,7 +22,7 @@ from runtime import realtime
 from runtime.controller import Controller
 from runtime.library import load
 from runtime.references import reference_array
-from runtime.simulate import controller_at_start, simulate
+from runtime.loop import controller_at_start, simulate
 
 pytestmark = pytest.mark.skipif(sys.platform != "linux", reason="clock_nanosleep with TIMER_ABSTIME is Linux's")
 

@@ -214,7 +214,7 @@ def _read_history(path: Path) -> list[dict]:
 
 
 def _save(state: _State, path: Path) -> None:
-    with interrupts.deferred(), atomic_path(path) as tmp:
+    with interrupts.atomic(), atomic_path(path) as tmp:
         tmp.write_bytes(pickle.dumps(state))
 
 
@@ -356,13 +356,15 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
                               "draws_passed": passed, "position_ratio": pos, "force_ratio": force,
                               "status": ",".join(statuses) or "ok", "wall_s": time.perf_counter() - started,
                               **values[i]}
-                    with interrupts.deferred():  # a candidate is in the history whole, or not at all
+                    with interrupts.deferred() as stop:  # a candidate is in the history whole, or not at all
                         writer.writerow(record)
                         f.flush()
                         os.fsync(f.fileno())
                     history.append(record)
                     bar.update(1)
                     show()
+                    if stop.requested:  # it came while the record was written: it stops the search all the same
+                        raise KeyboardInterrupt
                 generation = [r for r in history if r["candidate"] >= first]
                 if len(generation) < len(state.pending):
                     break  # the budget ended inside this generation: it is evaluated, not told

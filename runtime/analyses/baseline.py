@@ -27,7 +27,7 @@ from runtime.library import Library, load
 from runtime.metrics import metrics
 from runtime.outputs import atomic_path
 from runtime.resolve import pack
-from runtime.simulate import SimulationResult, run_start
+from runtime.loop import SimulationResult, run_start
 
 CHUNK = 1000  # control periods per call of the compiled loop
 
@@ -65,7 +65,7 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, p_plant: np.nd
                    p_model: np.ndarray | None = None):
     """Simulate ``config`` under the rigid baseline (gains from ``[baseline]``) instead of the robust law.
 
-    The plant, start, references and metrics are those of :func:`runtime.simulate.simulate`.
+    The plant, start, references and metrics are those of :func:`runtime.loop.simulate`.
 
     Raises
     ------

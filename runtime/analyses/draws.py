@@ -134,7 +134,7 @@ def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str =
              unmodelled_friction: float = 0.0) -> dict:
     """:func:`run_draw` on a loaded ``config`` and its library: ``t_stop`` is t_end, or when the run stopped."""
     from runtime.errors import ControllerFault
-    from runtime.simulate import simulate
+    from runtime.loop import simulate
 
     uncertain = config.robot.uncertain
     row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, factors)}}

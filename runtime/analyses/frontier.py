@@ -17,7 +17,7 @@ from typing import Callable, Iterable
 from codegen.config import Actuators, Config, Sensor
 from runtime.errors import ControllerFault
 from runtime.outputs import atomic_path, save_figure
-from runtime.simulate import simulate
+from runtime.loop import simulate
 
 COLUMNS = ("sweep", "value", "status", "position_error_max", "force_error_rms_relative",
            "tau_max_whole_run", "tau_saturated_fraction", "lambda_min")

@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 
 from runtime.library import Library  # noqa: E402
 from runtime.outputs import label_axes, save_figure  # noqa: E402
-from runtime.simulate import SimulationResult  # noqa: E402
+from runtime.loop import SimulationResult  # noqa: E402
 
 
 def controller_precision(result: SimulationResult, double: Library, single: Library) -> dict[str, np.ndarray]:

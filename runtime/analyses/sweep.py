@@ -108,12 +108,14 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
                     if "samples" in row:
                         (out / "samples").mkdir(exist_ok=True)
                         np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
-                    with interrupts.deferred():  # a row is in the table whole, or not at all
+                    with interrupts.deferred() as stop:  # a row is in the table whole, or not at all
                         writer.writerow(row)
                         f.flush()
                         os.fsync(f.fileno())
                     saved += 1
                     bar.update(1)
+                    if stop.requested:  # it came while the row was written: it stops the sweep all the same
+                        raise KeyboardInterrupt
                 bar.close()
         except KeyboardInterrupt:
             raise SweepInterrupted(table, saved, draws * len(variants)) from None

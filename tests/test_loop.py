@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from runtime.simulate import simulate
+from runtime.loop import simulate
 
 SEEDS = [0, 2, 3, 4, 5, 6]
 

@@ -1,0 +1,45 @@
+"""Output files: the lossless CSV rows, and its %.17g fallback where a value is not finite."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from runtime.outputs import csv_columns, lossless_rows, write_csv
+
+# Values where a short form is easy to get wrong: subnormals, the extremes, signed zero,
+# integers written as floats, decimal fractions, and each step next to one.
+HARD = np.array([5e-324, 2.2250738585072014e-308, 1.7976931348623157e308, -0.0, 0.0, 1.0, 32.0, 1e16, 1e-7,
+                 0.1, 0.2 + 0.1, 1 / 3, np.pi, -2.5e-5, 123456789012345.67])
+
+
+def _read(blob: bytes) -> np.ndarray:
+    return np.loadtxt(blob.decode().splitlines(), delimiter=",", ndmin=2)
+
+
+def test_the_lossless_rows_read_back_bit_identical():
+    rng = np.random.default_rng(7)
+    data = np.vstack([HARD, np.nextafter(HARD, 0.0), np.nextafter(HARD, 1.0),
+                      rng.standard_normal((50, HARD.size)) * 10.0 ** rng.integers(-300, 300, (50, HARD.size))])
+    back = _read(lossless_rows(data))
+    assert back.shape == data.shape
+    assert np.array_equal(back.view(np.int64), data.view(np.int64))  # bit for bit, the sign of zero too
+    assert lossless_rows(np.zeros((0, 3))) == b""
+    assert lossless_rows(np.array([[1.0, 2.0]])) == b"1.0,2.0\n"
+
+
+def test_a_non_finite_value_falls_back_to_17_digits_and_stays_lossless(paper_result, tmp_path):
+    signals = dict(paper_result.signals)
+    lam = signals["lambda"].copy()
+    lam[3, 0] = np.nan
+    signals["lambda"] = lam
+    result = dataclasses.replace(paper_result, signals=signals)
+    write_csv(result, tmp_path / "t.csv")
+    lines = (tmp_path / "t.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    data = np.loadtxt(lines[1:], delimiter=",")
+    expected = np.column_stack([c for _, c in csv_columns(result)])
+    assert header == [n for n, _ in csv_columns(result)]
+    np.testing.assert_array_equal(data, expected)  # NaN where NaN, every other value exact
+    assert np.isnan(data[3, header.index("lambda1")])
