@@ -116,16 +116,28 @@ def envelope(config):
     return Envelope(config)
 
 
+def _default_sigint() -> None:
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def start_runtime(args, **popen) -> subprocess.Popen:
+    """``python -m runtime ARGS`` with text pipes, Ctrl-C-able however this suite was started: a
+    shell runs a background job (``make test &`` in a script) with SIGINT ignored, the child
+    would inherit that, and Python then keeps it ignored."""
+    import sys
+    return subprocess.Popen([sys.executable, "-m", "runtime", *args], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint, **popen)
+
+
 def interrupt_after_rows(args, table: Path, rows: int, timeout: float = 120) -> subprocess.CompletedProcess:
     """``python -m runtime ARGS`` in its own session, Ctrl-C'd as a terminal does (the whole
     process group, Dask workers too) once ``table`` has ``rows`` rows under its header."""
     import os
     import signal
-    import sys
     import time
 
-    proc = subprocess.Popen([sys.executable, "-m", "runtime", *args], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    proc = start_runtime(args, start_new_session=True)
     end = time.time() + timeout
     while not (table.exists() and len(table.read_text().splitlines()) > rows) and time.time() < end:
         time.sleep(0.02)

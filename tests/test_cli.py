@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import PAPER, ROOT, interrupt_after_rows
+from conftest import PAPER, ROOT, interrupt_after_rows, start_runtime
 
 
 def _run(*args):
@@ -153,8 +153,7 @@ def test_ctrl_c_saves_the_partial_run(tmp_path):
 
     cfg = _config(tmp_path, [("substeps = 1", "substeps = 400")])
     out = tmp_path / "o"
-    proc = subprocess.Popen([sys.executable, "-m", "runtime", "simulate", str(cfg), "--out", str(out),
-                             "--no-figure"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = start_runtime(["simulate", str(cfg), "--out", str(out), "--no-figure"])
     assert proc.stdout.readline().startswith("simulating")
     time.sleep(3.0)
     proc.send_signal(signal.SIGINT)
@@ -346,8 +345,7 @@ def _paper_for(tmp_path, t_end: float):
 
 def _start(args):
     import os
-    return subprocess.Popen([sys.executable, "-m", "runtime", *args], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    return start_runtime(args, env={**os.environ, "PYTHONUNBUFFERED": "1"})
 
 
 def _wait_for_stage(out, pattern, proc, timeout=120):

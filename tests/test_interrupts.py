@@ -15,6 +15,15 @@ def _ctrl_c() -> None:
     os.kill(os.getpid(), signal.SIGINT)
 
 
+@pytest.fixture(autouse=True)
+def python_sigint():
+    """Python's own SIGINT handler, whatever this process inherited (a shell's background job
+    starts with SIGINT ignored, and Python then leaves it so)."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
 def test_deferred_holds_the_signal_and_restores_the_handler():
     with interrupts.deferred() as request:
         _ctrl_c()
