@@ -25,7 +25,7 @@ from scipy.integrate import solve_ivp
 from codegen.config import load_config
 from codegen.functions import SymbolicModel, controller, plant_output, plant_rk4
 from runtime.controller import Controller
-from runtime.library import BUILD, Library
+from runtime.library import Library
 from runtime.loop import simulate
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -101,7 +101,7 @@ def solve_ivp_loop(ref_mod, x0, refs, res, gains, rtol, atol):
 
 def c_harness() -> dict:
     subprocess.run(["make", "-s", "build/bench/timing"], cwd=ROOT, check=True)
-    out = subprocess.run([str(BUILD / "bench" / "timing")], capture_output=True, text=True, check=True)
+    out = subprocess.run([str(ROOT / "build" / "bench" / "timing")], capture_output=True, text=True, check=True)
     return json.loads(out.stdout)
 
 
