@@ -9,6 +9,7 @@ ratios to our generated loop are what carry over to another machine.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import importlib.util
 import json
 import platform
@@ -52,30 +53,30 @@ def timed(fn, repeats: int) -> tuple[list[float], object]:
 def closed_loop_step(model: SymbolicModel) -> ca.Function:
     """The symbolic closed-loop sample (measure, control, one RK4 substep) as one SX Function."""
     ctrl, out, rk4 = controller(model), plant_output(model), plant_rk4(model)
-    n_x, n_xc = model.n_x, model.structure.n_xc
-    xa = ca.SX.sym("xa", n_x + n_xc)
+    n_x, n_xk = model.n_x, model.state.size
+    xa = ca.SX.sym("xa", n_x + n_xk)
     ref = ca.SX.sym("ref", model.reference.size)
     p_plant = ca.SX.sym("p_plant", model.robot.n_p)
     p_model = ca.SX.sym("p_model", model.robot.n_p)
     p_ctrl = ca.SX.sym("p_ctrl", model.control.size)
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
-    x, xc = xa[:n_x], xa[n_x:]
+    x, xk = xa[:n_x], xa[n_x:]
     lam, _, _ = out(x, p_plant, p_sim)
-    tau, xc_next, _, _ = ctrl(ca.vertcat(x, lam), ref, xc, p_model, p_ctrl)
+    tau, xk_next, _, _ = ctrl(ca.vertcat(x, lam), ref, xk, p_model, p_ctrl)
     x_next = rk4(x, tau, p_plant, p_sim)
     return ca.Function("closed_loop_step", [xa, ref, p_plant, p_model, p_ctrl, p_sim],
-                       [ca.vertcat(x_next, xc_next)], {"cse": True})
+                       [ca.vertcat(x_next, xk_next)], {"cse": True})
 
 
 def _zoh_loop(ref_mod, x0, refs, res, gains, advance):
     """The NumPy controller at each sample time; ``advance(x, tau)`` moves the plant over one period."""
     _, a, b = res.p_sim
-    x, xc = x0.copy(), np.zeros(2)
+    x, xc, z = x0.copy(), np.zeros(2), np.zeros(1)
     xs = np.zeros((len(refs), x0.size))
     for k, r in enumerate(refs):
         xs[k] = x
         _, lam = ref_mod.augmented(x[:2], x[2:4], x[4:6], res.p_plant, a, b)
-        tau, xc, *_ = ref_mod.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains)
+        tau, xc, *_, z = ref_mod.controller(np.concatenate([x, lam]), r, xc, res.p_model, gains, z=z)
         x = advance(x, tau)
     return xs
 
@@ -153,6 +154,8 @@ def main(argv: list[str] | None = None) -> int:
     N = args.samples
 
     config = load_config(PAPER)
+    # The paper's law from the first sample (no bumpless start), as tests/paper_numpy.py writes it.
+    config = dataclasses.replace(config, control=dataclasses.replace(config.control, start_time=0.0))
     lib = Library(config.structure)
     model = SymbolicModel.of(config.structure)
     ref_mod = _load_reference()
@@ -166,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
 
     # (a) our generated loop, one C call.
     def run_a():
-        return lib.simulate(N, 1, x0, np.zeros(2), refs, res.p_plant, res.p_model, res.p_ctrl, res.p_sim)
+        return lib.simulate(N, 1, x0, np.zeros(model.state.size), np.zeros(model.hardware_state.size), refs,
+                            res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw)
     t_a, out_a = timed(run_a, 30)
     n_x = model.n_x
     x_a = out_a[1][:, :n_x]
@@ -175,7 +179,7 @@ def main(argv: list[str] | None = None) -> int:
     # (b) CasADi's VM, the same symbolic step in a mapaccum.
     step = closed_loop_step(model)
     acc = step.mapaccum(N)
-    xa0 = np.concatenate([x0, np.zeros(2)])
+    xa0 = np.concatenate([x0, np.zeros(model.state.size)])
     rep = [ca.repmat(ca.DM(v), 1, N) for v in (res.p_plant, res.p_model, res.p_ctrl, res.p_sim)]
     t_b, out_b = timed(lambda: acc(xa0, refs.T, *rep), 3)
     x_b = np.hstack([xa0[:, None], np.array(out_b)[:, :-1]])[:n_x].T
@@ -221,9 +225,9 @@ def main(argv: list[str] | None = None) -> int:
     t_rt, _ = timed(lambda: [ctrl.step(meas[k], refs[k % N]) for k in range(M)], 5)
     results["control_law"]["python_realtime_api"] = stats(t_rt, M)
     ext = ca.external(f"{lib.name}_controller", str(lib.path))
-    xc = np.zeros(2)
+    xk = np.zeros(model.state.size)
     M_ext = 5000
-    t_ext, _ = timed(lambda: [ext(meas[k], refs[k % N], xc, res.p_model, res.p_ctrl) for k in range(M_ext)], 3)
+    t_ext, _ = timed(lambda: [ext(meas[k], refs[k % N], xk, res.p_model, res.p_ctrl) for k in range(M_ext)], 3)
     results["control_law"]["casadi_external"] = stats(t_ext, M_ext)
 
     # Scaling: planar chains of n links on a wall.
@@ -261,9 +265,16 @@ def _chain_scenario(lib, n: int):
     ones = np.ones(na)
     p_ctrl = pack(lay, K1=ones, K2=2 * ones, K3=ones, K4=ones, K5=[1.0], eps=[1.0] * 3, rho=np.zeros((3, 5)),
                   P1=P1(ones, 2 * ones, np.eye(2 * na)), Ac=np.eye(2) * 0.5, Bc=np.ones((2, 1)),
-                  Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0], tau_max=np.full(n, np.inf))
+                  Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0], tau_max=np.full(n, np.inf),
+                  L_aw=np.zeros((2, 1)), xc_start=np.zeros((2, 1)), period=[1e-4], start_time=[0.0],
+                  estimator=[0.0, 0.0, 1.0, 0.0], KI=np.zeros(na))
+    hw = mf.layouts["hardware"]
+    n_meas = mf.layouts["measurement"].size
+    p_hw = pack(hw, tau_limit=np.full(n, np.inf), tau_rate=np.full(n, np.inf), lag=np.zeros(n),
+                quantum=np.zeros(n_meas), sigma=np.zeros(n_meas), bias=np.zeros(n_meas), delay=np.zeros(n_meas),
+                contact_fatal=[0.0])
     ref = np.tile(np.concatenate([q_alpha, np.zeros(2 * na), [1.0]]), (1, 1))
-    return x0, p, p_ctrl, ref
+    return x0, p, p_ctrl, p_hw, ref
 
 
 def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
@@ -285,10 +296,13 @@ def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
         t0 = time.perf_counter()
         lib = load(structure, say=lambda msg: None)
         t_load = time.perf_counter() - t0
-        x0, p, p_ctrl, ref1 = _chain_scenario(lib, n)
+        x0, p, p_ctrl, p_hw, ref1 = _chain_scenario(lib, n)
         refs = np.repeat(ref1, samples, axis=0)
         p_sim = np.array([1e-4, 20.0, 20.0])
-        times, out = timed(lambda: lib.simulate(samples, 1, x0, np.zeros(2), refs, p, p, p_ctrl, p_sim), 7)
+        lay = lib.manifest.layouts
+        times, out = timed(lambda: lib.simulate(samples, 1, x0, np.zeros(lay["state"].size),
+                                                np.zeros(lay["hardware_state"].size), refs, p, p, p_ctrl, p_sim,
+                                                p_hw), 7)
         assert len(out[1]) == samples, f"n={n}: the timing loop stopped early ({out[0]})"
         rows.append({"n": n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
                      "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"],
