@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from scipy.linalg import expm, solve
 from scipy.optimize import brentq
-from scipy.signal import cont2discrete, lfilter, ss2tf, tf2ss
 
 from runtime.errors import InputError
 
@@ -61,22 +61,61 @@ def pid_transfer_function(g: PIDGains) -> control.TransferFunction:
     return g.kp + g.ki / s + g.kd * s / (g.tf * s + 1)
 
 
+# scipy.signal would do what the four functions below do, but importing it costs 0.33 s
+# (mostly scipy.stats' docstrings): a third of a command's start. The discretisations are
+# cont2discrete's own formulas, operation for operation (tests/test_tuning.py compares them).
+
+def _zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """(Ad, Bd) of x' = a x + b u with u held over dt: ``cont2discrete(..., "zoh")``."""
+    n, m = b.shape
+    em = np.zeros((n + m, n + m))
+    em[:n, :n], em[:n, n:] = a, b
+    ms = expm(dt * em)[:n]
+    return ms[:, :n], ms[:, n:]
+
+
+def _bilinear(a, b, c, d, dt: float) -> tuple[np.ndarray, ...]:
+    """Tustin's (Ad, Bd, Cd, Dd): ``cont2discrete(..., "bilinear")``, the gbt with alpha 1/2."""
+    ima = np.eye(a.shape[0]) - 0.5 * dt * a
+    ad = solve(ima, np.eye(a.shape[0]) + 0.5 * dt * a)
+    bd = solve(ima, dt * b)
+    cd = solve(ima.T, c.T).T
+    return ad, bd, cd, d + 0.5 * (c @ bd)
+
+
+def _companion(num: np.ndarray, den: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The controllable canonical (A, B, C, D) of num/den, as ``tf2ss`` builds it."""
+    num, den = np.asarray(num, float) / den[0], np.asarray(den, float) / den[0]
+    num = np.concatenate([np.zeros(len(den) - len(num)), num])
+    k = len(den) - 1
+    A = np.vstack([-den[1:], np.eye(k - 1, k)])
+    return A, np.eye(k, 1), (num[1:] - num[0] * den[1:])[None, :], num[0]
+
+
+def _step_response(ad: np.ndarray, bd: np.ndarray, c: np.ndarray, d: float, points: int) -> np.ndarray:
+    """y_k = C x_k + D for a unit step from x_0 = 0: x_k sums Ad^j Bd over j < k, the powers
+    taken by doubling (a dozen products instead of a loop over the samples)."""
+    powers, step = bd, ad
+    while powers.shape[1] < points - 1:
+        powers = np.hstack([powers, step @ powers])
+        step = step @ step
+    x = np.hstack([np.zeros((ad.shape[0], 1)), np.cumsum(powers[:, :points - 1], axis=1)])
+    return (c @ x).ravel() + d
+
+
 def _fast_settling_time(loop: SigmaLoop, g: PIDGains, horizon: float, points: int = 2001) -> float:
     """The same 2 % settling time as :func:`settling_time`, from the exact ZOH discretisation.
 
     Used inside the root search, where python-control's step response costs
     about 0.1 s per call; the final design is re-checked with python-control.
-    The step response is the ZOH transfer function filtered over a unit step
-    (scipy's lfilter runs the recursion in C).
+    The step response is the ZOH discretisation's, sampled exactly at k dt.
     """
     c_num = np.polyadd(np.polymul([g.kp, g.ki], [g.tf, 1]), [g.kd, 0, 0])
     num = loop.gamma * c_num
     den = np.polyadd(np.polymul(np.polymul([1, 0], [g.tf, 1]), [loop.T, loop.F, loop.K]), num)
     dt = horizon / (points - 1)
-    Ad, Bd, Cd, Dd, _ = cont2discrete(tf2ss(num, den), dt, method="zoh")
-    num_d, den_d = ss2tf(Ad, Bd, Cd, Dd)
-    # lfilter's output k is C x_k + D u_k with x_0 = 0: the ZOH step response sampled at k dt.
-    y = lfilter(num_d[0], den_d, np.ones(points))
+    A, B, C, D = _companion(num, den)
+    y = _step_response(*_zoh(A, B, dt), C, D, points)
     final = num[-1] / den[-1]
     outside = np.nonzero(np.abs(y - final) > 0.02 * abs(final))[0]
     if not np.all(np.isfinite(y)) or (outside.size and outside[-1] == points - 1):
@@ -164,7 +203,8 @@ def discretize_pids(gains: list[PIDGains], dt: float, method: str) -> tuple[np.n
         b = np.array([[1.0], [1.0 / g.tf]])
         c = np.array([[g.ki, -g.kd / g.tf]])
         d = np.array([[g.kp + g.kd / g.tf]])
-        ad, bd, cd, dd, _ = cont2discrete((a, b, c, d), dt, method={"tustin": "bilinear", "zoh": "zoh"}[method])
+        discretise = {"tustin": lambda: _bilinear(a, b, c, d, dt), "zoh": lambda: (*_zoh(a, b, dt), c, d)}[method]
+        ad, bd, cd, dd = discretise()
         s = slice(2 * i, 2 * i + 2)
         A[s, s], B[s, i:i + 1], C[i:i + 1, s], D[i, i] = ad, bd, cd, dd[0, 0]
     return A, B, C, D

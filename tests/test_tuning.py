@@ -63,3 +63,35 @@ def test_discrete_pid_matches_the_continuous_one_below_nyquist():
 def test_unreachable_target_is_reported():
     with pytest.raises(ValueError, match="settles the sigma loop"):
         tune_for_settling(LOOPS[0], 1e-4, 0.01)
+
+
+@pytest.mark.parametrize("loop", LOOPS)
+def test_the_discretisations_are_scipy_signals_bit_for_bit(loop):
+    """The design avoids importing scipy.signal; its four stand-ins must give what signal gives."""
+    from runtime.tuning import _bilinear, _companion, _step_response, _zoh
+    g = dominant_pole_gains(loop, 2.0, 5.0, 0.01)
+    num, den = closed_loop(loop, g)
+    A, B, C, D = _companion(num, den)
+    sA, sB, sC, sD = signal.tf2ss(num, den)
+    for mine, theirs in ((A, sA), (B, sB), (C, sC), (np.atleast_2d(D), sD)):
+        np.testing.assert_array_equal(mine, theirs)
+    for dt in (1e-4, 1.5e-3):
+        zoh = signal.cont2discrete((A, B, C, np.atleast_2d(D)), dt, method="zoh")
+        np.testing.assert_array_equal(np.hstack(_zoh(A, B, dt)), np.hstack(zoh[:2]))
+        tustin = signal.cont2discrete((A, B, C, np.atleast_2d(D)), dt, method="bilinear")
+        for mine, theirs in zip(_bilinear(A, B, C, np.atleast_2d(D), dt), tustin[:4]):
+            np.testing.assert_array_equal(mine, theirs)
+    # The step response against the plain recursion x <- Ad x + Bd, sample by sample (5e-15 achieved).
+    # The lfilter route the design used before goes through the transfer function, whose
+    # coefficients the double pole makes ill-conditioned: it is 8e-10 off.
+    dt, points = 6.0 / 2000, 2001
+    Ad, Bd = _zoh(A, B, dt)
+    x, expected = np.zeros((len(Ad), 1)), []
+    for _ in range(points):
+        expected.append((C @ x).item() + D)
+        x = Ad @ x + Bd
+    expected = np.array(expected)
+    got = _step_response(Ad, Bd, C, D, points)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-13 * abs(expected).max())
+    num_d, den_d = signal.ss2tf(Ad, Bd, C, np.atleast_2d(D))
+    np.testing.assert_allclose(got, signal.lfilter(num_d[0], den_d, np.ones(points)), rtol=0, atol=1e-8)
