@@ -150,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.run", description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=2000, help="closed-loop samples per variant (default 2000)")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results.json"))
+    ap.add_argument("--quick", action="store_true",
+                    help="the variants and their parity only: no CLI timing and no n-link scaling (a smoke test)")
     args = ap.parse_args(argv)
     N = args.samples
 
@@ -230,13 +232,14 @@ def main(argv: list[str] | None = None) -> int:
     t_ext, _ = timed(lambda: [ext(meas[k], refs[k % N], xk, res.p_model, res.p_ctrl) for k in range(M_ext)], 3)
     results["control_law"]["casadi_external"] = stats(t_ext, M_ext)
 
-    # Scaling: planar chains of n links on a wall.
-    print("scaling: generating and building n-link chains ...", flush=True)
-    results["cli"] = cli_times()
-    print(f"cli: --help {results['cli']['help_over_bare_s']:.2f} s and simulate (figure, CSV) "
-          f"{results['cli']['simulate_over_bare_s']:.2f} s over a bare interpreter", flush=True)
-    results["scaling"] = scaling()
-    results["scaling_exponents"] = plot_scaling(results["scaling"], ROOT / "bench" / "scaling.png")
+    if not args.quick:
+        results["cli"] = cli_times()
+        print(f"cli: --help {results['cli']['help_over_bare_s']:.2f} s and simulate (figure, CSV) "
+              f"{results['cli']['simulate_over_bare_s']:.2f} s over a bare interpreter", flush=True)
+        # Scaling: planar chains of n links on a wall.
+        print("scaling: generating and building n-link chains ...", flush=True)
+        results["scaling"] = scaling()
+        results["scaling_exponents"] = plot_scaling(results["scaling"], ROOT / "bench" / "scaling.png")
 
     a = results["closed_loop"]["a_generated_c_loop"]["median_s"]
     for v in results["closed_loop"].values():
@@ -361,6 +364,8 @@ def print_table(r: dict) -> None:
     print("parity against (a), max |dq| and max |dx| over the whole state:")
     for k, v in r["parity"].items():
         print(f"  {k:<28}{v['value']:.3g}  (limit {v['limit']:g}) {'ok' if v['ok'] else 'FAIL'}")
+    if "scaling" not in r:
+        return
     print()
     print("scaling (planar chains on a wall):")
     print(f"  {'n':>2} {'codegen':>9} {'first build':>12} {'ops ctrl+rk4':>13} {'library':>10} {'C/sample':>10}")
