@@ -10,6 +10,7 @@ import ast
 import hashlib
 import json
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
@@ -50,19 +51,19 @@ class Structure:
         return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
 
 
-def _module_file(module: str) -> Path | None:
-    """The source of ``codegen.x.y`` (a module or a package's ``__init__``), None if not ours."""
+def _module_file(root: Path, module: str) -> Path | None:
+    """The source of ``codegen.x.y`` under ``root`` (a module or a package's ``__init__``), None if not ours."""
     parts = module.split(".")
     if parts[0] != "codegen":
         return None
-    base = _CODEGEN_DIR.joinpath(*parts[1:])
+    base = root.joinpath(*parts[1:])
     for path in (base.with_suffix(".py"), base / "__init__.py"):
         if path.is_file():
             return path
     return None
 
 
-def _imports(path: Path) -> set[str]:
+def _imports(root: Path, path: Path) -> set[str]:
     """The ``codegen`` modules a source file imports (``from codegen import x`` counts x if a module)."""
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
@@ -71,21 +72,28 @@ def _imports(path: Path) -> set[str]:
         elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
             found.add(node.module)
             found.update(f"{node.module}.{a.name}" for a in node.names)
-    return {m for m in found if _module_file(m) is not None}
+    return {m for m in found if _module_file(root, m) is not None}
+
+
+@lru_cache(maxsize=None)
+def _emitting_sources(root: Path) -> tuple[Path, ...]:
+    # Parsing the import graph costs 20 ms, and every library load hashes: walk it once per
+    # process. The files' bytes are still read at each hash, so an edit changes it at once.
+    seen, todo = set(), ["codegen.emit"]
+    while todo:
+        path = _module_file(root, todo.pop())
+        if path not in seen:
+            seen.add(path)
+            todo.extend(_imports(root, path))
+    templates = [p for p in (root / "templates").iterdir() if p.suffix in (".c", ".h")]
+    return tuple(sorted(seen | set(templates)))
 
 
 def emitting_sources() -> list[Path]:
     """Every generator source the emitted C can depend on: what :mod:`codegen.emit` imports,
     transitively, and the C templates. Parsing, selection and the CLI are left out by
     construction, so a change to them does not churn the generated files."""
-    seen, todo = set(), ["codegen.emit"]
-    while todo:
-        path = _module_file(todo.pop())
-        if path not in seen:
-            seen.add(path)
-            todo.extend(_imports(path))
-    templates = [p for p in (_CODEGEN_DIR / "templates").iterdir() if p.suffix in (".c", ".h")]
-    return sorted(seen | set(templates))
+    return list(_emitting_sources(_CODEGEN_DIR))
 
 
 def _codegen_digest() -> str:

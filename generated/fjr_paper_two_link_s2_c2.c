@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: b6b42f508f684c2d
+ * Model hash: 1332986905ac4c34
  * SX operations: controller 688, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include "fjr_real.h"

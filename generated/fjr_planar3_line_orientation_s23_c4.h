@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 667d15f91797cc1e
+ * Model hash: e16884417d517ad0
  * SX operations: controller 2234, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include "fjr_real.h"

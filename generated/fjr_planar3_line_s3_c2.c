@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 03f6a032cee06dd8
+ * Model hash: a9bcc6934e453385
  * SX operations: controller 2152, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include "fjr_real.h"
