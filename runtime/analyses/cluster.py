@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import os
 from contextlib import contextmanager
 
@@ -29,8 +30,11 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         # The workers inherit an ignored SIGINT, so a Ctrl-C at the terminal (sent to the whole
         # process group) reaches only this process, which stops the work in order.
         with interrupts.ignored():
+            # silence_logs: a worker whose heartbeat races the cluster's close logs a traceback
+            # (a test caught one in a few hundred closes). A failed draw is a row, and a lost
+            # worker an exception of its future, so the workers' log adds nothing a user needs.
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                   processes=True, dashboard_address=None)
+                                   processes=True, dashboard_address=None, silence_logs=logging.CRITICAL)
         client = Client(cluster)
     try:
         yield client
