@@ -729,6 +729,15 @@ def _load_extensions() -> bool:
     return starting.requested
 
 
+def _is_interrupt(exc: BaseException) -> bool:
+    """A Ctrl-C, also as the cause of the SystemError CasADi's bindings raise when one lands inside their C++."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
     if args.cache:
@@ -739,8 +748,8 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_INTERRUPTED
     try:
         return args.run(args)
-    except KeyboardInterrupt:
-        if args.debug:
+    except (KeyboardInterrupt, SystemError) as exc:
+        if args.debug or not _is_interrupt(exc):
             raise
         # Commands that write answer their own interrupts; any other wrote nothing yet.
         print(f"interrupted: {args.command} was stopped before it wrote anything", file=sys.stderr)

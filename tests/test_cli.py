@@ -501,3 +501,27 @@ def test_precision_compares_the_builds_along_the_run(tmp_path):
     s = json.loads((tmp_path / "precision.json").read_text())
     assert 0 < s["tau2_max_abs_dtau"] < 1e-3 < s["tau1_max_abs_dtau"]  # tau1 carries the gain chain
     assert (tmp_path / "precision.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_ctrl_c_inside_casadi_is_an_interrupt(monkeypatch, capsys, tmp_path):
+    """A Ctrl-C landing inside CasADi's C++ comes back as a SystemError caused by the KeyboardInterrupt
+    (the startup motion check met it one run in ten at 0.9 s); it is an interrupt all the same: 130
+    and one line. Any other SystemError still raises."""
+    import runtime.__main__ as cli
+
+    def interrupted_in_casadi(args):
+        try:
+            raise KeyboardInterrupt
+        except KeyboardInterrupt as exc:
+            raise SystemError("<built-in function Function_call> returned a result with an exception set") from exc
+
+    monkeypatch.setattr(cli, "_simulate", interrupted_in_casadi)
+    assert cli.main(["simulate", str(PAPER), "--out", str(tmp_path)]) == 130
+    assert capsys.readouterr().err.strip() == "interrupted: simulate was stopped before it wrote anything"
+
+    def broken(args):
+        raise SystemError("a real one")
+
+    monkeypatch.setattr(cli, "_simulate", broken)
+    with pytest.raises(SystemError, match="a real one"):
+        cli.main(["simulate", str(PAPER), "--out", str(tmp_path)])
