@@ -21,10 +21,16 @@ def constraint_jacobian(robot: Robot, q: ca.SX, p: ca.SX) -> ca.SX:
 
 
 def jdot_t_dq(robot: Robot, q: ca.SX, dq: ca.SX, p: ca.SX) -> ca.SX:
-    """J'^T q', the velocity term of phi'' = J^T q'' + J'^T q' (10), by AD."""
+    """J'^T q', the velocity term of phi'' = J^T q'' + J'^T q' (10), by AD.
+
+    ``q`` must be a symbol; ``dq`` may be any expression, also one of q (the
+    law's estimated velocity is one: the observer corrects it by q - q_hat).
+    """
     J = constraint_jacobian(robot, q, p)
-    # dq is a symbol independent of q, so d/dq (J^T dq) . dq = (d/dt J^T) dq.
-    return ca.jtimes(J.T @ dq, q, dq)
+    # With v a symbol independent of q, d/dq (J^T v) . v = (d/dt J^T) v; differentiating
+    # J^T dq itself would add J^T (d dq/dq) dq wherever dq depends on q.
+    v = ca.SX.sym("v", robot.n)
+    return ca.substitute(ca.jtimes(J.T @ v, q, v), v, dq)
 
 
 def split(v: ca.SX, idx: tuple[int, ...]) -> ca.SX:

@@ -86,10 +86,7 @@ def _kinematics(robot: Robot, drivers: Sequence[int]) -> ca.Function:
     dq[o] = -ca.solve(J_o.T, J_d.T @ dq_d)  # J^T q' = 0
     ddq = ca.SX.zeros(n)
     ddq[d] = ddq_d
-    # J'^T q' needs q' as an independent symbol (jdot_t_dq differentiates in q); dq depends on q.
-    v = ca.SX.sym("v", n)
-    jdot = ca.substitute(jdot_t_dq(robot, q, v, p), v, dq)
-    ddq[o] = -ca.solve(J_o.T, J_d.T @ ddq_d + jdot)  # (10) with phi'' = 0
+    ddq[o] = -ca.solve(J_o.T, J_d.T @ ddq_d + jdot_t_dq(robot, q, dq, p))  # (10) with phi'' = 0
     q_next = ca.SX(q)
     q_next[o] = q[o] - ca.solve(J_o.T, phi)
     return ca.Function("kinematics", [q, dq_d, ddq_d, p], [dq, ddq, q_next, ca.mmax(ca.fabs(phi))])

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: a9bcc6934e453385
- * SX operations: controller 2152, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: a7c396ce4f0d20e3
+ * SX operations: controller 1561, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "a9bcc6934e453385"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "a7c396ce4f0d20e3"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PLANAR3_LINE_S3_C2_NREF 7    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR3_LINE_S3_C2_NDIAG 16  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR3_LINE_S3_C2_NLOG 49    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR3_LINE_S3_C2_SZ_W 260    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_S3_C2_SZ_W 166    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_THETA_D 0  /* theta_d (3) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_RHO 3  /* rho (3) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_BETA 6  /* beta (2) in diag */

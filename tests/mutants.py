@@ -116,6 +116,9 @@ MUTANTS = (
            ("tests/test_dynamics.py",)),
     Mutant("Baumgarte damping halved", "codegen/dynamics.py", "- 2 * a * (J.T @ dq)", "- a * (J.T @ dq)",
            ("tests/test_dynamics.py",)),
+    Mutant("J'^T q' differentiates through a q-dependent velocity", "codegen/dynamics.py",
+           "return ca.substitute(ca.jtimes(J.T @ v, q, v), v, dq)", "return ca.jtimes(J.T @ dq, q, dq)",
+           ("tests/test_dynamics.py",)),
     # Runtime stages: no regeneration
     Mutant("A1 with K1 and K2 swapped (21)", "runtime/resolve.py", "[-np.diag(K1), -np.diag(K2)]",
            "[-np.diag(K2), -np.diag(K1)]", ("tests/test_resolve.py",)),

@@ -140,9 +140,11 @@ def test_a_search_starts_at_the_config_and_keeps_its_best(searched, short):
     again = [draws.draw_row(config, lib, k, factors[k]) for k in range(2)]
     # The start went through log-space (1 ulp on each gain), which the loop amplifies to 6e-11.
     assert float(start["cost"]) == pytest.approx(autotune.worst_case(again, config), rel=1e-9)
-    # The early cut: candidates infeasible on the probe run are not run on every draw.
+    # The early cut: candidates at the cap on the probe run (infeasible, or ten times a target off,
+    # which a run may be with no fatal stop) are not run on every draw.
     cut = [r for r in rows if r["stage"] == "cut"]
-    assert cut and all(float(r["cost"]) >= INFEASIBLE and r["status"] != "ok" for r in cut)
+    assert cut and all(float(r["cost"]) >= INFEASIBLE for r in cut)
+    assert all(r["status"] != "ok" for r in cut if float(r["cost"]) > INFEASIBLE)
     assert any(float(r["cost"]) < INFEASIBLE for r in rows if r["stage"] == "full")
     # The finalists: the best fully run candidates, run again on the tuning draws and four times more.
     # Their worst case over that superset of draws is no better than over the tuning draws.

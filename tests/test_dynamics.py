@@ -134,3 +134,15 @@ def test_baumgarte_terms_off_the_wall(envelope):
         M, h = ref.M_h(q, dq, p)
         K, _, _ = ref.KTF(p)
         np.testing.assert_allclose(M @ acc + h + K * (q - th) + Jm @ l, 0, atol=1e-12)  # 1e-13 achieved
+
+
+def test_velocity_term_takes_a_velocity_that_depends_on_q(samples):
+    """J'^T v for a v computed from q (the law's estimated velocity, corrected by q - q_hat, is one)
+    is J'^T at q times that v's value: the dependence of v on q must not be differentiated.
+    Differentiating J^T v(q) itself adds J^T (dv/dq) v: with the hardware scenario's observer
+    (dv/dq = period omega^2 = 9) that was 9 J^T v in D, g and lambda's model."""
+    v_of_q = 3.0 * q_s + ca.sin(q_s)
+    f = _f(dyn.jdot_t_dq(ROBOT, q_s, v_of_q, p_s), v_of_q)
+    for x, p in samples:
+        got, v = (np.array(a).ravel() for a in f(x[:2], x[2:4], x[4:6], p))
+        np.testing.assert_allclose(got, ref.Jdot_t_dq(x[:2], v, p), rtol=1e-14, atol=1e-14)
