@@ -11,6 +11,7 @@ from typing import NamedTuple
 
 import casadi as ca
 
+from codegen import linalg
 from codegen.dynamics import D_and_g, Split, constraint_jacobian, motor_accelerations, split
 from codegen.layout import GUARDS, RHO_ALLOWED, RHO_SIGNALS, Layout
 from codegen.robot import Robot
@@ -51,7 +52,7 @@ class Gains:
 def B1(D_hat: ca.SX) -> ca.SX:
     """B1 = [0; D^-1] (19)."""
     na = D_hat.shape[0]
-    return ca.vertcat(ca.SX(na, na), ca.solve(D_hat, ca.SX.eye(na)))
+    return ca.vertcat(ca.SX(na, na), linalg.solve(D_hat, ca.SX.eye(na)))
 
 
 def rho_bound(i: int, coeffs: ca.SX, signals: dict[str, ca.SX]) -> ca.SX:
@@ -140,7 +141,7 @@ def rho_ramps(t, T) -> tuple[ca.SX, ca.SX, ca.SX]:
 def model_accelerations(robot: Robot, q, dq, theta, dtheta, lam, tau, J, p_model) -> ca.SX:
     """[q''; theta''] the model predicts from (1) with the measured lambda and J = J(q), and from (2)."""
     spring = robot.stiffness(p_model) * (q - theta)
-    ddq = ca.solve(robot.mass_matrix(q, p_model), -robot.bias(q, dq, p_model) - spring - J @ lam)
+    ddq = linalg.ldl_solve(robot.mass_matrix(q, p_model), -robot.bias(q, dq, p_model) - spring - J @ lam)
     return ca.vertcat(ddq, motor_accelerations(robot, q, theta, dtheta, tau, p_model))
 
 
@@ -179,8 +180,8 @@ class Reference(NamedTuple):
 
 def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX:
     """Bits for a near-singular J_sigma or D and a large model residual, from p_ctrl thresholds."""
-    det_J = ca.fabs(ca.det(J_sigma))
-    det_D = ca.fabs(ca.det(D_hat))
+    det_J = ca.fabs(linalg.det(J_sigma))
+    det_D = ca.fabs(linalg.det(D_hat))
     phi_off = ca.mmax(ca.fabs(phi_hat))
     # Comparisons are 0/1; products rather than && or ?: keep the C free of
     # float-to-bool conversions (clang -Wfloat-conversion).
@@ -246,7 +247,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     J_hat = constraint_jacobian(robot, q, p_model)
     dq_ref = ca.SX(n, 1)
     dq_ref[list(a)] = ref.dqd
-    dq_ref[list(s)] = -ca.solve(split(J_hat, s).T, split(J_hat, a).T @ ref.dqd)
+    dq_ref[list(s)] = -linalg.solve(split(J_hat, s).T, split(J_hat, a).T @ ref.dqd)
     vel0 = first * ca.vertcat(dq_ref, dq_ref) + x.started * x.vel_hat
     accel = model_accelerations(robot, q, vel0[:n], theta, vel0[n:], lam, x.tau_prev, J_hat, p_model)
     pos_next, vel_est = velocity_estimate(y, pos0, vel0, x.started * accel, G)

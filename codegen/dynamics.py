@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from codegen import linalg
 from codegen.layout import plant_state_layout
 from codegen.robot import Robot
 
@@ -59,21 +60,32 @@ class Split:
 def augmented_accelerations(robot: Robot, q, dq, theta, p, baumgarte) -> tuple[ca.SX, ca.SX]:
     """q'' and lambda from (1) and phi'' = 0, index-reduced with Baumgarte terms.
 
-    Solves [M J; J^T 0] [q''; lambda] = [-h - K (q - theta); -J'^T q' - 2 a J^T q' - b^2 phi],
-    with ``baumgarte = (a, b)``. On the constraint manifold the extra terms vanish.
+    Solves [M J; J^T 0] [q''; lambda] = [f; c] with f = -h - K (q - theta) and
+    c = -J'^T q' - 2 a J^T q' - b^2 phi, ``baumgarte = (a, b)``; on the
+    constraint manifold the extra terms vanish. By the Schur complement
+    S = J^T M^-1 J: lambda = S^-1 (J^T M^-1 f - c), q'' = M^-1 (f - J lambda),
+    two symmetric positive definite solves of sizes n and m.
     """
     M = robot.mass_matrix(q, p)
     h = robot.bias(q, dq, p)
-    K = ca.diag(robot.stiffness(p))
     J = constraint_jacobian(robot, q, p)
     phi = robot.constraint(q, p)
     a, b = baumgarte[0], baumgarte[1]
+    f = -h - robot.stiffness(p) * (q - theta)
+    c = -jdot_t_dq(robot, q, dq, p) - 2 * a * (J.T @ dq) - b**2 * phi
     n, m = robot.n, robot.m
-    A = ca.blockcat([[M, J], [J.T, ca.SX(m, m)]])
-    rhs = ca.vertcat(-h - K @ (q - theta),
-                     -jdot_t_dq(robot, q, dq, p) - 2 * a * (J.T @ dq) - b**2 * phi)
-    sol = ca.solve(A, rhs)
-    return sol[:n], sol[n:]
+    if n + m <= linalg.EXPLICIT_MAX:
+        sol = linalg.solve(ca.blockcat([[M, J], [J.T, ca.SX(m, m)]]), ca.vertcat(f, c))
+        return sol[:n], sol[n:]
+    X = linalg.ldl_solve(M, ca.horzcat(f, J))
+    Minv_f, Minv_J = X[:, 0], X[:, 1:]
+    S = J.T @ Minv_J
+    lam = linalg.ldl_solve(S, J.T @ Minv_f - c)
+    ddq = Minv_f - Minv_J @ lam
+    # One refinement step on phi'' = 0: the subtraction above leaves J^T q'' - c at eps |M^-1 J lambda|,
+    # which D amplifies through J_sigma^-1 (12); the correction brings it back to an LU solve's.
+    dlam = linalg.ldl_solve(S, J.T @ ddq - c)
+    return ddq - Minv_J @ dlam, lam + dlam
 
 
 def motor_accelerations(robot: Robot, q, theta, dtheta, tau, p) -> ca.SX:
@@ -105,7 +117,7 @@ def sigma_accelerations(robot: Robot, sp: Split, q, dq, ddq_alpha, p) -> ca.SX:
     """q''_sigma = -J_sigma^-T (J'^T q' + J_alpha^T q''_alpha) (11)."""
     J = constraint_jacobian(robot, q, p)
     J_s, J_a = split(J, sp.sigma), split(J, sp.alpha)
-    return -ca.solve(J_s.T, jdot_t_dq(robot, q, dq, p) + J_a.T @ ddq_alpha)
+    return -linalg.solve(J_s.T, jdot_t_dq(robot, q, dq, p) + J_a.T @ ddq_alpha)
 
 
 def contact_force(robot: Robot, sp: Split, q, ddq, dq, theta, p) -> ca.SX:
@@ -115,7 +127,7 @@ def contact_force(robot: Robot, sp: Split, q, ddq, dq, theta, p) -> ca.SX:
     K = robot.stiffness(p)
     J_s = split(constraint_jacobian(robot, q, p), sp.sigma)
     s = list(sp.sigma)
-    return -ca.solve(J_s, M[s, :] @ ddq + h[s] + K[s] * (q[s] - theta[s]))
+    return -linalg.solve(J_s, M[s, :] @ ddq + h[s] + K[s] * (q[s] - theta[s]))
 
 
 def D_and_g(robot: Robot, sp: Split, q, dq, theta_sigma, p) -> tuple[ca.SX, ca.SX]:
@@ -131,9 +143,9 @@ def D_and_g(robot: Robot, sp: Split, q, dq, theta_sigma, p) -> tuple[ca.SX, ca.S
     M_sa, M_ss = block(M, s, a), block(M, s, s)
     K_aa_inv = ca.diag(1 / split(K, a))
     # J_sigma^-T J_alpha^T and J_sigma^-T J'^T q' appear twice each.
-    JsT_JaT = ca.solve(J_s.T, J_a.T)
-    JsT_Jdq = ca.solve(J_s.T, Jdq)
-    D = K_aa_inv @ (M_aa - M_as @ JsT_JaT - J_a @ ca.solve(J_s, M_sa - M_ss @ JsT_JaT))
+    JsT_JaT = linalg.solve(J_s.T, J_a.T)
+    JsT_Jdq = linalg.solve(J_s.T, Jdq)
+    D = K_aa_inv @ (M_aa - M_as @ JsT_JaT - J_a @ linalg.solve(J_s, M_sa - M_ss @ JsT_JaT))
     inner = -M_ss @ JsT_Jdq + split(h, s) + split(K, s) * (split(q, s) - theta_sigma)
-    g = K_aa_inv @ (-M_as @ JsT_Jdq + split(h, a) - J_a @ ca.solve(J_s, inner)) + split(q, a)
+    g = K_aa_inv @ (-M_as @ JsT_Jdq + split(h, a) - J_a @ linalg.solve(J_s, inner)) + split(q, a)
     return D, g

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import casadi as ca
 
 from codegen import layout as L
+from codegen import linalg
 from codegen.control import Gains, Measurement, Reference, State, control_law
 from codegen.dynamics import (D_and_g, Split, augmented_accelerations, constraint_jacobian,
                               plant_rhs, rk4)
@@ -117,7 +118,7 @@ def plant_output(model: SymbolicModel) -> ca.Function:
     _, lam = augmented_accelerations(r, q, dq, theta, p, baum)
     J_s = constraint_jacobian(r, q, p)[list(model.split.sigma), :]
     D, _ = D_and_g(r, model.split, q, dq, theta[list(model.split.sigma)], p)
-    guard = ca.vertcat(ca.fabs(ca.det(J_s)), ca.fabs(ca.det(D)))  # the order of layout.GUARDS
+    guard = ca.vertcat(ca.fabs(linalg.det(J_s)), ca.fabs(linalg.det(D)))  # the order of layout.GUARDS
     return _function(f"{model.structure.name}_plant_output",
                      {"x": x, "p_plant": p, "p_sim": p_sim},
                      {"lambda": lam, "phi": r.constraint(q, p), "guard": guard})

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 5f358f19ba217c9a
- * SX operations: controller 601, plant_rk4 630, plant_output 154, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 5f423f6d3f7907a8
+ * SX operations: controller 600, plant_rk4 614, plant_output 156, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "5f358f19ba217c9a"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "5f423f6d3f7907a8"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */

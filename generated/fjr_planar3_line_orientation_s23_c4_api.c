@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 30065a0ba317a7ba
- * SX operations: controller 1565, plant_rk4 3039, plant_output 806, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: eb5c504efd28c3e6
+ * SX operations: controller 1545, plant_rk4 2602, plant_output 676, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <string.h>
 

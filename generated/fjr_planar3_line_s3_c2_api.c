@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: a7c396ce4f0d20e3
- * SX operations: controller 1561, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: 85d83502f885fadd
+ * SX operations: controller 1546, plant_rk4 2383, plant_output 632, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <string.h>
 

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: a7c396ce4f0d20e3
- * SX operations: controller 1561, plant_rk4 2715, plant_output 712, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: 85d83502f885fadd
+ * SX operations: controller 1546, plant_rk4 2383, plant_output 632, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "a7c396ce4f0d20e3"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "85d83502f885fadd"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: cd9016389b2ab28b
- * SX operations: controller 2873, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 408b012114cd3c9f
+ * SX operations: controller 2755, plant_rk4 4486, plant_output 1215, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <string.h>
 

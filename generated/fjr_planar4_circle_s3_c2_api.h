@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: cd9016389b2ab28b
- * SX operations: controller 2873, plant_rk4 5358, plant_output 1402, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 408b012114cd3c9f
+ * SX operations: controller 2755, plant_rk4 4486, plant_output 1215, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "cd9016389b2ab28b"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "408b012114cd3c9f"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */

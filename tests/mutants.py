@@ -53,7 +53,7 @@ MUTANTS = (
            CONTROL),
     Mutant("g dropped from theta_d (18)", "codegen/control.py",
            "(D_hat @ (ddqd - G.K1 * e1 - G.K2 * e2) + g_hat", "(D_hat @ (ddqd - G.K1 * e1 - G.K2 * e2)", CONTROL),
-    Mutant("B1 = [0; D] (19)", "codegen/control.py", "ca.solve(D_hat, ca.SX.eye(na))", "D_hat", CONTROL),
+    Mutant("B1 = [0; D] (19)", "codegen/control.py", "linalg.solve(D_hat, ca.SX.eye(na))", "D_hat", CONTROL),
     Mutant("beta uses eps1 (22)", "codegen/control.py", "e3 * rho2**2 / G.eps[1]", "e3 * rho2**2 / G.eps[0]", CONTROL),
     Mutant("tau_alpha uses K3 for K4 (24)", "codegen/control.py", "(-e3 - G.K4 * e4", "(-e3 - G.K3 * e4", CONTROL),
     # The same kind of bug, caught by the Lyapunov property of Theorem 1 alone
@@ -112,13 +112,15 @@ MUTANTS = (
     Mutant("torque limit only from above", "codegen/templates/api.c", "    if (v < -limit[i]) v = -limit[i];\n", "",
            HARDWARE),
     # The plant
-    Mutant("Baumgarte b^2 phi as b phi", "codegen/dynamics.py", "- b**2 * phi)", "- b * phi)",
+    Mutant("Baumgarte b^2 phi as b phi", "codegen/dynamics.py", "- b**2 * phi\n", "- b * phi\n",
            ("tests/test_dynamics.py",)),
     Mutant("Baumgarte damping halved", "codegen/dynamics.py", "- 2 * a * (J.T @ dq)", "- a * (J.T @ dq)",
            ("tests/test_dynamics.py",)),
     Mutant("J'^T q' differentiates through a q-dependent velocity", "codegen/dynamics.py",
            "return ca.substitute(ca.jtimes(J.T @ v, q, v), v, dq)", "return ca.jtimes(J.T @ dq, q, dq)",
            ("tests/test_dynamics.py",)),
+    Mutant("Schur complement without its refinement step", "codegen/dynamics.py",
+           "return ddq - Minv_J @ dlam, lam + dlam", "return ddq, lam", ("tests/test_linalg.py",)),
     # Runtime stages: no regeneration
     Mutant("A1 with K1 and K2 swapped (21)", "runtime/resolve.py", "[-np.diag(K1), -np.diag(K2)]",
            "[-np.diag(K2), -np.diag(K1)]", ("tests/test_resolve.py",)),

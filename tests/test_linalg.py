@@ -1,0 +1,92 @@
+"""codegen.linalg's written-out solves against NumPy's LAPACK ones."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from codegen import linalg
+from codegen import dynamics as dyn
+
+
+def _f(n: int, k: int = 2) -> ca.Function:
+    A, B = ca.SX.sym("A", n, n), ca.SX.sym("B", n, k)
+    return ca.Function("f", [A, B], [linalg.solve(A, B), linalg.ldl_solve(A, B), linalg.det(A), linalg.adjugate(A)])
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5])
+def test_solves_and_det_match_lapack(n):
+    rng = np.random.default_rng(n)
+    f = _f(n)
+    for _ in range(200):
+        A, B = rng.normal(size=(n, n)), rng.normal(size=(n, 2))
+        G = rng.normal(size=(n, n))
+        S = G @ G.T + 0.1 * np.eye(n)
+        x, _, d, adj = (np.array(v) for v in f(A, B))
+        cond = np.linalg.cond(A)
+        np.testing.assert_allclose(x, np.linalg.solve(A, B), rtol=0, atol=1e-14 * cond * np.abs(x).max())
+        np.testing.assert_allclose(d.item(), np.linalg.det(A), rtol=1e-12, atol=1e-14)
+        if n <= linalg.EXPLICIT_MAX:
+            np.testing.assert_allclose(adj, np.linalg.det(A) * np.linalg.inv(A), atol=1e-12 * max(1, np.abs(adj).max()))
+        _, y, _, _ = (np.array(v) for v in f(S, B))
+        np.testing.assert_allclose(y, np.linalg.solve(S, B), rtol=0,
+                                   atol=1e-14 * np.linalg.cond(S) * np.abs(y).max())
+
+
+def test_ldl_solve_reads_only_the_lower_triangle():
+    """M's upper triangle may be an expression of its own; only one triangle enters."""
+    rng = np.random.default_rng(0)
+    f = _f(4)
+    G = rng.normal(size=(4, 4))
+    S = G @ G.T + np.eye(4)
+    junk = S + np.triu(rng.normal(size=(4, 4)), 1)
+    B = rng.normal(size=(4, 2))
+    np.testing.assert_allclose(np.array(f(junk, B)[1]), np.linalg.solve(S, B), atol=1e-12)
+    f3 = _f(3)
+    np.testing.assert_allclose(np.array(f3(junk[:3, :3], B[:3])[1]), np.linalg.solve(S[:3, :3], B[:3]), atol=1e-12)
+
+
+def test_solve_rejects_a_non_square_matrix():
+    with pytest.raises(ValueError, match="square"):
+        linalg.solve(ca.SX.sym("A", 2, 3), ca.SX.sym("b", 2))
+
+
+def test_no_square_root_and_the_guards_det_is_the_solves():
+    """No square root (CasADi's QR takes one per column from 4 x 4 on), and up to 3 x 3 the det
+    the guards of Assumptions 2 and 3 test is the solve's own (CSE merges them: at most the
+    output copy is extra)."""
+    for n in (2, 3, 4):
+        S = ca.SX.sym("S", n, n)
+        spd = ca.Function("h", [S], [linalg.ldl_solve(S, ca.SX.eye(n))])
+        assert ca.OP_SQRT not in [spd.instruction_id(k) for k in range(spd.n_instructions())], n
+    for n in (2, 3):
+        A, b = ca.SX.sym("A", n, n), ca.SX.sym("b", n, 3)
+        alone = ca.Function("f", [A, b], [linalg.solve(A, b)], {"cse": True})
+        both = ca.Function("g", [A, b], [linalg.solve(A, b), linalg.det(A)], {"cse": True})
+        ops = [alone.instruction_id(k) for k in range(alone.n_instructions())]
+        assert ca.OP_SQRT not in ops, n
+        assert both.n_instructions() <= alone.n_instructions() + 1, n
+
+
+def test_schur_complement_keeps_phi_ddot_at_an_lu_solves_accuracy():
+    """The augmented solve of a 4-link chain by Schur complement (n + m > 3) against LAPACK's LU
+    of [M J; J^T 0]: q'' and lambda agree, and J^T q'' = c holds to rounding (the refinement step)."""
+    from codegen.robots import FAMILIES
+    robot = FAMILIES["planar"].build(4, ("line",))
+    q, dq, th = (ca.SX.sym(s, 4) for s in ("q", "dq", "th"))
+    p = ca.SX.sym("p", robot.n_p)
+    ddq, lam = dyn.augmented_accelerations(robot, q, dq, th, p, ca.DM([0.0, 0.0]))
+    M, h, J = robot.mass_matrix(q, p), robot.bias(q, dq, p), dyn.constraint_jacobian(robot, q, p)
+    c = -dyn.jdot_t_dq(robot, q, dq, p)
+    f = ca.Function("f", [q, dq, th, p], [ddq, lam, M, -h - robot.stiffness(p) * (q - th), J, c])
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        pv = rng.uniform(0.2, 1.5, robot.n_p)
+        args = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 4), pv
+        a, l, Mv, fv, Jv, cv = (np.array(v) for v in f(*args))
+        K = np.block([[Mv, Jv], [Jv.T, np.zeros((1, 1))]])
+        sol = np.linalg.solve(K, np.concatenate([fv, cv]).ravel())
+        scale = np.abs(sol).max()
+        np.testing.assert_allclose(np.concatenate([a, l]).ravel(), sol, rtol=0, atol=1e-13 * np.linalg.cond(K) * scale)
+        assert np.abs(Jv.T @ a - cv).max() <= 1e-14 * max(1.0, np.abs(Jv).max() * np.abs(a).max())
