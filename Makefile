@@ -48,30 +48,34 @@ generate: $(VENV)/.installed
 
 build: $(LIBS)
 
+# Calls between the library's own functions bind inside it (no PLT interposition): runtime/build.py's PIC, SHARED.
+PIC := -fPIC -fno-semantic-interposition
+SHARED := -shared -Wl,-Bsymbolic
+
 # What the runtime checks against generated/ before loading, from its one definition (runtime/build.py).
 digest = $(shell $(PYTHON) runtime/build.py digest $(1) $(GEN))
 
 $(BUILD)/%.o: $(GEN)/%.c $(GEN)/*.h
 	@mkdir -p $(BUILD)
-	$(CC) $(STRICT) $(CFLAGS) -fPIC -I$(GEN) -c $< -o $@
+	$(CC) $(STRICT) $(CFLAGS) $(PIC) -I$(GEN) -c $< -o $@
 
 $(BUILD)/%_api.o: $(GEN)/%_api.c $(GEN)/*.h
 	@mkdir -p $(BUILD)
-	$(CC) $(STRICT) $(CFLAGS) -fPIC -I$(GEN) -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
+	$(CC) $(STRICT) $(CFLAGS) $(PIC) -I$(GEN) -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
 
 $(BUILD)/lib%.so: $(BUILD)/%.o $(BUILD)/%_api.o
-	$(CC) -shared -o $@ $^ -lm
+	$(CC) $(SHARED) -o $@ $^ -lm
 
 $(BUILD)/float/%.o: $(GEN)/%.c $(GEN)/*.h
 	@mkdir -p $(BUILD)/float
-	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -I$(GEN) -c $< -o $@
+	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT $(PIC) -I$(GEN) -c $< -o $@
 
 $(BUILD)/float/%_api.o: $(GEN)/%_api.c $(GEN)/*.h
 	@mkdir -p $(BUILD)/float
-	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT -fPIC -I$(GEN) -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
+	$(CC) $(STRICT) $(CFLAGS) -DFJR_FLOAT $(PIC) -I$(GEN) -DFJR_SOURCE_DIGEST='"$(call digest,$*)"' -c $< -o $@
 
 $(BUILD)/lib%_float.so: $(BUILD)/float/%.o $(BUILD)/float/%_api.o
-	$(CC) -shared -o $@ $^ -lm
+	$(CC) $(SHARED) -o $@ $^ -lm
 
 demo: $(VENV)/.installed
 	$(MAKE) build

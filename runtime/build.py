@@ -21,6 +21,10 @@ from pathlib import Path
 # The two builds of every library: casadi_real as double (the default) or float (-DFJR_FLOAT).
 SUFFIX = {"double": "", "float": "_float"}
 OPTIMISE = "-O3"  # the Makefile's default CFLAGS
+# Position-independent code whose calls between its own functions bind inside the library (no
+# interposition through the PLT): 9 % of the closed loop's time. The Makefile's PIC and SHARED.
+PIC = ["-fPIC", "-fno-semantic-interposition"]
+SHARED = ["-shared", "-Wl,-Bsymbolic"]
 
 
 class BuildError(RuntimeError):
@@ -39,14 +43,14 @@ def source_digest(name: str, generated: Path) -> str:
 
 
 def compile_shared(sources: list[Path], so_path: Path, flags: list[str]) -> Path:
-    """``cc flags -fPIC -shared sources -o so_path -lm``, atomically; ``CC`` picks the compiler."""
+    """``cc flags PIC SHARED sources -o so_path -lm``, atomically; ``CC`` picks the compiler."""
     cc = os.environ.get("CC", "cc")
     if shutil.which(cc) is None:
         raise BuildError(f"no C compiler {cc!r} on PATH: install gcc (or set CC) to build {so_path.name}")
     so_path.parent.mkdir(parents=True, exist_ok=True)
     private = Path(tempfile.mkdtemp(dir=so_path.parent))
     try:
-        proc = subprocess.run([cc, *flags, "-fPIC", "-shared", *map(str, sources), "-o", str(private / so_path.name),
+        proc = subprocess.run([cc, *flags, *PIC, *SHARED, *map(str, sources), "-o", str(private / so_path.name),
                                "-lm"], capture_output=True, text=True)
         if proc.returncode:
             last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
