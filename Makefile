@@ -186,7 +186,7 @@ build/harness/harness_asan: $(HARNESS_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF
 	  -Igenerated -I$(FW) $(HARNESS_SRC) -o $@ -lm
 
 # EVAL_FAILED from the C: the generated functions wrapped at link time to fail on request.
-WRAPPED := $(foreach f,controller plant_rk4 plant_output,-Wl,--wrap=$(PAPER)_$(f))
+WRAPPED := $(foreach f,controller controller_steady plant_rk4 plant_output sample sample_steady,-Wl,--wrap=$(PAPER)_$(f))
 build/harness/eval_failed: tests/c/eval_failed.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/harness
 	$(CC) $(STRICT) -O1 -g -Igenerated -I$(FW) tests/c/eval_failed.c $(PAPER_SRC) $(WRAPPED) -o $@ -lm

@@ -169,14 +169,26 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bench: {N} closed-loop samples of {config.path.name} per variant; machine: {results['machine']['cpu']}",
           flush=True)
 
-    # (a) our generated loop, one C call.
-    def run_a():
+    # (a) our generated loop, one C call, each sample one fused function (what simulate runs), and
+    # (a0) the same loop with each sample taken apart into plant_output, P_step and plant_rk4 (the
+    # loop before fusion), their repeats interleaved so that the machine's load falls on both alike.
+    def run_a(fuse: bool):
         return lib.simulate(N, 1, x0, np.zeros(model.state.size), np.zeros(model.hardware_state.size), refs,
-                            res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw)
-    t_a, out_a = timed(run_a, 30)
+                            res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw, fuse=fuse)
+    assert lib.fuses(res.p_hw), "the paper scenario's hardware is ideal: its samples fuse"
+    t_a, t_a0 = [], []
+    for _ in range(30):
+        for fuse, times in ((True, t_a), (False, t_a0)):
+            t, out = timed(lambda: run_a(fuse), 1)
+            times.extend(t)
+            if fuse:
+                out_a = out
+            else:
+                out_a0 = out
     n_x = model.n_x
     x_a = out_a[1][:, :n_x]
     results["closed_loop"]["a_generated_c_loop"] = stats(t_a, N)
+    results["closed_loop"]["a0_generated_c_loop_taken_apart"] = stats(t_a0, N)
 
     # (b) CasADi's VM, the same symbolic step in a mapaccum.
     step = closed_loop_step(model)
@@ -207,7 +219,9 @@ def main(argv: list[str] | None = None) -> int:
 
     n = model.robot.n
     others = {"b": x_b, "c": x_c, "d1": x_d1, "d2": x_d2}
-    parity, limits = {}, {}
+    # The fused loop and the loop taken apart compute the same operations: the same bits, every one.
+    parity, limits = {"a_vs_a0_log_bits_differing": float(np.sum(out_a[1] != out_a0[1]))}, \
+        {"a_vs_a0_log_bits_differing": 0.0}
     for k, x in others.items():
         rows = len(x)
         parity[f"a_vs_{k}_max_abs_dq"] = float(np.max(np.abs(x_a[:rows, :n] - x[:, :n])))
@@ -244,6 +258,8 @@ def main(argv: list[str] | None = None) -> int:
     a = results["closed_loop"]["a_generated_c_loop"]["median_s"]
     for v in results["closed_loop"].values():
         v["ratio_to_a"] = v["median_s"] / a
+    results["fused_speedup"] = {"a0_over_a": results["closed_loop"]["a0_generated_c_loop_taken_apart"]["ratio_to_a"],
+                                "vm_over_a": results["closed_loop"]["b_casadi_vm_mapaccum"]["ratio_to_a"]}
     rt = results["control_law"]["python_realtime_api"]["median_s"]
     results["control_law"]["casadi_external"]["ratio_to_python_realtime"] = \
         results["control_law"]["casadi_external"]["median_s"] / rt
@@ -348,6 +364,8 @@ def print_table(r: dict) -> None:
     print(f"{'closed loop, per sample':<40}{'median':>12}{'min':>12}{'x (a)':>10}")
     for name, v in r["closed_loop"].items():
         print(f"{name:<40}{v['median_s'] * 1e6:>10.3f}us{v['min_s'] * 1e6:>10.3f}us{v['ratio_to_a']:>10.1f}")
+    f = r["fused_speedup"]
+    print(f"fused sample: {f['a0_over_a']:.2f}x the loop taken apart (a0), {f['vm_over_a']:.1f}x the CasADi VM (b)")
     h = r["closed_loop_c_harness"]
     print(f"{'  C harness, one sample timed alone':<40}{h['median_ns'] / 1e3:>10.3f}us{h['min_ns'] / 1e3:>10.3f}us"
           f"   p99 {h['p99_ns']:.0f} ns")

@@ -227,30 +227,36 @@ class ControlOutput:
 
 
 def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
-                x: State, p_model: ca.SX, G: Gains) -> ControlOutput:
+                x: State, p_model: ca.SX, G: Gains, steady: bool = False) -> ControlOutput:
     """The whole controller of Fig. 2 for one sample, from measurements and references.
 
     Around the paper's law: velocities may come from the estimator instead of
     the measurement, the first sample's errors are faded out over
     ``start_time`` (the bumpless start), and the force controller starts at the
     torque that holds the motors still and does not wind up while clipped.
+
+    ``steady`` builds the same law for the samples after the start (started,
+    and t >= start_time), where the start's blend is exactly 0 and its ramps
+    exactly 1: the terms they multiply drop out of the expression graph, and
+    the outputs are bit for bit the full law's.
     """
     n = robot.n
     q, dq_meas, theta, dtheta_meas, lam = meas
-    first = 1 - x.started  # 1 at the first sample after init
+    started = ca.SX(1) if steady else x.started
+    first = 1 - started  # 1 at the first sample after init
     a, s = sp.alpha, sp.sigma
     # Velocity estimator. At the first sample it starts on the measured positions and on
     # the reference's velocity, made tangent to the model's surface (J^T q' = 0) for the
     # sigma joints, with the motors moving as their links do.
     y = ca.vertcat(q, theta)
-    pos0 = first * y + x.started * x.pos_hat
+    pos0 = first * y + started * x.pos_hat
     J_hat = constraint_jacobian(robot, q, p_model)
     dq_ref = ca.SX(n, 1)
     dq_ref[list(a)] = ref.dqd
     dq_ref[list(s)] = -linalg.solve(split(J_hat, s).T, split(J_hat, a).T @ ref.dqd)
-    vel0 = first * ca.vertcat(dq_ref, dq_ref) + x.started * x.vel_hat
+    vel0 = first * ca.vertcat(dq_ref, dq_ref) + started * x.vel_hat
     accel = model_accelerations(robot, q, vel0[:n], theta, vel0[n:], lam, x.tau_prev, J_hat, p_model)
-    pos_next, vel_est = velocity_estimate(y, pos0, vel0, x.started * accel, G)
+    pos_next, vel_est = velocity_estimate(y, pos0, vel0, started * accel, G)
     use_est = G.estimator[0]
     dq = use_est * vel_est[:n] + (1 - use_est) * dq_meas
     dtheta = use_est * vel_est[n:] + (1 - use_est) * dtheta_meas
@@ -258,12 +264,12 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     na, m = len(a), len(s)
     q_a, dq_a, theta_a, dtheta_a = (split(v, a) for v in (q, dq, theta, dtheta))
     q_s, theta_s, dtheta_s = split(q, s), split(theta, s), split(dtheta, s)
-    blend, dblend = start_blend(x.t, G.start_time[0])
+    blend, dblend = (ca.SX(0), ca.SX(0)) if steady else start_blend(x.t, G.start_time[0])
     starting = G.start_time[0] > 0
 
     def faded(raw, k, size):
         """raw minus s(t) times its first-sample value (captured now if this is the first sample)."""
-        o = first * raw + x.started * x.offset[k:k + size]
+        o = first * raw + started * x.offset[k:k + size]
         return raw - blend * o, o
 
     D_hat, g_hat = D_and_g(robot, sp, q, dq, theta_s, p_model)
@@ -276,7 +282,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     e1, e2, ddqd = integral_shaping(e1, e2, ref.ddqd, x.z, G)
     r1 = ca.vertcat(e1, e2)                             # (15)
     signals = {"r1": r1, "dq": dq}
-    ramp = rho_ramps(x.t, G.start_time[0])
+    ramp = (1, 1, 1) if steady else rho_ramps(x.t, G.start_time[0])
     rho1 = ramp[0] * rho_bound(0, G.rho, signals)
     th_d_a = theta_d_alpha(D_hat, g_hat, ddqd, e1, e2, r1, B1_, G, rho1)
     e3, o3 = faded(theta_a - th_d_a, 2 * na, na)        # (16)

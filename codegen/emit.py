@@ -3,7 +3,8 @@
 Output, for a structure named ``P`` (see :attr:`codegen.spec.Structure.name`):
 
 - ``fjr_real.h``: the precision switch (``-DFJR_FLOAT``), shared by all structures;
-- ``P.c``, ``P.h``: the CasADi functions (controller, plant_rk4, plant_output,
+- ``P.c``, ``P.h``: the CasADi functions (controller and its steady variant,
+  plant_rk4, plant_output, the fused sample and its steady variant,
   constraint, static_theta, joint_diagonals), made precision-clean;
 - ``P_api.c``, ``P_api.h``: the firmware API (structs, init, step, plant) and
   the N-sample simulation loop in one call;
@@ -32,6 +33,7 @@ _TEMPLATES = Path(__file__).resolve().parent / "templates"
 _LIBM = ("sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "tanh",
          "exp", "log", "sqrt", "pow", "fabs", "floor", "ceil", "fmin", "fmax", "fmod", "erf")
 _CALL = re.compile(r"(?<![\w.])(" + "|".join(_LIBM) + r")\(")
+_INLINE = ("fmin", "fmax")  # fjr_real.h's own, inline
 # Floating literals as CasADi prints them ("2.", "1.5e-01"); integers are left alone.
 _LITERAL = re.compile(r"(?<![\w.])(\d+\.\d*(?:[eE][+-]?\d+)?|\d+[eE][+-]?\d+)(?![\w.])")
 # CasADi guards every element read and write against NULL buffers; our callers
@@ -54,7 +56,8 @@ def _mark_parameters_used(line: str) -> str:
 def precision_clean(source: str) -> str:
     """CasADi's C made to build as float or double without any double promotion.
 
-    Math calls become ``FJR_MATH(sin)(...)``, floating literals ``FJR_R(...)``,
+    Math calls become ``FJR_MATH(sin)(...)`` (``fmin`` and ``fmax`` fjr_real.h's inline
+    ``fjr_fmin``, ``fjr_fmax``), floating literals ``FJR_R(...)``,
     and unused parameters are marked used. ``fjr_real.h`` is included first so
     that it, not CasADi's default, defines ``casadi_real``. The NULL guards on
     argument reads and result writes are removed: every buffer is required.
@@ -66,7 +69,8 @@ def precision_clean(source: str) -> str:
             continue
         line = _GUARDED_READ.sub(r"\1\2", line)
         line = _GUARDED_WRITE.sub("", line)
-        line = _CALL.sub(lambda mm: f"FJR_MATH({mm.group(1)})(", line)
+        line = _CALL.sub(lambda mm: f"fjr_{mm.group(1)}(" if mm.group(1) in _INLINE
+                         else f"FJR_MATH({mm.group(1)})(", line)
         line = _LITERAL.sub(lambda mm: f"FJR_R({mm.group(1)})", line)
         out.append(_mark_parameters_used(line))
     return '#include "fjr_real.h"\n' + "\n".join(out) + "\n"
@@ -142,9 +146,17 @@ def _pack(what: str, struct: str, layout: L.Layout, unpack: bool = True) -> str:
     return out
 
 
+def _sz_w(functions: tuple[ca.Function, ...], *suffixes: str) -> str:
+    """The largest work array among the functions named ``*_<suffix>``."""
+    return str(max(f.sz_w() for f in functions if f.name().endswith(suffixes)))
+
+
 def _substitutions(model: SymbolicModel, digest: str, functions: tuple[ca.Function, ...]) -> dict[str, str]:
     r, s = model.robot, model.structure
     pu = s.name.upper()
+    # The fused sample writes the true [x; lambda] straight into a log row's opening.
+    if model.log["lambda"].offset != model.n_x or model.log["q"].offset != 0:
+        raise ValueError("log_layout must open with the measurement [q; dq; theta; dtheta; lambda]")
     return {
         "P": s.name, "PU": pu, "GUARD": s.name.upper() + "_API_H", "HASH": digest,
         "N": str(r.n), "M": str(r.m), "NA": str(r.n - r.m), "NX": str(model.n_x), "NXC": str(s.n_xc),
@@ -157,6 +169,9 @@ def _substitutions(model: SymbolicModel, digest: str, functions: tuple[ca.Functi
         "SZ_RES": str(max(f.sz_res() for f in functions)),
         "SZ_IW": str(max(f.sz_iw() for f in functions)),
         "SZ_W": str(max(f.sz_w() for f in functions)),
+        "SZ_W_STEP": _sz_w(functions, "_controller", "_controller_steady"),
+        "SZ_W_PLANT": _sz_w(functions, "_plant_rk4", "_plant_output"),
+        "SZ_W_SAMPLE": _sz_w(functions, "_sample", "_sample_steady"),
         "GUARD_OFFSET": str(model.control["guard"].offset),
         "STATUS": _status_macros(pu),
         "DIAG_OFFSETS": _offsets(pu, "DIAG", model.diagnostics, "diag"),
@@ -165,7 +180,9 @@ def _substitutions(model: SymbolicModel, digest: str, functions: tuple[ca.Functi
         "PLANT_STATE_FIELDS": _fields(model.plant_state),
         "OFFSETS": "\n".join(_offsets(pu, prefix, layout) for prefix, layout in (
             ("HW", model.hardware), ("HWS", model.hardware_state), ("LOG", model.log),
-            ("SIM", model.simulation), ("GUARD", L.Layout.of(*[(g, (1, 1)) for g in L.GUARDS])))),
+            ("SIM", model.simulation), ("XK", model.state), ("CTRL", model.control),
+            ("GUARD", L.Layout.of(*[(g, (1, 1)) for g in L.GUARDS])),
+            ("EST", L.Layout.of(*[(e, (1, 1)) for e in L.ESTIMATOR])))),
         "PACK": "\n".join((_pack("measurement", f"{s.name}_measurement", model.measurement, unpack=False),
                            _pack("reference", f"{s.name}_reference", model.reference),
                            _pack("state", f"{s.name}_plant_state", model.plant_state))),

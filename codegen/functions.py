@@ -6,6 +6,7 @@ Each function's arguments are flat dense column vectors whose layouts are in
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca
@@ -68,24 +69,67 @@ def _function(name: str, inputs: dict[str, ca.SX], outputs: dict[str, ca.SX]) ->
                        list(inputs), list(outputs), {"cse": True})
 
 
-def controller(model: SymbolicModel) -> ca.Function:
+def _law(model: SymbolicModel, meas: ca.SX, ref: ca.SX, xk: ca.SX, p_model: ca.SX, p_ctrl: ca.SX,
+         steady: bool) -> dict[str, ca.SX]:
+    """The control law's outputs (tau, xk_next, diag, flags) on symbolic inputs.
+
+    ``steady`` is the law after the start and without the model-driven observer
+    (p_ctrl's estimator "model" = 0): :func:`codegen.control.control_law`'s
+    ``steady``, with that flag a constant 0 so that the model's accelerations drop out.
+    """
+    G = Gains.unpack(p_ctrl, model.control)
+    if steady:
+        est = ca.vertsplit(G.estimator)
+        est[L.ESTIMATOR.index("model")] = ca.SX(0)
+        G = dataclasses.replace(G, estimator=ca.vertcat(*est))
+    out = control_law(model.robot, model.split, Measurement(*model.measurement.views(meas)),
+                      Reference(*model.reference.views(ref)), State(*model.state.views(xk)), p_model, G,
+                      steady=steady)
+    diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6, out.dq_used, out.dtheta_used)
+    return {"tau": out.tau, "xk_next": ca.vertcat(*out.state), "diag": diag, "flags": out.flags}
+
+
+def controller(model: SymbolicModel, steady: bool = False) -> ca.Function:
     """One sample of the control law: (meas, ref, xk, p_model, p_ctrl) -> (tau, xk_next, diag, flags).
 
-    ``xk`` is the controller state of :func:`codegen.layout.state_layout`.
+    ``xk`` is the controller state of :func:`codegen.layout.state_layout`. The
+    ``steady`` variant (``*_controller_steady``) gives the same bits wherever
+    ``P_step`` runs it: once started, t >= start_time, and the estimator's
+    "model" = 0 (see :func:`_law`).
     """
     r, s = model.robot, model.structure
-    meas = ca.SX.sym("meas", model.measurement.size)
+    inputs = {"meas": ca.SX.sym("meas", model.measurement.size), "ref": ca.SX.sym("ref", model.reference.size),
+              "xk": ca.SX.sym("xk", model.state.size), "p_model": ca.SX.sym("p_model", r.n_p),
+              "p_ctrl": ca.SX.sym("p_ctrl", model.control.size)}
+    return _function(f"{s.name}_controller" + ("_steady" if steady else ""), inputs,
+                     _law(model, *inputs.values(), steady=steady))
+
+
+def sample(model: SymbolicModel, steady: bool = False) -> ca.Function:
+    """One closed-loop sample with ideal sensors and actuators, fused for the simulation loop:
+    (x, ref, xk, p_plant, p_model, p_ctrl, p_sim) -> (lambda, phi, guard, tau, xk_next, diag, flags, x_next).
+
+    The plant's output at x (:func:`plant_output`), the law on it (meas = [x;
+    lambda], :func:`controller`) and one RK4 substep with the law's tau
+    (:func:`plant_rk4`), as one expression graph: CSE computes the sines of q
+    and the augmented solve at x once for all three, where the separate
+    functions compute them three times and twice.
+    """
+    r = model.robot
+    x = ca.SX.sym("x", model.n_x)
     ref = ca.SX.sym("ref", model.reference.size)
     xk = ca.SX.sym("xk", model.state.size)
+    p_plant = ca.SX.sym("p_plant", r.n_p)
     p_model = ca.SX.sym("p_model", r.n_p)
     p_ctrl = ca.SX.sym("p_ctrl", model.control.size)
-    out = control_law(r, model.split, Measurement(*model.measurement.views(meas)),
-                      Reference(*model.reference.views(ref)), State(*model.state.views(xk)), p_model,
-                      Gains.unpack(p_ctrl, model.control))
-    diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6, out.dq_used, out.dtheta_used)
-    return _function(f"{s.name}_controller",
-                     {"meas": meas, "ref": ref, "xk": xk, "p_model": p_model, "p_ctrl": p_ctrl},
-                     {"tau": out.tau, "xk_next": ca.vertcat(*out.state), "diag": diag, "flags": out.flags})
+    p_sim = ca.SX.sym("p_sim", model.simulation.size)
+    lam, phi, guard = plant_output(model)(x, p_plant, p_sim)
+    law = _law(model, ca.vertcat(x, lam), ref, xk, p_model, p_ctrl, steady)
+    x_next = plant_rk4(model)(x, law["tau"], p_plant, p_sim)
+    return _function(f"{model.structure.name}_sample" + ("_steady" if steady else ""),
+                     {"x": x, "ref": ref, "xk": xk, "p_plant": p_plant, "p_model": p_model, "p_ctrl": p_ctrl,
+                      "p_sim": p_sim},
+                     {"lambda": lam, "phi": phi, "guard": guard, **law, "x_next": x_next})
 
 
 def plant_rk4(model: SymbolicModel) -> ca.Function:
@@ -155,5 +199,6 @@ def joint_diagonals(model: SymbolicModel) -> ca.Function:
 
 def all_functions(model: SymbolicModel) -> tuple[ca.Function, ...]:
     """Every function the library exports, in emission order."""
-    return (controller(model), plant_rk4(model), plant_output(model),
+    return (controller(model), controller(model, steady=True), plant_rk4(model), plant_output(model),
+            sample(model), sample(model, steady=True),
             constraint(model), static_theta(model), joint_diagonals(model))

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 5f423f6d3f7907a8
- * SX operations: controller 600, plant_rk4 614, plant_output 156, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 9fbdd6f37f8b5371
+ * SX operations: controller 600, controller_steady 416, plant_rk4 614, plant_output 156, sample 1212, sample_steady 1029, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "5f423f6d3f7907a8"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "9fbdd6f37f8b5371"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_NREF 4    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NDIAG 12  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NLOG 35    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 71    /* largest work array of any generated function */
+#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 102    /* largest work array of any generated function */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0  /* theta_d (2) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2  /* rho (3) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_BETA 5  /* beta (1) in diag */
@@ -138,6 +138,12 @@ int fjr_paper_two_link_s2_c2_robot_write(long long substeps, int first, const ca
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
 
+/* Whether the simulated hardware p_hw is ideal, so that fjr_paper_two_link_s2_c2_simulate with fuse
+ * runs each sample as one function: the sensors report the truth (no noise,
+ * bias, quantisation or delay) and the actuators apply the command (no limit,
+ * rate limit or lag). */
+int fjr_paper_two_link_s2_c2_fuses(const casadi_real *p_hw);
+
 /* Simulation: n_steps samples from the plant state x0, controller state xk0
  * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
  * per sample, through the actuators and sensors of p_hw. k0 is the global
@@ -145,8 +151,10 @@ int fjr_paper_two_link_s2_c2_robot_write(long long substeps, int first, const ca
  * (seed, k) alone, so a run split into several calls gives the same bits.
  * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
  * the first fatal status; *n_done counts complete rows, and the stopping
- * sample's row is logged with its (safe) output. */
-int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
+ * sample's row is logged with its (safe) output. With fuse != 0 and ideal
+ * hardware (fjr_paper_two_link_s2_c2_fuses), each sample is one generated function (fjr_paper_two_link_s2_c2_sample: the plant's output, the law
+ * and the first RK4 substep), with the same bits as the sample taken apart. */
+int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
                   const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,

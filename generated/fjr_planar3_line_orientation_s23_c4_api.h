@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: eb5c504efd28c3e6
- * SX operations: controller 1545, plant_rk4 2602, plant_output 676, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: 4694608956db2e54
+ * SX operations: controller 1545, controller_steady 995, plant_rk4 2602, plant_output 676, sample 4174, sample_steady 3625, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "eb5c504efd28c3e6"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "4694608956db2e54"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NREF 5    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 53    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 154    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 200    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_THETA_D 0  /* theta_d (3) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_RHO 3  /* rho (3) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_BETA 6  /* beta (1) in diag */
@@ -138,6 +138,12 @@ int fjr_planar3_line_orientation_s23_c4_robot_write(long long substeps, int firs
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
 
+/* Whether the simulated hardware p_hw is ideal, so that fjr_planar3_line_orientation_s23_c4_simulate with fuse
+ * runs each sample as one function: the sensors report the truth (no noise,
+ * bias, quantisation or delay) and the actuators apply the command (no limit,
+ * rate limit or lag). */
+int fjr_planar3_line_orientation_s23_c4_fuses(const casadi_real *p_hw);
+
 /* Simulation: n_steps samples from the plant state x0, controller state xk0
  * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
  * per sample, through the actuators and sensors of p_hw. k0 is the global
@@ -145,8 +151,10 @@ int fjr_planar3_line_orientation_s23_c4_robot_write(long long substeps, int firs
  * (seed, k) alone, so a run split into several calls gives the same bits.
  * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
  * the first fatal status; *n_done counts complete rows, and the stopping
- * sample's row is logged with its (safe) output. */
-int fjr_planar3_line_orientation_s23_c4_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
+ * sample's row is logged with its (safe) output. With fuse != 0 and ideal
+ * hardware (fjr_planar3_line_orientation_s23_c4_fuses), each sample is one generated function (fjr_planar3_line_orientation_s23_c4_sample: the plant's output, the law
+ * and the first RK4 substep), with the same bits as the sample taken apart. */
+int fjr_planar3_line_orientation_s23_c4_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
                   const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 408b012114cd3c9f
- * SX operations: controller 2755, plant_rk4 4486, plant_output 1215, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 563c9941657de498
+ * SX operations: controller 2755, controller_steady 1837, plant_rk4 4486, plant_output 1215, sample 7334, sample_steady 6417, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "408b012114cd3c9f"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "563c9941657de498"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PLANAR4_CIRCLE_S3_C2_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NDIAG 20  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NLOG 63    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 263    /* largest work array of any generated function */
+#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 315    /* largest work array of any generated function */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_THETA_D 0  /* theta_d (4) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_RHO 4  /* rho (3) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_BETA 7  /* beta (3) in diag */
@@ -138,6 +138,12 @@ int fjr_planar4_circle_s3_c2_robot_write(long long substeps, int first, const ca
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
 
+/* Whether the simulated hardware p_hw is ideal, so that fjr_planar4_circle_s3_c2_simulate with fuse
+ * runs each sample as one function: the sensors report the truth (no noise,
+ * bias, quantisation or delay) and the actuators apply the command (no limit,
+ * rate limit or lag). */
+int fjr_planar4_circle_s3_c2_fuses(const casadi_real *p_hw);
+
 /* Simulation: n_steps samples from the plant state x0, controller state xk0
  * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
  * per sample, through the actuators and sensors of p_hw. k0 is the global
@@ -145,8 +151,10 @@ int fjr_planar4_circle_s3_c2_robot_write(long long substeps, int first, const ca
  * (seed, k) alone, so a run split into several calls gives the same bits.
  * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
  * the first fatal status; *n_done counts complete rows, and the stopping
- * sample's row is logged with its (safe) output. */
-int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
+ * sample's row is logged with its (safe) output. With fuse != 0 and ideal
+ * hardware (fjr_planar4_circle_s3_c2_fuses), each sample is one generated function (fjr_planar4_circle_s3_c2_sample: the plant's output, the law
+ * and the first RK4 substep), with the same bits as the sample taken apart. */
+int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
                   const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,

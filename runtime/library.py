@@ -140,11 +140,13 @@ class Library:
             raise LibraryError(f"{so_path.name} was built from C sources that differ from {generated}: "
                                "run `make build`")
         self.name, self.structure = name, structure
-        for short in ("controller", "plant_rk4", "plant_output", "constraint", "static_theta",
-                      "joint_diagonals"):
+        for short in ("controller", "controller_steady", "plant_rk4", "plant_output", "sample", "sample_steady",
+                      "constraint", "static_theta", "joint_diagonals"):
             setattr(self, short, CasadiFunction(self._lib, f"{name}_{short}", dtype))
         self._simulate = getattr(self._lib, f"{name}_simulate")
         self._simulate.restype = ctypes.c_int
+        self._fuses = getattr(self._lib, f"{name}_fuses")
+        self._fuses.restype = ctypes.c_int
         self.path = so_path
 
     def phi_J(self, q: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -153,16 +155,22 @@ class Library:
         phi, J = self.constraint(q, p)
         return phi.copy(), J.reshape(self.manifest.n, self.manifest.m, order="F").copy()
 
+    def fuses(self, p_hw: np.ndarray) -> bool:
+        """Whether :meth:`simulate` runs each sample fused for this simulated hardware (it is ideal)."""
+        return bool(self._fuses(_ptr(np.ascontiguousarray(p_hw, dtype=self.dtype))))
+
     def simulate(self, n_steps: int, substeps: int, x0: np.ndarray, xk0: np.ndarray, hw0: np.ndarray,
                  ref: np.ndarray, p_plant: np.ndarray, p_model: np.ndarray,
-                 p_ctrl: np.ndarray, p_sim: np.ndarray, p_hw: np.ndarray, *, k0: int = 0, seed: int = 0
-                 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 p_ctrl: np.ndarray, p_sim: np.ndarray, p_hw: np.ndarray, *, k0: int = 0, seed: int = 0,
+                 fuse: bool = True) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Run the closed loop for ``n_steps`` samples inside C, in one call.
 
         ``xk0`` and ``hw0`` are the controller's and the simulated hardware's
         states (zeros at the start of a run); ``k0`` is the global index of the
         first sample and ``seed`` the sensor noise's, so that a run split into
-        calls is bit-identical to one call.
+        calls is bit-identical to one call. With ideal hardware in ``p_hw``,
+        ``fuse`` runs each sample as one generated function (``*_sample``), with
+        the same bits as the sample taken apart (``fuse=False``), only sooner.
 
         Returns
         -------
@@ -182,14 +190,15 @@ class Library:
                   for a in (x0, xk0, hw0, ref, p_plant, p_model, p_ctrl, p_sim, p_hw)]
         if arrays[3].shape != (n_steps, lay["reference"].size):
             raise ValueError(f"ref must have shape ({n_steps}, {lay['reference'].size}), got {arrays[3].shape}")
-        log = np.full((n_steps, n_log), np.nan, dtype=self.dtype)
+        log = np.empty((n_steps, n_log), dtype=self.dtype)  # only the n_done rows written are returned
         x = np.zeros(mf.n_x, self.dtype)
         xk = np.zeros(lay["state"].size, self.dtype)
         hw = np.zeros(lay["hardware_state"].size, self.dtype)
         row_status = np.zeros(n_steps, dtype=np.intc)
         n_done = ctypes.c_longlong()
         status = self._simulate(ctypes.c_longlong(n_steps), ctypes.c_longlong(substeps), ctypes.c_longlong(k0),
-                                ctypes.c_ulonglong(seed), *[_ptr(a) for a in arrays], _ptr(log), _ptr(x),
+                                ctypes.c_ulonglong(seed), ctypes.c_int(int(fuse)), *[_ptr(a) for a in arrays],
+                                _ptr(log), _ptr(x),
                                 _ptr(xk), _ptr(hw), ctypes.byref(n_done),
                                 row_status.ctypes.data_as(ctypes.POINTER(ctypes.c_int)))
         k = n_done.value

@@ -147,7 +147,7 @@ def simulate(config: Config, lib: Library | None = None,
              progress: Callable[[int, int], None] | None = None, *,
              p_plant: np.ndarray | None = None, p_model: np.ndarray | None = None,
              sensor_seed: int | None = None,
-             chunk: int | None = None, decimate: int = 1) -> SimulationResult:
+             chunk: int | None = None, decimate: int = 1, fuse: bool = True) -> SimulationResult:
     """Simulate ``config`` with its generated library; the loop runs inside C.
 
     Parameters
@@ -170,6 +170,10 @@ def simulate(config: Config, lib: Library | None = None,
     decimate : int, optional
         Keep every ``decimate``-th sample (and the last one) in the result's
         arrays. The metrics are computed on every sample all the same.
+    fuse : bool, optional
+        With ideal hardware, run each sample as one generated function (the
+        default); ``False`` takes it apart into the plant's output, the law and
+        RK4. The bits are the same (:meth:`runtime.library.Library.simulate`).
 
     Raises
     ------
@@ -212,7 +216,7 @@ def simulate(config: Config, lib: Library | None = None,
             t, ref = rows_of(start, stop)
             status, log, row_status, x, xk, hw = lib.simulate(
                 stop - start, sim.substeps, x, xk, hw, ref, res.p_plant, res.p_model, res.p_ctrl,
-                res.p_sim, res.p_hw, k0=start, seed=seed)
+                res.p_sim, res.p_hw, k0=start, seed=seed, fuse=fuse)
             done = len(log)
             t, ref = t[:done], ref[:done]
             acc.add(t, log_signals(layouts, log, ref), row_status)

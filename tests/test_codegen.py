@@ -29,7 +29,7 @@ def _inputs(name: str, env, model):
     }[name]
 
 
-@pytest.mark.parametrize("index", range(6))
+@pytest.mark.parametrize("index", range(9))
 def test_compiled_matches_sx(index, lib, model, envelope):
     """Every exported function, on 1,000 random inputs, to 1e-12 relative to the output's scale."""
     f = all_functions(model)[index]

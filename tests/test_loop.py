@@ -52,11 +52,17 @@ def test_tracking_actually_happens(paper_result):
     assert lam[np.searchsorted(t, 9.5)] == pytest.approx(7.0, abs=0.5)
 
 
-@pytest.mark.parametrize("substeps", [1, 3])
-def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, substeps):
-    """Zero-order hold, substeps and logging of the C driver, step by step from Python."""
+@pytest.mark.parametrize("substeps, estimator", [(1, None), (3, None), (1, "derivative"), (1, "model")])
+def test_one_call_loop_equals_a_python_loop_of_per_step_calls(config, lib, substeps, estimator):
+    """Zero-order hold, substeps and logging of the C driver, step by step from Python with the
+    full law: through a short bumpless start into the samples where the C runs the steady law
+    (and, with the model-driven observer on, keeps the full one), with each velocity estimator."""
+    from codegen.config import Estimator
+
+    est = None if estimator is None else Estimator(omega=300.0, zeta=1.0, model=estimator == "model")
     cfg = dataclasses.replace(config, simulation=dataclasses.replace(
-        config.simulation, t_end=0.02, substeps=substeps))
+        config.simulation, t_end=0.02, substeps=substeps), estimator=est,
+        control=dataclasses.replace(config.control, start_time=0.005))
     result = simulate(cfg, lib)
     res = result.resolved
     x, xc = result.x0.copy(), np.zeros(lib.manifest.layouts["state"].size)
@@ -181,3 +187,110 @@ def test_generated_closed_loop_matches_numpy_started_off_the_wall(config, lib, m
     dphi0 = (ref.J(x0[:2], res.p_plant).T @ x0[2:4])[0]
     t = np.arange(n) * h
     np.testing.assert_allclose(phi_c, (phi0 + (dphi0 + a * phi0) * t) * np.exp(-a * t), rtol=1e-11, atol=1e-14)  # 1.8e-15
+
+
+def _fused_and_apart(cfg, lib=None):
+    a, b = simulate(cfg, lib, fuse=True), simulate(cfg, lib, fuse=False)
+    assert a.status == b.status
+    np.testing.assert_array_equal(a.row_status, b.row_status)
+    for name, v in b.signals.items():
+        np.testing.assert_array_equal(a[name], v, err_msg=name)
+    return a
+
+
+@pytest.mark.parametrize("case", ["start", "substeps", "hardware_estimator", "model_observer"])
+def test_fused_loop_gives_the_bits_of_the_loop_taken_apart(config, lib, case):
+    """The fused sample (and its steady variant) against plant_output, the law and RK4 called in turn:
+    across the bumpless start into the steady law, with 3 substeps, and with the estimator on."""
+    import tomllib
+
+    from codegen.config import parse
+    from conftest import HARDWARE
+
+    if case == "start":
+        cfg = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=2.3),
+                                  control=dataclasses.replace(config.control, start_time=0.2))
+    elif case == "substeps":
+        cfg = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.3, substeps=3),
+                                  control=dataclasses.replace(config.control, start_time=0.1))
+    else:  # the hardware scenario's controller (estimator on, torque limit) on ideal hardware
+        data = tomllib.loads(HARDWARE.read_text())
+        data["simulation"].update(t_end=0.5, metrics_from=0.0)
+        data["estimator"]["model"] = case == "model_observer"
+        del data["actuators"], data["sensors"]
+        cfg = parse(data, HARDWARE)
+    result = _fused_and_apart(cfg, lib)
+    assert lib.fuses(result.resolved.p_hw), "the fused path did not run"
+    assert result.ok and len(result.t) == cfg.simulation.n_steps + 1
+
+
+def test_real_hardware_is_not_fused(lib):
+    """Encoders, a noisy force sensor and a torque limit: the sample is taken apart (the fused one
+    has no sensors or actuators in it); one non-ideal entry is enough."""
+    from conftest import HARDWARE
+    from codegen.config import load_config
+    from runtime.resolve import resolve
+
+    cfg = load_config(HARDWARE)
+    p_hw = resolve(cfg, lib, np.array([0.4, 1.8])).p_hw
+    assert not lib.fuses(p_hw)
+    ideal = np.zeros_like(p_hw)
+    lay = lib.manifest.layouts["hardware"]
+    ideal[lay["tau_limit"].offset:lay["tau_rate"].stop] = np.inf
+    assert lib.fuses(ideal)
+    for block in lay.blocks:
+        if block.name == "contact_fatal":
+            continue
+        for i in range(block.offset, block.stop):
+            one = ideal.copy()
+            one[i] = 1.0 if block.name not in ("tau_limit", "tau_rate") else 1e9
+            assert not lib.fuses(one), (block.name, i - block.offset)
+
+
+def test_fused_loop_stops_where_the_loop_taken_apart_stops(lib):
+    """A fatal stop part way (a force reference that asks the wall to pull, so the true lambda
+    goes negative): the same rows, the same stopping sample and the same status."""
+    import tomllib
+
+    from codegen.config import parse
+    from conftest import PAPER
+    from runtime import errors
+
+    data = tomllib.loads(PAPER.read_text())
+    data["simulation"].update(t_end=2.0, metrics_from=0.0)
+    data["control"]["start_time"] = 0.1
+    data["reference"]["lambda"] = [{"t": [0.0, 0.2, 0.6], "value": [5.0, 5.0, 20.0]}]
+    cfg = parse(data, PAPER)
+    # [reference] refuses a pulling force; the fault is made past the reader.
+    cfg = dataclasses.replace(cfg, lambda_d=(dataclasses.replace(cfg.lambda_d[0], value=(5.0, 5.0, -20.0)),))
+    faults = []
+    for fuse in (True, False):
+        with pytest.raises(errors.ControllerFault) as fault:
+            simulate(cfg, lib, fuse=fuse)
+        faults.append(fault.value.result)
+    a, b = faults
+    assert lib.fuses(a.resolved.p_hw)
+    assert 1 < len(a.t) < cfg.simulation.n_steps and a.status == b.status
+    for name, v in b.signals.items():
+        np.testing.assert_array_equal(a[name], v, err_msg=name)
+
+
+@pytest.mark.parametrize("fuse", [True, False])
+def test_a_non_finite_controller_state_is_a_non_finite_input(config, lib, fuse):
+    """A NaN in the controller state a call starts from: NONFINITE_INPUT at the first sample, tau
+    zero, the run stopped there, fused or not."""
+    from runtime import errors
+
+    result = simulate(dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.01)),
+                      lib)
+    res = result.resolved
+    lay = lib.manifest.layouts
+    xk0 = np.zeros(lay["state"].size)
+    xk0[lay["state"]["z"].offset] = np.nan
+    ref = np.column_stack([result[k] for k in ("qd", "dqd", "ddqd", "lambda_d")])
+    status, log, row_status, *_ = lib.simulate(len(ref), 1, result.x0, xk0, np.zeros(lay["hardware_state"].size),
+                                               ref, res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw,
+                                               fuse=fuse)
+    assert lib.fuses(res.p_hw)
+    assert status & errors.Status.NONFINITE_INPUT and len(log) == 1 and row_status[0] == errors.Status.NONFINITE_INPUT
+    np.testing.assert_array_equal(log[0, lay["log"]["tau"].offset:lay["log"]["tau"].stop], 0.0)

@@ -113,6 +113,12 @@ int ${P}_robot_write(long long substeps, int first, const casadi_real *tau, casa
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
 
+/* Whether the simulated hardware p_hw is ideal, so that ${P}_simulate with fuse
+ * runs each sample as one function: the sensors report the truth (no noise,
+ * bias, quantisation or delay) and the actuators apply the command (no limit,
+ * rate limit or lag). */
+int ${P}_fuses(const casadi_real *p_hw);
+
 /* Simulation: n_steps samples from the plant state x0, controller state xk0
  * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
  * per sample, through the actuators and sensors of p_hw. k0 is the global
@@ -120,8 +126,10 @@ int ${P}_robot_write(long long substeps, int first, const casadi_real *tau, casa
  * (seed, k) alone, so a run split into several calls gives the same bits.
  * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
  * the first fatal status; *n_done counts complete rows, and the stopping
- * sample's row is logged with its (safe) output. */
-int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed,
+ * sample's row is logged with its (safe) output. With fuse != 0 and ideal
+ * hardware (${P}_fuses), each sample is one generated function (${P}_sample: the plant's output, the law
+ * and the first RK4 substep), with the same bits as the sample taken apart. */
+int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
                   const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,

@@ -17,4 +17,9 @@
 
 #define FJR_R(x) ((casadi_real)(x))
 
+/* C99's fmin and fmax, NaN rule and all (a NaN argument gives the other one), inline: libm's
+ * are calls, four of them per control step for the torque clip. */
+static inline casadi_real fjr_fmin(casadi_real x, casadi_real y) { return (x < y || y != y) ? x : y; }
+static inline casadi_real fjr_fmax(casadi_real x, casadi_real y) { return (x > y || y != y) ? x : y; }
+
 #endif

@@ -3,7 +3,7 @@
  * the real function, then on request scribbles NaN over its outputs and
  * returns 1, as a failing evaluation may. The API must report EVAL_FAILED,
  * zero tau, and leave the controller and plant states untouched; P_simulate
- * must stop there. Exit 0 when every check holds; stderr names the first that
+ * must stop there. A failed fused sample is run again the long way, with the same bits. Exit 0 when every check holds; stderr names the first that
  * does not. Built and run by tests/test_harness.py. */
 #include <math.h>
 #include <stdio.h>
@@ -21,7 +21,7 @@
 #define REAL(f) CAT(__real_, SC(f))
 #define CASADI_ARGS const casadi_real **arg, casadi_real **res, casadi_int *iw, casadi_real *w, int mem
 
-enum { NONE, CONTROLLER, PLANT_RK4, PLANT_OUTPUT };
+enum { NONE, CONTROLLER, PLANT_RK4, PLANT_OUTPUT, SAMPLE };  /* CONTROLLER: either law; SAMPLE: either fused one */
 static int fail_in = NONE;   /* which function fails ... */
 static long fail_at = 0;     /* ... at its fail_at-th call from now (0: the next) */
 
@@ -36,15 +36,33 @@ static int failing(int which, casadi_real **res, int n_res) {
 }
 
 int REAL(controller)(CASADI_ARGS);
+int REAL(controller_steady)(CASADI_ARGS);
 int REAL(plant_rk4)(CASADI_ARGS);
 int REAL(plant_output)(CASADI_ARGS);
+int REAL(sample)(CASADI_ARGS);
+int REAL(sample_steady)(CASADI_ARGS);
 int WRAP(controller)(CASADI_ARGS);
+int WRAP(controller_steady)(CASADI_ARGS);
 int WRAP(plant_rk4)(CASADI_ARGS);
 int WRAP(plant_output)(CASADI_ARGS);
+int WRAP(sample)(CASADI_ARGS);
+int WRAP(sample_steady)(CASADI_ARGS);
 
 int WRAP(controller)(CASADI_ARGS) {
   int r = REAL(controller)(arg, res, iw, w, mem);
   return failing(CONTROLLER, res, 4) ? 1 : r;
+}
+int WRAP(controller_steady)(CASADI_ARGS) {
+  int r = REAL(controller_steady)(arg, res, iw, w, mem);
+  return failing(CONTROLLER, res, 4) ? 1 : r;
+}
+int WRAP(sample)(CASADI_ARGS) {
+  int r = REAL(sample)(arg, res, iw, w, mem);
+  return failing(SAMPLE, res, 8) ? 1 : r;
+}
+int WRAP(sample_steady)(CASADI_ARGS) {
+  int r = REAL(sample_steady)(arg, res, iw, w, mem);
+  return failing(SAMPLE, res, 8) ? 1 : r;
 }
 int WRAP(plant_rk4)(CASADI_ARGS) {
   int r = REAL(plant_rk4)(arg, res, iw, w, mem);
@@ -76,7 +94,7 @@ static void reference_at(long k, SC(reference) *ref) { reference((casadi_real)k 
 #define WARM 2000L  /* samples before the failure, so the states are far from zero */
 #define RUN 600L
 
-static casadi_real refs[RUN * PU(NREF)], log_a[RUN * PU(NLOG)], log_b[RUN * PU(NLOG)];
+static casadi_real refs[RUN * PU(NREF)], log_a[RUN * PU(NLOG)], log_b[RUN * PU(NLOG)], log_c[RUN * PU(NLOG)];
 
 int main(void) {
   SC(params) params;
@@ -139,11 +157,11 @@ int main(void) {
     reference_at(k, &ref);
     memcpy(refs + k * PU(NREF), &ref, sizeof ref);
   }
-  status = SC(simulate)(400, SC_SUBSTEPS, 0, SC_SENSOR_SEED, x0, xk0, hw0, refs, SC_P_PLANT, SC_P_MODEL,
+  status = SC(simulate)(400, SC_SUBSTEPS, 0, SC_SENSOR_SEED, 0, x0, xk0, hw0, refs, SC_P_PLANT, SC_P_MODEL,
                         SC_P_CTRL, SC_P_SIM, SC_P_HW, log_b, x_b, xk_b, hw_b, &done_b, NULL);
   CHECK(!(status & SC_FATAL) && done_b == 400, "a clean 400-sample run");
   fail_in = CONTROLLER; fail_at = 400;
-  status = SC(simulate)(RUN, SC_SUBSTEPS, 0, SC_SENSOR_SEED, x0, xk0, hw0, refs, SC_P_PLANT, SC_P_MODEL,
+  status = SC(simulate)(RUN, SC_SUBSTEPS, 0, SC_SENSOR_SEED, 0, x0, xk0, hw0, refs, SC_P_PLANT, SC_P_MODEL,
                         SC_P_CTRL, SC_P_SIM, SC_P_HW, log_a, x_a, xk_a, hw_a, &done_a, NULL);
   CHECK(status & PU(EVAL_FAILED), "simulate reports EVAL_FAILED");
   CHECK(done_a == 401, "simulate stops at the failing sample, its row logged");
@@ -153,11 +171,23 @@ int main(void) {
 
   /* ... and a failure of RK4 at sample 300 stops it too. */
   fail_in = PLANT_RK4; fail_at = 300L * SC_SUBSTEPS;
-  status = SC(simulate)(RUN, SC_SUBSTEPS, 0, SC_SENSOR_SEED, x0, xk0, hw0, refs, SC_P_PLANT, SC_P_MODEL,
+  status = SC(simulate)(RUN, SC_SUBSTEPS, 0, SC_SENSOR_SEED, 0, x0, xk0, hw0, refs, SC_P_PLANT, SC_P_MODEL,
                         SC_P_CTRL, SC_P_SIM, SC_P_HW, log_a, x_a, xk_a, hw_a, &done_a, NULL);
   CHECK(status & PU(EVAL_FAILED), "simulate reports a failed plant step");
   CHECK(done_a == 301, "simulate stops at the sample whose plant step failed");
   for (i = 0; i < SC_NX; ++i) CHECK(isfinite(x_a[i]), "the plant state of the last good step");
+  /* The fused loop: a failed fused sample at 400 is run the long way, with the bits of a clean run. */
+  status = SC(simulate)(RUN, SC_SUBSTEPS, 0, SC_SENSOR_SEED, 1, x0, xk0, hw0, refs, SC_P_PLANT, SC_P_MODEL,
+                        SC_P_CTRL, SC_P_SIM, SC_P_HW, log_b, x_b, xk_b, hw_b, &done_b, NULL);
+  CHECK(!(status & SC_FATAL) && done_b == RUN, "a clean fused run");
+  fail_in = SAMPLE; fail_at = 400;
+  status = SC(simulate)(RUN, SC_SUBSTEPS, 0, SC_SENSOR_SEED, 1, x0, xk0, hw0, refs, SC_P_PLANT, SC_P_MODEL,
+                        SC_P_CTRL, SC_P_SIM, SC_P_HW, log_c, x_a, xk_a, hw_a, &done_a, NULL);
+  CHECK(fail_in == NONE, "the fused sample failed once");
+  CHECK(!(status & SC_FATAL) && done_a == RUN, "a failed fused sample does not stop the run");
+  CHECK(memcmp(log_c, log_b, sizeof(casadi_real) * RUN * PU(NLOG)) == 0 && memcmp(x_a, x_b, sizeof x_a) == 0 &&
+        memcmp(xk_a, xk_b, sizeof xk_a) == 0 && memcmp(hw_a, hw_b, sizeof hw_a) == 0,
+        "the sample run the long way gives the fused run's bits");
   printf("EVAL_FAILED: step, plant_step, plant_measure and simulate all stop cleanly\n");
   return 0;
 }
