@@ -71,7 +71,9 @@ def test_no_square_root_and_the_guards_det_is_the_solves():
 
 def test_schur_complement_keeps_phi_ddot_at_an_lu_solves_accuracy():
     """The augmented solve of a 4-link chain by Schur complement (n + m > 3) against LAPACK's LU
-    of [M J; J^T 0]: q'' and lambda agree, and J^T q'' = c holds to rounding (the refinement step)."""
+    of [M J; J^T 0], with stiff joints (large spring torques for the wall to balance): q'' and
+    lambda agree, and J^T q'' = c holds to 1e-15 of its scale. That is the refinement step's
+    doing: without it, 3.2e-15 on these draws (4.5e-16 with it)."""
     from codegen.robots import FAMILIES
     robot = FAMILIES["planar"].build(4, ("line",))
     q, dq, th = (ca.SX.sym(s, 4) for s in ("q", "dq", "th"))
@@ -81,12 +83,17 @@ def test_schur_complement_keeps_phi_ddot_at_an_lu_solves_accuracy():
     c = -dyn.jdot_t_dq(robot, q, dq, p)
     f = ca.Function("f", [q, dq, th, p], [ddq, lam, M, -h - robot.stiffness(p) * (q - th), J, c])
     rng = np.random.default_rng(1)
-    for _ in range(200):
+    stiff = [i for i, name in enumerate(robot.param_names) if name[0] == "k" and name[1:].isdigit()]
+    worst = 0.0
+    for _ in range(2000):
         pv = rng.uniform(0.2, 1.5, robot.n_p)
-        args = rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 4), rng.uniform(-1, 1, 4), pv
+        pv[stiff] = rng.uniform(100, 1e4, len(stiff))
+        args = rng.uniform(-2, 2, 4), rng.uniform(-1, 1, 4), rng.uniform(-2, 2, 4), pv
         a, l, Mv, fv, Jv, cv = (np.array(v) for v in f(*args))
         K = np.block([[Mv, Jv], [Jv.T, np.zeros((1, 1))]])
         sol = np.linalg.solve(K, np.concatenate([fv, cv]).ravel())
-        scale = np.abs(sol).max()
-        np.testing.assert_allclose(np.concatenate([a, l]).ravel(), sol, rtol=0, atol=1e-13 * np.linalg.cond(K) * scale)
-        assert np.abs(Jv.T @ a - cv).max() <= 1e-14 * max(1.0, np.abs(Jv).max() * np.abs(a).max())
+        np.testing.assert_allclose(np.concatenate([a, l]).ravel(), sol, rtol=0,
+                                   atol=1e-13 * np.linalg.cond(K) * np.abs(sol).max())
+        scale = np.abs(Jv).max() * np.abs(sol[:4]).max() + np.abs(cv).max()
+        worst = max(worst, np.abs(Jv.T @ a - cv).max() / scale)
+    assert worst <= 1e-15, worst
