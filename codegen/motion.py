@@ -108,7 +108,8 @@ def map_columns(f: ca.Function, args: Sequence[np.ndarray], *shared: np.ndarray)
 
 
 def desired_motion(robot: Robot, p: np.ndarray, drivers: Sequence[int], driver_motion: Callable,
-                   guess: Sequence[float], t: np.ndarray, tol: float = 1e-12) -> tuple[np.ndarray, ...]:
+                   guess: Sequence[float], t: np.ndarray, tol: float = 1e-12,
+                   constraint: ConstraintFn | None = None) -> tuple[np.ndarray, ...]:
     """q, q', q'' (each len(t) x n) of the motion whose ``drivers`` follow ``driver_motion``.
 
     Parameters
@@ -123,6 +124,9 @@ def desired_motion(robot: Robot, p: np.ndarray, drivers: Sequence[int], driver_m
         Start of Newton for the driven joints at t[0]; it picks the branch.
     t : ndarray
         Increasing sample times.
+    constraint : callable ``(q, p) -> (phi, J)``, optional
+        phi and J for the sequential Newton, by default the CasADi VM's
+        (:func:`constraint_function`); a compiled one (``Library.phi_J``) is 4x faster.
 
     Raises
     ------
@@ -137,7 +141,7 @@ def desired_motion(robot: Robot, p: np.ndarray, drivers: Sequence[int], driver_m
     tc = np.arange(t[0], t[-1] + COARSE_DT, COARSE_DT)
     qc = np.zeros((len(tc), n))
     qc[:, d] = driver_motion(tc)[0].T
-    constraint = constraint_function(robot)
+    constraint = constraint or constraint_function(robot)
     q = np.zeros(n)
     q[o] = guess
     for k in range(len(tc)):

@@ -22,7 +22,7 @@ import numpy as np
 
 from codegen.config import Config, ConfigError, load_config, model_parameters
 from codegen.dynamics import D_and_g, Split, constraint_jacobian
-from codegen.motion import COARSE_DT, SurfaceError, desired_motion, map_columns
+from codegen.motion import COARSE_DT, ConstraintFn, SurfaceError, desired_motion, map_columns
 
 ASSUMPTION_SV_MIN = 1e-3  # sigma_min below which an assumption counts as failed
 
@@ -53,11 +53,12 @@ class Candidate:
         return None
 
 
-def coarse_motion(config: Config) -> tuple[np.ndarray, np.ndarray]:
+def coarse_motion(config: Config, constraint: ConstraintFn | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The plant's desired motion every COARSE_DT s: the times and q, one row per time.
 
     It is also the check that the motion is reachable at all, before anything
-    is simulated: ``runtime simulate`` calls it first.
+    is simulated: ``runtime simulate`` calls it first, with the compiled
+    ``constraint`` (see :func:`codegen.motion.desired_motion`).
 
     Raises
     ------
@@ -66,7 +67,7 @@ def coarse_motion(config: Config) -> tuple[np.ndarray, np.ndarray]:
     """
     t = np.arange(0.0, config.simulation.t_end + COARSE_DT / 2, COARSE_DT)
     q = desired_motion(config.robot, np.array(config.plant), config.drivers, config.driver_motion,
-                       config.q_sigma_guess, t)[0]
+                       config.q_sigma_guess, t, constraint=constraint)[0]
     return t, q
 
 

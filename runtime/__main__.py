@@ -80,8 +80,8 @@ def _load(path):
     return load_chosen(path)
 
 
-def _check_reachable(config) -> None:
-    """The desired motion on the plant's surface, before anything is simulated (a few tenths of a second)."""
+def _check_reachable(config, lib) -> None:
+    """The desired motion on the plant's surface, before anything is simulated (by the library's compiled phi, J)."""
     import dataclasses
 
     from codegen.config import ConfigError
@@ -94,7 +94,7 @@ def _check_reachable(config) -> None:
               file=sys.stderr)
         config = dataclasses.replace(config, simulation=dataclasses.replace(sim, t_end=REACH_HORIZON))
     try:
-        coarse_motion(config)
+        coarse_motion(config, lib.phi_J)
     except SurfaceError as exc:
         raise ConfigError(f"{config.path.name}: [reference] {exc}; nothing was simulated "
                           f"(`python -m runtime select-joints` shows the motion's reach)") from None
@@ -117,7 +117,7 @@ def _simulate(args: argparse.Namespace) -> int:
     out = _out_dir(args.out)
     lib = load(config.structure)
     check_memory(config, lib, args.decimate)
-    _check_reachable(config)
+    _check_reachable(config, lib)
     sim = config.simulation
     print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
           f"{lib.path.name} ...", flush=True)

@@ -71,3 +71,18 @@ def test_newton_refuses_a_singular_jacobian(config):
     q = np.array([0.3, np.pi / 2 - 0.3])  # phi = sin 0.3 + 1 - 1.2 != 0, so Newton must step
     with pytest.raises(SurfaceError, match="Assumption 2"):
         on_constraint(constraint_function(ARM), p, q, [1], tol=1e-14)
+
+
+def test_the_compiled_constraint_gives_the_vms_motion(config, lib):
+    """The CLI's reach check takes phi and J from the library instead of the VM (4x faster): the same
+    motion, and the same refusal where it leaves the surface."""
+    p = np.array(config.plant)
+    t = np.linspace(0.0, 5.0, 501)
+    vm = desired_motion(ARM, p, (1,), _drive_q2, [0.3], t)
+    c = desired_motion(ARM, p, (1,), _drive_q2, [0.3], t, constraint=lib.phi_J)
+    for a, b in zip(vm, c):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-14)
+    far = Sinusoid(joint=1, offset=1.7, amplitude=0.5, omega=1.0, phase=0.0)  # q2 = 2.2: R < a
+    with pytest.raises(SurfaceError, match=r"leaves the contact surface .*t="):
+        desired_motion(ARM, p, (1,), lambda t: tuple(np.atleast_2d(v) for v in far.evaluate(t)), [0.3], t,
+                       constraint=lib.phi_J)
