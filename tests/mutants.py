@@ -130,7 +130,8 @@ MUTANTS = (
     Mutant("fused sample leaves the plant where it was", "codegen/templates/api.c",
            "        memcpy(v, v_next, sizeof v);\n", "", ("tests/test_loop.py",)),
     Mutant("fused sample takes a NaN controller state as finite", "codegen/templates/api.c",
-           "(!first_call || (all_finite(x, ${PU}_NX) && all_finite(state->x, ${PU}_NXK)))", "1",
+           "(!first_call || (all_finite(x, ${PU}_NX) && all_finite(state->x, ${PU}_NXK)))",
+           "(!first_call || all_finite(x, ${PU}_NX))",
            ("tests/test_loop.py",)),
     # Runtime stages: no regeneration
     Mutant("A1 with K1 and K2 swapped (21)", "runtime/resolve.py", "[-np.diag(K1), -np.diag(K2)]",
