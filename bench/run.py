@@ -169,35 +169,34 @@ def main(argv: list[str] | None = None) -> int:
     print(f"bench: {N} closed-loop samples of {config.path.name} per variant; machine: {results['machine']['cpu']}",
           flush=True)
 
-    # (a) our generated loop, one C call, each sample one fused function (what simulate runs), and
+    # (a) our generated loop, one C call, each sample one fused function (what simulate runs),
     # (a0) the same loop with each sample taken apart into plant_output, P_step and plant_rk4 (the
-    # loop before fusion), their repeats interleaved so that the machine's load falls on both alike.
+    # loop before fusion), and (b) CasADi's VM, the same symbolic step in a mapaccum: their repeats
+    # interleaved, so that the machine's load (it is shared) falls on all three alike.
     def run_a(fuse: bool):
         return lib.simulate(N, 1, x0, np.zeros(model.state.size), np.zeros(model.hardware_state.size), refs,
                             res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw, fuse=fuse)
     assert lib.fuses(res.p_hw), "the paper scenario's hardware is ideal: its samples fuse"
-    t_a, t_a0 = [], []
-    for _ in range(30):
-        for fuse, times in ((True, t_a), (False, t_a0)):
-            t, out = timed(lambda: run_a(fuse), 1)
-            times.extend(t)
-            if fuse:
-                out_a = out
-            else:
-                out_a0 = out
-    n_x = model.n_x
-    x_a = out_a[1][:, :n_x]
-    results["closed_loop"]["a_generated_c_loop"] = stats(t_a, N)
-    results["closed_loop"]["a0_generated_c_loop_taken_apart"] = stats(t_a0, N)
-
-    # (b) CasADi's VM, the same symbolic step in a mapaccum.
     step = closed_loop_step(model)
     acc = step.mapaccum(N)
     xa0 = np.concatenate([x0, np.zeros(model.state.size)])
     rep = [ca.repmat(ca.DM(v), 1, N) for v in (res.p_plant, res.p_model, res.p_ctrl, res.p_sim)]
-    t_b, out_b = timed(lambda: acc(xa0, refs.T, *rep), 3)
+    runs = {"a": lambda: run_a(True), "a0": lambda: run_a(False), "b": lambda: acc(xa0, refs.T, *rep)}
+    times: dict[str, list[float]] = {k: [] for k in runs}
+    outs: dict[str, object] = {}
+    for r in range(30):
+        for key, run in runs.items():
+            if key == "b" and r % 6:
+                continue  # the VM is 10x slower: 5 of its repeats against 30
+            t, outs[key] = timed(run, 1)
+            times[key].extend(t)
+    out_a, out_a0, out_b = outs["a"], outs["a0"], outs["b"]
+    n_x = model.n_x
+    x_a = out_a[1][:, :n_x]
+    results["closed_loop"]["a_generated_c_loop"] = stats(times["a"], N)
+    results["closed_loop"]["a0_generated_c_loop_taken_apart"] = stats(times["a0"], N)
     x_b = np.hstack([xa0[:, None], np.array(out_b)[:, :-1]])[:n_x].T
-    results["closed_loop"]["b_casadi_vm_mapaccum"] = stats(t_b, N)
+    results["closed_loop"]["b_casadi_vm_mapaccum"] = stats(times["b"], N)
 
     # (c) a Python loop calling the CasADi Function once per step.
     def run_c():
@@ -312,9 +311,10 @@ def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
             t_gen = time.perf_counter() - t0
         m = SymbolicModel.of(structure)
         ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions()}
+        said: list[str] = []
         t0 = time.perf_counter()
-        lib = load(structure, say=lambda msg: None)
-        t_load = time.perf_counter() - t0
+        lib = load(structure, say=said.append)
+        t_load = time.perf_counter() - t0 if said else None  # None: committed, or built by an earlier run
         x0, p, p_ctrl, p_hw, ref1 = _chain_scenario(lib, n)
         refs = np.repeat(ref1, samples, axis=0)
         p_sim = np.array([1e-4, 20.0, 20.0])
@@ -388,7 +388,8 @@ def print_table(r: dict) -> None:
     print("scaling (planar chains on a wall):")
     print(f"  {'n':>2} {'codegen':>9} {'first build':>12} {'ops ctrl+rk4':>13} {'library':>10} {'C/sample':>10}")
     for row in r["scaling"]:
-        print(f"  {row['n']:>2} {row['codegen_s']:>8.2f}s {row['first_load_s']:>11.1f}s {row['ops_total']:>13} "
+        build = "(cached)" if row["first_load_s"] is None else f"{row['first_load_s']:.1f}s"
+        print(f"  {row['n']:>2} {row['codegen_s']:>8.2f}s {build:>12} {row['ops_total']:>13} "
               f"{row['library_bytes']:>9}B {row['c_sample_median_s'] * 1e6:>8.2f}us")
     print("  fitted exponents: " + ", ".join(f"{k}: n^{v:.2f}" for k, v in r["scaling_exponents"].items()))
 
