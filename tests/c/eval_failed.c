@@ -35,43 +35,21 @@ static int failing(int which, casadi_real **res, int n_res) {
   return 1;
 }
 
-int REAL(controller)(CASADI_ARGS);
-int REAL(controller_steady)(CASADI_ARGS);
-int REAL(plant_rk4)(CASADI_ARGS);
-int REAL(plant_output)(CASADI_ARGS);
-int REAL(sample)(CASADI_ARGS);
-int REAL(sample_steady)(CASADI_ARGS);
-int WRAP(controller)(CASADI_ARGS);
-int WRAP(controller_steady)(CASADI_ARGS);
-int WRAP(plant_rk4)(CASADI_ARGS);
-int WRAP(plant_output)(CASADI_ARGS);
-int WRAP(sample)(CASADI_ARGS);
-int WRAP(sample_steady)(CASADI_ARGS);
+/* The real function, then a failure on request: one wrapper per wrapped function. */
+#define WRAPPER(f, which, n_res)                     \
+  int REAL(f)(CASADI_ARGS);                          \
+  int WRAP(f)(CASADI_ARGS);                          \
+  int WRAP(f)(CASADI_ARGS) {                         \
+    int r = REAL(f)(arg, res, iw, w, mem);           \
+    return failing(which, res, n_res) ? 1 : r;       \
+  }
 
-int WRAP(controller)(CASADI_ARGS) {
-  int r = REAL(controller)(arg, res, iw, w, mem);
-  return failing(CONTROLLER, res, 4) ? 1 : r;
-}
-int WRAP(controller_steady)(CASADI_ARGS) {
-  int r = REAL(controller_steady)(arg, res, iw, w, mem);
-  return failing(CONTROLLER, res, 4) ? 1 : r;
-}
-int WRAP(sample)(CASADI_ARGS) {
-  int r = REAL(sample)(arg, res, iw, w, mem);
-  return failing(SAMPLE, res, 8) ? 1 : r;
-}
-int WRAP(sample_steady)(CASADI_ARGS) {
-  int r = REAL(sample_steady)(arg, res, iw, w, mem);
-  return failing(SAMPLE, res, 8) ? 1 : r;
-}
-int WRAP(plant_rk4)(CASADI_ARGS) {
-  int r = REAL(plant_rk4)(arg, res, iw, w, mem);
-  return failing(PLANT_RK4, res, 1) ? 1 : r;
-}
-int WRAP(plant_output)(CASADI_ARGS) {
-  int r = REAL(plant_output)(arg, res, iw, w, mem);
-  return failing(PLANT_OUTPUT, res, 3) ? 1 : r;
-}
+WRAPPER(controller, CONTROLLER, 4)
+WRAPPER(controller_steady, CONTROLLER, 4)
+WRAPPER(plant_rk4, PLANT_RK4, 1)
+WRAPPER(plant_output, PLANT_OUTPUT, 3)
+WRAPPER(sample, SAMPLE, 8)
+WRAPPER(sample_steady, SAMPLE, 8)
 
 #define CHECK(cond, what)                                  \
   do {                                                     \
