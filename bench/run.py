@@ -24,7 +24,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from codegen.config import load_config
-from codegen.functions import SymbolicModel, controller, plant_output, plant_rk4
+from codegen.functions import SymbolicModel, controller, plant_rk4, sample
 from runtime.controller import Controller
 from runtime.library import Library
 from runtime.loop import simulate
@@ -51,21 +51,17 @@ def timed(fn, repeats: int) -> tuple[list[float], object]:
 
 
 def closed_loop_step(model: SymbolicModel) -> ca.Function:
-    """The symbolic closed-loop sample (measure, control, one RK4 substep) as one SX Function."""
-    ctrl, out, rk4 = controller(model), plant_output(model), plant_rk4(model)
-    n_x, n_xk = model.n_x, model.state.size
-    xa = ca.SX.sym("xa", n_x + n_xk)
+    """The symbolic closed-loop sample (the fused one the C loop runs) on one state [x; xk], for mapaccum."""
+    n_x = model.n_x
+    xa = ca.SX.sym("xa", n_x + model.state.size)
     ref = ca.SX.sym("ref", model.reference.size)
-    p_plant = ca.SX.sym("p_plant", model.robot.n_p)
-    p_model = ca.SX.sym("p_model", model.robot.n_p)
-    p_ctrl = ca.SX.sym("p_ctrl", model.control.size)
-    p_sim = ca.SX.sym("p_sim", model.simulation.size)
-    x, xk = xa[:n_x], xa[n_x:]
-    lam, _, _ = out(x, p_plant, p_sim)
-    tau, xk_next, _, _ = ctrl(ca.vertcat(x, lam), ref, xk, p_model, p_ctrl)
-    x_next = rk4(x, tau, p_plant, p_sim)
-    return ca.Function("closed_loop_step", [xa, ref, p_plant, p_model, p_ctrl, p_sim],
-                       [ca.vertcat(x_next, xk_next)], {"cse": True})
+    params = [ca.SX.sym(name, size) for name, size in (("p_plant", model.robot.n_p), ("p_model", model.robot.n_p),
+                                                        ("p_ctrl", model.control.size),
+                                                        ("p_sim", model.simulation.size))]
+    fused = sample(model)
+    out = dict(zip(fused.name_out(), fused(xa[:n_x], ref, xa[n_x:], *params)))
+    return ca.Function("closed_loop_step", [xa, ref, *params], [ca.vertcat(out["x_next"], out["xk_next"])],
+                       {"cse": True})
 
 
 def _zoh_loop(ref_mod, x0, refs, res, gains, advance):
