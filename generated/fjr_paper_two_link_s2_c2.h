@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 9fbdd6f37f8b5371
+ * Model hash: f0f078f1190e6f4b
  * SX operations: controller 600, controller_steady 416, plant_rk4 614, plant_output 156, sample 1212, sample_steady 1029, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include "fjr_real.h"

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 9fbdd6f37f8b5371
+ * Model hash: f0f078f1190e6f4b
  * SX operations: controller 600, controller_steady 416, plant_rk4 614, plant_output 156, sample 1212, sample_steady 1029, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
@@ -499,7 +499,6 @@ int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, lon
     casadi_real *row = log + k * FJR_PAPER_TWO_LINK_S2_C2_NLOG;
     const casadi_real *rk = ref + k * FJR_PAPER_TWO_LINK_S2_C2_NREF;
 
-    first = hw[FJR_PAPER_TWO_LINK_S2_C2_HWS_FILLED] == FJR_R(0.0);
     memset(diag, 0, sizeof diag);
     status = fused ? sample_fused(&params, &pp, limits, hw, k0 + k, k == 0, v, rk, &state, row, tau, diag, v_next,
                                  &plant) : -1;

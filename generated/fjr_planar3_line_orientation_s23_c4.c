@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 4694608956db2e54
+ * Model hash: 85f02eab684c40a9
  * SX operations: controller 1545, controller_steady 995, plant_rk4 2602, plant_output 676, sample 4174, sample_steady 3625, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include "fjr_real.h"

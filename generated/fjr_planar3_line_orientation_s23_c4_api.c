@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 4694608956db2e54
+ * Model hash: 85f02eab684c40a9
  * SX operations: controller 1545, controller_steady 995, plant_rk4 2602, plant_output 676, sample 4174, sample_steady 3625, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>
@@ -499,7 +499,6 @@ int fjr_planar3_line_orientation_s23_c4_simulate(long long n_steps, long long su
     casadi_real *row = log + k * FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG;
     const casadi_real *rk = ref + k * FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NREF;
 
-    first = hw[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_HWS_FILLED] == FJR_R(0.0);
     memset(diag, 0, sizeof diag);
     status = fused ? sample_fused(&params, &pp, limits, hw, k0 + k, k == 0, v, rk, &state, row, tau, diag, v_next,
                                  &plant) : -1;

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: ed2fe4c9253c015a
+ * Model hash: 5f369a5e1b865490
  * SX operations: controller 1546, controller_steady 1010, plant_rk4 2383, plant_output 632, sample 3958, sample_steady 3423, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include "fjr_real.h"

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: ed2fe4c9253c015a
+ * Model hash: 5f369a5e1b865490
  * SX operations: controller 1546, controller_steady 1010, plant_rk4 2383, plant_output 632, sample 3958, sample_steady 3423, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>
@@ -499,7 +499,6 @@ int fjr_planar3_line_s3_c2_simulate(long long n_steps, long long substeps, long 
     casadi_real *row = log + k * FJR_PLANAR3_LINE_S3_C2_NLOG;
     const casadi_real *rk = ref + k * FJR_PLANAR3_LINE_S3_C2_NREF;
 
-    first = hw[FJR_PLANAR3_LINE_S3_C2_HWS_FILLED] == FJR_R(0.0);
     memset(diag, 0, sizeof diag);
     status = fused ? sample_fused(&params, &pp, limits, hw, k0 + k, k == 0, v, rk, &state, row, tau, diag, v_next,
                                  &plant) : -1;

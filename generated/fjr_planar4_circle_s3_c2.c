@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 563c9941657de498
+ * Model hash: 39dff147227206c6
  * SX operations: controller 2755, controller_steady 1837, plant_rk4 4486, plant_output 1215, sample 7334, sample_steady 6417, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include "fjr_real.h"

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 563c9941657de498
+ * Model hash: 39dff147227206c6
  * SX operations: controller 2755, controller_steady 1837, plant_rk4 4486, plant_output 1215, sample 7334, sample_steady 6417, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>
@@ -499,7 +499,6 @@ int fjr_planar4_circle_s3_c2_simulate(long long n_steps, long long substeps, lon
     casadi_real *row = log + k * FJR_PLANAR4_CIRCLE_S3_C2_NLOG;
     const casadi_real *rk = ref + k * FJR_PLANAR4_CIRCLE_S3_C2_NREF;
 
-    first = hw[FJR_PLANAR4_CIRCLE_S3_C2_HWS_FILLED] == FJR_R(0.0);
     memset(diag, 0, sizeof diag);
     status = fused ? sample_fused(&params, &pp, limits, hw, k0 + k, k == 0, v, rk, &state, row, tau, diag, v_next,
                                  &plant) : -1;

@@ -390,7 +390,6 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
     casadi_real *row = log + k * ${PU}_NLOG;
     const casadi_real *rk = ref + k * ${PU}_NREF;
 
-    first = hw[${PU}_HWS_FILLED] == FJR_R(0.0);
     memset(diag, 0, sizeof diag);
     status = fused ? sample_fused(&params, &pp, limits, hw, k0 + k, k == 0, v, rk, &state, row, tau, diag, v_next,
                                  &plant) : -1;
