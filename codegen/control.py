@@ -65,7 +65,7 @@ def rho_bound(i: int, coeffs: ca.SX, signals: dict[str, ca.SX]) -> ca.SX:
 def theta_d_alpha(D_hat, g_hat, ddqd, e1, e2, r1, B1_, G: Gains, rho1) -> ca.SX:
     """theta^d_alpha = D (q''^d - K1 e1 - K2 e2) + g - B1^T P1 r1 rho1^2 / eps1 (18)."""
     return (D_hat @ (ddqd - G.K1 * e1 - G.K2 * e2) + g_hat
-            - B1_.T @ G.P1 @ r1 * rho1**2 / G.eps[0])
+            - B1_.T @ G.P1 @ r1 * (rho1**2 * linalg.reciprocal(G.eps[0])))
 
 
 def integral_shaping(e1, e2, ddqd, z, G: Gains) -> tuple[ca.SX, ca.SX, ca.SX]:
@@ -81,12 +81,12 @@ def integral_shaping(e1, e2, ddqd, z, G: Gains) -> tuple[ca.SX, ca.SX, ca.SX]:
 
 def beta(B1_, r1, e3, G: Gains, rho2) -> ca.SX:
     """beta = -B1^T P1 r1 - K3 e3 - e3 rho2^2 / eps2 (22)."""
-    return -B1_.T @ G.P1 @ r1 - G.K3 * e3 - e3 * rho2**2 / G.eps[1]
+    return -B1_.T @ G.P1 @ r1 - G.K3 * e3 - e3 * (rho2**2 * linalg.reciprocal(G.eps[1]))
 
 
 def tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G: Gains, rho3) -> ca.SX:
     """tau_alpha = T (-e3 - K4 e4 - e4 rho3^2/eps3) + F theta'_alpha - K (q_alpha - theta_alpha) (24)."""
-    return T_aa * (-e3 - G.K4 * e4 - e4 * rho3**2 / G.eps[2]) + F_aa * dtheta_a - K_aa * (q_a - theta_a)
+    return T_aa * (-e3 - G.K4 * e4 - e4 * (rho3**2 * linalg.reciprocal(G.eps[2]))) + F_aa * dtheta_a - K_aa * (q_a - theta_a)
 
 
 def theta_d_sigma(e5, q_s, G: Gains) -> ca.SX:
@@ -192,9 +192,9 @@ def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX
 
 
 def saturate(tau: ca.SX, tau_max: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Clip each torque to +-tau_max (inf for no limit); the flag says whether any was clipped."""
+    """Clip each torque to +-tau_max (inf for no limit); also returns how many were clipped."""
     clipped = ca.fmin(ca.fmax(tau, -tau_max), tau_max)
-    return clipped, Status.TAU_SATURATED * (ca.sum1(ca.fabs(tau) > tau_max) > 0)
+    return clipped, ca.sum1(ca.fabs(tau) > tau_max)
 
 
 class State(NamedTuple):
@@ -309,17 +309,19 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     tau = ca.SX(n, 1)
     tau[list(a)] = tau_a
     tau[list(s)] = tau_s
-    tau_c, saturated = saturate(tau, G.tau_max)
+    tau_c, n_clipped = saturate(tau, G.tau_max)
     xc_next = anti_windup(xc_next, tau_s, split(tau_c, s), G)
     theta_d = ca.SX(n, 1)
     theta_d[list(a)] = th_d_a
     theta_d[list(s)] = th_d_s
     J_s = split(J_hat, s)
     pulling = Status.CONTACT_LOST * (ca.mmin(lam) < 0)
-    flags = guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + saturated + pulling
+    # The clip comes last in the law, so its bit is added last.
+    flags = (guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + pulling
+             + Status.TAU_SATURATED * (n_clipped > 0))
     t_next = ca.fmin(x.t + G.period, G.start_time[0] + G.period)
     # The integral holds while any torque is clipped (conditional integration): no wind-up.
-    z_next = x.z + (z_next - x.z) * (saturated == 0)
+    z_next = x.z + (z_next - x.z) * (n_clipped == 0)
     state = State(xc=xc_next, started=ca.SX(1), t=t_next, offset=ca.vertcat(o1, o2, o3, o4, o6),
                   pos_hat=pos_next, vel_hat=vel_est, tau_prev=tau_c, z=z_next)
     return ControlOutput(flags=flags, tau=tau_c, state=state, theta_d=theta_d,

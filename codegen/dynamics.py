@@ -93,7 +93,7 @@ def motor_accelerations(robot: Robot, q, theta, dtheta, tau, p) -> ca.SX:
     T = robot.motor_inertia(p)
     F = robot.motor_friction(p)
     K = robot.stiffness(p)
-    return (tau - F * dtheta + K * (q - theta)) / T
+    return (tau - F * dtheta + K * (q - theta)) * linalg.reciprocal(T)
 
 
 def plant_rhs(robot: Robot, x, tau, p, baumgarte) -> ca.SX:
@@ -141,7 +141,7 @@ def D_and_g(robot: Robot, sp: Split, q, dq, theta_sigma, p) -> tuple[ca.SX, ca.S
     Jdq = jdot_t_dq(robot, q, dq, p)
     M_aa, M_as = block(M, a, a), block(M, a, s)
     M_sa, M_ss = block(M, s, a), block(M, s, s)
-    K_aa_inv = ca.diag(1 / split(K, a))
+    K_aa_inv = ca.diag(linalg.reciprocal(split(K, a)))
     # J_sigma^-T J_alpha^T and J_sigma^-T J'^T q' appear twice each.
     JsT_JaT = linalg.solve(J_s.T, J_a.T)
     JsT_Jdq = linalg.solve(J_s.T, Jdq)

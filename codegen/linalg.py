@@ -12,8 +12,9 @@ n + m), so they are written out:
 - anything else by CasADi's ``solve``.
 
 The adjugate is Cramer's rule, which is backward stable for 2 x 2 and, in
-practice, for 3 x 3 at the condition numbers the guards let through. (CasADi
-folds x * (1/d) back into x / d, so each entry still divides by det.)
+practice, for 3 x 3 at the condition numbers the guards let through. Every
+entry multiplies by one :func:`reciprocal` of det, so the generated code
+divides once per matrix, not once per entry and solve.
 """
 
 from __future__ import annotations
@@ -21,6 +22,18 @@ from __future__ import annotations
 import casadi as ca
 
 EXPLICIT_MAX = 3  # the largest size solved by the adjugate
+
+
+def reciprocal(d: ca.SX) -> ca.SX:
+    """1/d as a factor that stays one: x * reciprocal(d) is a multiplication.
+
+    CasADi rewrites x * (1/d) as x / d, so k products with one reciprocal
+    become k divisions, each some 14 cycles on the critical path where a
+    multiplication takes 4. 2/d is not a reciprocal to CasADi, and halving it
+    is exact: 0.5 * (2/d) has the bits of 1/d wherever 2/d neither overflows
+    nor is subnormal (|d| between about 2e-308 and 9e307 in double).
+    """
+    return 0.5 * (2 / d)
 
 
 def _minor(A: ca.SX, i: int, j: int) -> ca.SX:
@@ -65,7 +78,7 @@ def solve(A: ca.SX, B: ca.SX) -> ca.SX:
         raise ValueError(f"solve: A must be square, got {A.shape}")
     if n > EXPLICIT_MAX:
         return ca.solve(A, B)
-    return adjugate(A) @ B * (1 / det(A))
+    return adjugate(A) @ B * reciprocal(det(A))
 
 
 def ldl_solve(A: ca.SX, B: ca.SX) -> ca.SX:
@@ -76,14 +89,14 @@ def ldl_solve(A: ca.SX, B: ca.SX) -> ca.SX:
     n = A.shape[0]
     if n <= EXPLICIT_MAX:
         S = ca.tril(A) + ca.tril(A, False).T
-        return adjugate(S, symmetric=True) @ B * (1 / det(S))
+        return adjugate(S, symmetric=True) @ B * reciprocal(det(S))
     L = ca.SX.eye(n)
     d_inv = []
     d = []
     for j in range(n):
         dj = A[j, j] - sum((L[j, k] ** 2 * d[k] for k in range(j)), ca.SX(0))
         d.append(dj)
-        d_inv.append(1 / dj)
+        d_inv.append(reciprocal(dj))
         for i in range(j + 1, n):
             L[i, j] = (A[i, j] - sum((L[i, k] * L[j, k] * d[k] for k in range(j)), ca.SX(0))) * d_inv[j]
     Y = B

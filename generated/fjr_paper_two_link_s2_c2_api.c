@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: f0f078f1190e6f4b
- * SX operations: controller 600, controller_steady 416, plant_rk4 614, plant_output 156, sample 1212, sample_steady 1029, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 1f2fae2771a19dd4
+ * SX operations: controller 619, controller_steady 429, plant_rk4 627, plant_output 163, sample 1247, sample_steady 1058, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 71
-#define SZ_W_PLANT 68
-#define SZ_W_SAMPLE 102
+#define SZ_W_STEP 73
+#define SZ_W_PLANT 69
+#define SZ_W_SAMPLE 104
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -172,19 +172,23 @@ static int steady(const casadi_real *p_ctrl, const casadi_real *xk) {
          p_ctrl[FJR_PAPER_TWO_LINK_S2_C2_CTRL_ESTIMATOR + FJR_PAPER_TWO_LINK_S2_C2_EST_MODEL] == FJR_R(0.0);
 }
 
+/* The law writes its outputs [tau; xk_next; diag] into one array, which one pass checks. */
+#define OUT_XK FJR_PAPER_TWO_LINK_S2_C2_N
+#define OUT_DIAG (FJR_PAPER_TWO_LINK_S2_C2_N + FJR_PAPER_TWO_LINK_S2_C2_NXK)
+#define NOUT (FJR_PAPER_TWO_LINK_S2_C2_N + FJR_PAPER_TWO_LINK_S2_C2_NXK + FJR_PAPER_TWO_LINK_S2_C2_NDIAG)
+
 /* The step's status from the law's flags and outputs; a fatal one zeroes tau and keeps the state. */
-static int conclude(casadi_real flags, casadi_real *tau, const casadi_real *xk_next, const casadi_real *d,
-                    fjr_paper_two_link_s2_c2_state *state, casadi_real *diag) {
+static int conclude(casadi_real flags, const casadi_real *out, fjr_paper_two_link_s2_c2_state *state, casadi_real *tau,
+                    casadi_real *diag) {
   int status = (int)flags;
-  if (!all_finite(tau, FJR_PAPER_TWO_LINK_S2_C2_N) || !all_finite(xk_next, FJR_PAPER_TWO_LINK_S2_C2_NXK) || !all_finite(d, FJR_PAPER_TWO_LINK_S2_C2_NDIAG)) {
-    status |= FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_OUTPUT;
-  }
+  if (!all_finite(out, NOUT)) status |= FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_OUTPUT;
   if (status & FJR_PAPER_TWO_LINK_S2_C2_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_N);
     return status;
   }
-  memcpy(state->x, xk_next, sizeof state->x);
-  if (diag) memcpy(diag, d, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NDIAG);
+  memcpy(tau, out, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_N);
+  memcpy(state->x, out + OUT_XK, sizeof state->x);
+  if (diag) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NDIAG);
   return status;
 }
 
@@ -195,8 +199,7 @@ int fjr_paper_two_link_s2_c2_step(const fjr_paper_two_link_s2_c2_params *params,
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_STEP > 0 ? SZ_W_STEP : 1];
-  casadi_real m[FJR_PAPER_TWO_LINK_S2_C2_NMEAS], r[FJR_PAPER_TWO_LINK_S2_C2_NREF], x_next[FJR_PAPER_TWO_LINK_S2_C2_NXK];
-  casadi_real d[FJR_PAPER_TWO_LINK_S2_C2_NDIAG], flags = 0;
+  casadi_real m[FJR_PAPER_TWO_LINK_S2_C2_NMEAS], r[FJR_PAPER_TWO_LINK_S2_C2_NREF], out[NOUT], flags = 0;
 
   pack_measurement(meas, m);
   pack_reference(ref, r);
@@ -206,13 +209,13 @@ int fjr_paper_two_link_s2_c2_step(const fjr_paper_two_link_s2_c2_params *params,
     return FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_INPUT;
   }
   arg[0] = m; arg[1] = r; arg[2] = state->x; arg[3] = params->p_model; arg[4] = params->p_ctrl;
-  res[0] = tau; res[1] = x_next; res[2] = d; res[3] = &flags;
+  res[0] = out; res[1] = out + OUT_XK; res[2] = out + OUT_DIAG; res[3] = &flags;
   if (steady(params->p_ctrl, state->x) ? fjr_paper_two_link_s2_c2_controller_steady(arg, res, iw, w, 0)
                                        : fjr_paper_two_link_s2_c2_controller(arg, res, iw, w, 0)) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_N);
     return FJR_PAPER_TWO_LINK_S2_C2_EVAL_FAILED;
   }
-  return conclude(flags, tau, x_next, d, state, diag);
+  return conclude(flags, out, state, tau, diag);
 }
 
 int fjr_paper_two_link_s2_c2_plant_measure(const fjr_paper_two_link_s2_c2_plant_params *pp, const fjr_paper_two_link_s2_c2_plant_state *x,
@@ -444,15 +447,15 @@ static int sample_fused(const fjr_paper_two_link_s2_c2_params *params, const fjr
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_SAMPLE > 0 ? SZ_W_SAMPLE : 1];
-  casadi_real *truth = row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q, xk_next[FJR_PAPER_TWO_LINK_S2_C2_NXK], d[FJR_PAPER_TWO_LINK_S2_C2_NDIAG], guard[2], flags = 0;
+  casadi_real *truth = row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q, out[NOUT], guard[2], flags = 0;
   /* After a call's first sample, x and the controller state are ones this loop found finite. */
   int inputs_finite = all_finite(rk, FJR_PAPER_TWO_LINK_S2_C2_NREF) &&
                       (!first_call || (all_finite(x, FJR_PAPER_TWO_LINK_S2_C2_NX) && all_finite(state->x, FJR_PAPER_TWO_LINK_S2_C2_NXK)));
 
   arg[0] = x; arg[1] = rk; arg[2] = state->x; arg[3] = pp->p_plant; arg[4] = params->p_model;
   arg[5] = params->p_ctrl; arg[6] = pp->p_sim;
-  res[0] = row + FJR_PAPER_TWO_LINK_S2_C2_LOG_LAMBDA; res[1] = row + FJR_PAPER_TWO_LINK_S2_C2_LOG_PHI; res[2] = guard; res[3] = tau; res[4] = xk_next;
-  res[5] = d; res[6] = &flags; res[7] = x_next;
+  res[0] = row + FJR_PAPER_TWO_LINK_S2_C2_LOG_LAMBDA; res[1] = row + FJR_PAPER_TWO_LINK_S2_C2_LOG_PHI; res[2] = guard; res[3] = out; res[4] = out + OUT_XK;
+  res[5] = out + OUT_DIAG; res[6] = &flags; res[7] = x_next;
   if (steady(params->p_ctrl, state->x) ? fjr_paper_two_link_s2_c2_sample_steady(arg, res, iw, w, 0)
                                        : fjr_paper_two_link_s2_c2_sample(arg, res, iw, w, 0)) {
     return -1;
@@ -464,7 +467,7 @@ static int sample_fused(const fjr_paper_two_link_s2_c2_params *params, const fjr
     memset(tau, 0, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_N);
     return FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_INPUT;
   }
-  return conclude(flags, tau, xk_next, d, state, diag);
+  return conclude(flags, out, state, tau, diag);
 }
 
 int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,

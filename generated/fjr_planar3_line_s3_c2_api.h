@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 5f369a5e1b865490
- * SX operations: controller 1546, controller_steady 1010, plant_rk4 2383, plant_output 632, sample 3958, sample_steady 3423, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: 3cf46ee9836aeb8f
+ * SX operations: controller 1565, controller_steady 1021, plant_rk4 2405, plant_output 642, sample 4005, sample_steady 3462, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "5f369a5e1b865490"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "3cf46ee9836aeb8f"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PLANAR3_LINE_S3_C2_NREF 7    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR3_LINE_S3_C2_NDIAG 16  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR3_LINE_S3_C2_NLOG 49    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR3_LINE_S3_C2_SZ_W 213    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_S3_C2_SZ_W 214    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_THETA_D 0  /* theta_d (3) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_RHO 3  /* rho (3) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_BETA 6  /* beta (2) in diag */

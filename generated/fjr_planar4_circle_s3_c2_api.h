@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 39dff147227206c6
- * SX operations: controller 2755, controller_steady 1837, plant_rk4 4486, plant_output 1215, sample 7334, sample_steady 6417, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: cc929572982db919
+ * SX operations: controller 2781, controller_steady 1847, plant_rk4 4534, plant_output 1233, sample 7416, sample_steady 6483, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "39dff147227206c6"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "cc929572982db919"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PLANAR4_CIRCLE_S3_C2_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NDIAG 20  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NLOG 63    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 315    /* largest work array of any generated function */
+#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 316    /* largest work array of any generated function */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_THETA_D 0  /* theta_d (4) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_RHO 4  /* rho (3) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_BETA 7  /* beta (3) in diag */

@@ -63,19 +63,23 @@ static int steady(const casadi_real *p_ctrl, const casadi_real *xk) {
          p_ctrl[${PU}_CTRL_ESTIMATOR + ${PU}_EST_MODEL] == FJR_R(0.0);
 }
 
+/* The law writes its outputs [tau; xk_next; diag] into one array, which one pass checks. */
+#define OUT_XK ${PU}_N
+#define OUT_DIAG (${PU}_N + ${PU}_NXK)
+#define NOUT (${PU}_N + ${PU}_NXK + ${PU}_NDIAG)
+
 /* The step's status from the law's flags and outputs; a fatal one zeroes tau and keeps the state. */
-static int conclude(casadi_real flags, casadi_real *tau, const casadi_real *xk_next, const casadi_real *d,
-                    ${P}_state *state, casadi_real *diag) {
+static int conclude(casadi_real flags, const casadi_real *out, ${P}_state *state, casadi_real *tau,
+                    casadi_real *diag) {
   int status = (int)flags;
-  if (!all_finite(tau, ${PU}_N) || !all_finite(xk_next, ${PU}_NXK) || !all_finite(d, ${PU}_NDIAG)) {
-    status |= ${PU}_NONFINITE_OUTPUT;
-  }
+  if (!all_finite(out, NOUT)) status |= ${PU}_NONFINITE_OUTPUT;
   if (status & ${PU}_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * ${PU}_N);
     return status;
   }
-  memcpy(state->x, xk_next, sizeof state->x);
-  if (diag) memcpy(diag, d, sizeof(casadi_real) * ${PU}_NDIAG);
+  memcpy(tau, out, sizeof(casadi_real) * ${PU}_N);
+  memcpy(state->x, out + OUT_XK, sizeof state->x);
+  if (diag) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * ${PU}_NDIAG);
   return status;
 }
 
@@ -86,8 +90,7 @@ int ${P}_step(const ${P}_params *params, const ${P}_measurement *meas,
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_STEP > 0 ? SZ_W_STEP : 1];
-  casadi_real m[${PU}_NMEAS], r[${PU}_NREF], x_next[${PU}_NXK];
-  casadi_real d[${PU}_NDIAG], flags = 0;
+  casadi_real m[${PU}_NMEAS], r[${PU}_NREF], out[NOUT], flags = 0;
 
   pack_measurement(meas, m);
   pack_reference(ref, r);
@@ -97,13 +100,13 @@ int ${P}_step(const ${P}_params *params, const ${P}_measurement *meas,
     return ${PU}_NONFINITE_INPUT;
   }
   arg[0] = m; arg[1] = r; arg[2] = state->x; arg[3] = params->p_model; arg[4] = params->p_ctrl;
-  res[0] = tau; res[1] = x_next; res[2] = d; res[3] = &flags;
+  res[0] = out; res[1] = out + OUT_XK; res[2] = out + OUT_DIAG; res[3] = &flags;
   if (steady(params->p_ctrl, state->x) ? ${P}_controller_steady(arg, res, iw, w, 0)
                                        : ${P}_controller(arg, res, iw, w, 0)) {
     memset(tau, 0, sizeof(casadi_real) * ${PU}_N);
     return ${PU}_EVAL_FAILED;
   }
-  return conclude(flags, tau, x_next, d, state, diag);
+  return conclude(flags, out, state, tau, diag);
 }
 
 int ${P}_plant_measure(const ${P}_plant_params *pp, const ${P}_plant_state *x,
@@ -335,15 +338,15 @@ static int sample_fused(const ${P}_params *params, const ${P}_plant_params *pp, 
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_SAMPLE > 0 ? SZ_W_SAMPLE : 1];
-  casadi_real *truth = row + ${PU}_LOG_Q, xk_next[${PU}_NXK], d[${PU}_NDIAG], guard[2], flags = 0;
+  casadi_real *truth = row + ${PU}_LOG_Q, out[NOUT], guard[2], flags = 0;
   /* After a call's first sample, x and the controller state are ones this loop found finite. */
   int inputs_finite = all_finite(rk, ${PU}_NREF) &&
                       (!first_call || (all_finite(x, ${PU}_NX) && all_finite(state->x, ${PU}_NXK)));
 
   arg[0] = x; arg[1] = rk; arg[2] = state->x; arg[3] = pp->p_plant; arg[4] = params->p_model;
   arg[5] = params->p_ctrl; arg[6] = pp->p_sim;
-  res[0] = row + ${PU}_LOG_LAMBDA; res[1] = row + ${PU}_LOG_PHI; res[2] = guard; res[3] = tau; res[4] = xk_next;
-  res[5] = d; res[6] = &flags; res[7] = x_next;
+  res[0] = row + ${PU}_LOG_LAMBDA; res[1] = row + ${PU}_LOG_PHI; res[2] = guard; res[3] = out; res[4] = out + OUT_XK;
+  res[5] = out + OUT_DIAG; res[6] = &flags; res[7] = x_next;
   if (steady(params->p_ctrl, state->x) ? ${P}_sample_steady(arg, res, iw, w, 0)
                                        : ${P}_sample(arg, res, iw, w, 0)) {
     return -1;
@@ -355,7 +358,7 @@ static int sample_fused(const ${P}_params *params, const ${P}_plant_params *pp, 
     memset(tau, 0, sizeof(casadi_real) * ${PU}_N);
     return ${PU}_NONFINITE_INPUT;
   }
-  return conclude(flags, tau, xk_next, d, state, diag);
+  return conclude(flags, out, state, tau, diag);
 }
 
 int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
