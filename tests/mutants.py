@@ -124,6 +124,10 @@ MUTANTS = (
            ("tests/test_dynamics.py",)),
     Mutant("Schur complement without its refinement step", "codegen/dynamics.py",
            "return ddq - Minv_J @ dlam, lam + dlam", "return ddq, lam", ("tests/test_linalg.py",)),
+    Mutant("reciprocal folds back into divisions", "codegen/linalg.py", "return 0.5 * (2 / d)", "return 1 / d",
+           ("tests/test_linalg.py",)),
+    Mutant("reciprocal off by its halving", "codegen/linalg.py", "return 0.5 * (2 / d)", "return 2 / d",
+           ("tests/test_linalg.py",)),
     # The variants that stand in for the plain functions (steady law, fused sample)
     Mutant("steady law during the bumpless start", "codegen/templates/api.c",
            "xk[${PU}_XK_T] >= p_ctrl[${PU}_CTRL_START_TIME]", "xk[${PU}_XK_T] >= FJR_R(0.0)", ("tests/test_loop.py",)),

@@ -97,3 +97,26 @@ def test_schur_complement_keeps_phi_ddot_at_an_lu_solves_accuracy():
         scale = np.abs(Jv).max() * np.abs(sol[:4]).max() + np.abs(cv).max()
         worst = max(worst, np.abs(Jv.T @ a - cv).max() / scale)
     assert worst <= 1e-15, worst
+
+
+def _ops(f: ca.Function, op: int) -> int:
+    return sum(f.instruction_id(k) == op for k in range(f.n_instructions()))
+
+
+def test_reciprocal_has_the_bits_of_one_over_d_and_stays_one_division():
+    """x * reciprocal(d) must not fold back into x / d (CasADi folds x * (1/d)), and 0.5 * (2/d) is 1/d exactly."""
+    d, x, y = ca.SX.sym("d"), ca.SX.sym("x"), ca.SX.sym("y")
+    r = linalg.reciprocal(d)
+    f = ca.Function("f", [d, x, y], [r, x * r, y * r], {"cse": True})
+    assert _ops(f, ca.OP_DIV) == 1
+    assert _ops(ca.Function("g", [d, x, y], [x * (1 / d), y * (1 / d)], {"cse": True}), ca.OP_DIV) == 2
+    rng = np.random.default_rng(3)
+    for v in np.concatenate([rng.normal(size=500) * 10.0 ** rng.integers(-300, 300, 500), [1e-307, -3.0, 7.0]]):
+        assert float(f(v, 1.0, 1.0)[0]) == 1.0 / v
+
+
+def test_a_solve_divides_once_per_matrix():
+    """Two solves with one 2 x 2 matrix share its det's reciprocal: one division in all."""
+    A, B, C = ca.SX.sym("A", 2, 2), ca.SX.sym("B", 2), ca.SX.sym("C", 2)
+    f = ca.Function("f", [A, B, C], [linalg.solve(A, B), linalg.solve(A, C)], {"cse": True})
+    assert _ops(f, ca.OP_DIV) == 1
