@@ -24,7 +24,6 @@ from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from scipy.linalg import expm, solve
-from scipy.optimize import brentq
 
 from runtime.errors import InputError
 
@@ -153,6 +152,23 @@ def dominant_pole_gains(loop: SigmaLoop, w: float, ratio: float, tf: float) -> P
     return PIDGains(kp=kp, ki=ki, kd=kd, tf=tf)
 
 
+def _bisect(f, lo: float, f_lo: float, hi: float, xtol: float) -> float:
+    """A sign change of ``f`` in [lo, hi] to ``xtol``, given f(lo) = ``f_lo`` and f(hi) of the other sign.
+
+    The settling time moves in steps (whole samples of the step response), so
+    Brent's interpolation gains nothing over bisection here; and scipy.optimize,
+    imported for it, took 0.12 s of every command.
+    """
+    while hi - lo > xtol:
+        mid = 0.5 * (lo + hi)
+        f_mid = f(mid)
+        if f_lo * f_mid <= 0:
+            hi = mid
+        else:
+            lo, f_lo = mid, f_mid
+    return 0.5 * (lo + hi)
+
+
 def tune_for_settling(loop: SigmaLoop, target: float, tf: float, ratio: float = 5.0) -> PIDGains:
     """PID gains whose closed sigma loop settles (2 %) in ``target`` seconds.
 
@@ -184,7 +200,7 @@ def tune_for_settling(loop: SigmaLoop, target: float, tf: float, ratio: float = 
     for w in grid:
         v = mismatch(w)
         if prev is not None and prev[1] * v <= 0:
-            return design(brentq(mismatch, prev[0], w, xtol=1e-4 * w0))
+            return design(_bisect(mismatch, *prev, w, xtol=1e-4 * w0))
         prev = (w, v)
     raise InputError(f"no PID with tf={tf} and pole ratio {ratio} settles the sigma loop in {target} s "
                      f"(gamma={loop.gamma:.4g})")
