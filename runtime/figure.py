@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -9,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.ticker import NullLocator  # noqa: E402
 
 from runtime.outputs import save_figure  # noqa: E402
 from runtime.loop import SimulationResult  # noqa: E402
@@ -18,6 +20,9 @@ from runtime.loop import SimulationResult  # noqa: E402
 MARGINS = {"left": 0.07, "right": 0.985, "bottom": 0.05, "top": 0.93, "wspace": 0.28, "hspace": 0.32}
 # A panel is about 450 pixels wide at the figures' size and dpi: more columns than that.
 COLUMNS = 600
+# Titles at a fixed height: placed automatically, each one measured every tick label of its
+# panel to find clear space above it, which was half of what drawing Fig. 4 cost.
+TITLE = {"fontsize": 10, "y": 1.0}
 
 
 def envelope(t: np.ndarray, y: np.ndarray, columns: int = COLUMNS) -> tuple[np.ndarray, np.ndarray]:
@@ -47,11 +52,18 @@ def wall_distance(result: SimulationResult) -> np.ndarray:
 def _panel(ax, t, title, unit, *curves):
     for y, label, style in curves:
         ax.plot(*envelope(t, y), style, label=label, lw=1.2)
-    ax.set_title(title, fontsize=10)
+    ax.set_title(title, **TITLE)
     ax.set_ylabel(unit)
     if len(curves) > 1:
         ax.legend(fontsize=8, loc="best")
     ax.grid(alpha=0.3)
+
+
+def _log_scale(ax) -> None:
+    """A log y axis with its decades only: the minor ticks of a dozen decades were some 200
+    tick objects, a fifth of the figure's cost, for lines the grid does not draw."""
+    ax.set_yscale("log")
+    ax.yaxis.set_minor_locator(NullLocator())
 
 
 def _torque_scale(ax, t, tau):
@@ -67,6 +79,19 @@ def _save(fig, cfg, path: Path) -> None:
                  f"(seed {cfg.seed}), generated C", fontsize=12)
     # Fixed margins for the fixed grid: tight_layout took 0.5 s of the 1.2 s this figure cost.
     save_figure(fig, path, dpi=110, margins=MARGINS)
+
+
+def warm_up() -> None:
+    """Draw a tiny figure with the kinds of artists a run's figure has (a log axis, a math
+    title, a legend), so that the fonts, mathtext's parser and Agg are loaded: a tenth of a
+    second that :class:`runtime.painter.Painter` spends while the run still simulates."""
+    fig, ax = plt.subplots(figsize=(2, 2))
+    ax.plot([1.0, 2.0], [1e-3, 1.0], label=r"$\theta_1$")
+    _log_scale(ax)
+    ax.set_title(r"$|q_1 - q_1^d|$", **TITLE)
+    ax.legend(fontsize=8)
+    fig.savefig(io.BytesIO(), format="png", dpi=20)
+    plt.close(fig)
 
 
 def plot_run(result: SimulationResult, path: Path) -> None:
@@ -104,7 +129,7 @@ def _per_joint(result: SimulationResult, path: Path) -> None:
              for i in range(m)],
            *[(np.abs(result["phi"][:, i]), rf"$\varphi_{i + 1}$", ":") for i in range(m)])
     for a_ in (axes[n, 1], axes[n, 2]):
-        a_.set_yscale("log")
+        _log_scale(a_)
         a_.axvline(cfg.simulation.metrics_from, color="grey", lw=0.8, ls=":")
     for a_ in axes[-1]:
         a_.set_xlabel("t (s)")
@@ -144,7 +169,7 @@ def _fig4(result: SimulationResult, path: Path) -> None:
     panel(10, r"constraint residual $|\varphi(q)|$", "m", (np.abs(result["phi"][:, 0]), "", "-"))
     panel(11, r"bounds $\rho_1, \rho_2, \rho_3$", "", *[(result["rho"][:, i], rf"$\rho_{i + 1}$", "-") for i in range(3)])
     for i in (8, 9, 10):
-        ax[i].set_yscale("log")
+        _log_scale(ax[i])
         ax[i].axvline(cfg.simulation.metrics_from, color="grey", lw=0.8, ls=":")
     for i in (5, 6):
         _torque_scale(ax[i], t, result["tau"])
@@ -166,22 +191,22 @@ def plot_side_by_side(results: list[SimulationResult], path: Path) -> None:
             for lim in cfg.actuators.tau_max[:1]:
                 ax[0].axhline(lim, color="red", ls=":", lw=1)
                 ax[0].axhline(-lim, color="red", ls=":", lw=1, label="actuator limit")
-        ax[0].set_title(f"{cfg.path.name}: torque", fontsize=10)
+        ax[0].set_title(f"{cfg.path.name}: torque", **TITLE)
         ax[0].set_ylabel("N m")
         ax[1].plot(*envelope(t, r["lambda"][:, 0]), lw=1, label="lambda (true)")
         if not cfg.sensors.ideal:
             ax[1].plot(*envelope(t, r["lambda_meas"][:, 0]), lw=0.3, alpha=0.5, label="lambda measured")
         ax[1].plot(*envelope(t, r["lambda_d"][:, 0]), "k--", lw=1, label="lambda^d")
-        ax[1].set_title("contact force", fontsize=10)
+        ax[1].set_title("contact force", **TITLE)
         ax[1].set_ylabel("N")
         e = np.abs(r["q"][:, list(cfg.alpha)] - r["qd"])
         ax[2].semilogy(*envelope(t, np.maximum(e, 1e-12)), lw=0.8)
         ax[2].axhline(cfg.targets.position_error_max, color="red", ls=":", label="target")
-        ax[2].set_title("|q_alpha - q^d_alpha|", fontsize=10)
+        ax[2].set_title("|q_alpha - q^d_alpha|", **TITLE)
         ax[2].set_ylabel("rad")
         ef = np.abs(r["lambda"] - r["lambda_d"]) / max(max(p.value) for p in cfg.lambda_d)
         ax[3].semilogy(*envelope(t, np.maximum(ef, 1e-12)), lw=0.8)
-        ax[3].set_title("|lambda - lambda^d| / peak lambda^d", fontsize=10)
+        ax[3].set_title("|lambda - lambda^d| / peak lambda^d", **TITLE)
         ax[3].set_xlabel("t (s)")
         for a_ in ax:
             a_.grid(alpha=0.3, which="both")
