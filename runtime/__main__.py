@@ -106,9 +106,16 @@ def _progress(done: int, total: int) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    if args.no_figure:
+        return _simulate_drawing(args, None)
+    from runtime.painter import Painter
+    with Painter() as painter:  # forked now, so that it imports matplotlib while the run simulates
+        return _simulate_drawing(args, painter)
+
+
+def _simulate_drawing(args: argparse.Namespace, painter) -> int:
     from runtime import verdict
     from runtime.errors import ControllerFault
-    from runtime.figure import plot_run
     from runtime.library import load
     from runtime.outputs import run_record, write_csv, write_json, write_npz, write_run
     from runtime.loop import SimulationInterrupted, check_memory, simulate
@@ -152,8 +159,9 @@ def _simulate(args: argparse.Namespace) -> int:
 
     steps = [(trajectory, write_trajectory),
              ("metrics.json", lambda p: write_json({**result.metrics, "verdict": verdict.record(checks)}, p))]
-    if not args.no_figure and len(result.t) > 1:
-        steps.append(("figure.png", lambda p: plot_run(result, p)))
+    if painter is not None and len(result.t) > 1:
+        painter.start(result, out)
+        steps.append(("figure.png", painter.finish))
     written = write_run(out, steps, ("run.json", write_record))
     if written.abandoned_at:
         print(f"interrupted again while writing {written.abandoned_at}: abandoned this run's files; "

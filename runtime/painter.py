@@ -1,0 +1,112 @@
+"""A run's figure drawn by a forked child, while the parent simulates and writes the rest.
+
+Importing matplotlib and drawing Fig. 4 take longer than the simulation and the
+CSV together. The child is forked before the simulation and imports matplotlib
+during it; given the result, it draws while the parent writes trajectory.csv.
+On a second core the figure then costs the user almost nothing.
+
+The child ignores Ctrl-C: the parent decides what an interrupt means
+(:func:`runtime.outputs.write_run`), and stops the child if it abandons the run.
+Where ``fork`` is not available the figure is drawn in the parent, as before.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import shutil
+import signal
+import tempfile
+import threading
+import traceback
+from pathlib import Path
+
+from runtime.loop import SimulationResult
+
+
+class FigureError(RuntimeError):
+    """The child failed to draw the figure (its traceback is the message)."""
+
+
+def _serve(conn) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    from runtime import figure
+
+    # Warming up beside the receipt, so that the parent's send never waits for it.
+    warming = threading.Thread(target=figure.warm_up, name="fjr-figure-warm-up")
+    warming.start()
+    job = conn.recv()
+    warming.join()
+    if job is None:
+        return
+    result, path = job
+    try:
+        figure.plot_run(result, Path(path))
+        conn.send(None)
+    except Exception:  # the parent reports it, with the rest of the run
+        conn.send(traceback.format_exc())
+
+
+class Painter:
+    """Draws one run's figure: :meth:`start` it with the result, :meth:`finish` it into place.
+
+    Use as a context manager; leaving it stops a child still at work and removes
+    its unfinished file.
+    """
+
+    def __init__(self) -> None:
+        self._proc = self._conn = None
+        self._scratch: Path | None = None  # the child's private directory, inside the output directory
+        self._result: SimulationResult | None = None
+        if "fork" not in multiprocessing.get_all_start_methods():
+            return
+        ctx = multiprocessing.get_context("fork")
+        self._conn, child = ctx.Pipe()
+        # SIGINT stays blocked from the fork until the child has chosen to ignore it.
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            self._proc = ctx.Process(target=_serve, args=(child,), name="fjr-figure", daemon=True)
+            self._proc.start()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        child.close()
+
+    def __enter__(self) -> "Painter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def start(self, result: SimulationResult, directory: Path) -> None:
+        """Begin drawing ``result``'s figure, in a hidden directory in ``directory``."""
+        if self._proc is None:
+            self._result = result
+            return
+        self._scratch = Path(tempfile.mkdtemp(dir=directory, prefix=".figure-"))
+        self._conn.send((result, str(self._scratch / "figure.png")))
+
+    def finish(self, path: Path) -> None:
+        """Wait for the figure and move it to ``path``."""
+        if self._proc is None:
+            from runtime.figure import plot_run
+            plot_run(self._result, path)
+            return
+        failure = self._conn.recv()
+        if failure is not None:
+            raise FigureError(f"drawing the figure failed in its process:\n{failure}")
+        os.replace(self._scratch / "figure.png", path)
+
+    def close(self) -> None:
+        """Stop the child, whether it has nothing to draw or is still drawing, and remove its directory."""
+        if self._proc is not None:
+            if self._scratch is None:
+                self._conn.send(None)
+            else:
+                self._proc.terminate()
+            self._proc.join()
+            self._conn.close()
+            self._proc = None
+        if self._scratch is not None:
+            shutil.rmtree(self._scratch, ignore_errors=True)
+            self._scratch = None
