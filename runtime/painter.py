@@ -1,9 +1,9 @@
 """A run's figure drawn by a forked child, while the parent simulates and writes the rest.
 
 Importing matplotlib and drawing Fig. 4 take longer than the simulation and the
-CSV together. The child is forked before the simulation and imports matplotlib
-during it; given the result, it draws while the parent writes trajectory.csv.
-On a second core the figure then costs the user almost nothing.
+CSV together. The child is forked before the simulation, imports matplotlib and
+warms it up during it; given the result, it draws while the parent writes
+trajectory.csv. On a second core the figure then costs the user little.
 
 The child ignores Ctrl-C: the parent decides what an interrupt means
 (:func:`runtime.outputs.write_run`), and stops the child if it abandons the run.
@@ -12,8 +12,10 @@ Where ``fork`` is not available the figure is drawn in the parent, as before.
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
+import pickle
 import shutil
 import signal
 import tempfile
@@ -22,6 +24,9 @@ import traceback
 from pathlib import Path
 
 from runtime.loop import SimulationResult
+
+# The signals runtime.figure.plot_run reads: the child gets these only, a third of the log.
+FIGURE_SIGNALS = ("q", "qd", "theta", "theta_d", "tau", "lambda", "lambda_d", "phi", "rho")
 
 
 class FigureError(RuntimeError):
@@ -33,11 +38,8 @@ def _serve(conn) -> None:
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     from runtime import figure
 
-    # Warming up beside the receipt, so that the parent's send never waits for it.
-    warming = threading.Thread(target=figure.warm_up, name="fjr-figure-warm-up")
-    warming.start()
-    job = conn.recv()
-    warming.join()
+    figure.warm_up()
+    job = pickle.loads(conn.recv_bytes())
     if job is None:
         return
     result, path = job
@@ -56,7 +58,7 @@ class Painter:
     """
 
     def __init__(self) -> None:
-        self._proc = self._conn = None
+        self._proc = self._conn = self._sender = None
         self._scratch: Path | None = None  # the child's private directory, inside the output directory
         self._result: SimulationResult | None = None
         if "fork" not in multiprocessing.get_all_start_methods():
@@ -84,7 +86,22 @@ class Painter:
             self._result = result
             return
         self._scratch = Path(tempfile.mkdtemp(dir=directory, prefix=".figure-"))
-        self._conn.send((result, str(self._scratch / "figure.png")))
+        slim = dataclasses.replace(result, signals={k: result.signals[k] for k in FIGURE_SIGNALS})
+        self._send((slim, str(self._scratch / "figure.png")))
+
+    def _send(self, job) -> None:
+        # From a thread: the pipe takes the bytes as fast as the child reads them, and
+        # the parent has the CSV to write meanwhile. (Pickling holds the GIL; writing does not.)
+        payload = pickle.dumps(job, protocol=pickle.HIGHEST_PROTOCOL)
+
+        def send() -> None:
+            try:
+                self._conn.send_bytes(payload)
+            except OSError:  # the child was stopped: close() says so
+                pass
+
+        self._sender = threading.Thread(target=send, name="fjr-figure-send", daemon=True)
+        self._sender.start()
 
     def finish(self, path: Path) -> None:
         """Wait for the figure and move it to ``path``."""
@@ -92,7 +109,12 @@ class Painter:
             from runtime.figure import plot_run
             plot_run(self._result, path)
             return
-        failure = self._conn.recv()
+        self._sender.join()
+        try:
+            failure = self._conn.recv()
+        except EOFError:
+            self._proc.join()
+            failure = f"it ended with exit code {self._proc.exitcode} before it said"
         if failure is not None:
             raise FigureError(f"drawing the figure failed in its process:\n{failure}")
         os.replace(self._scratch / "figure.png", path)
@@ -101,9 +123,10 @@ class Painter:
         """Stop the child, whether it has nothing to draw or is still drawing, and remove its directory."""
         if self._proc is not None:
             if self._scratch is None:
-                self._conn.send(None)
+                self._send(None)
             else:
                 self._proc.terminate()
+            self._sender.join()
             self._proc.join()
             self._conn.close()
             self._proc = None
