@@ -191,10 +191,11 @@ def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX
             + Status.CONSTRAINT_RESIDUAL * (limit["phi_max"] > 0) * (phi_off > limit["phi_max"]))
 
 
-def saturate(tau: ca.SX, tau_max: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """Clip each torque to +-tau_max (inf for no limit); also returns how many were clipped."""
+def saturate(tau: ca.SX, tau_max: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """Clip each torque to +-tau_max (inf for no limit); also returns how many were clipped,
+    and how many were inf or NaN, which the clip would hide: fmax(NaN, -tau_max) is -tau_max."""
     clipped = ca.fmin(ca.fmax(tau, -tau_max), tau_max)
-    return clipped, ca.sum1(ca.fabs(tau) > tau_max)
+    return clipped, ca.sum1(ca.fabs(tau) > tau_max), tau.numel() - ca.sum1(ca.fabs(tau) < ca.inf)
 
 
 class State(NamedTuple):
@@ -309,7 +310,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     tau = ca.SX(n, 1)
     tau[list(a)] = tau_a
     tau[list(s)] = tau_s
-    tau_c, n_clipped = saturate(tau, G.tau_max)
+    tau_c, n_clipped, n_nonfinite = saturate(tau, G.tau_max)
     xc_next = anti_windup(xc_next, tau_s, split(tau_c, s), G)
     theta_d = ca.SX(n, 1)
     theta_d[list(a)] = th_d_a
@@ -318,7 +319,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     pulling = Status.CONTACT_LOST * (ca.mmin(lam) < 0)
     # The clip comes last in the law, so its bit is added last.
     flags = (guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + pulling
-             + Status.TAU_SATURATED * (n_clipped > 0))
+             + Status.NONFINITE_OUTPUT * (n_nonfinite > 0) + Status.TAU_SATURATED * (n_clipped > 0))
     t_next = ca.fmin(x.t + G.period, G.start_time[0] + G.period)
     # The integral holds while any torque is clipped (conditional integration): no wind-up.
     z_next = x.z + (z_next - x.z) * (n_clipped == 0)

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: f229e332e01e5a99
- * SX operations: controller 1565, controller_steady 1007, plant_rk4 2624, plant_output 684, sample 4220, sample_steady 3663, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: af593fca5734c0f7
+ * SX operations: controller 1575, controller_steady 1018, plant_rk4 2624, plant_output 684, sample 4230, sample_steady 3674, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>
 #include <string.h>

@@ -17,6 +17,8 @@
 #endif
 
 #define FJR_R(x) ((casadi_real)(x))
+/* CasADi's infinity in the build's precision: its own default, INFINITY, is a float. */
+#define casadi_inf FJR_R(INFINITY)
 
 /* C99's fmin and fmax, NaN rule and all (a NaN argument gives the other one), inline: libm's
  * are calls, four of them per control step for the torque clip. */

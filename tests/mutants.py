@@ -79,6 +79,8 @@ MUTANTS = (
            API),
     Mutant("saturation bit never set", "codegen/control.py", "Status.TAU_SATURATED * (n_clipped > 0)",
            "Status.TAU_SATURATED * (n_clipped < 0)", API),
+    Mutant("the clip hides a non-finite torque", "codegen/control.py",
+           "+ Status.NONFINITE_OUTPUT * (n_nonfinite > 0) ", "", ("tests/test_controller.py",)),
     Mutant("NONFINITE_OUTPUT never set", "codegen/templates/api.c", "  if (!all_finite(out, NOUT)) status |= ${PU}_NONFINITE_OUTPUT;\n",
            "", API),
     Mutant("NONFINITE_INPUT ignores the state", "codegen/templates/api.c",

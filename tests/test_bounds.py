@@ -22,7 +22,10 @@ def test_eta1_matches_a_numpy_evaluation_from_the_paper(paper_result):
         D, g = ref.D_g(q, dq, th[s], res.p_plant, a, s)
         Dh, gh = ref.D_g(q, dq, th[s], res.p_model, a, s)
         eta1 = (D - Dh) @ ddq[a] + g - gh
-        assert np.isclose(b["rho1"]["ratio"][k], np.linalg.norm(eta1) / paper_result["rho"][k, 0], rtol=1e-14, atol=0)  # 1.1e-15
+        # eta1 is a difference of terms some 25 times its size: a few ulps of each, times that.
+        cancel = np.max((np.abs(D @ ddq[a]) + np.abs(Dh @ ddq[a]) + np.abs(g) + np.abs(gh)) / np.abs(eta1))
+        assert np.isclose(b["rho1"]["ratio"][k], np.linalg.norm(eta1) / paper_result["rho"][k, 0],
+                          rtol=4e-15 * cancel, atol=0)
     assert b["rho1"]["ratio"][0] == np.inf
 
 

@@ -159,6 +159,24 @@ def test_each_fatal_bit_from_the_c_gives_zero_torque_and_an_untouched_state(lib,
     np.testing.assert_array_equal(ctrl.diag, diag)
 
 
+def test_a_nonfinite_torque_is_not_clipped_into_a_finite_one(lib, model, resolved, paper_result):
+    """The clip would make an inf or NaN tau_alpha +-tau_max (C's fmax(NaN, -t) is -t), which no
+    other output shows: rho3^2 / eps3 overflows in (24) alone. The law flags it as the fatal bit."""
+    ctrl, meas, r = _running(lib, resolved, paper_result)
+    base = len(lib.manifest.param_names)
+    ctrl.params[base + model.control["tau_max"].offset] = 1e9  # finite, and far from this step's tau
+    ctrl.step(meas, r)
+    assert ctrl.status == 0
+    before = ctrl.state.copy()
+    ctrl.params[base + model.control["eps"].offset + 2] = 1e-308
+    with pytest.raises(errors.NonFiniteOutput):
+        ctrl.step(meas, r)
+    assert ctrl.status & Status.NONFINITE_OUTPUT
+    np.testing.assert_array_equal(ctrl.tau, 0.0)
+    np.testing.assert_array_equal(ctrl.state, before)
+    assert np.all(np.isfinite(ctrl.diag))  # nothing else would have said it
+
+
 def test_the_plant_guard_bits_come_from_the_true_plant_alone(lib, model, resolved, paper_result):
     """P_robot_read judges the true J_sigma and D against the controller's thresholds, without the controller."""
     from runtime import realtime
