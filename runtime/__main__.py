@@ -106,21 +106,21 @@ def _progress(done: int, total: int) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    config = _load(args.config)
     if args.no_figure:
-        return _simulate_drawing(args, None)
+        return _simulate_drawing(args, config, None)
     from runtime.painter import Painter
-    with Painter() as painter:  # forked now, so that it imports matplotlib while the run simulates
-        return _simulate_drawing(args, painter)
+    with Painter(config) as painter:  # forked now, so that it imports matplotlib while the run simulates
+        return _simulate_drawing(args, config, painter)
 
 
-def _simulate_drawing(args: argparse.Namespace, painter) -> int:
+def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     from runtime import verdict
     from runtime.errors import ControllerFault
     from runtime.library import load
     from runtime.outputs import run_record, write_csv, write_json, write_npz, write_run
     from runtime.loop import SimulationInterrupted, check_memory, simulate
 
-    config = _load(args.config)
     out = _out_dir(args.out)
     lib = load(config.structure)
     check_memory(config, lib, args.decimate)

@@ -23,6 +23,7 @@ import threading
 import traceback
 from pathlib import Path
 
+from codegen.config import Config
 from runtime.loop import SimulationResult
 
 # The signals runtime.figure.plot_run reads: the child gets these only, a third of the log.
@@ -33,7 +34,7 @@ class FigureError(RuntimeError):
     """The child failed to draw the figure (its traceback is the message)."""
 
 
-def _serve(conn) -> None:
+def _serve(conn, config: Config) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     from runtime import figure
@@ -44,7 +45,7 @@ def _serve(conn) -> None:
         return
     result, path = job
     try:
-        figure.plot_run(result, Path(path))
+        figure.plot_run(dataclasses.replace(result, config=config), Path(path))
         conn.send(None)
     except Exception:  # the parent reports it, with the rest of the run
         conn.send(traceback.format_exc())
@@ -57,7 +58,7 @@ class Painter:
     its unfinished file.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, config: Config) -> None:
         self._proc = self._conn = self._sender = None
         self._scratch: Path | None = None  # the child's private directory, inside the output directory
         self._result: SimulationResult | None = None
@@ -68,7 +69,7 @@ class Painter:
         # SIGINT stays blocked from the fork until the child has chosen to ignore it.
         old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            self._proc = ctx.Process(target=_serve, args=(child,), name="fjr-figure", daemon=True)
+            self._proc = ctx.Process(target=_serve, args=(child, config), name="fjr-figure", daemon=True)
             self._proc.start()
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
@@ -86,7 +87,8 @@ class Painter:
             self._result = result
             return
         self._scratch = Path(tempfile.mkdtemp(dir=directory, prefix=".figure-"))
-        slim = dataclasses.replace(result, signals={k: result.signals[k] for k in FIGURE_SIGNALS})
+        # The child has the config already (from the fork; a planar robot's does not pickle).
+        slim = dataclasses.replace(result, config=None, signals={k: result.signals[k] for k in FIGURE_SIGNALS})
         self._send((slim, str(self._scratch / "figure.png")))
 
     def _send(self, job) -> None:
@@ -121,15 +123,18 @@ class Painter:
 
     def close(self) -> None:
         """Stop the child, whether it has nothing to draw or is still drawing, and remove its directory."""
-        if self._proc is not None:
-            if self._scratch is None:
-                self._send(None)
-            else:
-                self._proc.terminate()
-            self._sender.join()
-            self._proc.join()
-            self._conn.close()
-            self._proc = None
-        if self._scratch is not None:
-            shutil.rmtree(self._scratch, ignore_errors=True)
-            self._scratch = None
+        try:
+            if self._proc is not None:
+                if self._scratch is None:
+                    self._send(None)
+                else:
+                    self._proc.terminate()
+                if self._sender is not None:
+                    self._sender.join()
+                self._proc.join()
+                self._conn.close()
+                self._proc = None
+        finally:
+            if self._scratch is not None:
+                shutil.rmtree(self._scratch, ignore_errors=True)
+                self._scratch = None
