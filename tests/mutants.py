@@ -130,6 +130,16 @@ MUTANTS = (
            ("tests/test_linalg.py",)),
     Mutant("reciprocal off by its halving", "codegen/linalg.py", "return 0.5 * (2 / d)", "return 2 / d",
            ("tests/test_linalg.py",)),
+    # URDF arms, against Pinocchio
+    Mutant("URDF payload without its Coriolis torques", "codegen/robots/urdf.py",
+           "                + v[\"payload\"] * (Jv.T @ ca.jtimes(Jv @ dq, q, dq)))", "                )",
+           ("tests/test_urdf.py",)),
+    Mutant("a locked prismatic joint moved the wrong way", "codegen/robots/urdf.py",
+           "xyz = xyz + R @ (axis / np.linalg.norm(axis)) * value",
+           "xyz = xyz - R @ (axis / np.linalg.norm(axis)) * value", ("tests/test_urdf.py",)),
+    Mutant("the tool-normal constraint on the tool's z axis", "codegen/robots/urdf.py",
+           "return [ca.dot(R[:, 0], n), ca.dot(R[:, 1], n)]", "return [ca.dot(R[:, 0], n), ca.dot(R[:, 2], n)]",
+           ("tests/test_urdf.py",)),
     # The variants that stand in for the plain functions (steady law, fused sample)
     Mutant("steady law during the bumpless start", "codegen/templates/api.c",
            "xk[${PU}_XK_T] >= p_ctrl[${PU}_CTRL_START_TIME]", "xk[${PU}_XK_T] >= FJR_R(0.0)", ("tests/test_loop.py",)),

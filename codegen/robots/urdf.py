@@ -1,0 +1,213 @@
+"""Spatial arms from URDF: the rigid bodies from adam-robotics, each joint made flexible (1)-(3).
+
+adam-robotics builds M(q), the Coriolis and gravity torques and the frames'
+poses as CasADi SX from a URDF. Each joint the task uses becomes a flexible
+joint with its own stiffness, motor inertia and motor friction; the URDF's
+other joints are locked (:func:`lock_joints`): adam 0.5.0 cannot take a chain
+with prismatic finger joints in it, listed or not. Contact surfaces act on the
+tool frame, in the base frame's coordinates (:data:`SURFACES`).
+
+The link inertias come from the URDF and are taken as known. What the model
+may get wrong are the joints (k, T, F), gravity and an unmodelled payload, a
+point mass at the tool frame's origin.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from codegen.robot import Robot
+
+JOINT_PARAMS = ("c", "k", "t", "f")  # link viscous friction, stiffness, motor inertia, motor friction
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A contact on the tool frame: rows of phi(position, rotation, params) = 0."""
+
+    name: str
+    params: tuple[str, ...]
+    rows: int
+    phi: Callable[[ca.SX, ca.SX, dict], list]
+    doc: str
+
+
+def _unit(v: ca.SX) -> ca.SX:
+    return v / ca.norm_2(v)
+
+
+def _vec(p: dict, *keys: str) -> ca.SX:
+    return ca.vertcat(*(p[k] for k in keys))
+
+
+def _plane(x, R, p):
+    return [ca.dot(_unit(_vec(p, "nx", "ny", "nz")), x - _vec(p, "px", "py", "pz"))]
+
+
+def _sphere(x, R, p):
+    return [ca.norm_2(x - _vec(p, "cx", "cy", "cz")) - p["r"]]
+
+
+def _cylinder(x, R, p):
+    d = x - _vec(p, "ax", "ay", "az")
+    u = _unit(_vec(p, "ux", "uy", "uz"))
+    return [ca.norm_2(d - ca.dot(d, u) * u) - p["r"]]
+
+
+def _normal(x, R, p):
+    n = _unit(_vec(p, "nx", "ny", "nz"))
+    return [ca.dot(R[:, 0], n), ca.dot(R[:, 1], n)]
+
+
+SURFACES = {s.name: s for s in (
+    Surface("plane", ("px", "py", "pz", "nx", "ny", "nz"), 1, _plane,
+            "the tool frame's origin on the plane through p with normal n"),
+    Surface("sphere", ("cx", "cy", "cz", "r"), 1, _sphere,
+            "the tool frame's origin on the sphere of radius r about c"),
+    Surface("cylinder", ("ax", "ay", "az", "ux", "uy", "uz", "r"), 1, _cylinder,
+            "the tool frame's origin on the cylinder of radius r about the axis through a along u"),
+    Surface("normal", ("nx", "ny", "nz"), 2, _normal,
+            "the tool's z axis along n (its x and y axes normal to n): two rows"),
+)}
+
+
+def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    r, p, y = rpy
+    Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+    Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+    Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def _matrix_rpy(R: np.ndarray) -> np.ndarray:
+    """URDF's roll-pitch-yaw (R = Rz(y) Ry(p) Rx(r)) of a rotation matrix."""
+    pitch = np.arcsin(-np.clip(R[2, 0], -1.0, 1.0))
+    if abs(np.cos(pitch)) > 1e-12:
+        return np.array([np.arctan2(R[2, 1], R[2, 2]), pitch, np.arctan2(R[1, 0], R[0, 0])])
+    return np.array([np.arctan2(-R[1, 2], R[1, 1]), pitch, 0.0])  # gimbal lock: yaw folded into roll
+
+
+def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
+    k = axis / np.linalg.norm(axis)
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
+
+
+def lock_joints(urdf: str, locked: dict[str, float]) -> str:
+    """The URDF with each joint of ``locked`` made fixed at its value (rad, or m if prismatic).
+
+    The joint's motion at that value is folded into its origin, so the child
+    link sits where the moving joint would put it.
+    """
+    root = ET.fromstring(urdf)
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    unknown = sorted(set(locked) - set(joints))
+    if unknown:
+        raise ValueError(f"locked joints not in the URDF: {unknown}")
+    for name, value in locked.items():
+        joint = joints[name]
+        kind = joint.get("type")
+        if kind not in ("revolute", "continuous", "prismatic"):
+            raise ValueError(f"joint {name!r} is {kind}, not a revolute or prismatic joint to lock")
+        origin = joint.find("origin")
+        if origin is None:
+            origin = ET.SubElement(joint, "origin")
+        xyz = np.array([float(v) for v in origin.get("xyz", "0 0 0").split()])
+        R = _rpy_matrix(np.array([float(v) for v in origin.get("rpy", "0 0 0").split()]))
+        axis_el = joint.find("axis")
+        axis = np.array([float(v) for v in (axis_el.get("xyz") if axis_el is not None else "1 0 0").split()])
+        if kind == "prismatic":
+            xyz = xyz + R @ (axis / np.linalg.norm(axis)) * value
+        else:
+            R = R @ _axis_rotation(axis, value)
+        origin.set("xyz", " ".join(repr(float(v)) for v in xyz))
+        origin.set("rpy", " ".join(repr(float(v)) for v in _matrix_rpy(R)))
+        joint.set("type", "fixed")
+        for tag in ("axis", "limit", "dynamics", "mimic", "safety_controller", "calibration"):
+            for el in joint.findall(tag):
+                joint.remove(el)
+    return ET.tostring(root, encoding="unicode")
+
+
+def param_names(n: int, surfaces: tuple[str, ...]) -> tuple[str, ...]:
+    """c1..cn, k1.., t1.., f1.., g, payload, then s<k>_<param> per surface."""
+    names = [f"{p}{j}" for p in JOINT_PARAMS for j in range(1, n + 1)] + ["g", "payload"]
+    for k, s in enumerate(surfaces, 1):
+        names += [f"s{k}_{q}" for q in SURFACES[s].params]
+    return tuple(names)
+
+
+def tool_pose(urdf: str, joints: tuple[str, ...], tool: str) -> tuple[ca.SX, ca.SX, ca.Function]:
+    """The tool frame's homogeneous transform in the base frame, as a Function of q (adam)."""
+    from adam.casadi import KinDynComputations
+
+    kin = KinDynComputations(urdf, list(joints))
+    q = ca.SX.sym("q", len(joints))
+    T = kin.forward_kinematics(tool, ca.SX.eye(4), q)
+    return q, T, ca.Function("tool_pose", [q], [T], {"cse": True})
+
+
+def urdf_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
+             locked: dict[str, float] | None = None) -> Robot:
+    """The robot (1)-(3) of a URDF arm on ``joints``, with ``surfaces`` on frame ``tool`` (m = their rows).
+
+    ``locked`` joints are fixed at their values first; the URDF's other
+    non-fixed joints must be in ``joints`` or ``locked``.
+    """
+    from adam.casadi import KinDynComputations
+
+    unknown = [s for s in surfaces if s not in SURFACES]
+    if unknown:
+        raise ValueError(f"unknown surfaces {unknown}; known: {sorted(SURFACES)}")
+    text = lock_joints(urdf, locked or {})
+    moving = [j.get("name") for j in ET.fromstring(text).iter("joint") if j.get("type") != "fixed"]
+    loose = sorted(set(moving) - set(joints))
+    if loose:
+        raise ValueError(f"joints neither used nor locked: {loose}")
+    n = len(joints)
+    names = param_names(n, surfaces)
+    q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
+    p = ca.SX.sym("p", len(names))
+    v = dict(zip(names, ca.vertsplit(p)))
+    H = ca.SX.eye(4)
+    # Gravity is a parameter: the gravity torques are linear in it, so adam computes them for 1 m/s^2.
+    kin = KinDynComputations(text, list(joints), gravity=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]))
+    T = kin.forward_kinematics(tool, H, q)
+    x, R = T[:3, 3], T[:3, :3]
+    Jv = ca.jacobian(x, q)
+    # The payload, a point mass m at the tool frame's origin: M += m Jv^T Jv, its Coriolis
+    # torques m Jv^T Jv' q', and its weight m g dz/dq.
+    M = kin.mass_matrix(H, q)[6:, 6:] + v["payload"] * (Jv.T @ Jv)
+    coriolis = (kin.coriolis_term(H, q, ca.SX.zeros(6), dq)[6:]
+                + v["payload"] * (Jv.T @ ca.jtimes(Jv @ dq, q, dq)))
+    gravity = v["g"] * (kin.gravity_term(H, q)[6:] + v["payload"] * Jv[2, :].T)
+    friction = ca.vertcat(*(v[f"c{j}"] for j in range(1, n + 1))) * dq
+    h = coriolis + gravity + friction
+    rows = []
+    for k, s in enumerate(surfaces, 1):
+        rows += SURFACES[s].phi(x, R, {name: v[f"s{k}_{name}"] for name in SURFACES[s].params})
+
+    f_M = ca.Function("M", [q, p], [M], {"cse": True})
+    f_h = ca.Function("h", [q, dq, p], [h], {"cse": True})
+    f_phi = ca.Function("phi", [q, p], [ca.vertcat(*rows)], {"cse": True})
+    diag = {key: ca.Function(key, [p], [ca.vertcat(*(v[f"{key}{j}"] for j in range(1, n + 1)))])
+            for key in ("k", "t", "f")}
+    return Robot(
+        name="urdf",
+        n=n,
+        m=len(rows),
+        param_names=names,
+        uncertain=tuple(x for x in names if x[0] in "ktf" and x[1:].isdigit()) + ("g", "payload"),
+        link_friction=tuple(f"c{j}" for j in range(1, n + 1)),
+        mass_matrix=lambda qq, pp: f_M(qq, pp),
+        bias=lambda qq, dd, pp: f_h(qq, dd, pp),
+        stiffness=lambda pp: diag["k"](pp),
+        motor_inertia=lambda pp: diag["t"](pp),
+        motor_friction=lambda pp: diag["f"](pp),
+        constraint=lambda qq, pp: f_phi(qq, pp),
+    )

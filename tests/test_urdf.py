@@ -1,0 +1,155 @@
+"""codegen.robots.urdf against numeric Pinocchio: M, h, the tool's pose and the constraints' J."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin  # the PyPI wheel `pin`, numeric only: the independent reference
+import pytest
+
+from codegen.dynamics import constraint_jacobian
+from codegen.robots.urdf import SURFACES, lock_joints, param_names, tool_pose, urdf_arm
+
+URDF = Path(__file__).resolve().parent.parent / "configs" / "urdf"
+UR5 = (URDF / "ur5.urdf").read_text()
+PANDA = (URDF / "panda_hand.urdf").read_text()
+UR5_JOINTS = tuple(f"joint{i}" for i in range(1, 7))
+PANDA_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
+FINGERS = {"finger_joint1": 0.02, "finger_joint2": 0.035}
+G = 9.80665
+LIMIT = 1e-10  # the issue's; adam and Pinocchio agree to about 1e-14 here
+
+
+def _pinocchio(urdf: str, locked: dict[str, float] | None = None, payload: float = 0.0, tool: str = "tool0"):
+    model = pin.buildModelFromXML(urdf)
+    if locked:
+        q_ref = pin.neutral(model)
+        for name, value in locked.items():
+            q_ref[model.joints[model.getJointId(name)].idx_q] = value
+        model = pin.buildReducedModel(model, [model.getJointId(n) for n in locked], q_ref)
+    model.gravity.linear = np.array([0.0, 0.0, -G])
+    fid = model.getFrameId(tool)
+    if payload:
+        frame = model.frames[fid]
+        model.inertias[frame.parentJoint] += frame.placement.act(pin.Inertia(payload, np.zeros(3), np.zeros((3, 3))))
+    return model, model.createData(), fid
+
+
+def _params(robot, payload=0.0, **surface):
+    v = dict.fromkeys(robot.param_names, 0.0)
+    v.update(g=G, payload=payload, **surface)
+    return np.array([v[k] for k in robot.param_names])
+
+
+def _dynamics(robot):
+    q, dq, p = ca.SX.sym("q", robot.n), ca.SX.sym("dq", robot.n), ca.SX.sym("p", robot.n_p)
+    return ca.Function("f", [q, dq, p], [robot.mass_matrix(q, p), robot.bias(q, dq, p)])
+
+
+@pytest.mark.parametrize("urdf,joints,tool,locked,payload", [
+    (UR5, UR5_JOINTS, "tool0", None, 0.0),
+    (UR5, UR5_JOINTS, "tool0", None, 1.7),  # an unmodelled payload at the tool
+    (PANDA, PANDA_JOINTS, "tcp", FINGERS, 0.0),  # the hand's prismatic fingers locked
+], ids=["ur5", "ur5_payload", "panda_fingers_locked"])
+def test_mass_matrix_bias_and_tool_pose_match_pinocchio(urdf, joints, tool, locked, payload):
+    robot = urdf_arm(urdf, joints, tool, ("plane",), locked)
+    f = _dynamics(robot)
+    _, _, pose = tool_pose(lock_joints(urdf, locked or {}), joints, tool)
+    model, data, fid = _pinocchio(urdf, locked, payload, tool)
+    p = _params(robot, payload, s1_nz=1.0)
+    rng = np.random.default_rng(len(joints))
+    for _ in range(40):
+        q, dq = rng.uniform(-np.pi, np.pi, robot.n), rng.normal(size=robot.n)
+        M, h = (np.array(v) for v in f(q, dq, p))
+        upper = pin.crba(model, data, q)  # Pinocchio fills the upper triangle
+        np.testing.assert_allclose(M, np.triu(upper) + np.triu(upper, 1).T, rtol=0, atol=LIMIT)
+        np.testing.assert_allclose(h.ravel(), pin.rnea(model, data, q, dq, np.zeros(robot.n)), rtol=0, atol=LIMIT)
+        pin.framesForwardKinematics(model, data, q)
+        np.testing.assert_allclose(np.array(pose(q)), data.oMf[fid].homogeneous, rtol=0, atol=LIMIT)
+
+
+def test_gravity_is_a_parameter_and_the_link_friction_viscous():
+    robot = urdf_arm(UR5, UR5_JOINTS, "tool0", ("plane",))
+    f = _dynamics(robot)
+    model, data, _ = _pinocchio(UR5)
+    q, dq = np.full(6, 0.3), np.arange(1.0, 7.0)
+    p = _params(robot)
+    p_moon = p.copy()
+    p_moon[robot.param_names.index("g")] = 1.62
+    gravity = pin.computeGeneralizedGravity(model, data, q)
+    h_earth = np.array(f(q, np.zeros(6), p)[1]).ravel()
+    h_moon = np.array(f(q, np.zeros(6), p_moon)[1]).ravel()
+    np.testing.assert_allclose(h_earth, gravity, rtol=0, atol=LIMIT)
+    np.testing.assert_allclose(h_moon, gravity * 1.62 / G, rtol=0, atol=LIMIT)
+    c = p.copy()
+    c[[robot.param_names.index(f"c{j}") for j in range(1, 7)]] = 0.5
+    np.testing.assert_allclose(np.array(f(q, dq, c)[1] - f(q, dq, p)[1]).ravel(), 0.5 * dq, rtol=0, atol=1e-12)
+
+
+def _frame_jacobians(model, data, fid, q):
+    J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+    return data.oMf[fid], J[:3], J[3:]
+
+
+def test_each_surface_and_its_jacobian_against_pinocchio_kinematics():
+    """phi from Pinocchio's pose, and J = dphi/dq from its frame Jacobian (linear and angular)."""
+    surfaces = ("plane", "sphere", "cylinder", "normal")
+    robot = urdf_arm(PANDA, PANDA_JOINTS, "tcp", surfaces, FINGERS)
+    assert robot.m == 5
+    q, p = ca.SX.sym("q", robot.n), ca.SX.sym("p", robot.n_p)
+    f = ca.Function("c", [q, p], [robot.constraint(q, p), constraint_jacobian(robot, q, p)])
+    values = dict(s1_px=0.1, s1_py=-0.2, s1_pz=0.3, s1_nx=0.2, s1_ny=-0.1, s1_nz=2.0,
+                  s2_cx=0.4, s2_cy=0.1, s2_cz=0.5, s2_r=0.3,
+                  s3_ax=0.0, s3_ay=0.5, s3_az=0.0, s3_ux=1.0, s3_uy=0.2, s3_uz=0.1, s3_r=0.25,
+                  s4_nx=0.0, s4_ny=0.3, s4_nz=-1.0)
+    pv = _params(robot, **values)
+    model, data, fid = _pinocchio(PANDA, FINGERS, tool="tcp")
+    rng = np.random.default_rng(7)
+    for _ in range(40):
+        qq = rng.uniform(-2.5, 2.5, robot.n)
+        phi, J = (np.array(v) for v in f(qq, pv))
+        pin.computeJointJacobians(model, data, qq)
+        pin.framesForwardKinematics(model, data, qq)
+        oMf, Jv, Jw = _frame_jacobians(model, data, fid, qq)
+        x, R = oMf.translation, oMf.rotation
+        n1 = np.array([0.2, -0.1, 2.0]) / np.linalg.norm([0.2, -0.1, 2.0])
+        d2 = x - np.array([0.4, 0.1, 0.5])
+        d3 = x - np.array([0.0, 0.5, 0.0])
+        u3 = np.array([1.0, 0.2, 0.1]) / np.linalg.norm([1.0, 0.2, 0.1])
+        r3 = d3 - (d3 @ u3) * u3
+        n4 = np.array([0.0, 0.3, -1.0]) / np.linalg.norm([0.0, 0.3, -1.0])
+        expected_phi = [n1 @ (x - np.array([0.1, -0.2, 0.3])), np.linalg.norm(d2) - 0.3,
+                        np.linalg.norm(r3) - 0.25, R[:, 0] @ n4, R[:, 1] @ n4]
+        # d(e.n)/dq = n . (w x e) = (e x n) . w for a body axis e turning at w = Jw q'
+        expected_J = np.vstack([n1 @ Jv, d2 / np.linalg.norm(d2) @ Jv, r3 / np.linalg.norm(r3) @ Jv,
+                                np.cross(R[:, 0], n4) @ Jw, np.cross(R[:, 1], n4) @ Jw])
+        np.testing.assert_allclose(phi.ravel(), expected_phi, rtol=0, atol=LIMIT)
+        np.testing.assert_allclose(J.T, expected_J, rtol=0, atol=LIMIT)  # J is n x m: (dphi/dq)^T
+
+
+def test_a_locked_revolute_joint_sits_where_the_moving_one_would():
+    locked = {**FINGERS, "joint7": 0.7}
+    _, _, reduced = tool_pose(lock_joints(PANDA, locked), PANDA_JOINTS[:6], "tcp")
+    _, _, full = tool_pose(lock_joints(PANDA, FINGERS), PANDA_JOINTS, "tcp")
+    q = np.array([0.1, -0.4, 0.2, -1.9, 0.3, 1.2])
+    np.testing.assert_allclose(np.array(reduced(q)), np.array(full(np.append(q, 0.7))), rtol=0, atol=1e-15)
+
+
+def test_the_parameter_vector_names_joints_then_gravity_payload_and_surfaces():
+    assert param_names(2, ("sphere",)) == ("c1", "c2", "k1", "k2", "t1", "t2", "f1", "f2", "g", "payload",
+                                           "s1_cx", "s1_cy", "s1_cz", "s1_r")
+    assert {s.rows for s in SURFACES.values()} == {1, 2}
+
+
+@pytest.mark.parametrize("call,message", [
+    (lambda: urdf_arm(UR5, UR5_JOINTS, "tool0", ("wall",)), "unknown surfaces"),
+    (lambda: urdf_arm(UR5, UR5_JOINTS[:5], "tool0", ("plane",)), r"neither used nor locked: \['joint6'\]"),
+    (lambda: lock_joints(UR5, {"joint9": 0.0}), "not in the URDF"),
+    (lambda: lock_joints(UR5, {"tool0_fixed": 0.0}), "is fixed, not a revolute or prismatic"),
+    (lambda: urdf_arm(PANDA, PANDA_JOINTS, "tcp", ("plane",)), "neither used nor locked"),  # the fingers
+])
+def test_bad_arms_are_one_line_errors(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()
