@@ -25,6 +25,9 @@ from codegen.layout import MAX_DELAY, RHO_ALLOWED, RHO_SIGNALS
 from codegen.robot import Robot
 from codegen.robots import FAMILIES, Family
 from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES
+from codegen.robots.urdf import JOINT_PARAMS as URDF_JOINT_PARAMS
+from codegen.robots.urdf import SURFACES as URDF_SURFACES
+from codegen.robots.urdf import Arm
 from codegen.spec import Structure
 
 
@@ -277,6 +280,7 @@ class Config:
     sensors: Sensors = Sensors()
     actuators: Actuators | None = None
     targets: Targets = Targets()
+    arm: Arm | None = None  # robot = "urdf" only
 
     @property
     def chosen_sigma(self) -> tuple[int, ...]:
@@ -303,7 +307,8 @@ class Config:
     def structure(self) -> Structure:
         shaped = FAMILIES[self.robot.name].shaped
         return Structure(robot=self.robot.name, sigma=self.chosen_sigma, n_xc=self.force.order,
-                         n_links=self.robot.n if shaped else 0, surfaces=self.surfaces)
+                         n_links=self.robot.n if shaped and self.arm is None else 0, surfaces=self.surfaces,
+                         arm=self.arm)
 
 
 def model_parameters(config: Config) -> np.ndarray:
@@ -628,7 +633,7 @@ def _centre_of_mass_on_link(t: _Table, key: str, lc: float, length: float) -> No
         t.fail(key, f"must be within the link, 0 <= lc <= l = {length!r}, got {lc!r}")
 
 
-def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]:
+def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None]:
     """[plant] of a chain built from its links (planar): g, and lists of links, joints and surfaces."""
     links, joints, surfaces = (t.raw(k) for k in ("links", "joints", "surfaces"))
     for key, v in (("links", links), ("joints", joints), ("surfaces", surfaces)):
@@ -660,20 +665,70 @@ def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tu
     if len(kinds) >= n:
         t.fail("surfaces", f"need fewer constraints than joints (m < n = {n}), got {len(kinds)}")
     t.done()
-    robot = family.build(n, tuple(kinds))
-    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names)
+    robot = family.build(n, tuple(kinds), None)
+    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names), None
 
 
-def _fixed_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...]]:
+def _text(t: _Table, key: str) -> str:
+    v = t.raw(key)
+    if not isinstance(v, str) or not v:
+        t.fail(key, f"must be a non-empty string, got {v!r}")
+    return v
+
+
+def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], Arm]:
+    """[plant] of a URDF arm: the file (relative to the config), the tool frame, a table per joint
+    (its URDF name, and c, k, t, f), the locked joints' values, g, the payload and the surfaces."""
+    rel = _text(t, "urdf")
+    try:
+        urdf = (t.path.parent / rel).read_text()
+    except OSError as exc:
+        t.fail("urdf", f"cannot read {rel!r} (relative to the config): {exc.strerror}")
+    tool = _text(t, "tool")
+    joints = t.raw("joints")
+    if not isinstance(joints, list) or not joints:
+        t.fail("joints", "must be a non-empty list of tables")
+    values: dict[str, float] = {"g": t.number("g", nonnegative=True),
+                                "payload": t.number("payload", 0.0, nonnegative=True)}
+    names = []
+    for j, row in enumerate(joints, 1):
+        r = _Table(row, t.path, f"plant.joints[{j - 1}]")
+        names.append(_text(r, "name"))
+        for p in URDF_JOINT_PARAMS:
+            values[f"{p}{j}"] = r.number(p, positive=p != "c", nonnegative=True)
+        r.done()
+    locked_t = t.table("locked", {})
+    locked = tuple((k, locked_t.number(k)) for k in sorted(locked_t.data))
+    locked_t.done()
+    kinds = []
+    for k, row in enumerate(t.raw("surfaces"), 1):
+        r = _Table(row, t.path, f"plant.surfaces[{k - 1}]")
+        kind = r.raw("type")
+        if kind not in URDF_SURFACES:
+            r.fail("type", f"must be one of {sorted(URDF_SURFACES)}, got {kind!r}")
+        for p in URDF_SURFACES[kind].params:
+            values[f"s{k}_{p}"] = r.number(p, positive=p == "r")
+        r.done()
+        kinds.append(kind)
+    t.done()
+    arm = Arm(name=Path(rel).stem, urdf=urdf, joints=tuple(names), tool=tool, locked=locked)
+    try:
+        robot = family.build(0, tuple(kinds), arm)
+    except (ValueError, KeyError, RuntimeError) as exc:  # adam's and ours: a frame or joint the URDF lacks
+        t.fail("urdf", f"{rel}: {exc}")
+    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names), arm
+
+
+def _fixed_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None]:
     """[plant] of a fixed robot: one number per parameter (link friction may be zero)."""
-    robot = family.build(0, ())
+    robot = family.build(0, (), None)
     plant = tuple(t.number(k, positive=k not in robot.link_friction, nonnegative=True) for k in robot.param_names)
     values = dict(zip(robot.param_names, plant))
     for j in range(1, robot.n + 1):
         if f"lc{j}" in values and f"l{j}" in values:
             _centre_of_mass_on_link(t, f"lc{j}", values[f"lc{j}"], values[f"l{j}"])
     t.done()
-    return robot, (), plant
+    return robot, (), plant, None
 
 
 def parse(data: dict, path: Path) -> Config:
@@ -683,7 +738,8 @@ def parse(data: dict, path: Path) -> Config:
     family = FAMILIES.get(name) if isinstance(name, str) else None
     if family is None:
         top.fail("robot", f"must be one of {sorted(FAMILIES)}, got {name!r}")
-    robot, surfaces, plant = (_shaped_plant if family.shaped else _fixed_plant)(top.table("plant"), family)
+    reader = _urdf_plant if family.name == "urdf" else _shaped_plant if family.shaped else _fixed_plant
+    robot, surfaces, plant, arm = reader(top.table("plant"), family)
     n, m = robot.n, robot.m
 
     model_t = top.table("model")
@@ -722,7 +778,7 @@ def parse(data: dict, path: Path) -> Config:
     return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
                   mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
                   lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
-                  sensors=sensors, actuators=actuators, targets=targets)
+                  sensors=sensors, actuators=actuators, targets=targets, arm=arm)
 
 
 def load_config(path: str | Path) -> Config:

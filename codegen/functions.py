@@ -41,7 +41,7 @@ class SymbolicModel:
 
     @classmethod
     def of(cls, structure: Structure) -> "SymbolicModel":
-        robot = FAMILIES[structure.robot].build(structure.n_links, structure.surfaces)
+        robot = FAMILIES[structure.robot].build(structure.n_links, structure.surfaces, structure.arm)
         n, m = robot.n, robot.m
         return cls(structure=structure, robot=robot,
                    split=Split.from_sigma(n, structure.sigma),
@@ -197,8 +197,18 @@ def joint_diagonals(model: SymbolicModel) -> ca.Function:
                      {"K": r.stiffness(p), "T": r.motor_inertia(p), "F": r.motor_friction(p)})
 
 
+def rigid_body(model: SymbolicModel) -> ca.Function:
+    """The arm's rigid-body model, for checks against other tools: (q, dq, p) -> (M, h, tool), with
+    ``tool`` the tool frame's 4 x 4 transform in the base frame (column-major)."""
+    r = model.robot
+    q, dq, p = ca.SX.sym("q", r.n), ca.SX.sym("dq", r.n), ca.SX.sym("p", r.n_p)
+    return _function(f"{model.structure.name}_rigid_body", {"q": q, "dq": dq, "p": p},
+                     {"M": r.mass_matrix(q, p), "h": r.bias(q, dq, p), "tool": r.tool_pose(q)})
+
+
 def all_functions(model: SymbolicModel) -> tuple[ca.Function, ...]:
-    """Every function the library exports, in emission order."""
+    """Every function the library exports, in emission order (the rigid body for a URDF arm's)."""
+    extra = (rigid_body(model),) if model.robot.tool_pose is not None else ()
     return (controller(model), controller(model, steady=True), plant_rk4(model), plant_output(model),
             sample(model), sample(model, steady=True),
-            constraint(model), static_theta(model), joint_diagonals(model))
+            constraint(model), static_theta(model), joint_diagonals(model), *extra)

@@ -44,6 +44,9 @@ class Robot:
         Diagonals of K, T and F, each n x 1.
     constraint : callable ``(q, p) -> phi``
         Contact constraint phi(q), m x 1; J = (dphi/dq)^T is derived by AD.
+    tool_pose : callable ``q -> T``, optional
+        The tool frame's 4 x 4 homogeneous transform in the base frame, for an
+        arm whose surfaces act on it (a URDF arm); the library then exports it.
     """
 
     name: str
@@ -58,6 +61,7 @@ class Robot:
     motor_inertia: Diagonal
     motor_friction: Diagonal
     constraint: Constraint
+    tool_pose: Callable[[ca.SX], ca.SX] | None = None
 
     def __post_init__(self) -> None:
         if not 0 < self.m < self.n:

@@ -16,6 +16,7 @@ from pathlib import Path
 import casadi as ca
 
 from codegen.robots import FAMILIES
+from codegen.robots.urdf import Arm
 
 PREFIX = "fjr"
 _CODEGEN_DIR = Path(__file__).resolve().parent
@@ -35,7 +36,9 @@ class Structure:
         Order of the discrete force controller (2 per sigma joint for a PID).
     n_links, surfaces : int, tuple of str
         For a shaped family (planar chains): the number of links and the contact
-        surfaces, in order; 0 and () otherwise.
+        surfaces, in order; 0 and () otherwise. A URDF arm has surfaces too.
+    arm : Arm, optional
+        For ``robot = "urdf"``: the URDF, the joints used and the tool frame.
     """
 
     robot: str
@@ -43,11 +46,12 @@ class Structure:
     n_xc: int
     n_links: int = 0
     surfaces: tuple[str, ...] = ()
+    arm: Arm | None = None
 
     @property
     def name(self) -> str:
         """C symbol prefix, e.g. ``fjr_paper_two_link_s2_c2`` or ``fjr_planar3_line_s3_c2`` (sigma 1-based)."""
-        robot = FAMILIES[self.robot].label(self.n_links, self.surfaces)
+        robot = FAMILIES[self.robot].label(self.n_links, self.surfaces, self.arm)
         return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
 
 
@@ -108,6 +112,8 @@ def _codegen_digest() -> str:
 def model_hash(structure: Structure) -> str:
     """Hash stamped into the generated C and checked by the runtime before loading."""
     fields = asdict(structure)
+    if fields["arm"] is None:  # the hashes of the other families are as they were before URDF arms
+        del fields["arm"]
     if not FAMILIES[structure.robot].shaped:
         # A fixed robot's hash is as it was before shaped families existed.
         del fields["n_links"], fields["surfaces"]

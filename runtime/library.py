@@ -143,6 +143,9 @@ class Library:
         for short in ("controller", "controller_steady", "plant_rk4", "plant_output", "sample", "sample_steady",
                       "constraint", "static_theta", "joint_diagonals"):
             setattr(self, short, CasadiFunction(self._lib, f"{name}_{short}", dtype))
+        # A URDF arm's library also has its rigid-body model (M, h, the tool's pose) for checks.
+        self.rigid_body = (CasadiFunction(self._lib, f"{name}_rigid_body", dtype)
+                           if hasattr(self._lib, f"{name}_rigid_body") else None)
         self._simulate = getattr(self._lib, f"{name}_simulate")
         self._simulate.restype = ctypes.c_int
         self._fuses = getattr(self._lib, f"{name}_fuses")

@@ -69,7 +69,7 @@ BAD = [
     ([(("force", "discretization"), "euler")], r"\[force.discretization\] must be one of"),
     ([(("reference", "q"), [{"joint": 2, "offset": 0.4, "amplitude": 0.0, "omega": 0.0}])], r"must be a position-controlled joint \[1\]"),
     ([(("reference", "lambda"), [{"t": [0.0, 0.0], "value": [1.0, 2.0]}])], r"must be strictly increasing"),
-    ([(("robot",), "three_link")], r"\[robot\] must be one of \['paper_two_link', 'planar'\], got 'three_link'"),
+    ([(("robot",), "three_link")], r"\[robot\] must be one of \['paper_two_link', 'planar', 'urdf'\], got 'three_link'"),
 ]
 
 

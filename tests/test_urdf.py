@@ -153,3 +153,66 @@ def test_the_parameter_vector_names_joints_then_gravity_payload_and_surfaces():
 def test_bad_arms_are_one_line_errors(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+@pytest.fixture(scope="module", params=["ur5", "panda_fingers_locked"])
+def arm_library(request):
+    """The generated C of a 6-DoF and a 7-DoF arm, each on a table (built on demand, once)."""
+    from codegen.robots.urdf import Arm
+    from codegen.spec import Structure
+    from runtime.library import load
+
+    if request.param == "ur5":
+        arm, tool = Arm("ur5", UR5, UR5_JOINTS, "tool0"), "tool0"
+        reference = _pinocchio(UR5, tool=tool)
+    else:
+        arm, tool = Arm("panda_hand", PANDA, PANDA_JOINTS, "tcp", tuple(sorted(FINGERS.items()))), "tcp"
+        reference = _pinocchio(PANDA, FINGERS, tool=tool)
+    lib = load(Structure(robot="urdf", sigma=(1,), n_xc=2, surfaces=("plane",), arm=arm), say=lambda msg: None)
+    return lib, reference
+
+
+def test_the_generated_c_matches_pinocchio(arm_library):
+    """M, g, h, the tool pose and the table's J from the compiled library, at random q (limit 1e-10)."""
+    lib, (model, data, fid) = arm_library
+    n = lib.manifest.n
+    names = lib.manifest.param_names
+    v = dict.fromkeys(names, 0.0)
+    v.update(g=G, s1_pz=0.25, s1_nz=1.0)
+    p = np.array([v[k] for k in names])
+    rng = np.random.default_rng(n)
+    for _ in range(200):
+        q, dq = rng.uniform(-np.pi, np.pi, n), rng.normal(size=n)
+        M, h, tool = (o.copy() for o in lib.rigid_body(q, dq, p))
+        _, g, _ = lib.rigid_body(q, np.zeros(n), p)
+        upper = pin.crba(model, data, q)
+        np.testing.assert_allclose(M.reshape(n, n, order="F"), np.triu(upper) + np.triu(upper, 1).T, rtol=0, atol=LIMIT)
+        np.testing.assert_allclose(g, pin.computeGeneralizedGravity(model, data, q), rtol=0, atol=LIMIT)
+        np.testing.assert_allclose(h, pin.rnea(model, data, q, dq, np.zeros(n)), rtol=0, atol=LIMIT)
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        oMf, Jv, _ = _frame_jacobians(model, data, fid, q)
+        np.testing.assert_allclose(tool.reshape(4, 4, order="F"), oMf.homogeneous, rtol=0, atol=LIMIT)
+        phi, J = lib.phi_J(q, p)
+        np.testing.assert_allclose(phi, [oMf.translation[2] - 0.25], rtol=0, atol=LIMIT)
+        np.testing.assert_allclose(J[:, 0], Jv[2], rtol=0, atol=LIMIT)
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda d: d["plant"].update(urdf="urdf/nowhere.urdf"), r"\[plant.urdf\] cannot read 'urdf/nowhere.urdf'"),
+    (lambda d: d["plant"]["joints"][5].update(name="wrist9"), r"\[plant.urdf\] urdf/ur5.urdf: .*joint6"),
+    (lambda d: d["plant"].update(tool="flange"), r"\[plant.urdf\] urdf/ur5.urdf: .*flange"),
+    (lambda d: d["plant"]["surfaces"][0].update(type="line"), r"\[plant.surfaces\[0\].type\] must be one of"),
+    (lambda d: d["plant"]["joints"][0].update(k=-1.0), r"\[plant.joints\[0\].k\] must be > 0"),
+    (lambda d: d["plant"].update(locked={"joint9": 0.1}), r"not in the URDF"),
+])
+def test_a_bad_urdf_plant_is_a_one_line_config_error(edit, message):
+    import tomllib
+
+    from codegen.config import ConfigError, parse
+
+    path = URDF.parent / "ur5_table.toml"
+    data = tomllib.loads(path.read_text())
+    edit(data)
+    with pytest.raises(ConfigError, match=message):
+        parse(data, path)

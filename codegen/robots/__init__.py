@@ -1,9 +1,9 @@
 """The robot families the pipeline can build, by the name a config's ``robot`` gives.
 
-A family is either one fixed robot (``paper_two_link``) or a shape built from
-a number of links and a list of contact surfaces (``planar``). The family, not
-a string test, says how a structure is named, hashed, built and read from
-``[plant]``.
+A family is one fixed robot (``paper_two_link``), a shape built from a number
+of links and a list of contact surfaces (``planar``), or an arm read from a
+URDF with its surfaces (``urdf``). The family, not a string test, says how a
+structure is named, hashed, built and read from ``[plant]``.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from typing import Callable
 from codegen.robot import Robot
 from codegen.robots import paper_two_link
 from codegen.robots.planar import planar_chain
+from codegen.robots.urdf import Arm
 
 
 @dataclass(frozen=True)
@@ -24,27 +25,37 @@ class Family:
     ----------
     name : str
         The config's ``robot`` value, and the start of its structures' names.
-    build : callable ``(n_links, surfaces) -> Robot``
-        The robot of one structure (a fixed robot ignores both arguments).
+    build : callable ``(n_links, surfaces, arm) -> Robot``
+        The robot of one structure (a fixed robot ignores the arguments).
     shaped : bool
-        Built from ``n_links`` and ``surfaces``: they then name the structure
-        and enter its model hash, and ``[plant]`` lists the links and surfaces.
+        Built from ``n_links`` or an ``arm``, and ``surfaces``: they then name
+        the structure and enter its model hash, and ``[plant]`` lists them.
     """
 
     name: str
-    build: Callable[[int, tuple[str, ...]], Robot]
+    build: Callable[[int, tuple[str, ...], Arm | None], Robot]
     shaped: bool
 
-    def label(self, n_links: int, surfaces: tuple[str, ...]) -> str:
-        """The robot's part of a structure's name: ``paper_two_link``, ``planar3_line``."""
-        return f"{self.name}{n_links}_{'_'.join(surfaces)}" if self.shaped else self.name
+    def label(self, n_links: int, surfaces: tuple[str, ...], arm: Arm | None = None) -> str:
+        """The robot's part of a structure's name: ``paper_two_link``, ``planar3_line``, ``urdf_ur5_plane``."""
+        if not self.shaped:
+            return self.name
+        size = f"_{arm.name}" if arm is not None else str(n_links)
+        return f"{self.name}{size}_{'_'.join(surfaces)}"
 
 
 def _fixed(robot: Robot) -> Family:
-    return Family(robot.name, lambda n_links, surfaces: robot, shaped=False)
+    return Family(robot.name, lambda n_links, surfaces, arm: robot, shaped=False)
+
+
+def _urdf(n_links: int, surfaces: tuple[str, ...], arm: Arm | None) -> Robot:
+    if arm is None:
+        raise ValueError("robot urdf needs its arm (the URDF, joints and tool)")
+    return arm.robot(surfaces)
 
 
 FAMILIES: dict[str, Family] = {f.name: f for f in (
     _fixed(paper_two_link.ROBOT),
-    Family("planar", planar_chain, shaped=True),
+    Family("planar", lambda n_links, surfaces, arm: planar_chain(n_links, surfaces), shaped=True),
+    Family("urdf", _urdf, shaped=True),
 )}

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Callable
 
 import casadi as ca
@@ -134,6 +135,21 @@ def lock_joints(urdf: str, locked: dict[str, float]) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+@dataclass(frozen=True)
+class Arm:
+    """What a structure takes from a URDF: its text (whose bytes enter the model hash), the joints
+    the task uses in order, the tool frame, and the joints locked, with their values."""
+
+    name: str
+    urdf: str
+    joints: tuple[str, ...]
+    tool: str
+    locked: tuple[tuple[str, float], ...] = ()
+
+    def robot(self, surfaces: tuple[str, ...]) -> Robot:
+        return urdf_arm(self.urdf, self.joints, self.tool, surfaces, dict(self.locked))
+
+
 def param_names(n: int, surfaces: tuple[str, ...]) -> tuple[str, ...]:
     """c1..cn, k1.., t1.., f1.., g, payload, then s<k>_<param> per surface."""
     names = [f"{p}{j}" for p in JOINT_PARAMS for j in range(1, n + 1)] + ["g", "payload"]
@@ -152,19 +168,30 @@ def tool_pose(urdf: str, joints: tuple[str, ...], tool: str) -> tuple[ca.SX, ca.
     return q, T, ca.Function("tool_pose", [q], [T], {"cse": True})
 
 
+@lru_cache(maxsize=None)
+def _cached_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
+                locked: tuple[tuple[str, float], ...]) -> Robot:
+    return _build(urdf, joints, tool, surfaces, dict(locked))
+
+
 def urdf_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
              locked: dict[str, float] | None = None) -> Robot:
     """The robot (1)-(3) of a URDF arm on ``joints``, with ``surfaces`` on frame ``tool`` (m = their rows).
 
     ``locked`` joints are fixed at their values first; the URDF's other
-    non-fixed joints must be in ``joints`` or ``locked``.
+    non-fixed joints must be in ``joints`` or ``locked``. Built once per arguments.
     """
+    return _cached_arm(urdf, tuple(joints), tool, tuple(surfaces), tuple(sorted((locked or {}).items())))
+
+
+def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
+           locked: dict[str, float]) -> Robot:
     from adam.casadi import KinDynComputations
 
     unknown = [s for s in surfaces if s not in SURFACES]
     if unknown:
         raise ValueError(f"unknown surfaces {unknown}; known: {sorted(SURFACES)}")
-    text = lock_joints(urdf, locked or {})
+    text = lock_joints(urdf, locked)
     moving = [j.get("name") for j in ET.fromstring(text).iter("joint") if j.get("type") != "fixed"]
     loose = sorted(set(moving) - set(joints))
     if loose:
@@ -195,6 +222,7 @@ def urdf_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str,
     f_M = ca.Function("M", [q, p], [M], {"cse": True})
     f_h = ca.Function("h", [q, dq, p], [h], {"cse": True})
     f_phi = ca.Function("phi", [q, p], [ca.vertcat(*rows)], {"cse": True})
+    f_T = ca.Function("tool", [q], [T], {"cse": True})
     diag = {key: ca.Function(key, [p], [ca.vertcat(*(v[f"{key}{j}"] for j in range(1, n + 1)))])
             for key in ("k", "t", "f")}
     return Robot(
@@ -210,4 +238,5 @@ def urdf_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str,
         motor_inertia=lambda pp: diag["t"](pp),
         motor_friction=lambda pp: diag["f"](pp),
         constraint=lambda qq, pp: f_phi(qq, pp),
+        tool_pose=lambda qq: f_T(qq),
     )

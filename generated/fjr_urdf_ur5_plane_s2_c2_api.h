@@ -1,0 +1,168 @@
+/* GENERATED FILE - DO NOT EDIT. Regenerate with `make generate`.
+ * Controller API, from codegen/templates/api.h.
+ * Generator: codegen (this repository), CasADi 3.7.2
+ * Inputs: robot=urdf sigma=[2] (1-based) n_xc=2
+ * Model hash: 4e045555df689a5d
+ * SX operations: controller 8558, controller_steady 6517, plant_rk4 19020, plant_output 5055, sample 25505, sample_steady 23464, constraint 358, static_theta 2433, joint_diagonals 36, rigid_body 4013
+ */
+/* Controller and plant API for fjr_urdf_ur5_plane_s2_c2.
+ *
+ * Call fjr_urdf_ur5_plane_s2_c2_init once, then fjr_urdf_ur5_plane_s2_c2_step once per control period. All memory is
+ * the caller's (the structs below) or on the stack; there is no heap, no static
+ * mutable state and no I/O, so several controllers can run side by side.
+ *
+ * Memory: each call keeps its work arrays on the stack, at most FJR_URDF_UR5_PLANE_S2_C2_SZ_W
+ * casadi_real plus the packed inputs; `make firmware-arm` reports the measured
+ * stack per function (gcc -fstack-usage). */
+#ifndef FJR_URDF_UR5_PLANE_S2_C2_API_H
+#define FJR_URDF_UR5_PLANE_S2_C2_API_H
+
+#include <stddef.h>
+
+#include "fjr_real.h"
+#include "fjr_urdf_ur5_plane_s2_c2.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define FJR_URDF_UR5_PLANE_S2_C2_MODEL_HASH "4e045555df689a5d"
+#define FJR_URDF_UR5_PLANE_S2_C2_N 6          /* joints */
+#define FJR_URDF_UR5_PLANE_S2_C2_M 1          /* constraints */
+#define FJR_URDF_UR5_PLANE_S2_C2_NA 5        /* position-controlled joints, n - m */
+#define FJR_URDF_UR5_PLANE_S2_C2_NX 24        /* plant state [q; dq; theta; dtheta] */
+#define FJR_URDF_UR5_PLANE_S2_C2_NXC 2      /* force-controller state */
+#define FJR_URDF_UR5_PLANE_S2_C2_NXK 60      /* whole controller state (layout "state" in fjr_urdf_ur5_plane_s2_c2.json) */
+#define FJR_URDF_UR5_PLANE_S2_C2_NHW 119      /* p_hw: simulated actuators and sensors (layout "hardware") */
+#define FJR_URDF_UR5_PLANE_S2_C2_NHWS 432    /* simulated hardware state: applied torque, sensor history */
+#define FJR_URDF_UR5_PLANE_S2_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
+#define FJR_URDF_UR5_PLANE_S2_C2_NP 32        /* robot parameters (plant and model alike) */
+#define FJR_URDF_UR5_PLANE_S2_C2_NCTRL 172  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_URDF_UR5_PLANE_S2_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
+#define FJR_URDF_UR5_PLANE_S2_C2_NMEAS 25  /* measurement [q; dq; theta; dtheta; lambda] */
+#define FJR_URDF_UR5_PLANE_S2_C2_NREF 16    /* reference [qd; dqd; ddqd; lambda_d] */
+#define FJR_URDF_UR5_PLANE_S2_C2_NDIAG 28  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
+#define FJR_URDF_UR5_PLANE_S2_C2_NLOG 91    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
+#define FJR_URDF_UR5_PLANE_S2_C2_SZ_W 547    /* largest work array of any generated function */
+#define FJR_URDF_UR5_PLANE_S2_C2_DIAG_THETA_D 0  /* theta_d (6) in diag */
+#define FJR_URDF_UR5_PLANE_S2_C2_DIAG_RHO 6  /* rho (3) in diag */
+#define FJR_URDF_UR5_PLANE_S2_C2_DIAG_BETA 9  /* beta (5) in diag */
+#define FJR_URDF_UR5_PLANE_S2_C2_DIAG_E5 14  /* e5 (1) in diag */
+#define FJR_URDF_UR5_PLANE_S2_C2_DIAG_E6 15  /* e6 (1) in diag */
+#define FJR_URDF_UR5_PLANE_S2_C2_DIAG_DQ_USED 16  /* dq_used (6) in diag */
+#define FJR_URDF_UR5_PLANE_S2_C2_DIAG_DTHETA_USED 22  /* dtheta_used (6) in diag */
+
+/* Status bits returned by fjr_urdf_ur5_plane_s2_c2_step (and fjr_urdf_ur5_plane_s2_c2_simulate); any FATAL bit stops the step. */
+#define FJR_URDF_UR5_PLANE_S2_C2_OK 0
+#define FJR_URDF_UR5_PLANE_S2_C2_NONFINITE_INPUT 1  /* fatal: a measurement, reference or state is inf/NaN */
+#define FJR_URDF_UR5_PLANE_S2_C2_NONFINITE_OUTPUT 2  /* fatal: the law produced inf/NaN */
+#define FJR_URDF_UR5_PLANE_S2_C2_J_SIGMA_SINGULAR 4  /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
+#define FJR_URDF_UR5_PLANE_S2_C2_D_SINGULAR 8  /* fatal: |det D(model)| below its threshold (Assumption 3) */
+#define FJR_URDF_UR5_PLANE_S2_C2_CONSTRAINT_RESIDUAL 16  /* fatal: |phi_model(q)| above its threshold */
+#define FJR_URDF_UR5_PLANE_S2_C2_TAU_SATURATED 32  /* warning: a torque was clipped to its limit */
+#define FJR_URDF_UR5_PLANE_S2_C2_EVAL_FAILED 64  /* fatal: a generated function returned an error */
+#define FJR_URDF_UR5_PLANE_S2_C2_NONFINITE_STATE 128  /* fatal: (simulation only) the plant state went inf/NaN */
+#define FJR_URDF_UR5_PLANE_S2_C2_PLANT_J_SIGMA_SINGULAR 256  /* fatal: (simulation only) the true J_sigma (Assumption 2) */
+#define FJR_URDF_UR5_PLANE_S2_C2_PLANT_D_SINGULAR 512  /* fatal: (simulation only) the true D (Assumption 3) */
+#define FJR_URDF_UR5_PLANE_S2_C2_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
+#define FJR_URDF_UR5_PLANE_S2_C2_FATAL (FJR_URDF_UR5_PLANE_S2_C2_NONFINITE_INPUT | FJR_URDF_UR5_PLANE_S2_C2_NONFINITE_OUTPUT | FJR_URDF_UR5_PLANE_S2_C2_J_SIGMA_SINGULAR | FJR_URDF_UR5_PLANE_S2_C2_D_SINGULAR | FJR_URDF_UR5_PLANE_S2_C2_CONSTRAINT_RESIDUAL | FJR_URDF_UR5_PLANE_S2_C2_EVAL_FAILED | FJR_URDF_UR5_PLANE_S2_C2_NONFINITE_STATE | FJR_URDF_UR5_PLANE_S2_C2_PLANT_J_SIGMA_SINGULAR | FJR_URDF_UR5_PLANE_S2_C2_PLANT_D_SINGULAR)
+#define FJR_URDF_UR5_PLANE_S2_C2_GUARD_OFFSET 148  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+
+typedef struct {
+  casadi_real p_model[FJR_URDF_UR5_PLANE_S2_C2_NP];    /* the controller's robot parameters */
+  casadi_real p_ctrl[FJR_URDF_UR5_PLANE_S2_C2_NCTRL];  /* layout in fjr_urdf_ur5_plane_s2_c2.json; tau_max = INFINITY for no limit */
+} fjr_urdf_ur5_plane_s2_c2_params;
+
+typedef struct {
+  casadi_real q[6], dq[6], theta[6], dtheta[6], lambda[1];  /* layout "measurement" in fjr_urdf_ur5_plane_s2_c2.json */
+} fjr_urdf_ur5_plane_s2_c2_measurement;
+
+typedef struct {
+  casadi_real qd[5], dqd[5], ddqd[5], lambda_d[1];  /* layout "reference" */
+} fjr_urdf_ur5_plane_s2_c2_reference;
+
+typedef struct {
+  /* Zeroed by fjr_urdf_ur5_plane_s2_c2_init. Layout "state" in fjr_urdf_ur5_plane_s2_c2.json: the force controller's
+   * xc, a started flag, the time since the first sample, the first sample's
+   * errors (bumpless start) and the velocity estimator's state. */
+  casadi_real x[FJR_URDF_UR5_PLANE_S2_C2_NXK];
+} fjr_urdf_ur5_plane_s2_c2_state;
+
+typedef struct {
+  casadi_real p_plant[FJR_URDF_UR5_PLANE_S2_C2_NP];  /* the true robot's parameters */
+  casadi_real p_sim[FJR_URDF_UR5_PLANE_S2_C2_NSIM];
+} fjr_urdf_ur5_plane_s2_c2_plant_params;
+
+typedef struct {
+  casadi_real q[6], dq[6], theta[6], dtheta[6];  /* layout "plant_state" */
+} fjr_urdf_ur5_plane_s2_c2_plant_state;
+
+/* The model hash this code was generated for (checked by the runtime). */
+const char *fjr_urdf_ur5_plane_s2_c2_model_hash(void);
+
+/* Digest of the sources the library was built from ("unstamped" outside the Makefile). */
+const char *fjr_urdf_ur5_plane_s2_c2_source_digest(void);
+
+/* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
+void fjr_urdf_ur5_plane_s2_c2_init(fjr_urdf_ur5_plane_s2_c2_state *state);
+
+/* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
+ * and the state is not advanced. */
+int fjr_urdf_ur5_plane_s2_c2_step(const fjr_urdf_ur5_plane_s2_c2_params *params, const fjr_urdf_ur5_plane_s2_c2_measurement *meas,
+              const fjr_urdf_ur5_plane_s2_c2_reference *ref, fjr_urdf_ur5_plane_s2_c2_state *state, casadi_real *tau,
+              casadi_real *diag);
+
+/* What the plant's sensors report at a state: the measurement, the true phi (m)
+ * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+int fjr_urdf_ur5_plane_s2_c2_plant_measure(const fjr_urdf_ur5_plane_s2_c2_plant_params *pp, const fjr_urdf_ur5_plane_s2_c2_plant_state *x,
+                       fjr_urdf_ur5_plane_s2_c2_measurement *meas, casadi_real *phi, casadi_real *guard);
+
+/* One RK4 substep of the true plant with tau held. */
+int fjr_urdf_ur5_plane_s2_c2_plant_step(const fjr_urdf_ur5_plane_s2_c2_plant_params *pp, const casadi_real *tau, fjr_urdf_ur5_plane_s2_c2_plant_state *x);
+
+/* The simulated robot one sample at a time, the two halves of fjr_urdf_ur5_plane_s2_c2_simulate
+ * around fjr_urdf_ur5_plane_s2_c2_step, for a loop that runs the controller itself (a wall-clock
+ * loop). robot_read, at global sample k: the true signals and what the sensors
+ * of p_hw report (each NMEAS, packed q, dq, theta, dtheta, lambda), the true
+ * phi (m), and *first (the robot's first sample); it returns the plant's
+ * status bits (contact lost by the true lambda, the true J_sigma and D against
+ * p_ctrl's guards) or an evaluation error. robot_write: tau through the
+ * actuators (applied, n), then substeps RK4 steps of the plant state x (NX).
+ * Called in turn with fjr_urdf_ur5_plane_s2_c2_step, they give fjr_urdf_ur5_plane_s2_c2_simulate's bits. */
+int fjr_urdf_ur5_plane_s2_c2_robot_read(long long k, unsigned long long seed, const casadi_real *x, casadi_real *hw,
+                    const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                    const casadi_real *p_ctrl, casadi_real *truth, casadi_real *meas, casadi_real *phi,
+                    int *first);
+int fjr_urdf_ur5_plane_s2_c2_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
+                     const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                     casadi_real *applied);
+
+/* Whether the simulated hardware p_hw is ideal, so that fjr_urdf_ur5_plane_s2_c2_simulate with fuse
+ * runs each sample as one function: the sensors report the truth (no noise,
+ * bias, quantisation or delay) and the actuators apply the command (no limit,
+ * rate limit or lag). */
+int fjr_urdf_ur5_plane_s2_c2_fuses(const casadi_real *p_hw);
+
+/* Simulation: n_steps samples from the plant state x0, controller state xk0
+ * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
+ * per sample, through the actuators and sensors of p_hw. k0 is the global
+ * index of the first sample: the sensor noise of sample k is drawn from
+ * (seed, k) alone, so a run split into several calls gives the same bits.
+ * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
+ * the first fatal status; *n_done counts complete rows, and the stopping
+ * sample's row is logged with its (safe) output. With fuse != 0 and ideal
+ * hardware (fjr_urdf_ur5_plane_s2_c2_fuses), each sample is one generated function (fjr_urdf_ur5_plane_s2_c2_sample: the plant's output, the law
+ * and the first RK4 substep), with the same bits as the sample taken apart. */
+int fjr_urdf_ur5_plane_s2_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
+                  const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
+                  const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
+                  const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,
+                  casadi_real *log, casadi_real *x_out, casadi_real *xk_out, casadi_real *hw_out,
+                  long long *n_done, int *status_log);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
