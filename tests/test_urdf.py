@@ -200,18 +200,21 @@ def test_the_generated_c_matches_pinocchio(arm_library):
 
 @pytest.mark.parametrize("edit,message", [
     (lambda d: d["plant"].update(urdf="urdf/nowhere.urdf"), r"\[plant.urdf\] cannot read 'urdf/nowhere.urdf'"),
-    (lambda d: d["plant"]["joints"][5].update(name="wrist9"), r"\[plant.urdf\] urdf/ur5.urdf: .*joint6"),
-    (lambda d: d["plant"].update(tool="flange"), r"\[plant.urdf\] urdf/ur5.urdf: .*flange"),
+    (lambda d: d["plant"]["joints"][5].update(name="wrist9"), r"\[plant.urdf\] .*ur5.urdf: .*joint6"),
+    (lambda d: d["plant"].update(tool="flange"), r"\[plant.urdf\] .*ur5.urdf: .*flange"),
     (lambda d: d["plant"]["surfaces"][0].update(type="line"), r"\[plant.surfaces\[0\].type\] must be one of"),
     (lambda d: d["plant"]["joints"][0].update(k=-1.0), r"\[plant.joints\[0\].k\] must be > 0"),
     (lambda d: d["plant"].update(locked={"joint9": 0.1}), r"not in the URDF"),
 ])
 def test_a_bad_urdf_plant_is_a_one_line_config_error(edit, message):
+    """Each edit of a valid URDF config gives one ConfigError naming its key (the unedited one parses)."""
     import tomllib
 
     from codegen.config import ConfigError, parse
 
-    path = URDF.parent / "ur5_table.toml"
+    path = Path(__file__).resolve().parent / "data" / "ur5_table_draft.toml"
+    data = tomllib.loads(path.read_text())
+    assert parse(data, path).robot.n == 6
     data = tomllib.loads(path.read_text())
     edit(data)
     with pytest.raises(ConfigError, match=message):
