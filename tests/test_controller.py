@@ -142,6 +142,8 @@ def _running(lib, resolved, paper_result, k=2000):
 
 @pytest.mark.parametrize("block,index,value,bit,exc", [
     ("eps", 0, 0.0, Status.NONFINITE_OUTPUT, errors.NonFiniteOutput),   # rho1^2 / 0 in (18)
+    # Ac enters only the next force state: tau stays finite, and the API's output check must say so.
+    ("Ac", 0, np.inf, Status.NONFINITE_OUTPUT, errors.NonFiniteOutput),
     ("guard", 0, 1e9, Status.J_SIGMA_SINGULAR, errors.JSigmaSingular),  # every J_sigma is "near singular"
     ("guard", 1, 1e9, Status.D_SINGULAR, errors.DSingular),
 ])
