@@ -87,7 +87,7 @@ MUTANTS = (
            " ||\n      !all_finite(state->x, ${PU}_NXK)) {", ") {", API),
     Mutant("state advanced before the fatal check", "codegen/templates/api.c",
            "  int status = (int)flags;\n",
-           "  int status = (int)flags;\n  memcpy(state->x, xk_next, sizeof state->x);\n", API),
+           "  int status = (int)flags;\n  memcpy(state->x, out + OUT_XK, sizeof state->x);\n", API),
     Mutant("EVAL_FAILED leaves tau as the failed call wrote it", "codegen/templates/api.c",
            "    memset(tau, 0, sizeof(casadi_real) * ${PU}_N);\n    return ${PU}_EVAL_FAILED;",
            "    return ${PU}_EVAL_FAILED;", EVAL),
