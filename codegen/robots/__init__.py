@@ -25,8 +25,8 @@ class Family:
     ----------
     name : str
         The config's ``robot`` value, and the start of its structures' names.
-    build : callable ``(n_links, surfaces, arm) -> Robot``
-        The robot of one structure (a fixed robot ignores the arguments).
+    build : callable ``(n_links, surfaces, arm=None) -> Robot``
+        The robot of one structure (a fixed robot ignores the arguments; only a URDF arm has an ``arm``).
     shaped : bool
         Built from ``n_links`` or an ``arm``, and ``surfaces``: they then name
         the structure and enter its model hash, and ``[plant]`` lists them.
@@ -45,10 +45,10 @@ class Family:
 
 
 def _fixed(robot: Robot) -> Family:
-    return Family(robot.name, lambda n_links, surfaces, arm: robot, shaped=False)
+    return Family(robot.name, lambda n_links, surfaces, arm=None: robot, shaped=False)
 
 
-def _urdf(n_links: int, surfaces: tuple[str, ...], arm: Arm | None) -> Robot:
+def _urdf(n_links: int, surfaces: tuple[str, ...], arm: Arm | None = None) -> Robot:
     if arm is None:
         raise ValueError("robot urdf needs its arm (the URDF, joints and tool)")
     return arm.robot(surfaces)
@@ -56,6 +56,6 @@ def _urdf(n_links: int, surfaces: tuple[str, ...], arm: Arm | None) -> Robot:
 
 FAMILIES: dict[str, Family] = {f.name: f for f in (
     _fixed(paper_two_link.ROBOT),
-    Family("planar", lambda n_links, surfaces, arm: planar_chain(n_links, surfaces), shaped=True),
+    Family("planar", lambda n_links, surfaces, arm=None: planar_chain(n_links, surfaces), shaped=True),
     Family("urdf", _urdf, shaped=True),
 )}
