@@ -633,6 +633,21 @@ def _centre_of_mass_on_link(t: _Table, key: str, lc: float, length: float) -> No
         t.fail(key, f"must be within the link, 0 <= lc <= l = {length!r}, got {lc!r}")
 
 
+def _surfaces(t: _Table, rows: list, catalogue: dict, values: dict[str, float]) -> list[str]:
+    """The ``type`` of each [plant] surface, its parameters read into ``values`` as s<k>_<param>."""
+    kinds = []
+    for k, row in enumerate(rows, 1):
+        r = _Table(row, t.path, f"plant.surfaces[{k - 1}]")
+        kind = r.raw("type")
+        if kind not in catalogue:
+            r.fail("type", f"must be one of {sorted(catalogue)}, got {kind!r}")
+        for p in catalogue[kind].params:
+            values[f"s{k}_{p}"] = r.number(p, positive=p == "r")
+        r.done()
+        kinds.append(kind)
+    return kinds
+
+
 def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None]:
     """[plant] of a chain built from its links (planar): g, and lists of links, joints and surfaces."""
     links, joints, surfaces = (t.raw(k) for k in ("links", "joints", "surfaces"))
@@ -652,16 +667,7 @@ def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tu
             if key == "links":
                 _centre_of_mass_on_link(r, "lc", values[f"lc{j}"], values[f"l{j}"])
             r.done()
-    kinds = []
-    for k, row in enumerate(surfaces, 1):
-        r = _Table(row, t.path, f"plant.surfaces[{k - 1}]")
-        kind = r.raw("type")
-        if kind not in SURFACES:
-            r.fail("type", f"must be one of {sorted(SURFACES)}, got {kind!r}")
-        for p in SURFACES[kind].params:
-            values[f"s{k}_{p}"] = r.number(p, positive=p == "r")
-        r.done()
-        kinds.append(kind)
+    kinds = _surfaces(t, surfaces, SURFACES, values)
     if len(kinds) >= n:
         t.fail("surfaces", f"need fewer constraints than joints (m < n = {n}), got {len(kinds)}")
     t.done()
@@ -700,16 +706,10 @@ def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tupl
     locked_t = t.table("locked", {})
     locked = tuple((k, locked_t.number(k)) for k in sorted(locked_t.data))
     locked_t.done()
-    kinds = []
-    for k, row in enumerate(t.raw("surfaces"), 1):
-        r = _Table(row, t.path, f"plant.surfaces[{k - 1}]")
-        kind = r.raw("type")
-        if kind not in URDF_SURFACES:
-            r.fail("type", f"must be one of {sorted(URDF_SURFACES)}, got {kind!r}")
-        for p in URDF_SURFACES[kind].params:
-            values[f"s{k}_{p}"] = r.number(p, positive=p == "r")
-        r.done()
-        kinds.append(kind)
+    surfaces = t.raw("surfaces")
+    if not isinstance(surfaces, list) or not surfaces:
+        t.fail("surfaces", "must be a non-empty list of tables")
+    kinds = _surfaces(t, surfaces, URDF_SURFACES, values)
     t.done()
     arm = Arm(name=Path(rel).stem, urdf=urdf, joints=tuple(names), tool=tool, locked=locked)
     try:

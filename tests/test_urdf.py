@@ -205,6 +205,7 @@ def test_the_generated_c_matches_pinocchio(arm_library):
     (lambda d: d["plant"]["surfaces"][0].update(type="line"), r"\[plant.surfaces\[0\].type\] must be one of"),
     (lambda d: d["plant"]["joints"][0].update(k=-1.0), r"\[plant.joints\[0\].k\] must be > 0"),
     (lambda d: d["plant"].update(locked={"joint9": 0.1}), r"not in the URDF"),
+    (lambda d: d["plant"].update(surfaces="plane"), r"\[plant.surfaces\] must be a non-empty list of tables"),
 ])
 def test_a_bad_urdf_plant_is_a_one_line_config_error(edit, message):
     """Each edit of a valid URDF config gives one ConfigError naming its key (the unedited one parses)."""
