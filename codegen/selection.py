@@ -97,7 +97,11 @@ def evaluate(config: Config) -> list[Candidate]:
             Jv, Dv = map_columns(f, [qs.T], pv)
             # Each column holds one matrix (transposed by the C-order reshape: the same singular values).
             sj = np.linalg.svd(Jv.T.reshape(-1, m, m), compute_uv=False).min(axis=1)
-            sd = np.linalg.svd(Dv.T.reshape(-1, n - m, n - m), compute_uv=False).min(axis=1)
+            # Where J_sigma is singular D is not defined (inf or NaN entries): its sigma_min counts as 0.
+            Ds = Dv.T.reshape(-1, n - m, n - m)
+            defined = np.isfinite(Ds).all(axis=(1, 2))
+            sd = np.zeros(len(Ds))
+            sd[defined] = np.linalg.svd(Ds[defined], compute_uv=False).min(axis=1)
             j_min[name], d_min[name] = float(sj.min()), float(sd.min())
             if name == "plant":
                 j_when, d_when = float(t[sj.argmin()]), float(t[sd.argmin()])

@@ -220,3 +220,17 @@ def test_a_bad_urdf_plant_is_a_one_line_config_error(edit, message):
     edit(data)
     with pytest.raises(ConfigError, match=message):
         parse(data, path)
+
+
+def test_select_joints_scores_a_spatial_arm_whose_base_joint_cannot_press():
+    """On a horizontal table the base joint moves the tool along it: J_sigma = 0 there and D is
+    undefined, which must score as a singular candidate, not stop the search."""
+    from codegen.config import load_config
+    from codegen.selection import evaluate
+
+    config = load_config(Path(__file__).resolve().parent / "data" / "ur5_table_draft.toml")
+    candidates = {c.sigma: c for c in evaluate(config)}
+    assert len(candidates) == 6
+    base = candidates[(0,)]
+    assert base.j_min["plant"] < 1e-12 and base.d_min["plant"] == 0.0 and base.failure() is not None
+    assert candidates[(1,)].j_min["plant"] > 0.1  # the shoulder presses (its D is small by scale: issue 14)
