@@ -5,7 +5,9 @@ poses as CasADi SX from a URDF. Each joint the task uses becomes a flexible
 joint with its own stiffness, motor inertia and motor friction; the URDF's
 other joints are locked (:func:`lock_joints`): adam 0.5.0 cannot take a chain
 with prismatic finger joints in it, listed or not. Contact surfaces act on the
-tool frame, in the base frame's coordinates (:data:`SURFACES`).
+tool frame, in the base frame's coordinates (:data:`SURFACES`). As for the
+planar chains, phi > 0 lies inside the surface and lambda > 0 is a push: the
+constraint's force on the links is -J lambda.
 
 The link inertias come from the URDF and are taken as known. What the model
 may get wrong are the joints (k, T, F), gravity and an unmodelled payload, a
@@ -67,11 +69,13 @@ def _normal(x, R, p):
 
 SURFACES = {s.name: s for s in (
     Surface("plane", ("px", "py", "pz", "nx", "ny", "nz"), 1, _plane,
-            "the tool frame's origin on the plane through p with normal n"),
+            "the tool frame's origin on the plane through p; n points into the surface, the way the "
+            "tool pushes (down, (0, 0, -1), for a table below it)"),
     Surface("sphere", ("cx", "cy", "cz", "r"), 1, _sphere,
-            "the tool frame's origin on the sphere of radius r about c"),
+            "the tool frame's origin on the sphere of radius r about c, pushing outwards (inside a bowl)"),
     Surface("cylinder", ("ax", "ay", "az", "ux", "uy", "uz", "r"), 1, _cylinder,
-            "the tool frame's origin on the cylinder of radius r about the axis through a along u"),
+            "the tool frame's origin on the cylinder of radius r about the axis through a along u, "
+            "pushing outwards (inside a pipe)"),
     Surface("normal", ("nx", "ny", "nz"), 2, _normal,
             "the tool's z axis along n (its x and y axes normal to n): two rows"),
 )}
