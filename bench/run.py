@@ -249,6 +249,8 @@ def main(argv: list[str] | None = None) -> int:
         print("scaling: generating and building n-link chains ...", flush=True)
         results["scaling"] = scaling()
         results["scaling_exponents"] = plot_scaling(results["scaling"], ROOT / "bench" / "scaling.png")
+        print("arms: generating and building the URDF arms on a table ...", flush=True)
+        results["arms"] = arm_scaling()
 
     a = results["closed_loop"]["a_generated_c_loop"]["median_s"]
     for v in results["closed_loop"].values():
@@ -291,39 +293,90 @@ def _chain_scenario(lib, n: int):
     return x0, p, p_ctrl, p_hw, ref
 
 
-def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
-    """Codegen and build time, op counts, library size and C time per sample for n-link chains."""
+def _timed_structure(structure, scenario, samples: int, label: str) -> dict:
+    """Codegen and first-build time, op counts, library size and C time per closed-loop sample."""
     import tempfile
 
     from codegen.emit import generate
-    from codegen.spec import Structure
     from runtime.library import load
-    rows = []
-    for n in sizes:
-        structure = Structure(robot="planar", sigma=(n - 1,), n_xc=2, n_links=n, surfaces=("line",))
-        with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
-            generate(structure, Path(d))
-            t_gen = time.perf_counter() - t0
-        m = SymbolicModel.of(structure)
-        ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions()}
-        said: list[str] = []
+    with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
-        lib = load(structure, say=said.append)
-        t_load = time.perf_counter() - t0 if said else None  # None: committed, or built by an earlier run
-        x0, p, p_ctrl, p_hw, ref1 = _chain_scenario(lib, n)
-        refs = np.repeat(ref1, samples, axis=0)
-        p_sim = np.array([1e-4, 20.0, 20.0])
-        lay = lib.manifest.layouts
-        times, out = timed(lambda: lib.simulate(samples, 1, x0, np.zeros(lay["state"].size),
-                                                np.zeros(lay["hardware_state"].size), refs, p, p, p_ctrl, p_sim,
-                                                p_hw), 7)
-        assert len(out[1]) == samples, f"n={n}: the timing loop stopped early ({out[0]})"
-        rows.append({"n": n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
-                     "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"],
-                     "library_bytes": lib.path.stat().st_size,
-                     "c_sample_median_s": float(np.median(times)) / samples,
-                     "c_sample_min_s": float(np.min(times)) / samples})
+        generate(structure, Path(d))
+        t_gen = time.perf_counter() - t0
+    m = SymbolicModel.of(structure)
+    ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions()}
+    said: list[str] = []
+    t0 = time.perf_counter()
+    lib = load(structure, say=said.append)
+    t_load = time.perf_counter() - t0 if said else None  # None: committed, or built by an earlier run
+    x0, p, p_ctrl, p_hw, ref1 = scenario(lib)
+    refs = np.repeat(ref1, samples, axis=0)
+    p_sim = np.array([1e-4, 20.0, 20.0])
+    lay = lib.manifest.layouts
+    times, out = timed(lambda: lib.simulate(samples, 1, x0, np.zeros(lay["state"].size),
+                                            np.zeros(lay["hardware_state"].size), refs, p, p, p_ctrl, p_sim,
+                                            p_hw), 7)
+    assert len(out[1]) == samples, f"{label}: the timing loop stopped early ({out[0]})"
+    return {"n": m.robot.n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
+            "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"],
+            "library_bytes": lib.path.stat().st_size,
+            "c_sample_median_s": float(np.median(times)) / samples,
+            "c_sample_min_s": float(np.min(times)) / samples}
+
+
+def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
+    """Codegen and build time, op counts, library size and C time per sample for n-link chains."""
+    from codegen.spec import Structure
+    return [_timed_structure(Structure(robot="planar", sigma=(n - 1,), n_xc=2, n_links=n, surfaces=("line",)),
+                             lambda lib, n=n: _chain_scenario(lib, n), samples, f"n={n}") for n in sizes]
+
+
+def _arm_scenario(lib, q_alpha: np.ndarray, q_sigma: np.ndarray):
+    """A URDF arm at rest on a table, for timing: g = 0, harmonic-drive-like joints, small gains.
+
+    Q1 is 1e-6 I: the cross term B1^T P1 r1 of (22) grows as K M^-1, which reaches 1e8 on a
+    light wrist link, and with Q1 = I the loop does not stay finite for the samples timed.
+    """
+    from runtime.initial import consistent_initial_state
+    from runtime.resolve import P1, pack
+    mf = lib.manifest
+    n, na = mf.n, mf.n - 1
+    values = dict.fromkeys(mf.param_names, 0.0)
+    for j in range(1, n + 1):
+        values.update({f"k{j}": 1e4, f"t{j}": 0.1, f"f{j}": 1.0, f"c{j}": 0.5})
+    values.update(s1_pz=0.25, s1_nz=-1.0)
+    p = np.array([values[k] for k in mf.param_names])
+    x0 = consistent_initial_state(lib, p, q_alpha, np.zeros(na), q_sigma, np.array([1.0]))
+    ones = np.ones(na)
+    p_ctrl = pack(mf.layouts["control"], K1=ones, K2=2 * ones, K3=ones, K4=ones, K5=[1e-3], eps=[1.0] * 3,
+                  rho=np.zeros((3, 5)), P1=P1(ones, 2 * ones, 1e-6 * np.eye(2 * na)), Ac=np.eye(2) * 0.5,
+                  Bc=np.ones((2, 1)), Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0],
+                  tau_max=np.full(n, np.inf), L_aw=np.zeros((2, 1)), xc_start=np.zeros((2, 1)), period=[1e-4],
+                  start_time=[0.0], estimator=[0.0, 0.0, 1.0, 0.0], KI=np.zeros(na))
+    n_meas = mf.layouts["measurement"].size
+    p_hw = pack(mf.layouts["hardware"], tau_limit=np.full(n, np.inf), tau_rate=np.full(n, np.inf), lag=np.zeros(n),
+                quantum=np.zeros(n_meas), sigma=np.zeros(n_meas), bias=np.zeros(n_meas), delay=np.zeros(n_meas),
+                contact_fatal=[0.0])
+    ref = np.concatenate([q_alpha, np.zeros(2 * na), [1.0]])[None, :]
+    return x0, p, p_ctrl, p_hw, ref
+
+
+def arm_scaling(samples: int = 2000) -> list[dict]:
+    """The same figures for the URDF arms of configs/urdf, each on a table (sigma = joint 2)."""
+    from codegen.robots.urdf import Arm
+    from codegen.spec import Structure
+    urdf = ROOT / "configs" / "urdf"
+    arms = [(Arm("ur5", (urdf / "ur5.urdf").read_text(), tuple(f"joint{i}" for i in range(1, 7)), "tool0"),
+             [0.0, 1.6, -1.97, -1.57, 0.0], [-1.2]),
+            (Arm("panda_hand", (urdf / "panda_hand.urdf").read_text(), tuple(f"joint{i}" for i in range(1, 8)),
+                 "tcp", (("finger_joint1", 0.02), ("finger_joint2", 0.02))),
+             [0.0, 0.0, -2.2, 0.0, 1.9, 0.8], [0.3])]
+    rows = []
+    for arm, q_alpha, q_sigma in arms:
+        structure = Structure(robot="urdf", sigma=(1,), n_xc=2, surfaces=("plane",), arm=arm)
+        rows.append({"arm": arm.name, **_timed_structure(
+            structure, lambda lib, qa=q_alpha, qs=q_sigma: _arm_scenario(lib, np.array(qa), np.array(qs)),
+            samples, arm.name)})
     return rows
 
 
@@ -388,6 +441,12 @@ def print_table(r: dict) -> None:
         print(f"  {row['n']:>2} {row['codegen_s']:>8.2f}s {build:>12} {row['ops_total']:>13} "
               f"{row['library_bytes']:>9}B {row['c_sample_median_s'] * 1e6:>8.2f}us")
     print("  fitted exponents: " + ", ".join(f"{k}: n^{v:.2f}" for k, v in r["scaling_exponents"].items()))
+    print()
+    print("URDF arms on a table (configs/urdf):")
+    for row in r.get("arms", []):
+        build = "(cached)" if row["first_load_s"] is None else f"{row['first_load_s']:.1f}s"
+        print(f"  {row['arm']:<11} n={row['n']} {row['codegen_s']:>6.2f}s {build:>9} {row['ops_total']:>7} ops "
+              f"{row['library_bytes']:>9}B {row['c_sample_median_s'] * 1e6:>7.2f}us")
 
 
 if __name__ == "__main__":
