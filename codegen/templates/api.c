@@ -361,6 +361,16 @@ static int sample_fused(const ${P}_params *params, const ${P}_plant_params *pp, 
   return conclude(flags, out, state, tau, diag);
 }
 
+/* A simulated sample's status from its step's: the step flags the measured lambda, the
+ * simulation judges contact by the true one (plant's bits); fatal, also for a lost
+ * contact where p_hw says so. */
+static int judged(int step_status, int plant, int contact_fatal, int *fatal) {
+  int status = (step_status & ~${PU}_CONTACT_LOST) | plant;
+
+  *fatal = (status & ${PU}_FATAL) || (contact_fatal && (status & ${PU}_CONTACT_LOST));
+  return status;
+}
+
 int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
@@ -401,8 +411,7 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
       memcpy(hw + ${PU}_HWS_TAU_APPLIED, tau, sizeof tau);
       memcpy(applied, tau, sizeof tau);
       memcpy(row + ${PU}_LOG_Q_MEAS, row + ${PU}_LOG_Q, sizeof(casadi_real) * ${PU}_NMEAS);
-      status = (status & ~${PU}_CONTACT_LOST) | plant;
-      fatal = (status & ${PU}_FATAL) || (contact_fatal && (status & ${PU}_CONTACT_LOST));
+      status = judged(status, plant, contact_fatal, &fatal);
       moved = ${PU}_OK;
       if (!fatal) {
         memcpy(v, v_next, sizeof v);
@@ -418,10 +427,7 @@ int ${P}_simulate(long long n_steps, long long substeps, long long k0, unsigned 
       status = robot_read(&pp, p_hw, limits, hw, seed, k0 + k, &x, &truth, &meas, phi, &first, &plant);
       if (status) break;
       unpack_reference(rk, &r);
-      status = ${P}_step(&params, &meas, &r, &state, tau, diag);
-      /* The step flags the measured lambda; the simulation judges contact by the true one. */
-      status = (status & ~${PU}_CONTACT_LOST) | plant;
-      fatal = (status & ${PU}_FATAL) || (contact_fatal && (status & ${PU}_CONTACT_LOST));
+      status = judged(${P}_step(&params, &meas, &r, &state, tau, diag), plant, contact_fatal, &fatal);
       moved = robot_write(&pp, p_hw, hw, substeps, !fatal, first, tau, &x, applied);
       pack_state(&x, v);
       pack_measurement(&truth, row + ${PU}_LOG_Q);
