@@ -10,7 +10,7 @@ import pinocchio as pin  # the PyPI wheel `pin`, numeric only: the independent r
 import pytest
 
 from codegen.dynamics import constraint_jacobian
-from codegen.robots.urdf import SURFACES, lock_joints, param_names, tool_pose, urdf_arm
+from codegen.robots.urdf import SURFACES, lock_joints, param_names, urdf_arm
 
 URDF = Path(__file__).resolve().parent.parent / "configs" / "urdf"
 UR5 = (URDF / "ur5.urdf").read_text()
@@ -43,6 +43,11 @@ def _params(robot, payload=0.0, **surface):
     return np.array([v[k] for k in robot.param_names])
 
 
+def _pose(robot):
+    q = ca.SX.sym("q", robot.n)
+    return ca.Function("pose", [q], [robot.tool_pose(q)])
+
+
 def _dynamics(robot):
     q, dq, p = ca.SX.sym("q", robot.n), ca.SX.sym("dq", robot.n), ca.SX.sym("p", robot.n_p)
     return ca.Function("f", [q, dq, p], [robot.mass_matrix(q, p), robot.bias(q, dq, p)])
@@ -56,7 +61,7 @@ def _dynamics(robot):
 def test_mass_matrix_bias_and_tool_pose_match_pinocchio(urdf, joints, tool, locked, payload):
     robot = urdf_arm(urdf, joints, tool, ("plane",), locked)
     f = _dynamics(robot)
-    _, _, pose = tool_pose(lock_joints(urdf, locked or {}), joints, tool)
+    pose = _pose(robot)
     model, data, fid = _pinocchio(urdf, locked, payload, tool)
     p = _params(robot, payload, s1_nz=1.0)
     rng = np.random.default_rng(len(joints))
@@ -131,8 +136,8 @@ def test_each_surface_and_its_jacobian_against_pinocchio_kinematics():
 
 def test_a_locked_revolute_joint_sits_where_the_moving_one_would():
     locked = {**FINGERS, "joint7": 0.7}
-    _, _, reduced = tool_pose(lock_joints(PANDA, locked), PANDA_JOINTS[:6], "tcp")
-    _, _, full = tool_pose(lock_joints(PANDA, FINGERS), PANDA_JOINTS, "tcp")
+    reduced = _pose(urdf_arm(PANDA, PANDA_JOINTS[:6], "tcp", ("plane",), locked))
+    full = _pose(urdf_arm(PANDA, PANDA_JOINTS, "tcp", ("plane",), FINGERS))
     q = np.array([0.1, -0.4, 0.2, -1.9, 0.3, 1.2])
     np.testing.assert_allclose(np.array(reduced(q)), np.array(full(np.append(q, 0.7))), rtol=0, atol=1e-15)
 

@@ -162,16 +162,6 @@ def param_names(n: int, surfaces: tuple[str, ...]) -> tuple[str, ...]:
     return tuple(names)
 
 
-def tool_pose(urdf: str, joints: tuple[str, ...], tool: str) -> tuple[ca.SX, ca.SX, ca.Function]:
-    """The tool frame's homogeneous transform in the base frame, as a Function of q (adam)."""
-    from adam.casadi import KinDynComputations
-
-    kin = KinDynComputations(urdf, list(joints))
-    q = ca.SX.sym("q", len(joints))
-    T = kin.forward_kinematics(tool, ca.SX.eye(4), q)
-    return q, T, ca.Function("tool_pose", [q], [T], {"cse": True})
-
-
 @lru_cache(maxsize=None)
 def _cached_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
                 locked: tuple[tuple[str, float], ...]) -> Robot:
