@@ -266,10 +266,27 @@ def main(argv: list[str] | None = None) -> int:
     return 0 if all(p["ok"] for p in results["parity"].values()) else 1
 
 
+def _timing_controls(mf, K5: float, Q1_scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """p_ctrl and p_hw of the timing scenarios: unit gains, no robust terms, the force law
+    off, no guards or limits, and ideal hardware (one sigma joint, n_xc = 2)."""
+    from runtime.resolve import P1, pack
+    n, na = mf.n, mf.n - 1
+    ones = np.ones(na)
+    p_ctrl = pack(mf.layouts["control"], K1=ones, K2=2 * ones, K3=ones, K4=ones, K5=[K5], eps=[1.0] * 3,
+                  rho=np.zeros((3, 5)), P1=P1(ones, 2 * ones, Q1_scale * np.eye(2 * na)), Ac=np.eye(2) * 0.5,
+                  Bc=np.ones((2, 1)), Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0],
+                  tau_max=np.full(n, np.inf), L_aw=np.zeros((2, 1)), xc_start=np.zeros((2, 1)), period=[1e-4],
+                  start_time=[0.0], estimator=[0.0, 0.0, 1.0, 0.0], KI=np.zeros(na))
+    n_meas = mf.layouts["measurement"].size
+    p_hw = pack(mf.layouts["hardware"], tau_limit=np.full(n, np.inf), tau_rate=np.full(n, np.inf), lag=np.zeros(n),
+                quantum=np.zeros(n_meas), sigma=np.zeros(n_meas), bias=np.zeros(n_meas), delay=np.zeros(n_meas),
+                contact_fatal=[0.0])
+    return p_ctrl, p_hw
+
+
 def _chain_scenario(lib, n: int):
     """A resting n-link chain on a wall in a horizontal plane, for timing: the loop stays finite."""
     from runtime.initial import consistent_initial_state
-    from runtime.resolve import P1, pack
     mf = lib.manifest
     values = {k: 1.0 / n if k[0] in "l" else 1.0 for k in mf.param_names}
     values.update({f"lc{j}": 0.5 / n for j in range(1, n + 1)}, g=0.0, s1_angle=0.0, s1_offset=0.6)
@@ -277,18 +294,7 @@ def _chain_scenario(lib, n: int):
     na = n - 1
     q_alpha = np.full(na, 0.3)
     x0 = consistent_initial_state(lib, p, q_alpha, np.zeros(na), np.array([1.5]), np.array([1.0]))
-    lay = mf.layouts["control"]
-    ones = np.ones(na)
-    p_ctrl = pack(lay, K1=ones, K2=2 * ones, K3=ones, K4=ones, K5=[1.0], eps=[1.0] * 3, rho=np.zeros((3, 5)),
-                  P1=P1(ones, 2 * ones, np.eye(2 * na)), Ac=np.eye(2) * 0.5, Bc=np.ones((2, 1)),
-                  Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0], tau_max=np.full(n, np.inf),
-                  L_aw=np.zeros((2, 1)), xc_start=np.zeros((2, 1)), period=[1e-4], start_time=[0.0],
-                  estimator=[0.0, 0.0, 1.0, 0.0], KI=np.zeros(na))
-    hw = mf.layouts["hardware"]
-    n_meas = mf.layouts["measurement"].size
-    p_hw = pack(hw, tau_limit=np.full(n, np.inf), tau_rate=np.full(n, np.inf), lag=np.zeros(n),
-                quantum=np.zeros(n_meas), sigma=np.zeros(n_meas), bias=np.zeros(n_meas), delay=np.zeros(n_meas),
-                contact_fatal=[0.0])
+    p_ctrl, p_hw = _timing_controls(mf, K5=1.0, Q1_scale=1.0)
     ref = np.tile(np.concatenate([q_alpha, np.zeros(2 * na), [1.0]]), (1, 1))
     return x0, p, p_ctrl, p_hw, ref
 
@@ -338,7 +344,6 @@ def _arm_scenario(lib, q_alpha: np.ndarray, q_sigma: np.ndarray):
     light wrist link, and with Q1 = I the loop does not stay finite for the samples timed.
     """
     from runtime.initial import consistent_initial_state
-    from runtime.resolve import P1, pack
     mf = lib.manifest
     n, na = mf.n, mf.n - 1
     values = dict.fromkeys(mf.param_names, 0.0)
@@ -347,16 +352,7 @@ def _arm_scenario(lib, q_alpha: np.ndarray, q_sigma: np.ndarray):
     values.update(s1_pz=0.25, s1_nz=-1.0)
     p = np.array([values[k] for k in mf.param_names])
     x0 = consistent_initial_state(lib, p, q_alpha, np.zeros(na), q_sigma, np.array([1.0]))
-    ones = np.ones(na)
-    p_ctrl = pack(mf.layouts["control"], K1=ones, K2=2 * ones, K3=ones, K4=ones, K5=[1e-3], eps=[1.0] * 3,
-                  rho=np.zeros((3, 5)), P1=P1(ones, 2 * ones, 1e-6 * np.eye(2 * na)), Ac=np.eye(2) * 0.5,
-                  Bc=np.ones((2, 1)), Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0],
-                  tau_max=np.full(n, np.inf), L_aw=np.zeros((2, 1)), xc_start=np.zeros((2, 1)), period=[1e-4],
-                  start_time=[0.0], estimator=[0.0, 0.0, 1.0, 0.0], KI=np.zeros(na))
-    n_meas = mf.layouts["measurement"].size
-    p_hw = pack(mf.layouts["hardware"], tau_limit=np.full(n, np.inf), tau_rate=np.full(n, np.inf), lag=np.zeros(n),
-                quantum=np.zeros(n_meas), sigma=np.zeros(n_meas), bias=np.zeros(n_meas), delay=np.zeros(n_meas),
-                contact_fatal=[0.0])
+    p_ctrl, p_hw = _timing_controls(mf, K5=1e-3, Q1_scale=1e-6)
     ref = np.concatenate([q_alpha, np.zeros(2 * na), [1.0]])[None, :]
     return x0, p, p_ctrl, p_hw, ref
 
