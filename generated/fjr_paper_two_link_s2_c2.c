@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 664d820f44134951
+ * Model hash: 7f443f0c00180524
  * SX operations: controller 627, controller_steady 437, plant_rk4 627, plant_output 163, sample 1255, sample_steady 1066, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include "fjr_real.h"

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 664d820f44134951
+ * Model hash: 7f443f0c00180524
  * SX operations: controller 627, controller_steady 437, plant_rk4 627, plant_output 163, sample 1255, sample_steady 1066, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
@@ -470,6 +470,16 @@ static int sample_fused(const fjr_paper_two_link_s2_c2_params *params, const fjr
   return conclude(flags, out, state, tau, diag);
 }
 
+/* A simulated sample's status from its step's: the step flags the measured lambda, the
+ * simulation judges contact by the true one (plant's bits); fatal, also for a lost
+ * contact where p_hw says so. */
+static int judged(int step_status, int plant, int contact_fatal, int *fatal) {
+  int status = (step_status & ~FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST) | plant;
+
+  *fatal = (status & FJR_PAPER_TWO_LINK_S2_C2_FATAL) || (contact_fatal && (status & FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST));
+  return status;
+}
+
 int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
@@ -510,8 +520,7 @@ int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, lon
       memcpy(hw + FJR_PAPER_TWO_LINK_S2_C2_HWS_TAU_APPLIED, tau, sizeof tau);
       memcpy(applied, tau, sizeof tau);
       memcpy(row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q_MEAS, row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NMEAS);
-      status = (status & ~FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST) | plant;
-      fatal = (status & FJR_PAPER_TWO_LINK_S2_C2_FATAL) || (contact_fatal && (status & FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST));
+      status = judged(status, plant, contact_fatal, &fatal);
       moved = FJR_PAPER_TWO_LINK_S2_C2_OK;
       if (!fatal) {
         memcpy(v, v_next, sizeof v);
@@ -527,10 +536,7 @@ int fjr_paper_two_link_s2_c2_simulate(long long n_steps, long long substeps, lon
       status = robot_read(&pp, p_hw, limits, hw, seed, k0 + k, &x, &truth, &meas, phi, &first, &plant);
       if (status) break;
       unpack_reference(rk, &r);
-      status = fjr_paper_two_link_s2_c2_step(&params, &meas, &r, &state, tau, diag);
-      /* The step flags the measured lambda; the simulation judges contact by the true one. */
-      status = (status & ~FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST) | plant;
-      fatal = (status & FJR_PAPER_TWO_LINK_S2_C2_FATAL) || (contact_fatal && (status & FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST));
+      status = judged(fjr_paper_two_link_s2_c2_step(&params, &meas, &r, &state, tau, diag), plant, contact_fatal, &fatal);
       moved = robot_write(&pp, p_hw, hw, substeps, !fatal, first, tau, &x, applied);
       pack_state(&x, v);
       pack_measurement(&truth, row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q);

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: cd339fb04a0fd5e8
+ * Model hash: 49a280976148a991
  * SX operations: controller 1575, controller_steady 1018, plant_rk4 2624, plant_output 684, sample 4230, sample_steady 3674, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include "fjr_real.h"

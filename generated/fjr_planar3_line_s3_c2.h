@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: a349569e136bd192
+ * Model hash: 74a37c4dc24a52df
  * SX operations: controller 1575, controller_steady 1032, plant_rk4 2405, plant_output 642, sample 4015, sample_steady 3473, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include "fjr_real.h"

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: a349569e136bd192
+ * Model hash: 74a37c4dc24a52df
  * SX operations: controller 1575, controller_steady 1032, plant_rk4 2405, plant_output 642, sample 4015, sample_steady 3473, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>
@@ -470,6 +470,16 @@ static int sample_fused(const fjr_planar3_line_s3_c2_params *params, const fjr_p
   return conclude(flags, out, state, tau, diag);
 }
 
+/* A simulated sample's status from its step's: the step flags the measured lambda, the
+ * simulation judges contact by the true one (plant's bits); fatal, also for a lost
+ * contact where p_hw says so. */
+static int judged(int step_status, int plant, int contact_fatal, int *fatal) {
+  int status = (step_status & ~FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST) | plant;
+
+  *fatal = (status & FJR_PLANAR3_LINE_S3_C2_FATAL) || (contact_fatal && (status & FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST));
+  return status;
+}
+
 int fjr_planar3_line_s3_c2_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
                   const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
                   const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
@@ -510,8 +520,7 @@ int fjr_planar3_line_s3_c2_simulate(long long n_steps, long long substeps, long 
       memcpy(hw + FJR_PLANAR3_LINE_S3_C2_HWS_TAU_APPLIED, tau, sizeof tau);
       memcpy(applied, tau, sizeof tau);
       memcpy(row + FJR_PLANAR3_LINE_S3_C2_LOG_Q_MEAS, row + FJR_PLANAR3_LINE_S3_C2_LOG_Q, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NMEAS);
-      status = (status & ~FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST) | plant;
-      fatal = (status & FJR_PLANAR3_LINE_S3_C2_FATAL) || (contact_fatal && (status & FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST));
+      status = judged(status, plant, contact_fatal, &fatal);
       moved = FJR_PLANAR3_LINE_S3_C2_OK;
       if (!fatal) {
         memcpy(v, v_next, sizeof v);
@@ -527,10 +536,7 @@ int fjr_planar3_line_s3_c2_simulate(long long n_steps, long long substeps, long 
       status = robot_read(&pp, p_hw, limits, hw, seed, k0 + k, &x, &truth, &meas, phi, &first, &plant);
       if (status) break;
       unpack_reference(rk, &r);
-      status = fjr_planar3_line_s3_c2_step(&params, &meas, &r, &state, tau, diag);
-      /* The step flags the measured lambda; the simulation judges contact by the true one. */
-      status = (status & ~FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST) | plant;
-      fatal = (status & FJR_PLANAR3_LINE_S3_C2_FATAL) || (contact_fatal && (status & FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST));
+      status = judged(fjr_planar3_line_s3_c2_step(&params, &meas, &r, &state, tau, diag), plant, contact_fatal, &fatal);
       moved = robot_write(&pp, p_hw, hw, substeps, !fatal, first, tau, &x, applied);
       pack_state(&x, v);
       pack_measurement(&truth, row + FJR_PLANAR3_LINE_S3_C2_LOG_Q);

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: b6f30947e4b84fcf
+ * Model hash: 24871808f77f9980
  * SX operations: controller 2793, controller_steady 1859, plant_rk4 4534, plant_output 1233, sample 7428, sample_steady 6495, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include "fjr_real.h"
