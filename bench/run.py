@@ -276,7 +276,8 @@ def _timing_controls(mf, K5: float, Q1_scale: float) -> tuple[np.ndarray, np.nda
                   rho=np.zeros((3, 5)), P1=P1(ones, 2 * ones, Q1_scale * np.eye(2 * na)), Ac=np.eye(2) * 0.5,
                   Bc=np.ones((2, 1)), Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0],
                   tau_max=np.full(n, np.inf), L_aw=np.zeros((2, 1)), xc_start=np.zeros((2, 1)), period=[1e-4],
-                  start_time=[0.0], estimator=[0.0, 0.0, 1.0, 0.0], KI=np.zeros(na))
+                  start_time=[0.0], estimator=[0.0, 0.0, 1.0, 0.0], KI=np.zeros(na),
+                  feedforward=[0.0])
     n_meas = mf.layouts["measurement"].size
     p_hw = pack(mf.layouts["hardware"], tau_limit=np.full(n, np.inf), tau_rate=np.full(n, np.inf), lag=np.zeros(n),
                 quantum=np.zeros(n_meas), sigma=np.zeros(n_meas), bias=np.zeros(n_meas), delay=np.zeros(n_meas),

@@ -157,6 +157,7 @@ class Control:
     tau_max: tuple[float, ...]  # per joint, 0 = no limit
     start_time: float  # s over which the first sample's errors fade out (0: the paper's law from t = 0)
     KI: tuple[float, ...] = ()  # 1/s: the reference shifts by -KI * integral of e1 (0: the paper's law)
+    feedforward: bool = False  # the stiff-joint feedforward in (22) and (24) (codegen.control.beta)
 
 
 @dataclass(frozen=True)
@@ -391,6 +392,12 @@ class _Table:
             self.fail(key, f"must have {size} entries, got {len(items)}")
         return tuple(self.number(key, positive=positive, nonnegative=nonnegative, value=x) for x in items)
 
+    def boolean(self, key: str, default: Any = ...) -> bool:
+        v = self.raw(key, default)
+        if not isinstance(v, bool):
+            self.fail(key, f"must be true or false, got {v!r}")
+        return v
+
     def matrix(self, key: str, rows: int, cols: int, default: Any = ...) -> np.ndarray:
         v = self.raw(key, default)
         if not isinstance(v, list) or len(v) != rows or any(
@@ -455,8 +462,18 @@ def _guards(t: _Table) -> Guards:
     return g
 
 
+def _Q1(t: _Table, size: int) -> np.ndarray:
+    """Q1 of (21): a matrix, its diagonal, or a number times the identity (default 1)."""
+    v = t.raw("Q1", 1.0)
+    if isinstance(v, list) and v and not isinstance(v[0], list):
+        return np.diag(t.vector("Q1", size, positive=True))  # raw() again: the same list
+    if not isinstance(v, list):
+        return t.number("Q1", positive=True, value=v) * np.eye(size)
+    return t.matrix("Q1", size, size)
+
+
 def _control(t: _Table, na: int, m: int) -> Control:
-    Q1 = t.matrix("Q1", 2 * na, 2 * na, np.eye(2 * na).tolist())
+    Q1 = _Q1(t, 2 * na)
     if not np.allclose(Q1, Q1.T, rtol=0, atol=1e-14) or np.linalg.eigvalsh(Q1).min() <= 0:
         t.fail("Q1", "must be symmetric positive definite")
     return Control(
@@ -468,15 +485,13 @@ def _control(t: _Table, na: int, m: int) -> Control:
         tau_max=t.vector("tau_max", na + m, 0.0, nonnegative=True),
         start_time=t.number("start_time", 0.5, nonnegative=True),
         KI=t.vector("KI", na, 0.0, nonnegative=True),
+        feedforward=t.boolean("feedforward", False),
     )
 
 
 def _estimator(t: _Table) -> Estimator:
-    model = t.raw("model", True)
-    if not isinstance(model, bool):
-        t.fail("model", f"must be true or false, got {model!r}")
     e = Estimator(omega=t.number("bandwidth", positive=True), zeta=t.number("zeta", 1.0, positive=True),
-                  model=model)
+                  model=t.boolean("model", True))
     t.done()
     return e
 

@@ -42,6 +42,7 @@ class Gains:
     start_time: ca.SX
     estimator: ca.SX
     KI: ca.SX
+    feedforward: ca.SX
 
     @classmethod
     def unpack(cls, p_ctrl: ca.SX, layout: Layout) -> "Gains":
@@ -79,14 +80,36 @@ def integral_shaping(e1, e2, ddqd, z, G: Gains) -> tuple[ca.SX, ca.SX, ca.SX]:
     return e1 + G.KI * z, e2 + G.KI * e1, ddqd - G.KI * e2
 
 
-def beta(B1_, r1, e3, G: Gains, rho2) -> ca.SX:
-    """beta = -B1^T P1 r1 - K3 e3 - e3 rho2^2 / eps2 (22)."""
-    return -B1_.T @ G.P1 @ r1 - G.K3 * e3 - e3 * (rho2**2 * linalg.reciprocal(G.eps[1]))
+def beta(B1_, r1, e3, G: Gains, rho2, dq_a) -> ca.SX:
+    """beta = -B1^T P1 r1 - K3 e3 - e3 rho2^2 / eps2 (22), plus kappa q'_alpha (the stiff-joint feedforward).
+
+    kappa = p_ctrl's ``feedforward``, 0 for the paper's law. g^ of (12) holds
+    q_alpha itself, so theta^d_alpha = q_alpha + K^-1 (a torque) and its rate is
+    q'_alpha plus a torque rate over K. (22) leaves all of it to rho2, and on a
+    stiff joint the e3 loop then lags q'_alpha / (K3 + rho2^2/eps2): a drag of
+    K / (K3 + rho2^2/eps2) on the link. With kappa = 1, rho2 bounds only
+    ||theta'^d_alpha - q'_alpha|| (23).
+    """
+    return (-B1_.T @ G.P1 @ r1 - G.K3 * e3 - e3 * (rho2**2 * linalg.reciprocal(G.eps[1]))
+            + G.feedforward * dq_a)
 
 
-def tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G: Gains, rho3) -> ca.SX:
-    """tau_alpha = T (-e3 - K4 e4 - e4 rho3^2/eps3) + F theta'_alpha - K (q_alpha - theta_alpha) (24)."""
-    return T_aa * (-e3 - G.K4 * e4 - e4 * (rho3**2 * linalg.reciprocal(G.eps[2]))) + F_aa * dtheta_a - K_aa * (q_a - theta_a)
+def ddq_alpha_model(B1_, theta_a, g_hat) -> ca.SX:
+    """q''_alpha = D^-1 (theta_alpha - g^) (12), from the model: the rate of beta's feedforward term."""
+    na = theta_a.shape[0]
+    return B1_[na:, :] @ (theta_a - g_hat)
+
+
+def tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G: Gains, rho3, ddq_a) -> ca.SX:
+    """tau_alpha = T (-e3 - K4 e4 - e4 rho3^2/eps3 + kappa q''_alpha) + F theta'_alpha - K (q_alpha - theta_alpha) (24).
+
+    kappa q''_alpha (from :func:`ddq_alpha_model`) is the rate of beta's
+    feedforward, which (25) would leave to rho3: eta3 then holds beta' - kappa
+    q''_alpha instead of beta'. Without it the e4 loop lags q''_alpha, which
+    adds K / ((K3 + rho2^2/eps2)(K4 + rho3^2/eps3)) to a light link's inertia.
+    """
+    return (T_aa * (-e3 - G.K4 * e4 - e4 * (rho3**2 * linalg.reciprocal(G.eps[2])) + G.feedforward * ddq_a)
+            + F_aa * dtheta_a - K_aa * (q_a - theta_a))
 
 
 def theta_d_sigma(e5, q_s, G: Gains) -> ca.SX:
@@ -289,14 +312,15 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     e3, o3 = faded(theta_a - th_d_a, 2 * na, na)        # (16)
     signals["e3"] = e3
     rho2 = ramp[1] * rho_bound(1, G.rho, signals)
-    beta_ = beta(B1_, r1, e3, G, rho2)
+    beta_ = beta(B1_, r1, e3, G, rho2, dq_a)
     e4, o4 = faded(dtheta_a - beta_, 3 * na, na)        # (17)
     e4 = e4 - dblend * o3
     signals["e4"] = e4
     rho3 = ramp[2] * rho_bound(2, G.rho, signals)
     T_aa, F_aa, K_aa = (split(d(p_model), a) for d in
                         (robot.motor_inertia, robot.motor_friction, robot.stiffness))
-    tau_a = tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G, rho3)
+    tau_a = tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G, rho3,
+                      ddq_alpha_model(B1_, theta_a, g_hat))
 
     e5 = lam - ref.lambda_d                             # (45)
     th_d_s = theta_d_sigma(e5, q_s, G)

@@ -93,7 +93,7 @@ def control_layout(n: int, m: int, n_xc: int) -> Layout:
         ("guard", (len(GUARDS), 1)), ("tau_max", (n, 1)),
         ("L_aw", (n_xc, m)), ("xc_start", (n_xc, m)),
         ("period", (1, 1)), ("start_time", (1, 1)), ("estimator", (len(ESTIMATOR), 1)),
-        ("KI", (na, 1)),
+        ("KI", (na, 1)), ("feedforward", (1, 1)),
     )
 
 

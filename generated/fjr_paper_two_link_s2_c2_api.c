@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 7f443f0c00180524
- * SX operations: controller 627, controller_steady 437, plant_rk4 627, plant_output 163, sample 1255, sample_steady 1066, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 148fd988d3c984ff
+ * SX operations: controller 633, controller_steady 443, plant_rk4 627, plant_output 163, sample 1261, sample_steady 1072, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 73
+#define SZ_W_STEP 66
 #define SZ_W_PLANT 69
-#define SZ_W_SAMPLE 104
+#define SZ_W_SAMPLE 99
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -82,6 +82,7 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_START_TIME 46
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_ESTIMATOR 47
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_KI 51
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_FEEDFORWARD 52
 #define FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN 1
 #define FJR_PAPER_TWO_LINK_S2_C2_GUARD_PHI_MAX 2

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 7f443f0c00180524
- * SX operations: controller 627, controller_steady 437, plant_rk4 627, plant_output 163, sample 1255, sample_steady 1066, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 148fd988d3c984ff
+ * SX operations: controller 633, controller_steady 443, plant_rk4 627, plant_output 163, sample 1261, sample_steady 1072, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "7f443f0c00180524"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "148fd988d3c984ff"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -37,13 +37,13 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_NHWS 156    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PAPER_TWO_LINK_S2_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PAPER_TWO_LINK_S2_C2_NP 18        /* robot parameters (plant and model alike) */
-#define FJR_PAPER_TWO_LINK_S2_C2_NCTRL 52  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PAPER_TWO_LINK_S2_C2_NCTRL 53  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PAPER_TWO_LINK_S2_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PAPER_TWO_LINK_S2_C2_NMEAS 9  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NREF 4    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NDIAG 12  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NLOG 35    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 104    /* largest work array of any generated function */
+#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 99    /* largest work array of any generated function */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0  /* theta_d (2) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2  /* rho (3) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_BETA 5  /* beta (1) in diag */

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 49a280976148a991
- * SX operations: controller 1575, controller_steady 1018, plant_rk4 2624, plant_output 684, sample 4230, sample_steady 3674, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: fc88afcb78b2409c
+ * SX operations: controller 1581, controller_steady 1024, plant_rk4 2624, plant_output 684, sample 4236, sample_steady 3680, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 156
+#define SZ_W_STEP 138
 #define SZ_W_PLANT 152
-#define SZ_W_SAMPLE 201
+#define SZ_W_SAMPLE 182
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -82,6 +82,7 @@
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_START_TIME 87
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_ESTIMATOR 88
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_KI 92
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_FEEDFORWARD 93
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_D_MIN 1
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_PHI_MAX 2

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 49a280976148a991
- * SX operations: controller 1575, controller_steady 1018, plant_rk4 2624, plant_output 684, sample 4230, sample_steady 3674, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: fc88afcb78b2409c
+ * SX operations: controller 1581, controller_steady 1024, plant_rk4 2624, plant_output 684, sample 4236, sample_steady 3680, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "49a280976148a991"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "fc88afcb78b2409c"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
@@ -37,13 +37,13 @@ extern "C" {
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NHWS 242    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NP 28        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 93  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 94  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS 14  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NREF 5    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 53    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 201    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 182    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_THETA_D 0  /* theta_d (3) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_RHO 3  /* rho (3) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_BETA 6  /* beta (1) in diag */

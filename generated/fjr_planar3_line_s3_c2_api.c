@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 74a37c4dc24a52df
- * SX operations: controller 1575, controller_steady 1032, plant_rk4 2405, plant_output 642, sample 4015, sample_steady 3473, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: 08c5b27651154690
+ * SX operations: controller 1592, controller_steady 1049, plant_rk4 2405, plant_output 642, sample 4032, sample_steady 3490, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 168
+#define SZ_W_STEP 141
 #define SZ_W_PLANT 151
-#define SZ_W_SAMPLE 214
+#define SZ_W_SAMPLE 186
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -82,6 +82,7 @@
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_START_TIME 63
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_ESTIMATOR 64
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_KI 68
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_FEEDFORWARD 70
 #define FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN 1
 #define FJR_PLANAR3_LINE_S3_C2_GUARD_PHI_MAX 2

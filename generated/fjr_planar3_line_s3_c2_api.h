@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 74a37c4dc24a52df
- * SX operations: controller 1575, controller_steady 1032, plant_rk4 2405, plant_output 642, sample 4015, sample_steady 3473, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: 08c5b27651154690
+ * SX operations: controller 1592, controller_steady 1049, plant_rk4 2405, plant_output 642, sample 4032, sample_steady 3490, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "74a37c4dc24a52df"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "08c5b27651154690"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
@@ -37,13 +37,13 @@ extern "C" {
 #define FJR_PLANAR3_LINE_S3_C2_NHWS 225    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR3_LINE_S3_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR3_LINE_S3_C2_NP 27        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR3_LINE_S3_C2_NCTRL 70  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR3_LINE_S3_C2_NCTRL 71  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR3_LINE_S3_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR3_LINE_S3_C2_NMEAS 13  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR3_LINE_S3_C2_NREF 7    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR3_LINE_S3_C2_NDIAG 16  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR3_LINE_S3_C2_NLOG 49    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR3_LINE_S3_C2_SZ_W 214    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_S3_C2_SZ_W 186    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_THETA_D 0  /* theta_d (3) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_RHO 3  /* rho (3) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_BETA 6  /* beta (2) in diag */

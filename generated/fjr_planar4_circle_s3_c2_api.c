@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 24871808f77f9980
- * SX operations: controller 2793, controller_steady 1859, plant_rk4 4534, plant_output 1233, sample 7428, sample_steady 6495, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 0e06b36b916448de
+ * SX operations: controller 2824, controller_steady 1890, plant_rk4 4534, plant_output 1233, sample 7459, sample_steady 6526, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 265
+#define SZ_W_STEP 232
 #define SZ_W_PLANT 215
-#define SZ_W_SAMPLE 316
+#define SZ_W_SAMPLE 282
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -82,6 +82,7 @@
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_START_TIME 88
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_ESTIMATOR 89
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_KI 93
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_FEEDFORWARD 96
 #define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_D_MIN 1
 #define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_PHI_MAX 2

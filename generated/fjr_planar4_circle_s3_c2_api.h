@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 24871808f77f9980
- * SX operations: controller 2793, controller_steady 1859, plant_rk4 4534, plant_output 1233, sample 7428, sample_steady 6495, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 0e06b36b916448de
+ * SX operations: controller 2824, controller_steady 1890, plant_rk4 4534, plant_output 1233, sample 7459, sample_steady 6526, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "24871808f77f9980"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "0e06b36b916448de"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
@@ -37,13 +37,13 @@ extern "C" {
 #define FJR_PLANAR4_CIRCLE_S3_C2_NHWS 294    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR4_CIRCLE_S3_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NP 36        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR4_CIRCLE_S3_C2_NCTRL 96  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NCTRL 97  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NMEAS 17  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NDIAG 20  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NLOG 63    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 316    /* largest work array of any generated function */
+#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 282    /* largest work array of any generated function */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_THETA_D 0  /* theta_d (4) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_RHO 4  /* rho (3) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_BETA 7  /* beta (3) in diag */

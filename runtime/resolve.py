@@ -139,7 +139,7 @@ def resolve(config: Config, lib: Library, q0: np.ndarray, p_model: np.ndarray | 
                   L_aw=anti_windup_gain(force[1], force[3]), xc_start=start_map(force[0], force[2]),
                   period=sim.control_period, start_time=c.start_time,
                   estimator=[1.0, est.omega, est.zeta, float(est.model)] if est else [0.0, 0.0, 1.0, 0.0],
-                  KI=c.KI or np.zeros(len(config.alpha)))
+                  KI=c.KI or np.zeros(len(config.alpha)), feedforward=[float(c.feedforward)])
     p_sim = pack(layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
     return Resolved(p_plant=p_plant, p_model=p_model, p_ctrl=p_ctrl, p_sim=p_sim,
                     p_hw=hardware_vector(config, layouts["hardware"]), P1=P,

@@ -88,7 +88,7 @@ class Envelope:
                     tau_max=np.where(r.random(2) < 0.5, np.inf, r.uniform(5, 50, 2)),
                     L_aw=r.uniform(-1, 1, (2, 1)), xc_start=r.uniform(-1, 1, (2, 1)),
                     period=r.uniform(1e-5, 1e-3), start_time=r.uniform(0.1, 1.0), estimator=[0.0, 0.0, 1.0, 0.0],
-                    KI=r.choice([0.0, r.uniform(0, 50)], 1))
+                    KI=r.choice([0.0, r.uniform(0, 50)], 1), feedforward=r.choice([0.0, 1.0, r.uniform(0, 1)], 1))
 
     def controller_state(self, layout, xc: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
         """A controller state past its start (the paper's law): force-controller state ``xc``,

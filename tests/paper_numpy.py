@@ -100,12 +100,16 @@ def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,), z=None):
     th_d_a = D @ (ddqd - G["K1"] * e1 - G["K2"] * e2) + g - B1.T @ G["P1"] @ r1 * rho1**2 / G["eps"][0]  # (18)
     e3 = th[a] - th_d_a                                                         # (16)
     rho2 = c[1, 0] + c[1, 1] * np.linalg.norm(r1) + c[1, 2] * np.linalg.norm(e3) + c[1, 4] * np.linalg.norm(dq)
-    beta = -B1.T @ G["P1"] @ r1 - G["K3"] * e3 - e3 * rho2**2 / G["eps"][1]     # (22)
+    kappa = G.get("feedforward", np.zeros(1))[0]
+    # (22), and the stiff-joint feedforward: kappa times theta^d's exact part q_alpha's rate.
+    beta = -B1.T @ G["P1"] @ r1 - G["K3"] * e3 - e3 * rho2**2 / G["eps"][1] + kappa * dq[a]
     e4 = dth[a] - beta                                                          # (17)
     rho3 = (c[2, 0] + c[2, 1] * np.linalg.norm(r1) + c[2, 2] * np.linalg.norm(e3)
             + c[2, 3] * np.linalg.norm(e4) + c[2, 4] * np.linalg.norm(dq))
     K, T, F = KTF(p_model)
-    tau_a = T[a] * (-e3 - G["K4"] * e4 - e4 * rho3**2 / G["eps"][2]) + F[a] * dth[a] - K[a] * (q[a] - th[a])  # (24)
+    ddq_a = np.linalg.solve(D, th[a] - g)  # (12) solved for q''_alpha: the feedforward's rate
+    tau_a = (T[a] * (-e3 - G["K4"] * e4 - e4 * rho3**2 / G["eps"][2] + kappa * ddq_a)
+             + F[a] * dth[a] - K[a] * (q[a] - th[a]))                           # (24)
     e5 = lam - lamd                                                             # (45)
     th_d_s = G["K5"] * e5 + q[s]                                                # (47)
     e6 = th[s] - th_d_s                                                         # (46)
@@ -156,7 +160,7 @@ def plant_rk4(x, tau, p, h, a, b):
     return x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-VECTORS = {"K1", "K2", "K3", "K4", "K5", "KI", "eps", "guard", "tau_max", "period", "start_time", "estimator"}
+VECTORS = {"K1", "K2", "K3", "K4", "K5", "KI", "eps", "guard", "tau_max", "period", "start_time", "estimator", "feedforward"}
 
 
 def gains(p_ctrl, layout):

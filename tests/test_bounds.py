@@ -36,6 +36,27 @@ def test_with_an_exact_model_eta1_vanishes(config, lib):
     assert np.max(b["rho1"]["ratio"]) == 0.0  # the same arithmetic on the same numbers
 
 
+def test_with_the_feedforward_the_rate_terms_leave_out_what_the_law_feeds_forward(config, lib):
+    """kappa = 1: rho2 must bound ||theta'^d_alpha - q'_alpha||, and eta3 holds beta' minus the
+    model's q''_alpha = D^-1 (theta_alpha - g) of (12), from a NumPy evaluation from the paper."""
+    ff = dataclasses.replace(config, control=dataclasses.replace(config.control, feedforward=True),
+                             simulation=dataclasses.replace(config.simulation, t_end=0.5, metrics_from=0.1))
+    r = simulate(ff, lib)
+    b = bounds.check(r)
+    res, a, s, dt = r.resolved, [0], [1], ff.simulation.control_period
+    (K, T, F), (Kh, Th, Fh) = ref.KTF(res.p_plant), ref.KTF(res.p_model)
+    for k in (1000, 4000):
+        dthd = (r["theta_d"][k, a] - r["theta_d"][k - 1, a]) / dt - r["dq_used"][k, a]
+        assert np.isclose(b["rho2"]["term"][k], np.linalg.norm(dthd), rtol=1e-12, atol=0)
+        q, dq, th, dth = (r[n][k] for n in ("q", "dq", "theta", "dtheta"))
+        Dh, gh = ref.D_g(q, dq, th[s], res.p_model, a, s)
+        dbeta = (r["beta"][k] - r["beta"][k - 1]) / dt - np.linalg.solve(Dh, th[a] - gh)
+        tau, spring = r["tau"][k, a], q[a] - th[a]
+        eta3 = ((r["tau_applied"][k, a] - F[a] * dth[a] + K[a] * spring) / T[a]
+                - (tau - Fh[a] * dth[a] + Kh[a] * spring) / Th[a] - dbeta)
+        assert np.isclose(b["rho3"]["term"][k], np.linalg.norm(eta3), rtol=1e-9, atol=0)
+
+
 def test_the_shipped_bounds_hold_after_metrics_from_along_the_paper_run(paper_result):
     """After metrics_from they hold; over the whole run the report says from when on, not "held"."""
     b = bounds.check(paper_result)

@@ -47,6 +47,11 @@ BAD = [
     ([(("control", "K2"), [1.0, 2.0])], r"\[control.K2\] must have 1 entries"),
     ([(("control", "eps"), [0.1, 0.0, 0.1])], r"\[control.eps\] must be > 0"),
     ([(("control", "Q1"), [[1.0, 2.0], [2.0, 1.0]])], r"\[control.Q1\] must be symmetric positive definite"),
+    ([(("control", "Q1"), [1.0, -2.0])], r"\[control.Q1\] must be > 0"),
+    ([(("control", "Q1"), [1.0, 2.0, 3.0])], r"\[control.Q1\] must have 2 entries"),
+    ([(("control", "Q1"), 0.0)], r"\[control.Q1\] must be > 0"),
+    ([(("control", "Q1"), "identity")], r"\[control.Q1\] must be a number"),
+    ([(("control", "feedforward"), 1)], r"\[control.feedforward\] must be true or false, got 1"),
     ([(("control", "sigma"), [3])], r"\[control.sigma\] joint indices must be distinct and in 1..2"),
     ([(("control", "sigma"), [1, 2])], r"\[control.sigma\] must be a list of 1 joint"),
     ([(("control", "sigma"), "automatic")], r"\[control.sigma\] must be a list of 1 joint indices \(1-based\) or \"auto\""),
@@ -87,6 +92,17 @@ def test_shipped_config_loads():
     assert cfg.sigma == (1,) and cfg.alpha == (0,)
     assert cfg.control.K1 == (8.0,) and cfg.control.K4 == (10.0,)
     assert cfg.mismatch == 0.10
+
+
+@pytest.mark.parametrize("Q1,want", [(2.5, 2.5 * np.eye(2)), ([1.0, 3.0], np.diag([1.0, 3.0])),
+                                     ([[2.0, 0.5], [0.5, 1.0]], [[2.0, 0.5], [0.5, 1.0]])])
+def test_Q1_is_a_matrix_its_diagonal_or_a_multiple_of_the_identity(Q1, want):
+    np.testing.assert_array_equal(parse(_with([(("control", "Q1"), Q1)]), PAPER).control.Q1, want)
+
+
+def test_the_feedforward_is_off_unless_asked_for():
+    assert parse(_with([]), PAPER).control.feedforward is False
+    assert parse(_with([(("control", "feedforward"), True)]), PAPER).control.feedforward is True
 
 
 def test_sigma_auto_runs_the_joint_selection():

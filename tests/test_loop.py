@@ -92,13 +92,13 @@ def _assert_state(got, x, k):
 
 def _asymmetric(config):
     """paper_fig4 with the symmetries that hide bugs broken: K3 != K4, three different eps,
-    omega != 1 with a phase, unequal links, and the integral on."""
+    omega != 1 with a phase, unequal links, and the integral and the stiff-joint feedforward on."""
     names = config.robot.param_names
     plant = list(config.plant)
     plant[names.index("l2")], plant[names.index("lc2")] = 0.9, 0.4
     q = dataclasses.replace(config.q_d[0], omega=1.3, phase=0.4)
     return dataclasses.replace(config, plant=tuple(plant), q_d=(q,), control=dataclasses.replace(
-        config.control, K3=(12.0,), K4=(7.0,), eps=(0.1, 0.15, 0.2), KI=(2.0,)))
+        config.control, K3=(12.0,), K4=(7.0,), eps=(0.1, 0.15, 0.2), KI=(2.0,), feedforward=True))
 
 
 @pytest.mark.parametrize("variant", ["paper", "asymmetric"])
@@ -113,6 +113,7 @@ def test_generated_closed_loop_matches_a_numpy_closed_loop(config, lib, model, v
     result = simulate(cfg, lib)
     res = result.resolved
     gains = ref.gains(res.p_ctrl, model.control)
+    gains["feedforward"] = np.array([float(cfg.control.feedforward)])  # the config's word, not p_ctrl's
     h, a, b = res.p_sim
     x, xc, z = result.x0.copy(), np.zeros(2), np.zeros(1)
     for k in range(len(result.t)):

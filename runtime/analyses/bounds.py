@@ -8,6 +8,11 @@ cover can be computed sample by sample:
 - eta3 = T^-1 [tau_a - F theta'_a + K (q_a - theta_a)]
          - T^^-1 [tau_a - F^ theta'_a + K^ (q_a - theta_a)] - beta', eq. (25).
 
+With the stiff-joint feedforward kappa (:func:`codegen.control.beta`), the law
+feeds kappa q'_alpha forward in beta and kappa q''_alpha (its model's, (12))
+in tau_alpha, so rho2 must bound ||theta'^d_alpha - kappa q'_alpha|| and eta3
+holds beta' - kappa q''_alpha instead of beta'.
+
 theta^d and beta only change at the samples (zero-order hold), so their
 derivatives are backward differences over one control period, as the loop
 itself would see them.
@@ -25,6 +30,7 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import linprog
 
+from codegen import linalg
 from codegen.dynamics import D_and_g, augmented_accelerations
 from codegen.functions import SymbolicModel
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS, plant_state_layout
@@ -35,7 +41,8 @@ from runtime.errors import InputError
 
 @lru_cache(maxsize=None)
 def _terms(structure: Structure) -> ca.Function:
-    """(x, p_plant, p_model, p_sim) -> eta1 = (D - D^) q''_a + g - g^, q'' from the true plant (20)."""
+    """(x, p_plant, p_model, p_sim) -> eta1 = (D - D^) q''_a + g - g^, q'' from the true plant (20),
+    and the model's q''_a = D^-1 (theta_a - g^) (12) that the stiff-joint feedforward uses."""
     model = SymbolicModel.of(structure)
     r, sp = model.robot, model.split
     x = ca.SX.sym("x", model.n_x)
@@ -48,7 +55,9 @@ def _terms(structure: Structure) -> ca.Function:
     D, g = D_and_g(r, sp, q, dq, th[s], p)
     Dh, gh = D_and_g(r, sp, q, dq, th[s], ph)
     eta1 = (D - Dh) @ ddq[a] + g - gh
-    return ca.Function("terms", [x, p, ph, p_sim], [eta1], ["x", "p_plant", "p_model", "p_sim"], ["eta1"])
+    ddq_model = linalg.solve(Dh, th[a] - gh)
+    return ca.Function("terms", [x, p, ph, p_sim], [eta1, ddq_model], ["x", "p_plant", "p_model", "p_sim"],
+                       ["eta1", "ddq_model"])
 
 
 def holds_from(t: np.ndarray, ratio: np.ndarray) -> float:
@@ -109,11 +118,12 @@ def check(result) -> dict:
     a = list(cfg.alpha)
     x = np.column_stack([result[k] for k in plant_state_layout(cfg.robot.n).names()])
     N = len(result.t)
-    eta1 = map_columns(_terms(cfg.structure), [x.T], res.p_plant, res.p_model, res.p_sim)[0].T
+    eta1, ddq_model = (v.T for v in map_columns(_terms(cfg.structure), [x.T], res.p_plant, res.p_model, res.p_sim))
     dt = cfg.simulation.control_period
+    kappa = float(cfg.control.feedforward)
     undefined = np.full((1, len(a)), np.nan)  # sample 0: no previous sample to difference against
-    dthd = np.vstack([undefined, np.diff(result["theta_d"][:, a], axis=0) / dt])
-    dbeta = np.vstack([undefined, np.diff(result["beta"], axis=0) / dt])
+    dthd = np.vstack([undefined, np.diff(result["theta_d"][:, a], axis=0) / dt]) - kappa * result["dq_used"][:, a]
+    dbeta = np.vstack([undefined, np.diff(result["beta"], axis=0) / dt]) - kappa * ddq_model
     ps = ca.SX.sym("p", cfg.robot.n_p)
     ktf = ca.Function("ktf", [ps], [cfg.robot.stiffness(ps), cfg.robot.motor_inertia(ps),
                                     cfg.robot.motor_friction(ps)])
