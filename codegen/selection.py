@@ -34,8 +34,9 @@ class Candidate:
     sigma: tuple[int, ...]
     j_min: dict[str, float]     # min over the motion of sigma_min(J_sigma), "plant" and "model"
     d_min: dict[str, float]     # the same for D
+    d_rank: dict[str, float]    # the same for diag(D)^-1 D, D's distance to a loss of rank
     j_when: float               # time of the plant's J_sigma minimum
-    d_when: float
+    d_when: float               # time of the plant's diag(D)^-1 D minimum
 
     @property
     def score(self) -> float:
@@ -45,11 +46,12 @@ class Candidate:
 
     def failure(self) -> str | None:
         for what, values, when, assumption in (("J_sigma", self.j_min, self.j_when, 2),
-                                               ("D", self.d_min, self.d_when, 3)):
+                                               ("D", self.d_rank, self.d_when, 3)):
             worst = min(values, key=values.get)
             if values[worst] < ASSUMPTION_SV_MIN:
+                of = "sigma_min" if what == "J_sigma" else "sigma_min of diag(D)^-1 D"
                 return (f"{what} near singular (Assumption {assumption}) in the {worst}: "
-                        f"sigma_min {values[worst]:.2e} near t={when:.2f} s")
+                        f"{of} {values[worst]:.2e} near t={when:.2f} s")
         return None
 
 
@@ -92,7 +94,7 @@ def evaluate(config: Config) -> list[Candidate]:
         J_s = constraint_jacobian(robot, q, p)[list(sigma), :]
         D, _ = D_and_g(robot, sp, q, zero, ca.DM.zeros(m), p)
         f = ca.Function("f", [q, p], [ca.vec(J_s), ca.vec(D)])
-        j_min, d_min, j_when, d_when = {}, {}, 0.0, 0.0
+        j_min, d_min, d_rank, j_when, d_when = {}, {}, {}, 0.0, 0.0
         for name, pv in params.items():
             Jv, Dv = map_columns(f, [qs.T], pv)
             # Each column holds one matrix (transposed by the C-order reshape: the same singular values).
@@ -100,22 +102,26 @@ def evaluate(config: Config) -> list[Candidate]:
             # Where J_sigma is singular D is not defined (inf or NaN entries): its sigma_min counts as 0.
             Ds = Dv.T.reshape(-1, n - m, n - m)
             defined = np.isfinite(Ds).all(axis=(1, 2))
-            sd = np.zeros(len(Ds))
+            sd, sr = np.zeros(len(Ds)), np.zeros(len(Ds))
             sd[defined] = np.linalg.svd(Ds[defined], compute_uv=False).min(axis=1)
-            j_min[name], d_min[name] = float(sj.min()), float(sd.min())
+            rows = Ds[defined] / np.diagonal(Ds[defined], axis1=1, axis2=2)[:, :, None]
+            sr[defined] = np.linalg.svd(rows, compute_uv=False).min(axis=1)
+            j_min[name], d_min[name], d_rank[name] = float(sj.min()), float(sd.min()), float(sr.min())
             if name == "plant":
-                j_when, d_when = float(t[sj.argmin()]), float(t[sd.argmin()])
-        out.append(Candidate(sigma=sigma, j_min=j_min, d_min=d_min, j_when=j_when, d_when=d_when))
+                j_when, d_when = float(t[sj.argmin()]), float(t[sr.argmin()])
+        out.append(Candidate(sigma=sigma, j_min=j_min, d_min=d_min, d_rank=d_rank, j_when=j_when, d_when=d_when))
     return sorted(out, key=lambda c: -c.score)
 
 
 def report(config: Config, candidates: list[Candidate]) -> tuple[str, tuple[int, ...] | None]:
     """The table, a verdict per candidate, and the chosen sigma (0-based; None if none is sound)."""
-    lines = [f"{'sigma':>8} {'min sv J_s plant':>17} {'model':>9} {'min sv D plant':>15} {'model':>9}  verdict"]
+    lines = [f"{'sigma':>8} {'min sv J_s plant':>17} {'model':>9} {'min sv D plant':>15} {'model':>9} "
+             f"{'diag(D)^-1 D':>13}  verdict"]
     for c in candidates:
         why = c.failure()
         lines.append(f"{str([j + 1 for j in c.sigma]):>8} {c.j_min['plant']:>17.3g} {c.j_min['model']:>9.3g} "
-                     f"{c.d_min['plant']:>15.3g} {c.d_min['model']:>9.3g}  {why or 'ok'}")
+                     f"{c.d_min['plant']:>15.3g} {c.d_min['model']:>9.3g} {min(c.d_rank.values()):>13.3g}  "
+                     f"{why or 'ok'}")
     good = [c for c in candidates if c.failure() is None]
     best = good[0].sigma if good else candidates[0].sigma
     verdict = (f"best: sigma = {[j + 1 for j in best]} (largest product of worst-case singular values, "

@@ -13,7 +13,7 @@ from conftest import PAPER, ROOT
 
 def _candidate(sigma, j, d):
     return Candidate(sigma=sigma, j_min={"plant": j, "model": j}, d_min={"plant": d, "model": d},
-                     j_when=1.0, d_when=2.0)
+                     d_rank={"plant": d, "model": d}, j_when=1.0, d_when=2.0)
 
 
 def test_auto_with_no_sound_candidate_says_loading_fails(config):
