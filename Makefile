@@ -8,7 +8,9 @@ CFLAGS ?= -O3
 # The flags live in one file, which runtime/build.py reads too (an installed copy has no Makefile).
 STRICT := $(shell cat codegen/templates/cflags.txt)
 
-CONFIGS := $(wildcard configs/*.toml)
+# The shipped configs whose C is committed: all but the URDF arms', whose megabytes of C
+# (30 s to compile) are generated and built on first use instead (tests/mutants.py skips them too).
+CONFIGS := $(shell grep -L '^robot = "urdf"' configs/*.toml)
 # Where `build` reads C and writes libraries; the runtime points these at its
 # cache to build a structure that has no committed code (runtime/library.py).
 GEN ?= generated

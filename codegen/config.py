@@ -27,7 +27,7 @@ from codegen.robots import FAMILIES, Family
 from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES
 from codegen.robots.urdf import JOINT_PARAMS as URDF_JOINT_PARAMS
 from codegen.robots.urdf import SURFACES as URDF_SURFACES
-from codegen.robots.urdf import Arm
+from codegen.robots.urdf import Arm, ToolBody
 from codegen.spec import Structure
 
 
@@ -697,15 +697,29 @@ def _text(t: _Table, key: str) -> str:
     return v
 
 
+def _tool_body(t: _Table) -> ToolBody:
+    """[plant.tool_body]: a tool's mass, centre of mass and principal inertias, along the tool frame."""
+    body = ToolBody(mass=t.number("mass", positive=True), com=t.vector("com", 3),  # type: ignore[arg-type]
+                    inertia=t.vector("inertia", 3, positive=True))  # type: ignore[arg-type]
+    small, middle, large = sorted(body.inertia)
+    if large > small + middle:
+        t.fail("inertia", f"{list(body.inertia)} breaks the triangle inequality: no rigid body has these moments")
+    t.done()
+    return body
+
+
 def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], Arm]:
     """[plant] of a URDF arm: the file (relative to the config), the tool frame, a table per joint
-    (its URDF name, and c, k, t, f), the locked joints' values, g, the payload and the surfaces."""
+    (its URDF name, and c, k, t, f), the locked joints' values, g, the payload, the surfaces, and
+    the tool mounted on the tool frame: its contact point ``tcp`` and its body ``tool_body``."""
     rel = _text(t, "urdf")
     try:
         urdf = (t.path.parent / rel).read_text()
     except OSError as exc:
         t.fail("urdf", f"cannot read {rel!r} (relative to the config): {exc.strerror}")
     tool = _text(t, "tool")
+    tcp = t.vector("tcp", 3, [0.0, 0.0, 0.0])
+    tool_body = _tool_body(t.table("tool_body")) if t.has("tool_body") else None
     joints = t.raw("joints")
     if not isinstance(joints, list) or not joints:
         t.fail("joints", "must be a non-empty list of tables")
@@ -726,7 +740,8 @@ def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tupl
         t.fail("surfaces", "must be a non-empty list of tables")
     kinds = _surfaces(t, surfaces, URDF_SURFACES, values)
     t.done()
-    arm = Arm(name=Path(rel).stem, urdf=urdf, joints=tuple(names), tool=tool, locked=locked)
+    arm = Arm(name=Path(rel).stem, urdf=urdf, joints=tuple(names), tool=tool, locked=locked,
+              tool_body=tool_body, tcp=tcp)  # type: ignore[arg-type]
     try:
         robot = family.build(0, tuple(kinds), arm)
     except (ValueError, KeyError, RuntimeError) as exc:  # adam's and ours: a frame or joint the URDF lacks

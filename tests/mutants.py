@@ -204,7 +204,9 @@ def _run(cmd: list[str], cwd: Path, timeout: float = 1800) -> subprocess.Complet
 
 
 def _regenerate(scratch: Path) -> subprocess.CompletedProcess:
-    configs = sorted(str(p.relative_to(scratch)) for p in (scratch / "configs").glob("*.toml"))
+    # The configs `make generate` commits C for (the Makefile's CONFIGS): the URDF arms build on demand.
+    configs = sorted(str(p.relative_to(scratch)) for p in (scratch / "configs").glob("*.toml")
+                     if 'robot = "urdf"' not in p.read_text().splitlines())
     gen = _run([sys.executable, "-m", "codegen", "--out", "generated", *configs], scratch)
     if gen.returncode:
         return gen

@@ -10,7 +10,7 @@ import pinocchio as pin  # the PyPI wheel `pin`, numeric only: the independent r
 import pytest
 
 from codegen.dynamics import constraint_jacobian
-from codegen.robots.urdf import SURFACES, lock_joints, param_names, urdf_arm
+from codegen.robots.urdf import SURFACES, ToolBody, attach_tool, lock_joints, param_names, urdf_arm
 
 URDF = Path(__file__).resolve().parent.parent / "configs" / "urdf"
 UR5 = (URDF / "ur5.urdf").read_text()
@@ -134,6 +134,40 @@ def test_each_surface_and_its_jacobian_against_pinocchio_kinematics():
         np.testing.assert_allclose(J.T, expected_J, rtol=0, atol=LIMIT)  # J is n x m: (dphi/dq)^T
 
 
+def test_a_mounted_tool_matches_pinocchio_with_the_body_added_to_its_joint():
+    """A tool body (off-centre, unequal moments) and a TCP: Pinocchio gets them through its own API,
+    an inertia added to the last joint and a frame, not through the URDF attach_tool writes."""
+    body = ToolBody(mass=1.3, com=(0.01, -0.02, 0.05), inertia=(4e-3, 3e-3, 2e-3))
+    tcp = (0.02, 0.01, 0.12)
+    robot = urdf_arm(UR5, UR5_JOINTS, "tool0", ("plane",), tool_body=body, tcp=tcp)
+    f, pose = _dynamics(robot), _pose(robot)
+    model, data, fid = _pinocchio(UR5, payload=0.0)
+    flange = model.frames[fid]
+    model.inertias[flange.parentJoint] += flange.placement.act(pin.Inertia(body.mass, np.array(body.com),
+                                                                           np.diag(body.inertia)))
+    tip = flange.placement * pin.SE3(np.eye(3), np.array(tcp))
+    payload = 0.6  # the payload sits at the TCP
+    model.inertias[flange.parentJoint] += tip.act(pin.Inertia(payload, np.zeros(3), np.zeros((3, 3))))
+    data = model.createData()
+    p = _params(robot, payload, s1_nz=1.0)
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        q, dq = rng.uniform(-np.pi, np.pi, 6), rng.normal(size=6)
+        M, h = (np.array(v) for v in f(q, dq, p))
+        upper = pin.crba(model, data, q)
+        np.testing.assert_allclose(M, np.triu(upper) + np.triu(upper, 1).T, rtol=0, atol=LIMIT)
+        np.testing.assert_allclose(h.ravel(), pin.rnea(model, data, q, dq, np.zeros(6)), rtol=0, atol=LIMIT)
+        pin.forwardKinematics(model, data, q)
+        np.testing.assert_allclose(np.array(pose(q)), (data.oMi[flange.parentJoint] * tip).homogeneous,
+                                   rtol=0, atol=LIMIT)
+
+
+def test_no_tool_leaves_the_urdf_and_the_frame_as_they_are():
+    assert attach_tool(UR5, "tool0", None, (0.0, 0.0, 0.0)) == (UR5, "tool0")
+    with pytest.raises(ValueError, match="tool frame 'flange' is not a link"):
+        attach_tool(UR5, "flange", None, (0.0, 0.0, 0.1))
+
+
 def test_a_locked_revolute_joint_sits_where_the_moving_one_would():
     locked = {**FINGERS, "joint7": 0.7}
     reduced = _pose(urdf_arm(PANDA, PANDA_JOINTS[:6], "tcp", ("plane",), locked))
@@ -211,6 +245,13 @@ def test_the_generated_c_matches_pinocchio(arm_library):
     (lambda d: d["plant"]["joints"][0].update(k=-1.0), r"\[plant.joints\[0\].k\] must be > 0"),
     (lambda d: d["plant"].update(locked={"joint9": 0.1}), r"not in the URDF"),
     (lambda d: d["plant"].update(surfaces="plane"), r"\[plant.surfaces\] must be a non-empty list of tables"),
+    (lambda d: d["plant"].update(tcp=[0.0, 0.1]), r"\[plant.tcp\] must have 3 entries"),
+    (lambda d: d["plant"].update(tool_body={"mass": 1.0, "com": [0, 0, 0], "inertia": [1e-3, 1e-3, 3e-3]}),
+     r"\[plant.tool_body.inertia\] \[0.001, 0.001, 0.003\] breaks the triangle inequality"),
+    (lambda d: d["plant"].update(tool_body={"mass": 0.0, "com": [0, 0, 0], "inertia": [1e-3, 1e-3, 1e-3]}),
+     r"\[plant.tool_body.mass\] must be > 0"),
+    (lambda d: d["plant"].update(tool_body={"mass": 1.0, "com": [0, 0, 0], "inertia": [1e-3] * 3, "izz": 1.0}),
+     r"\[plant.tool_body.izz\] is not a known key"),
 ])
 def test_a_bad_urdf_plant_is_a_one_line_config_error(edit, message):
     """Each edit of a valid URDF config gives one ConfigError naming its key (the unedited one parses)."""
@@ -218,7 +259,7 @@ def test_a_bad_urdf_plant_is_a_one_line_config_error(edit, message):
 
     from codegen.config import ConfigError, parse
 
-    path = Path(__file__).resolve().parent / "data" / "ur5_table_draft.toml"
+    path = URDF.parent / "ur5_table.toml"
     data = tomllib.loads(path.read_text())
     assert parse(data, path).robot.n == 6
     data = tomllib.loads(path.read_text())
@@ -229,13 +270,60 @@ def test_a_bad_urdf_plant_is_a_one_line_config_error(edit, message):
 
 def test_select_joints_scores_a_spatial_arm_whose_base_joint_cannot_press():
     """On a horizontal table the base joint moves the tool along it: J_sigma = 0 there and D is
-    undefined, which must score as a singular candidate, not stop the search."""
+    undefined, which must score as a singular candidate, not stop the search. The shoulder
+    presses: its D is 1e-7 by the scale of harmonic-drive joints, and sound all the same."""
     from codegen.config import load_config
-    from codegen.selection import evaluate
+    from codegen.selection import choose, evaluate
 
-    config = load_config(Path(__file__).resolve().parent / "data" / "ur5_table_draft.toml")
+    config = load_config(URDF.parent / "ur5_table.toml")
     candidates = {c.sigma: c for c in evaluate(config)}
     assert len(candidates) == 6
     base = candidates[(0,)]
     assert base.j_min["plant"] < 1e-12 and base.d_min["plant"] == 0.0 and base.failure() is not None
-    assert candidates[(1,)].j_min["plant"] > 0.1  # the shoulder presses (its D is small by scale: issue 14)
+    shoulder = candidates[(1,)]
+    assert shoulder.j_min["plant"] > 0.1 and shoulder.d_min["plant"] < 1e-6 and shoulder.failure() is None
+    assert choose(config) == config.sigma == (1,)
+
+
+@pytest.fixture(scope="module", params=["ur5_table", "ur5_table_hardware"])
+def ur5_task(request):
+    """A shipped UR5 task and its library (built on demand, once for both: one structure)."""
+    from codegen.config import load_config
+    from runtime.library import load
+
+    config = load_config(URDF.parent / f"{request.param}.toml")
+    return config, load(config.structure, say=lambda msg: None)
+
+
+@pytest.mark.parametrize("seed", range(1, 7))
+def test_the_shipped_ur5_tasks_meet_the_issues_targets(ur5_task, seed):
+    """Issue 14's targets after 3 s, on model seeds 1-6 (and sensor seeds 1-6 on the hardware):
+    every position error <= 1e-2 rad, force RMS <= 5 % of the peak, |phi| <= 1e-8, no NaN; and
+    the table never pulls. The numbers are the issue's, not the configs' [targets]."""
+    import dataclasses
+
+    from runtime.loop import simulate
+
+    config, lib = ur5_task
+    config = dataclasses.replace(config, seed=seed)
+    if not config.sensors.ideal:
+        config = dataclasses.replace(config, sensors=dataclasses.replace(config.sensors, seed=seed))
+    result = simulate(config, lib, decimate=50)
+    m = result.metrics
+    assert config.simulation.metrics_from == 3.0 and result.ok
+    assert all(np.all(np.isfinite(v)) for v in result.signals.values())
+    assert max(m[f"position_error_max_q{j + 1}"] for j in config.alpha) <= 1e-2
+    assert m["force_error_rms_relative_1"] <= 0.05
+    assert m["constraint_residual_max"] <= 1e-8
+    assert m["lambda_min"] > 0.0
+
+
+def test_the_ur5_task_needs_the_feedforward(ur5_task):
+    """Without it the e3 and e4 loops' lag drags the wrists: ten times the position target."""
+    import dataclasses
+
+    from runtime.loop import simulate
+
+    config, lib = ur5_task
+    off = dataclasses.replace(config, control=dataclasses.replace(config.control, feedforward=False))
+    assert simulate(off, lib, decimate=50).metrics["position_error_max"] > 5e-2

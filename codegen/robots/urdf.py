@@ -5,13 +5,15 @@ poses as CasADi SX from a URDF. Each joint the task uses becomes a flexible
 joint with its own stiffness, motor inertia and motor friction; the URDF's
 other joints are locked (:func:`lock_joints`): adam 0.5.0 cannot take a chain
 with prismatic finger joints in it, listed or not. Contact surfaces act on the
-tool frame, in the base frame's coordinates (:data:`SURFACES`). As for the
+TCP, the tool frame's origin or a point offset from it (:func:`attach_tool`),
+in the base frame's coordinates (:data:`SURFACES`). As for the
 planar chains, phi > 0 lies inside the surface and lambda > 0 is a push: the
 constraint's force on the links is -J lambda.
 
-The link inertias come from the URDF and are taken as known. What the model
-may get wrong are the joints (k, T, F), gravity and an unmodelled payload, a
-point mass at the tool frame's origin.
+The link inertias come from the URDF and are taken as known, and so is a tool
+mounted on the tool frame (:func:`attach_tool`). What the model may get wrong
+are the joints (k, T, F), gravity and an unmodelled payload, a point mass at
+the contact frame's origin (the tool frame's, or the TCP's when one is set).
 """
 
 from __future__ import annotations
@@ -69,12 +71,12 @@ def _normal(x, R, p):
 
 SURFACES = {s.name: s for s in (
     Surface("plane", ("px", "py", "pz", "nx", "ny", "nz"), 1, _plane,
-            "the tool frame's origin on the plane through p; n points into the surface, the way the "
+            "the TCP on the plane through p; n points into the surface, the way the "
             "tool pushes (down, (0, 0, -1), for a table below it)"),
     Surface("sphere", ("cx", "cy", "cz", "r"), 1, _sphere,
-            "the tool frame's origin on the sphere of radius r about c, pushing outwards (inside a bowl)"),
+            "the TCP on the sphere of radius r about c, pushing outwards (inside a bowl)"),
     Surface("cylinder", ("ax", "ay", "az", "ux", "uy", "uz", "r"), 1, _cylinder,
-            "the tool frame's origin on the cylinder of radius r about the axis through a along u, "
+            "the TCP on the cylinder of radius r about the axis through a along u, "
             "pushing outwards (inside a pipe)"),
     Surface("normal", ("nx", "ny", "nz"), 2, _normal,
             "the tool's z axis along n (its x and y axes normal to n): two rows"),
@@ -140,18 +142,62 @@ def lock_joints(urdf: str, locked: dict[str, float]) -> str:
 
 
 @dataclass(frozen=True)
+class ToolBody:
+    """A rigid tool fixed to the tool frame: its mass (kg), its centre of mass and its principal
+    moments of inertia about it (kg m^2), both along the tool frame's axes."""
+
+    mass: float
+    com: tuple[float, float, float]
+    inertia: tuple[float, float, float]
+
+
+def attach_tool(urdf: str, frame: str, body: ToolBody | None, tcp: tuple[float, float, float]) -> tuple[str, str]:
+    """The URDF with ``body`` fixed to ``frame`` and a frame at ``tcp`` (m, in ``frame``), and that frame's name.
+
+    The contact surfaces act on the returned frame: the point the tool touches
+    with, not the flange it is mounted on. Without a body and with tcp = 0 the
+    URDF is returned as it is, with ``frame``.
+    """
+    if body is None and not any(tcp):
+        return urdf, frame
+    root = ET.fromstring(urdf)
+    if frame not in {link.get("name") for link in root.iter("link")}:
+        raise ValueError(f"tool frame {frame!r} is not a link of the URDF")
+
+    def fixed(child: str, xyz) -> ET.Element:
+        joint = ET.SubElement(root, "joint", name=f"{child}_fixed", type="fixed")
+        ET.SubElement(joint, "parent", link=frame)
+        ET.SubElement(joint, "child", link=child)
+        ET.SubElement(joint, "origin", xyz=" ".join(repr(float(v)) for v in xyz), rpy="0 0 0")
+        return ET.SubElement(root, "link", name=child)
+
+    if body is not None:
+        inertial = ET.SubElement(fixed(f"{frame}_tool_body", (0, 0, 0)), "inertial")
+        ET.SubElement(inertial, "origin", xyz=" ".join(repr(float(v)) for v in body.com), rpy="0 0 0")
+        ET.SubElement(inertial, "mass", value=repr(float(body.mass)))
+        ixx, iyy, izz = (repr(float(v)) for v in body.inertia)
+        ET.SubElement(inertial, "inertia", ixx=ixx, iyy=iyy, izz=izz, ixy="0", ixz="0", iyz="0")
+    tip = f"{frame}_tcp"
+    fixed(tip, tcp)
+    return ET.tostring(root, encoding="unicode"), tip
+
+
+@dataclass(frozen=True)
 class Arm:
     """What a structure takes from a URDF: its text (whose bytes enter the model hash), the joints
-    the task uses in order, the tool frame, and the joints locked, with their values."""
+    the task uses in order, the tool frame, the joints locked, with their values, and the tool
+    mounted on the tool frame with its contact point (:func:`attach_tool`)."""
 
     name: str
     urdf: str
     joints: tuple[str, ...]
     tool: str
     locked: tuple[tuple[str, float], ...] = ()
+    tool_body: ToolBody | None = None
+    tcp: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def robot(self, surfaces: tuple[str, ...]) -> Robot:
-        return urdf_arm(self.urdf, self.joints, self.tool, surfaces, dict(self.locked))
+        return urdf_arm(self.urdf, self.joints, self.tool, surfaces, dict(self.locked), self.tool_body, self.tcp)
 
 
 def param_names(n: int, surfaces: tuple[str, ...]) -> tuple[str, ...]:
@@ -164,28 +210,33 @@ def param_names(n: int, surfaces: tuple[str, ...]) -> tuple[str, ...]:
 
 @lru_cache(maxsize=None)
 def _cached_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
-                locked: tuple[tuple[str, float], ...]) -> Robot:
-    return _build(urdf, joints, tool, surfaces, dict(locked))
+                locked: tuple[tuple[str, float], ...], tool_body: ToolBody | None,
+                tcp: tuple[float, float, float]) -> Robot:
+    return _build(urdf, joints, tool, surfaces, dict(locked), tool_body, tcp)
 
 
 def urdf_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
-             locked: dict[str, float] | None = None) -> Robot:
+             locked: dict[str, float] | None = None, tool_body: ToolBody | None = None,
+             tcp: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> Robot:
     """The robot (1)-(3) of a URDF arm on ``joints``, with ``surfaces`` on frame ``tool`` (m = their rows).
 
     ``locked`` joints are fixed at their values first; the URDF's other
-    non-fixed joints must be in ``joints`` or ``locked``. Built once per arguments.
+    non-fixed joints must be in ``joints`` or ``locked``. A ``tool_body`` and a
+    ``tcp`` offset mount a tool on ``tool`` (:func:`attach_tool`); the surfaces
+    and the robot's ``tool_pose`` are then the TCP's. Built once per arguments.
     """
-    return _cached_arm(urdf, tuple(joints), tool, tuple(surfaces), tuple(sorted((locked or {}).items())))
+    return _cached_arm(urdf, tuple(joints), tool, tuple(surfaces), tuple(sorted((locked or {}).items())),
+                       tool_body, tuple(float(v) for v in tcp))
 
 
 def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
-           locked: dict[str, float]) -> Robot:
+           locked: dict[str, float], tool_body: ToolBody | None, tcp: tuple[float, float, float]) -> Robot:
     from adam.casadi import KinDynComputations
 
     unknown = [s for s in surfaces if s not in SURFACES]
     if unknown:
         raise ValueError(f"unknown surfaces {unknown}; known: {sorted(SURFACES)}")
-    text = lock_joints(urdf, locked)
+    text, contact = attach_tool(lock_joints(urdf, locked), tool, tool_body, tcp)
     moving = [j.get("name") for j in ET.fromstring(text).iter("joint") if j.get("type") != "fixed"]
     loose = sorted(set(moving) - set(joints))
     if loose:
@@ -198,10 +249,10 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     H = ca.SX.eye(4)
     # Gravity is a parameter: the gravity torques are linear in it, so adam computes them for 1 m/s^2.
     kin = KinDynComputations(text, list(joints), gravity=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]))
-    T = kin.forward_kinematics(tool, H, q)
+    T = kin.forward_kinematics(contact, H, q)
     x, R = T[:3, 3], T[:3, :3]
     Jv = ca.jacobian(x, q)
-    # The payload, a point mass m at the tool frame's origin: M += m Jv^T Jv, its Coriolis
+    # The payload, a point mass m at the contact frame's origin: M += m Jv^T Jv, its Coriolis
     # torques m Jv^T Jv' q', and its weight m g dz/dq.
     M = kin.mass_matrix(H, q)[6:, 6:] + v["payload"] * (Jv.T @ Jv)
     coriolis = (kin.coriolis_term(H, q, ca.SX.zeros(6), dq)[6:]
