@@ -95,11 +95,80 @@ def warm_up() -> None:
 
 
 def plot_run(result: SimulationResult, path: Path) -> None:
-    """Fig. 4's panels for the paper's arm; a row per joint for any other robot."""
+    """Fig. 4's panels for the paper's arm, the tool's path and the errors for a URDF arm, and a
+    row per joint for any other robot."""
     if result.config.robot.name == "paper_two_link":
         _fig4(result, path)
+    elif result.config.robot.tool_pose is not None:
+        _arm(result, path)
     else:
         _per_joint(result, path)
+
+
+def tcp_path(result: SimulationResult, points: int = 2000) -> tuple[np.ndarray, np.ndarray]:
+    """The TCP's position in the base frame (rows x, y, z) at about ``points`` samples of the run,
+    from the true q through the robot's own kinematics, and those samples' times."""
+    import casadi as ca
+
+    from codegen.motion import map_columns
+
+    robot = result.config.robot
+    q = ca.SX.sym("q", robot.n)
+    position = ca.Function("tcp", [q], [robot.tool_pose(q)[:3, 3]])
+    every = max(1, len(result.t) // points)
+    rows = np.r_[0:len(result.t):every, len(result.t) - 1]
+    return result.t[rows], map_columns(position, [result["q"][rows].T])[0]
+
+
+def _arm(result: SimulationResult, path: Path) -> None:
+    """A spatial arm's run: the TCP's path seen from above, lambda, the torques; the position
+    errors per joint, the force error and the residual, and the joints' spring torques."""
+    t, cfg = result.t, result.config
+    fig, axes = plt.subplots(2, 3, figsize=(14, 8))
+    ts, xyz = tcp_path(result)
+    ax = axes[0, 0]
+    points = ax.scatter(xyz[0], xyz[1], c=ts, s=2, cmap="viridis")
+    ax.plot(xyz[0, 0], xyz[1, 0], "k^", label="start")
+    fig.colorbar(points, ax=ax, label="t (s)")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("TCP on the table, from above", **TITLE)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+    m = cfg.robot.m
+    _panel(axes[0, 1], t, r"$\lambda$ and $\lambda^d$", "N",
+           *[(result["lambda"][:, i], rf"$\lambda_{i + 1}$", "-") for i in range(m)],
+           *[(result["lambda_d"][:, i], rf"$\lambda_{i + 1}^d$", "--") for i in range(m)])
+    tau = result["tau"]
+    _panel(axes[0, 2], t, r"$\tau$", "N m", *[(tau[:, j], rf"$\tau_{j + 1}$", "-") for j in range(cfg.robot.n)])
+    _torque_scale(axes[0, 2], t, tau)
+    e_pos = np.abs(result["q"][:, list(cfg.alpha)] - result["qd"])
+    _panel(axes[1, 0], t, "position errors $|q_\\alpha - q_\\alpha^d|$", "rad",
+           *[(e_pos[:, i], f"joint {j + 1}", "-") for i, j in enumerate(cfg.alpha)])
+    axes[1, 0].axhline(cfg.targets.position_error_max, color="red", ls=":", lw=1, label="target")
+    _panel(axes[1, 1], t, r"force error $|\lambda - \lambda^d|$ and residual $|\varphi|$", "",
+           *[(np.abs(result["lambda"][:, i] - result["lambda_d"][:, i]), rf"$\lambda_{i + 1}$ (N)", "-")
+             for i in range(m)],
+           *[(np.abs(result["phi"][:, i]), rf"$\varphi_{i + 1}$", ":") for i in range(m)])
+    spring = _stiffness(result) * (result["theta"] - result["q"])
+    _panel(axes[1, 2], t, r"spring torques $K(\theta - q)$", "N m",
+           *[(spring[:, j], f"joint {j + 1}", "-") for j in range(cfg.robot.n)])
+    _torque_scale(axes[1, 2], t, spring)
+    for a_ in (axes[1, 0], axes[1, 1]):
+        _log_scale(a_)
+        a_.axvline(cfg.simulation.metrics_from, color="grey", lw=0.8, ls=":")
+    for a_ in (*axes[0, 1:], *axes[1]):
+        a_.set_xlabel("t (s)")
+    _save(fig, cfg, path)
+
+
+def _stiffness(result: SimulationResult) -> np.ndarray:
+    """The true plant's joint stiffnesses K."""
+    import casadi as ca
+
+    p = ca.SX.sym("p", result.config.robot.n_p)
+    return np.array(ca.Function("K", [p], [result.config.robot.stiffness(p)])(result.resolved.p_plant)).ravel()
 
 
 def _per_joint(result: SimulationResult, path: Path) -> None:
