@@ -48,6 +48,19 @@ def test_space_is_what_the_issue_lists_started_at_the_configs_values(config, har
     assert "KI[0]" not in {d.key for d in space(config, integral=False)}
     for d in space(hardware):
         assert d.lower < d.start < d.upper
+        assert (d.lower, d.upper) == autotune.BOUNDS[d.key.split("[")[0]]
+
+
+def test_the_box_widens_to_a_start_outside_it_and_the_start_is_the_config_itself():
+    """The UR5's K4 = 3000 and K5 = 5e-3 lie outside the paper-scale bounds: candidate 0 must
+    still be the config's own gains, not their clipping to the box."""
+    arm = load_config(ROOT / "configs" / "ur5_table_hardware.toml")
+    dims = {d.key: d for d in space(arm)}
+    assert dims["K4[0]"].upper == 30000.0 and dims["K5[0]"].lower == 5e-4 and dims["K4[0]"].lower == 0.5
+    start = {k: d.from_unit(d.to_unit(d.start)) for k, d in dims.items()}
+    for k, d in dims.items():
+        assert start[k] == pytest.approx(d.start, rel=1e-12), k
+    assert apply(arm, start).control.K4 == pytest.approx(arm.control.K4, rel=1e-12)
 
 
 def test_each_value_lands_where_the_law_reads_it(lib, hardware):
@@ -78,7 +91,7 @@ def test_each_value_lands_where_the_law_reads_it(lib, hardware):
 
 def test_tuned_toml_is_the_config_with_the_values_and_its_comments(hardware, tmp_path):
     values = {d.key: d.start * 1.37 for d in space(hardware)}
-    text = tuned_toml(hardware, values, "# header\n")
+    text = tuned_toml(hardware, values, "# header\n", tmp_path)
     path = tmp_path / "tuned.toml"
     path.write_text(text)
     back = load_config(path)
@@ -88,6 +101,17 @@ def test_tuned_toml_is_the_config_with_the_values_and_its_comments(hardware, tmp
     assert back.force == want.force and back.estimator == want.estimator
     assert back.plant == hardware.plant and back.sensors == hardware.sensors and back.targets == hardware.targets
     assert text.startswith("# header\n") and "# (hw) 20x paper_fig4" in text and "tuned; was 2.0" in text
+
+
+def test_a_tuned_urdf_config_still_finds_its_urdf_from_where_it_is_written(tmp_path):
+    """[plant] urdf is relative to the config: tuned.toml, written elsewhere, points at the same file."""
+    arm = load_config(ROOT / "configs" / "ur5_table.toml")
+    where = tmp_path / "out" / "deeper"
+    where.mkdir(parents=True)
+    values = {d.key: d.start for d in space(arm)}
+    (where / "tuned.toml").write_text(tuned_toml(arm, values, "", where))
+    back = load_config(where / "tuned.toml")
+    assert back.arm == arm.arm and back.plant == arm.plant
 
 
 def _row(status="ok", t_stop=10.0, pos=1e-3, force=0.01, lam=2.0):

@@ -87,19 +87,27 @@ def space(config: Config, integral: bool = True) -> tuple[Dimension, ...]:
     KI per alpha joint (with ``integral``), eps1-3, the constant rho1-3, the force loop's
     settling time and pole ratio (if it is tuned for one) and the estimator's bandwidth (if any)."""
     c = config.control
+
+    def dim(key: str, bounds: str, start: float) -> Dimension:
+        # The box widens to a decade past the config's own value where that lies outside it: a URDF
+        # arm's K4 = 3000 or K5 = 5e-3 are off the paper-scale BOUNDS, and the search must start
+        # from the config, not from its clipping (nor from CMA-ES's repair of a start on an edge).
+        lower, upper = BOUNDS[bounds]
+        return Dimension(key, start / 10 if start < lower else lower, start * 10 if start > upper else upper,
+                         start=start)
+
     dims = []
     for name in ("K1", "K2", "K3", "K4", "K5") + (("KI",) if integral else ()):
         values = getattr(c, name) or (0.0,) * len(config.alpha)
         for j, v in enumerate(values):
-            dims.append(Dimension(f"{name}[{j}]", *BOUNDS[name], start=v if v > 0 else KI_START))
-    dims += [Dimension(f"eps[{i}]", *BOUNDS["eps"], start=e) for i, e in enumerate(c.eps)]
-    dims += [Dimension(f"rho{i + 1}", *BOUNDS[f"rho{i + 1}"], start=max(c.rho[i, 0], BOUNDS[f"rho{i + 1}"][0]))
-             for i in range(3)]
+            dims.append(dim(f"{name}[{j}]", name, v if v > 0 else KI_START))
+    dims += [dim(f"eps[{i}]", "eps", e) for i, e in enumerate(c.eps)]
+    dims += [dim(f"rho{i + 1}", f"rho{i + 1}", max(c.rho[i, 0], BOUNDS[f"rho{i + 1}"][0])) for i in range(3)]
     if isinstance(config.force, PID) and config.force.settling_time is not None:
-        dims.append(Dimension("settling_time", *BOUNDS["settling_time"], start=config.force.settling_time))
-        dims.append(Dimension("pole_ratio", *BOUNDS["pole_ratio"], start=config.force.pole_ratio))
+        dims.append(dim("settling_time", "settling_time", config.force.settling_time))
+        dims.append(dim("pole_ratio", "pole_ratio", config.force.pole_ratio))
     if config.estimator is not None:
-        dims.append(Dimension("bandwidth", *BOUNDS["bandwidth"], start=config.estimator.omega))
+        dims.append(dim("bandwidth", "bandwidth", config.estimator.omega))
     return tuple(dims)
 
 
@@ -419,12 +427,17 @@ def rerank(client, config_path: Path, config: Config, dims: Sequence[Dimension],
     return sorted(out, key=lambda f: f["cost"])
 
 
-def tuned_toml(config: Config, values: Mapping[str, float], header: str) -> str:
+def tuned_toml(config: Config, values: Mapping[str, float], header: str, where: Path) -> str:
     """``config``'s own TOML with the searched numbers replaced, its comments kept (tomlkit):
-    a config ``simulate`` runs as it is."""
+    a config ``simulate`` runs as it is from directory ``where``, to which a URDF arm's
+    ``[plant] urdf``, relative to its config, is made relative."""
     import tomlkit
 
     data = tomlkit.parse(config.path.read_text())
+    plant = data.get("plant")
+    if plant is not None and "urdf" in plant:
+        urdf = (config.path.parent / str(plant["urdf"])).resolve()
+        plant["urdf"] = Path(os.path.relpath(urdf, where.resolve())).as_posix()
 
     def put(table, key: str, value) -> None:
         """``value`` at ``key``, commented with what it replaced (the old comment may no longer hold)."""
@@ -468,7 +481,7 @@ def _finish(config, config_path, dims, history, finalists, out, seed, verify, bo
               f"draw).\n# Everything else is {config_path.name}'s.\n")
     tuned = out / "tuned.toml"
     with atomic_path(tuned) as tmp:
-        tmp.write_text(tuned_toml(config, values, header))
+        tmp.write_text(tuned_toml(config, values, header, out))
     fresh = None
     if verify:
         where = out / "verify"
