@@ -32,6 +32,19 @@ def test_dask_local_cluster_equals_a_serial_run(tmp_path, serial):
     assert all(r["status"] == "ok" for r in serial)
 
 
+def test_two_local_clusters_at_once_take_no_fixed_port():
+    """Two sweeps on one machine: the second must not warn that Dask's port 8787 is taken."""
+    import warnings
+
+    from runtime.analyses.cluster import dask_client
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with dask_client(1) as a, dask_client(1) as b:
+            assert a.submit(abs, -2).result() == b.submit(abs, -3).result() - 1
+    assert not [w for w in caught if "already in use" in str(w.message)], [str(w.message) for w in caught]
+
+
 def test_resume_completes_without_recomputing_or_duplicating(tmp_path, serial):
     out = tmp_path / "s"
     table = sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, progress=False)

@@ -33,8 +33,12 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
             # silence_logs: a worker whose heartbeat races the cluster's close logs a traceback
             # (a test caught one in a few hundred closes). A failed draw is a row, and a lost
             # worker an exception of its future, so the workers' log adds nothing a user needs.
+            # No dashboard, and the scheduler's HTTP server (health and metrics, which it starts all
+            # the same) on a free port: on 8787 a second sweep on the machine printed Dask's
+            # "Port 8787 is already in use" into the command's output.
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                   processes=True, dashboard_address=None, silence_logs=logging.CRITICAL)
+                                   processes=True, dashboard_address=None, silence_logs=logging.CRITICAL,
+                                   scheduler_kwargs={"dashboard_address": ":0"})
         client = Client(cluster)
     try:
         yield client
