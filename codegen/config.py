@@ -384,9 +384,11 @@ class _Table:
         return v
 
     def vector(self, key: str, size: int, default: Any = ..., *, positive: bool = False,
-               nonnegative: bool = False) -> tuple[float, ...]:
-        """A list of ``size`` numbers; a scalar is broadcast."""
+               nonnegative: bool = False, broadcast: bool = True) -> tuple[float, ...]:
+        """A list of ``size`` numbers; a scalar is broadcast, unless ``broadcast`` is off (a point)."""
         v = self.raw(key, default)
+        if not broadcast and not isinstance(v, list):
+            self.fail(key, f"must be a list of {size} numbers, got {v!r}")
         items = v if isinstance(v, list) else [v] * size
         if len(items) != size:
             self.fail(key, f"must have {size} entries, got {len(items)}")
@@ -699,8 +701,8 @@ def _text(t: _Table, key: str) -> str:
 
 def _tool_body(t: _Table) -> ToolBody:
     """[plant.tool_body]: a tool's mass, centre of mass and principal inertias, along the tool frame."""
-    body = ToolBody(mass=t.number("mass", positive=True), com=t.vector("com", 3),  # type: ignore[arg-type]
-                    inertia=t.vector("inertia", 3, positive=True))  # type: ignore[arg-type]
+    com, inertia = t.vector("com", 3, broadcast=False), t.vector("inertia", 3, positive=True)
+    body = ToolBody(mass=t.number("mass", positive=True), com=com, inertia=inertia)  # type: ignore[arg-type]
     small, middle, large = sorted(body.inertia)
     if large > small + middle:
         t.fail("inertia", f"{list(body.inertia)} breaks the triangle inequality: no rigid body has these moments")
@@ -718,7 +720,7 @@ def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tupl
     except OSError as exc:
         t.fail("urdf", f"cannot read {rel!r} (relative to the config): {exc.strerror}")
     tool = _text(t, "tool")
-    tcp = t.vector("tcp", 3, [0.0, 0.0, 0.0])
+    tcp = t.vector("tcp", 3, [0.0, 0.0, 0.0], broadcast=False)
     tool_body = _tool_body(t.table("tool_body")) if t.has("tool_body") else None
     joints = t.raw("joints")
     if not isinstance(joints, list) or not joints:

@@ -246,6 +246,7 @@ def test_the_generated_c_matches_pinocchio(arm_library):
     (lambda d: d["plant"].update(locked={"joint9": 0.1}), r"not in the URDF"),
     (lambda d: d["plant"].update(surfaces="plane"), r"\[plant.surfaces\] must be a non-empty list of tables"),
     (lambda d: d["plant"].update(tcp=[0.0, 0.1]), r"\[plant.tcp\] must have 3 entries"),
+    (lambda d: d["plant"].update(tcp=0.1), r"\[plant.tcp\] must be a list of 3 numbers, got 0.1"),
     (lambda d: d["plant"].update(tool_body={"mass": 1.0, "com": [0, 0, 0], "inertia": [1e-3, 1e-3, 3e-3]}),
      r"\[plant.tool_body.inertia\] \[0.001, 0.001, 0.003\] breaks the triangle inequality"),
     (lambda d: d["plant"].update(tool_body={"mass": 0.0, "com": [0, 0, 0], "inertia": [1e-3, 1e-3, 1e-3]}),
