@@ -165,10 +165,9 @@ def _arm(result: SimulationResult, path: Path) -> None:
 
 def _stiffness(result: SimulationResult) -> np.ndarray:
     """The true plant's joint stiffnesses K."""
-    import casadi as ca
+    from codegen.functions import SymbolicModel, joint_diagonals
 
-    p = ca.SX.sym("p", result.config.robot.n_p)
-    return np.array(ca.Function("K", [p], [result.config.robot.stiffness(p)])(result.resolved.p_plant)).ravel()
+    return np.array(joint_diagonals(SymbolicModel.of(result.config.structure))(result.resolved.p_plant)[0]).ravel()
 
 
 def _per_joint(result: SimulationResult, path: Path) -> None:

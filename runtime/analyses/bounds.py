@@ -32,7 +32,7 @@ from scipy.optimize import linprog
 
 from codegen import linalg
 from codegen.dynamics import D_and_g, augmented_accelerations
-from codegen.functions import SymbolicModel
+from codegen.functions import SymbolicModel, joint_diagonals
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS, plant_state_layout
 from codegen.motion import map_columns
 from codegen.spec import Structure
@@ -124,9 +124,7 @@ def check(result) -> dict:
     undefined = np.full((1, len(a)), np.nan)  # sample 0: no previous sample to difference against
     dthd = np.vstack([undefined, np.diff(result["theta_d"][:, a], axis=0) / dt]) - kappa * result["dq_used"][:, a]
     dbeta = np.vstack([undefined, np.diff(result["beta"], axis=0) / dt]) - kappa * ddq_model
-    ps = ca.SX.sym("p", cfg.robot.n_p)
-    ktf = ca.Function("ktf", [ps], [cfg.robot.stiffness(ps), cfg.robot.motor_inertia(ps),
-                                    cfg.robot.motor_friction(ps)])
+    ktf = joint_diagonals(SymbolicModel.of(cfg.structure))
     K, T, F = (np.array(v).ravel() for v in ktf(res.p_plant))
     Kh, Th, Fh = (np.array(v).ravel() for v in ktf(res.p_model))
     tau, q, th, dth = result["tau"][:, a], result["q"][:, a], result["theta"][:, a], result["dtheta"][:, a]
