@@ -28,6 +28,7 @@ from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES
 from codegen.robots.urdf import JOINT_PARAMS as URDF_JOINT_PARAMS
 from codegen.robots.urdf import SURFACES as URDF_SURFACES
 from codegen.robots.urdf import Arm, ToolBody
+from codegen.contact import Contact
 from codegen.spec import Structure
 
 
@@ -248,6 +249,53 @@ class RigidBaseline:
     kif: float = 20.0
 
 
+class ContactKind(enum.Enum):
+    """How the true plant's surface meets the tool (the model's is always rigid)."""
+
+    RIGID = "rigid"
+    COMPLIANT = "compliant"
+
+
+class DampingModel(enum.Enum):
+    """A compliant surface's damping: d delta' (Kelvin-Voigt) or d delta delta' (Hunt-Crossley)."""
+
+    KELVIN_VOIGT = "kelvin_voigt"
+    HUNT_CROSSLEY = "hunt_crossley"
+
+
+@dataclass(frozen=True)
+class SurfaceContact:
+    """The true plant's contact on one constraint row (:mod:`codegen.contact`); the defaults are
+    the paper's rigid, frictionless constraint.
+
+    ``stiffness`` in N/m and ``damping`` in N s/m (N s/m^2 for Hunt-Crossley) for a
+    compliant surface; ``mu`` the kinetic and ``mu_static`` the static Coulomb
+    coefficient, ``v_stribeck`` (m/s) the slip speed of Stribeck's drop between them,
+    ``viscous`` in N s/m, and ``v_smooth`` (m/s) the slip speed below which Coulomb's
+    sign is smoothed. ``friction`` is whether the config gave any friction key.
+    """
+
+    compliant: bool = False
+    stiffness: float = 0.0
+    damping: float = 0.0
+    hunt_crossley: bool = False
+    friction: bool = False
+    mu: float = 0.0
+    mu_static: float = 0.0
+    v_stribeck: float = 0.01
+    viscous: float = 0.0
+    v_smooth: float = 1e-3
+
+    @property
+    def ideal(self) -> bool:
+        return not (self.compliant or self.friction)
+
+
+CONTACT_KEYS = ("contact", "stiffness", "damping", "damping_model", "mu", "mu_static", "v_stribeck",
+                "viscous", "v_smooth")
+_FRICTION_KEYS = ("mu", "mu_static", "viscous")
+
+
 @dataclass(frozen=True)
 class Guards:
     """Thresholds at which a control step is refused (see the README's failure modes)."""
@@ -282,6 +330,15 @@ class Config:
     actuators: Actuators | None = None
     targets: Targets = Targets()
     arm: Arm | None = None  # robot = "urdf" only
+    contact: tuple[SurfaceContact, ...] = ()  # per constraint row; () is rigid and frictionless everywhere
+
+    @property
+    def contact_model(self) -> Contact | None:
+        """The structure's part of the contact: None unless a row is compliant or rubs."""
+        if all(c.ideal for c in self.contact):
+            return None
+        return Contact(compliant=tuple(c.compliant for c in self.contact),
+                       friction=tuple(c.friction for c in self.contact))
 
     @property
     def chosen_sigma(self) -> tuple[int, ...]:
@@ -309,7 +366,7 @@ class Config:
         shaped = FAMILIES[self.robot.name].shaped
         return Structure(robot=self.robot.name, sigma=self.chosen_sigma, n_xc=self.force.order,
                          n_links=self.robot.n if shaped and self.arm is None else 0, surfaces=self.surfaces,
-                         arm=self.arm)
+                         arm=self.arm, contact=self.contact_model)
 
 
 def model_parameters(config: Config) -> np.ndarray:
@@ -650,9 +707,44 @@ def _centre_of_mass_on_link(t: _Table, key: str, lc: float, length: float) -> No
         t.fail(key, f"must be within the link, 0 <= lc <= l = {length!r}, got {lc!r}")
 
 
-def _surfaces(t: _Table, rows: list, catalogue: dict, values: dict[str, float]) -> list[str]:
-    """The ``type`` of each [plant] surface, its parameters read into ``values`` as s<k>_<param>."""
-    kinds = []
+def _contact(t: _Table, touches: bool) -> SurfaceContact:
+    """A surface's contact keys (:data:`CONTACT_KEYS`); none given is the rigid, frictionless default."""
+    if not touches:
+        given = [k for k in CONTACT_KEYS if t.has(k)]
+        if given:
+            t.fail(given[0], "is for a surface the tool touches: this one holds an orientation, which can "
+                             "be neither compliant nor rub")
+        return SurfaceContact()
+    compliant = t.choice("contact", ContactKind, "rigid") is ContactKind.COMPLIANT
+    for key in ("stiffness", "damping", "damping_model"):
+        if not compliant and t.has(key):
+            t.fail(key, 'is for contact = "compliant" only (this surface is rigid)')
+    friction = any(t.has(k) for k in _FRICTION_KEYS)
+    for key in ("v_stribeck", "v_smooth"):
+        if not friction and t.has(key):
+            t.fail(key, f"shapes friction, and none is given: set one of {list(_FRICTION_KEYS)}")
+    mu = t.number("mu", 0.0, nonnegative=True)
+    mu_static = t.number("mu_static", mu, nonnegative=True)
+    if mu_static < mu:
+        t.fail("mu_static", f"must be >= mu = {mu!r} (static friction is at least the kinetic), got {mu_static!r}")
+    return SurfaceContact(
+        compliant=compliant,
+        stiffness=t.number("stiffness", positive=True) if compliant else 0.0,
+        # No default: an undamped spring (damping = 0) is a choice, and one the force loop excites.
+        damping=t.number("damping", nonnegative=True) if compliant else 0.0,
+        hunt_crossley=compliant and t.choice("damping_model", DampingModel, "kelvin_voigt")
+        is DampingModel.HUNT_CROSSLEY,
+        friction=friction, mu=mu, mu_static=mu_static,
+        v_stribeck=t.number("v_stribeck", 0.01, positive=True),
+        viscous=t.number("viscous", 0.0, nonnegative=True),
+        v_smooth=t.number("v_smooth", 1e-3, positive=True))
+
+
+def _surfaces(t: _Table, rows: list, catalogue: dict,
+              values: dict[str, float]) -> tuple[list[str], list[SurfaceContact]]:
+    """The ``type`` of each [plant] surface, its parameters read into ``values`` as s<k>_<param>,
+    and its contact (:func:`_contact`), once per constraint row it adds."""
+    kinds, contacts = [], []
     for k, row in enumerate(rows, 1):
         r = _Table(row, t.path, f"plant.surfaces[{k - 1}]")
         kind = r.raw("type")
@@ -660,12 +752,14 @@ def _surfaces(t: _Table, rows: list, catalogue: dict, values: dict[str, float]) 
             r.fail("type", f"must be one of {sorted(catalogue)}, got {kind!r}")
         for p in catalogue[kind].params:
             values[f"s{k}_{p}"] = r.number(p, positive=p == "r")
+        contacts += [_contact(r, catalogue[kind].touches)] * getattr(catalogue[kind], "rows", 1)
         r.done()
         kinds.append(kind)
-    return kinds
+    return kinds, contacts
 
 
-def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None]:
+def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None,
+                                                      tuple[SurfaceContact, ...]]:
     """[plant] of a chain built from its links (planar): g, and lists of links, joints and surfaces."""
     links, joints, surfaces = (t.raw(k) for k in ("links", "joints", "surfaces"))
     for key, v in (("links", links), ("joints", joints), ("surfaces", surfaces)):
@@ -684,12 +778,12 @@ def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tu
             if key == "links":
                 _centre_of_mass_on_link(r, "lc", values[f"lc{j}"], values[f"l{j}"])
             r.done()
-    kinds = _surfaces(t, surfaces, SURFACES, values)
+    kinds, contacts = _surfaces(t, surfaces, SURFACES, values)
     if len(kinds) >= n:
         t.fail("surfaces", f"need fewer constraints than joints (m < n = {n}), got {len(kinds)}")
     t.done()
     robot = family.build(n, tuple(kinds), None)
-    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names), None
+    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names), None, tuple(contacts)
 
 
 def _text(t: _Table, key: str) -> str:
@@ -710,7 +804,8 @@ def _tool_body(t: _Table) -> ToolBody:
     return body
 
 
-def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], Arm]:
+def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], Arm,
+                                                   tuple[SurfaceContact, ...]]:
     """[plant] of a URDF arm: the file (relative to the config), the tool frame, a table per joint
     (its URDF name, and c, k, t, f), the locked joints' values, g, the payload, the surfaces, and
     the tool mounted on the tool frame: its contact point ``tcp`` and its body ``tool_body``."""
@@ -740,7 +835,7 @@ def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tupl
     surfaces = t.raw("surfaces")
     if not isinstance(surfaces, list) or not surfaces:
         t.fail("surfaces", "must be a non-empty list of tables")
-    kinds = _surfaces(t, surfaces, URDF_SURFACES, values)
+    kinds, contacts = _surfaces(t, surfaces, URDF_SURFACES, values)
     t.done()
     arm = Arm(name=Path(rel).stem, urdf=urdf, joints=tuple(names), tool=tool, locked=locked,
               tool_body=tool_body, tcp=tcp)  # type: ignore[arg-type]
@@ -748,19 +843,26 @@ def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tupl
         robot = family.build(0, tuple(kinds), arm)
     except (ValueError, KeyError, RuntimeError) as exc:  # adam's and ours: a frame or joint the URDF lacks
         t.fail("urdf", f"{rel}: {exc}")
-    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names), arm
+    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names), arm, tuple(contacts)
 
 
-def _fixed_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None]:
-    """[plant] of a fixed robot: one number per parameter (link friction may be zero)."""
+def _fixed_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None,
+                                                     tuple[SurfaceContact, ...]]:
+    """[plant] of a fixed robot: one number per parameter (link friction may be zero), and its
+    surface's contact in an optional [plant.wall] table."""
     robot = family.build(0, (), None)
     plant = tuple(t.number(k, positive=k not in robot.link_friction, nonnegative=True) for k in robot.param_names)
     values = dict(zip(robot.param_names, plant))
     for j in range(1, robot.n + 1):
         if f"lc{j}" in values and f"l{j}" in values:
             _centre_of_mass_on_link(t, f"lc{j}", values[f"lc{j}"], values[f"l{j}"])
+    contacts = ()
+    if t.has("wall"):
+        w = t.table("wall")
+        contacts = (_contact(w, True),) * robot.m
+        w.done()
     t.done()
-    return robot, (), plant, None
+    return robot, (), plant, None, contacts
 
 
 def parse(data: dict, path: Path) -> Config:
@@ -771,7 +873,7 @@ def parse(data: dict, path: Path) -> Config:
     if family is None:
         top.fail("robot", f"must be one of {sorted(FAMILIES)}, got {name!r}")
     reader = _urdf_plant if family.name == "urdf" else _shaped_plant if family.shaped else _fixed_plant
-    robot, surfaces, plant, arm = reader(top.table("plant"), family)
+    robot, surfaces, plant, arm, contact = reader(top.table("plant"), family)
     n, m = robot.n, robot.m
 
     model_t = top.table("model")
@@ -810,7 +912,7 @@ def parse(data: dict, path: Path) -> Config:
     return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
                   mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
                   lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
-                  sensors=sensors, actuators=actuators, targets=targets, arm=arm)
+                  sensors=sensors, actuators=actuators, targets=targets, arm=arm, contact=contact)
 
 
 def load_config(path: str | Path) -> Config:

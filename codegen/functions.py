@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import casadi as ca
 
+from codegen import contact as C
 from codegen import layout as L
 from codegen import linalg
 from codegen.control import Gains, Measurement, Reference, State, control_law
@@ -43,10 +44,13 @@ class SymbolicModel:
     def of(cls, structure: Structure) -> "SymbolicModel":
         robot = FAMILIES[structure.robot].build(structure.n_links, structure.surfaces, structure.arm)
         n, m = robot.n, robot.m
+        if structure.contact is not None and len(structure.contact.compliant) != m:
+            raise ValueError(f"{structure.name}: contact given for {len(structure.contact.compliant)} rows, "
+                             f"the robot has m = {m}")
         return cls(structure=structure, robot=robot,
                    split=Split.from_sigma(n, structure.sigma),
                    control=L.control_layout(n, m, structure.n_xc),
-                   simulation=L.simulation_layout(),
+                   simulation=L.simulation_layout(C.layout(m) if structure.contact else None),
                    measurement=L.measurement_layout(n, m),
                    reference=L.reference_layout(n, m),
                    diagnostics=L.diagnostics_layout(n, m),
@@ -59,6 +63,14 @@ class SymbolicModel:
     @property
     def n_x(self) -> int:
         return self.plant_state.size
+
+    def plant_accelerations(self, q, dq, theta, p, p_sim) -> tuple[ca.SX, ca.SX]:
+        """q'' and lambda of the true plant at a state: rigid and frictionless (the paper's, as the
+        model's), or with the structure's contact model (:mod:`codegen.contact`)."""
+        _, baum, *cp = self.simulation.views(p_sim)
+        if self.structure.contact is None:
+            return augmented_accelerations(self.robot, q, dq, theta, p, baum)
+        return C.accelerations(self.robot, self.structure.contact, q, dq, theta, p, C.Params(*cp), baum)
 
 
 def _function(name: str, inputs: dict[str, ca.SX], outputs: dict[str, ca.SX]) -> ca.Function:
@@ -139,9 +151,12 @@ def plant_rk4(model: SymbolicModel) -> ca.Function:
     tau = ca.SX.sym("tau", r.n)
     p = ca.SX.sym("p_plant", r.n_p)
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
-    dt, baum = model.simulation.views(p_sim)
+    dt, baum, *cp = model.simulation.views(p_sim)
+    contact = model.structure.contact
+    xdot = (plant_rhs(r, x, tau, p, baum) if contact is None
+            else C.rhs(r, contact, x, tau, p, C.Params(*cp), baum))
     # AD needs purely symbolic arguments, so the RK4 stages call the rhs as a Function.
-    rhs = ca.Function("rhs", [x, tau, p, p_sim], [plant_rhs(r, x, tau, p, baum)])
+    rhs = ca.Function("rhs", [x, tau, p, p_sim], [xdot])
     x_next = rk4(lambda xx: rhs(xx, tau, p, p_sim), x, dt)
     return _function(f"{model.structure.name}_plant_rk4",
                      {"x": x, "tau": tau, "p_plant": p, "p_sim": p_sim}, {"x_next": x_next})
@@ -157,9 +172,8 @@ def plant_output(model: SymbolicModel) -> ca.Function:
     x = ca.SX.sym("x", model.n_x)
     p = ca.SX.sym("p_plant", r.n_p)
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
-    _, baum = model.simulation.views(p_sim)
     q, dq, theta, _ = model.plant_state.views(x)
-    _, lam = augmented_accelerations(r, q, dq, theta, p, baum)
+    _, lam = model.plant_accelerations(q, dq, theta, p, p_sim)
     J_s = constraint_jacobian(r, q, p)[list(model.split.sigma), :]
     D, _ = D_and_g(r, model.split, q, dq, theta[list(model.split.sigma)], p)
     guard = ca.vertcat(ca.fabs(linalg.det(J_s)), ca.fabs(linalg.det(D)))  # the order of layout.GUARDS
@@ -206,9 +220,34 @@ def rigid_body(model: SymbolicModel) -> ca.Function:
                      {"M": r.mass_matrix(q, p), "h": r.bias(q, dq, p), "tool": r.tool_pose(q)})
 
 
+# Columns per call of a contact model's mapped signals (*_contact_signals_map).
+CONTACT_CHUNK = 1024
+
+
+def contact_signals(model: SymbolicModel) -> ca.Function:
+    """What a run logs and checks of a contact model (:func:`codegen.contact.signals`):
+    (x, lambda, p_plant, p_sim) -> (slip, friction, painleve, rate)."""
+    r = model.robot
+    x = ca.SX.sym("x", model.n_x)
+    lam = ca.SX.sym("lambda", r.m)
+    p = ca.SX.sym("p_plant", r.n_p)
+    p_sim = ca.SX.sym("p_sim", model.simulation.size)
+    q, dq, _, _ = model.plant_state.views(x)
+    _, _, *cp = model.simulation.views(p_sim)
+    out = C.signals(r, model.structure.contact, q, dq, lam, p, C.Params(*cp))
+    return _function(f"{model.structure.name}_contact_signals",
+                     {"x": x, "lambda": lam, "p_plant": p, "p_sim": p_sim}, out)
+
+
 def all_functions(model: SymbolicModel) -> tuple[ca.Function, ...]:
-    """Every function the library exports, in emission order (the rigid body for a URDF arm's)."""
+    """Every function the library exports, in emission order (the rigid body for a URDF arm's,
+    the contact's signals, one sample and mapped, for a plant with a contact model)."""
     extra = (rigid_body(model),) if model.robot.tool_pose is not None else ()
+    if model.structure.contact is not None:
+        one = contact_signals(model)
+        # A log's worth of samples in one call: the map loops in C over CONTACT_CHUNK columns
+        # of x and lambda, with p_plant and p_sim shared.
+        extra += (one, one.map(f"{one.name()}_map", "serial", CONTACT_CHUNK, [2, 3], []))
     return (controller(model), controller(model, steady=True), plant_rk4(model), plant_output(model),
             sample(model), sample(model, steady=True),
             constraint(model), static_theta(model), joint_diagonals(model), *extra)

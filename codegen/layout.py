@@ -118,9 +118,10 @@ def state_layout(n: int, m: int, n_xc: int) -> Layout:
                      ("tau_prev", (n, 1)), ("z", (na, 1)))
 
 
-def simulation_layout() -> Layout:
-    """Plant integration settings, in p_sim order."""
-    return Layout.of(("h", (1, 1)), ("baumgarte", (2, 1)))
+def simulation_layout(contact: Layout | None = None) -> Layout:
+    """Plant integration settings, in p_sim order, then the true contact's numbers if it has a
+    contact model (:func:`codegen.contact.layout`)."""
+    return Layout.of(("h", (1, 1)), ("baumgarte", (2, 1)), *(contact.named_shapes() if contact else ()))
 
 
 # The deepest sensor delay the simulation loop keeps history for, in samples.

@@ -47,6 +47,12 @@ class Robot:
     tool_pose : callable ``q -> T``, optional
         The tool frame's 4 x 4 homogeneous transform in the base frame, for an
         arm whose surfaces act on it (a URDF arm); the library then exports it.
+    contact_point : callable ``(q, p) -> x``, optional
+        The point the surfaces act on (the tip or the TCP), d x 1 in the base
+        frame (d = 2 for a planar arm, 3 for a spatial one): where friction acts.
+    surface_normals : callable ``(q, p) -> N``, optional
+        d x m: column k is the gradient of phi_k in the contact point at q, the
+        surface's normal there (zero for a row that holds an orientation).
     """
 
     name: str
@@ -62,6 +68,8 @@ class Robot:
     motor_friction: Diagonal
     constraint: Constraint
     tool_pose: Callable[[ca.SX], ca.SX] | None = None
+    contact_point: Constraint | None = None
+    surface_normals: Constraint | None = None
 
     def __post_init__(self) -> None:
         if not 0 < self.m < self.n:

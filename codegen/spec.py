@@ -15,6 +15,7 @@ from pathlib import Path
 
 import casadi as ca
 
+from codegen.contact import Contact
 from codegen.robots import FAMILIES
 from codegen.robots.urdf import Arm
 
@@ -39,6 +40,9 @@ class Structure:
         surfaces, in order; 0 and () otherwise. A URDF arm has surfaces too.
     arm : Arm, optional
         For ``robot = "urdf"``: the URDF, the joints used and the tool frame.
+    contact : Contact, optional
+        The true plant's contact, per constraint row (compliant, friction);
+        None is the paper's rigid, frictionless constraint.
     """
 
     robot: str
@@ -47,12 +51,15 @@ class Structure:
     n_links: int = 0
     surfaces: tuple[str, ...] = ()
     arm: Arm | None = None
+    contact: Contact | None = None
 
     @property
     def name(self) -> str:
-        """C symbol prefix, e.g. ``fjr_paper_two_link_s2_c2`` or ``fjr_planar3_line_s3_c2`` (sigma 1-based)."""
+        """C symbol prefix, e.g. ``fjr_paper_two_link_s2_c2``, ``fjr_planar3_line_s3_c2`` (sigma 1-based),
+        or ``fjr_paper_two_link_s2_c2_kcf`` for a compliant, rubbing wall (:attr:`Contact.label`)."""
         robot = FAMILIES[self.robot].label(self.n_links, self.surfaces, self.arm)
-        return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
+        contact = f"_k{self.contact.label}" if self.contact is not None else ""
+        return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}{contact}"
 
 
 def _module_file(root: Path, module: str) -> Path | None:
@@ -114,6 +121,8 @@ def model_hash(structure: Structure) -> str:
     fields = asdict(structure)
     if fields["arm"] is None:  # the hashes of the other families are as they were before URDF arms
         del fields["arm"]
+    if fields["contact"] is None:  # a rigid, frictionless plant's hash is as it was before contact models
+        del fields["contact"]
     if not FAMILIES[structure.robot].shaped:
         # A fixed robot's hash is as it was before shaped families existed.
         del fields["n_links"], fields["surfaces"]

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 214a52b20ee27203
+ * Model hash: 3c4803c5da02ede2
  * SX operations: controller 633, controller_steady 443, plant_rk4 627, plant_output 163, sample 1261, sample_steady 1072, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
@@ -339,13 +339,13 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
-/* The plant's own status bits: contact lost by the true lambda, and the true
+/* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
   int i, bits = FJR_PAPER_TWO_LINK_S2_C2_OK;
 
   for (i = 0; i < FJR_PAPER_TWO_LINK_S2_C2_M; ++i) {
-    if (lambda[i] < FJR_R(0.0)) bits |= FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST;
+    if (lambda[i] <= FJR_R(0.0)) bits |= FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
   if (guard[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN]) bits |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR;
   if (guard[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN] < limits[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN]) bits |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR;

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: c0c680d761e89682
+ * Model hash: 00487bcff5f24b28
  * SX operations: controller 1592, controller_steady 1049, plant_rk4 2405, plant_output 642, sample 4032, sample_steady 3490, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>
@@ -339,13 +339,13 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
-/* The plant's own status bits: contact lost by the true lambda, and the true
+/* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
   int i, bits = FJR_PLANAR3_LINE_S3_C2_OK;
 
   for (i = 0; i < FJR_PLANAR3_LINE_S3_C2_M; ++i) {
-    if (lambda[i] < FJR_R(0.0)) bits |= FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST;
+    if (lambda[i] <= FJR_R(0.0)) bits |= FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
   if (guard[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN]) bits |= FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR;
   if (guard[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN] < limits[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN]) bits |= FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR;

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: f2588b1376a9f9d5
+ * Model hash: 0a1d02064312c5d9
  * SX operations: controller 2824, controller_steady 1890, plant_rk4 4534, plant_output 1233, sample 7459, sample_steady 6526, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>
@@ -339,13 +339,13 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
-/* The plant's own status bits: contact lost by the true lambda, and the true
+/* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
   int i, bits = FJR_PLANAR4_CIRCLE_S3_C2_OK;
 
   for (i = 0; i < FJR_PLANAR4_CIRCLE_S3_C2_M; ++i) {
-    if (lambda[i] < FJR_R(0.0)) bits |= FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST;
+    if (lambda[i] <= FJR_R(0.0)) bits |= FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
   if (guard[FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_J_SIGMA_MIN]) bits |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR;
   if (guard[FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_D_MIN] < limits[FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_D_MIN]) bits |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR;

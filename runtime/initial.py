@@ -4,7 +4,8 @@ The reduced dynamics (2), (11), (12) only hold on phi = 0 with J^T q' = 0, and
 a motor angle far from static equilibrium gives a huge first torque. So:
 q_alpha starts on its reference, q_sigma is found by Newton on phi(q) = 0 from
 the configured guess (which picks the branch), q'_sigma makes q' tangent, and
-theta balances (1) with q'' = 0 at the desired force lambda^d(0).
+theta balances (1) with q'' = 0 at the desired force lambda^d(0). A compliant
+surface starts pressed to the depth that gives that force.
 """
 
 from __future__ import annotations
@@ -22,8 +23,11 @@ class InitialStateError(SurfaceError):
 def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndarray,
                              dq_alpha: np.ndarray, q_sigma_guess: np.ndarray,
                              lambda0: np.ndarray, tol: float = 1e-14,
-                             max_iter: int = 50) -> np.ndarray:
+                             max_iter: int = 50, penetration: np.ndarray | None = None) -> np.ndarray:
     """x0 = [q; q'; theta; theta'] on the true constraint, at rest in the motors.
+
+    ``penetration`` (per constraint row, default 0) puts the start at phi(q) = it
+    instead: a compliant surface pressed to its static depth, lambda^d(0) / stiffness.
 
     Returns
     -------
@@ -39,13 +43,19 @@ def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndar
     a, s = list(mf.alpha), list(mf.sigma)
     q = np.zeros(mf.n)
     q[a], q[s] = q_alpha, q_sigma_guess
+    depth = np.zeros(mf.m) if penetration is None else np.asarray(penetration, dtype=float)
+
+    def constraint(qv: np.ndarray, pv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        phi, J = lib.phi_J(qv, pv)
+        return phi - depth, J
+
     try:
-        q, J, converged = on_constraint(lib.phi_J, p_plant, q, s, tol, max_iter,
+        q, J, converged = on_constraint(constraint, p_plant, q, s, tol, max_iter,
                                         where=" at the start; change [initial] q_sigma_guess")
     except SurfaceError as exc:
         raise InitialStateError(str(exc)) from None
     if not converged:
-        phi = lib.constraint(q, p_plant)[0]
+        phi = constraint(q, p_plant)[0]
         raise InitialStateError(f"no q on the constraint near q_alpha={np.round(q_alpha, 4).tolist()} "
                                 f"(|phi|={np.max(np.abs(phi)):.3g} after {max_iter} Newton steps): "
                                 "the contact surface is out of reach; change the reference or the wall")

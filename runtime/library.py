@@ -146,6 +146,11 @@ class Library:
         # A URDF arm's library also has its rigid-body model (M, h, the tool's pose) for checks.
         self.rigid_body = (CasadiFunction(self._lib, f"{name}_rigid_body", dtype)
                            if hasattr(self._lib, f"{name}_rigid_body") else None)
+        # A plant with a contact model also has its signals (slip, friction, Painleve margin, rate).
+        self.contact_signals = self.contact_signals_map = None
+        if hasattr(self._lib, f"{name}_contact_signals"):
+            self.contact_signals = CasadiFunction(self._lib, f"{name}_contact_signals", dtype)
+            self.contact_signals_map = CasadiFunction(self._lib, f"{name}_contact_signals_map", dtype)
         self._simulate = getattr(self._lib, f"{name}_simulate")
         self._simulate.restype = ctypes.c_int
         self._fuses = getattr(self._lib, f"{name}_fuses")

@@ -11,7 +11,7 @@ from typing import Callable
 import numpy as np
 
 from codegen.config import Config
-from runtime import interrupts
+from runtime import contact, interrupts
 from runtime.errors import InputError, describe, fatal_mask, fault_for
 from runtime.initial import consistent_initial_state
 from runtime.library import Library, load
@@ -42,7 +42,9 @@ class SimulationResult:
     controller's ``theta_d``, ``rho``, ``beta``, ``e5``, ``e6`` and the
     velocities it used, ``dq_used`` and ``dtheta_used``; the true ``phi``; and
     what the sensors reported, ``q_meas`` ... ``lambda_meas``. The reference's
-    ``qd``, ``dqd``, ``ddqd`` and ``lambda_d`` are there too.
+    ``qd``, ``dqd``, ``ddqd`` and ``lambda_d`` are there too. A plant with a
+    contact model adds ``slip``, ``friction`` and ``in_contact``
+    (:func:`runtime.contact.log_signals`); its ``phi`` is the penetration.
     """
 
     config: Config
@@ -78,10 +80,11 @@ def run_start(config: Config, lib: Library, p_plant: np.ndarray,
         t = np.arange(config.simulation.n_steps + 1) * config.simulation.control_period
     ref, q_sigma_guess = reference_array(config, t)
     r = lib.manifest.layouts["reference"]
+    lambda0 = ref[0, r["lambda_d"].offset:r["lambda_d"].stop]
     x0 = consistent_initial_state(
         lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
         dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop], q_sigma_guess=q_sigma_guess,
-        lambda0=ref[0, r["lambda_d"].offset:r["lambda_d"].stop])
+        lambda0=lambda0, penetration=contact.static_penetration(config, lambda0))
     return t, ref, x0
 
 
@@ -202,7 +205,8 @@ def simulate(config: Config, lib: Library | None = None,
 
     layouts = lib.manifest.layouts
     res = dataclasses.replace(resolve(config, lib, x0[:config.robot.n], p_model), p_plant=p_plant)
-    kept: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+    contact.check(config, lib, p_plant, res.p_sim)
+    kept: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]] = []
     acc = Accumulator(config)
     status, any_status = 0, 0
     x, xk, hw = x0, np.zeros(layouts["state"].size), np.zeros(layouts["hardware_state"].size)
@@ -219,20 +223,23 @@ def simulate(config: Config, lib: Library | None = None,
                 res.p_sim, res.p_hw, k0=start, seed=seed, fuse=fuse)
             done = len(log)
             t, ref = t[:done], ref[:done]
-            acc.add(t, log_signals(layouts, log, ref), row_status)
+            extra = contact.log_signals(lib, log, res.p_plant, res.p_sim)
+            acc.add(t, {**log_signals(layouts, log, ref), **extra}, row_status)
             any_status |= status | (int(np.bitwise_or.reduce(row_status)) if done else 0)
             final = bool(status & fatal) or interrupt.requested or stop == n_samples
             keep = (np.arange(start, start + done) % decimate) == 0
             if done and final:
                 keep[-1] = True  # the last sample computed is always kept
-            kept.append((t[keep], log[keep], ref[keep], row_status[keep]))
+            kept.append((t[keep], log[keep], ref[keep], row_status[keep], {k: v[keep] for k, v in extra.items()}))
             if progress:
                 progress(stop, n_samples)
             if final:
                 break
     # The first chunk always runs (a run has at least two samples), so kept is never empty.
     t, log, ref, row_status = (np.concatenate([k[i] for k in kept]) for i in range(4))
-    result = SimulationResult(config=config, t=t, signals=log_signals(layouts, log, ref),
+    signals = log_signals(layouts, log, ref)
+    signals.update({name: np.concatenate([k[4][name] for k in kept]) for name in kept[0][4]})
+    result = SimulationResult(config=config, t=t, signals=signals,
                               status=any_status, row_status=row_status, resolved=res, x0=x0)
     result.metrics.update(acc.metrics())
     if interrupt.requested:

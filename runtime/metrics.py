@@ -40,6 +40,11 @@ class Accumulator:
         self.phi_max, self.tau_max = np.zeros(m), np.zeros(n)
         self.tau_applied_max = np.zeros(n)
         self.lambda_min = np.full(m, np.inf)
+        # A compliant row's phi is its penetration, not a residual: the residual is the rigid rows'.
+        self.rigid = [k for k in range(m) if not (config.contact and config.contact[k].compliant)]
+        self.contact = config.contact_model is not None
+        self.lambda_max, self.slip_max, self.friction_max = np.zeros(m), np.zeros(m), np.zeros(m)
+        self.penetration_max = np.zeros(m)
 
     def add(self, t: np.ndarray, signals: dict[str, np.ndarray], row_status: np.ndarray) -> None:
         cfg = self.config
@@ -53,6 +58,11 @@ class Accumulator:
         self.pos_max = np.maximum(self.pos_max, _max(e_pos))
         self.force_max = np.maximum(self.force_max, _max(e_force))
         self.phi_max = np.maximum(self.phi_max, _max(signals["phi"][keep]))
+        if self.contact and len(t):
+            self.lambda_max = np.maximum(self.lambda_max, np.max(signals["lambda"], axis=0))
+            self.penetration_max = np.maximum(self.penetration_max, np.max(signals["phi"], axis=0))
+            self.slip_max = np.maximum(self.slip_max, _max(signals["slip"]))
+            self.friction_max = np.maximum(self.friction_max, _max(signals["friction"]))
         self.tau_max = np.maximum(self.tau_max, _max(signals["tau"][keep]))
         self.n_kept += int(np.count_nonzero(keep))
         tau_applied = signals.get("tau_applied", signals["tau"])
@@ -85,7 +95,7 @@ class Accumulator:
             "force_error_max": worst(force_max),
             "force_error_rms": worst(force_rms),
             "force_error_rms_relative": worst(force_rel),
-            "constraint_residual_max": worst(self.phi_max),
+            "constraint_residual_max": worst(self.phi_max[self.rigid]),
             "tau_max": worst(self.tau_max),
             "samples": kept,
             "samples_computed": every,
@@ -101,6 +111,11 @@ class Accumulator:
             out[f"force_error_rms_{i + 1}"] = float(force_rms[i])
             out[f"force_error_rms_relative_{i + 1}"] = float(force_rel[i])
             out[f"lambda_min_{i + 1}"] = float(self.lambda_min[i]) if every else nan
+        if self.contact:
+            for key, a in (("lambda_max", self.lambda_max), ("penetration_max", self.penetration_max),
+                           ("slip_max", self.slip_max), ("friction_max", self.friction_max)):
+                out[key] = float(np.max(a)) if every else nan
+                out.update({f"{key}_{i + 1}": float(a[i]) if every else nan for i in range(cfg.robot.m)})
         return out
 
 
@@ -113,12 +128,16 @@ def metrics(result: "SimulationResult") -> dict[str, float]:
     ``force_error_rms_relative_<i>``, the last divided by that constraint's own
     peak |lambda^d_i|. The unsuffixed keys are the worst joint's or the worst
     constraint's, never a pool of several: ``force_error_rms_relative`` is the
-    largest of the per-constraint ones. ``constraint_residual_max`` is max |phi|,
-    ``tau_max`` the largest command. Over the whole run from t = 0:
+    largest of the per-constraint ones. ``constraint_residual_max`` is max |phi|
+    over the rigid rows (a compliant row's phi is its penetration; NaN where no row
+    is rigid), ``tau_max`` the largest command. Over the whole run from t = 0:
     ``lambda_min`` (and ``lambda_min_<i>``), the largest torque the actuators
     applied ``tau_max_whole_run``, and the share of samples the controller
     clipped, ``tau_saturated_fraction``. ``samples`` counts the samples from
-    ``metrics_from`` on, ``samples_computed`` all of them.
+    ``metrics_from`` on, ``samples_computed`` all of them. A plant with a contact
+    model adds, from t = 0 and per row (suffix ``_<i>``) as well as the worst:
+    ``lambda_max`` (the peak normal force, an impact's), ``penetration_max`` (the
+    deepest phi), ``slip_max`` and ``friction_max`` (the tangential force).
     """
     acc = Accumulator(result.config)
     acc.add(result.t, result.signals, result.row_status)

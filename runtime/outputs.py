@@ -77,6 +77,11 @@ def csv_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
                 cols += [(f"{name}{i + 1}_meas", result[f"{name}_meas"][:, i]) for i in range(count)]
     if cfg.estimator is not None:
         cols += [(f"{name}{i + 1}_est", result[f"{name}_used"][:, i]) for name in ("dq", "dtheta") for i in range(n)]
+    # A plant with a contact model: each row's slip speed, tangential force and contact flag
+    # (its penetration is phi, its normal force lambda).
+    if "slip" in result.signals:
+        cols += [(f"{name}{i + 1}", result[name][:, i]) for name in ("slip", "friction", "in_contact")
+                 for i in range(m)]
     cols += [("status", result.row_status)]
     return cols
 

@@ -13,6 +13,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
 from codegen.config import PID, Config, Sensor, StateSpace, model_parameters
+from codegen.contact import PARAMS as CONTACT_PARAMS
 from codegen.layout import GUARDS, Layout
 from runtime.library import Library
 from runtime.tuning import PIDGains, SigmaLoop, discretize_pids, tune_for_settling
@@ -94,6 +95,17 @@ def hardware_vector(config: Config, layout: Layout) -> np.ndarray:
                 contact_fatal=[float(config.simulation.stops_on_contact_loss)])
 
 
+def simulation_vector(config: Config, layout: Layout) -> np.ndarray:
+    """p_sim: the plant's integration step and Baumgarte terms, then its contact's numbers per
+    constraint row where it has a contact model (:mod:`codegen.contact`)."""
+    sim = config.simulation
+    blocks = {}
+    if config.contact_model is not None:
+        rows = config.contact
+        blocks = {name: [float(getattr(c, name)) for c in rows] for name in CONTACT_PARAMS}
+    return pack(layout, h=sim.h, baumgarte=sim.baumgarte, **blocks)
+
+
 @dataclass(frozen=True)
 class Resolved:
     """Every number the generated code will see, plus what produced them."""
@@ -140,7 +152,7 @@ def resolve(config: Config, lib: Library, q0: np.ndarray, p_model: np.ndarray | 
                   period=sim.control_period, start_time=c.start_time,
                   estimator=[1.0, est.omega, est.zeta, float(est.model)] if est else [0.0, 0.0, 1.0, 0.0],
                   KI=c.KI or np.zeros(len(config.alpha)), feedforward=[float(c.feedforward)])
-    p_sim = pack(layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
+    p_sim = simulation_vector(config, layouts["simulation"])
     return Resolved(p_plant=p_plant, p_model=p_model, p_ctrl=p_ctrl, p_sim=p_sim,
                     p_hw=hardware_vector(config, layouts["hardware"]), P1=P,
                     force=force, pid=pid, loops=loops)

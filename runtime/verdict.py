@@ -53,8 +53,9 @@ def checks(metrics: Mapping[str, float], config: Config, stopped: str | None = N
     out += [Check(f"force_error_rms_relative_{i + 1}", f"force error lambda{i + 1} rms / peak",
                   metrics[f"force_error_rms_relative_{i + 1}"], tg.force_error_rms_relative, "%")
             for i in range(config.robot.m)]
-    out.append(Check("constraint_residual_max", "constraint residual |phi| max", metrics["constraint_residual_max"],
-                     tg.constraint_residual_max))
+    if not config.contact or not all(c.compliant for c in config.contact):  # all compliant: nothing to hold
+        out.append(Check("constraint_residual_max", "constraint residual |phi| max",
+                         metrics["constraint_residual_max"], tg.constraint_residual_max))
     if math.isfinite(tg.tau_max):
         out.append(Check("tau_max_whole_run", "|tau| applied max, from t = 0", metrics["tau_max_whole_run"],
                          tg.tau_max, "N m"))

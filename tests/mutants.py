@@ -34,6 +34,7 @@ API = ("tests/test_controller.py", "tests/test_hardware.py", "tests/test_realtim
 HARDWARE = ("tests/test_hardware.py",)
 THEOREM1 = ("tests/test_theorem1.py",)
 AUTOTUNE = ("tests/test_autotune.py",)
+CONTACT = ("tests/test_contact.py", "tests/test_contact_checks.py")
 EVAL = ("tests/test_harness.py::test_eval_failed_zeroes_tau_keeps_the_states_and_stops_the_run",)
 
 
@@ -107,7 +108,7 @@ MUTANTS = (
     Mutant("PLANT_D bit dropped", "codegen/templates/api.c",
            "  if (guard[${PU}_GUARD_DET_D_MIN] < limits[${PU}_GUARD_DET_D_MIN]) bits |= ${PU}_PLANT_D_SINGULAR;\n", "", API),
     Mutant("contact lost only below -1 N", "codegen/templates/api.c",
-           "if (lambda[i] < FJR_R(0.0))", "if (lambda[i] < FJR_R(-1.0))", HARDWARE),
+           "if (lambda[i] <= FJR_R(0.0))", "if (lambda[i] < FJR_R(-1.0))", HARDWARE),
     # The simulated sensors and actuators
     Mutant("encoder rounds instead of floors", "codegen/templates/api.c", "FJR_MATH(floor)(v / quantum[i])",
            "FJR_MATH(floor)(v / quantum[i] + FJR_R(0.5))", HARDWARE),
@@ -136,6 +137,24 @@ MUTANTS = (
            ("tests/test_linalg.py",)),
     Mutant("reciprocal off by its halving", "codegen/linalg.py", "return 0.5 * (2 / d)", "return 2 / d",
            ("tests/test_linalg.py",)),
+    # The true plant's contact models, against NumPy and SciPy
+    Mutant("Coulomb friction pushes along the slip", "codegen/contact.py",
+           "coulomb[k] = mu * v / ca.sqrt(", "coulomb[k] = -mu * v / ca.sqrt(", CONTACT),
+    Mutant("Stribeck's static friction ignored", "codegen/contact.py",
+           "(cp.mu_static[k] - cp.mu[k]) * ca.exp(", "0 * ca.exp(", CONTACT),
+    Mutant("viscous friction along the normal too", "codegen/contact.py",
+           "viscous[k] = -cp.viscous[k] * v\n", "viscous[k] = -cp.viscous[k] * v_point\n", CONTACT),
+    Mutant("Hunt-Crossley damping without the depth", "codegen/contact.py",
+           "(1 - hc + hc * delta)", "(1 - hc + hc)", CONTACT),
+    Mutant("a compliant surface pulls", "codegen/contact.py",
+           "ca.fmax(cp.stiffness[k] * delta + damping, 0)", "cp.stiffness[k] * delta + damping", CONTACT),
+    Mutant("the slip keeps the normal velocity", "codegen/contact.py",
+           "projections.append(ca.SX.eye(d) - n_k @ n_k.T)", "projections.append(ca.SX.eye(d))", CONTACT),
+    Mutant("Painleve's margin without the coefficient", "codegen/contact.py",
+           "painleve -= mu_max * ca.norm_fro(", "painleve -= ca.norm_fro(", CONTACT),
+    Mutant("a compliant start on the surface, not pressed", "runtime/contact.py",
+           "np.array([l / c.stiffness if c.compliant else 0.0", "np.array([0.0 * l if c.compliant else 0.0",
+           CONTACT),
     # URDF arms, against Pinocchio
     Mutant("URDF payload without its Coriolis torques", "codegen/robots/urdf.py",
            "                + v[\"payload\"] * (Jv.T @ ca.jtimes(Jv @ dq, q, dq)))", "                )",

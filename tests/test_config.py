@@ -75,6 +75,21 @@ BAD = [
     ([(("reference", "q"), [{"joint": 2, "offset": 0.4, "amplitude": 0.0, "omega": 0.0}])], r"must be a position-controlled joint \[1\]"),
     ([(("reference", "lambda"), [{"t": [0.0, 0.0], "value": [1.0, 2.0]}])], r"must be strictly increasing"),
     ([(("robot",), "three_link")], r"\[robot\] must be one of \['paper_two_link', 'planar', 'urdf'\], got 'three_link'"),
+    # the true wall's contact model
+    ([(("plant", "wall"), {"contact": "soft"})], r"\[plant.wall.contact\] must be one of \['rigid', 'compliant'\]"),
+    ([(("plant", "wall"), {"contact": "compliant", "damping": 10.0})], r"\[plant.wall.stiffness\] is missing"),
+    ([(("plant", "wall"), {"contact": "compliant", "stiffness": 1e5})], r"\[plant.wall.damping\] is missing"),
+    ([(("plant", "wall"), {"contact": "compliant", "stiffness": -1.0, "damping": 1.0})],
+     r"\[plant.wall.stiffness\] must be > 0"),
+    ([(("plant", "wall"), {"contact": "compliant", "stiffness": 1e5, "damping": 1.0, "damping_model": "hertz"})],
+     r"\[plant.wall.damping_model\] must be one of \['kelvin_voigt', 'hunt_crossley'\]"),
+    ([(("plant", "wall"), {"stiffness": 1e5})], r"\[plant.wall.stiffness\] is for contact = \"compliant\" only"),
+    ([(("plant", "wall"), {"mu": -0.1})], r"\[plant.wall.mu\] must be >= 0"),
+    ([(("plant", "wall"), {"mu": 0.5, "mu_static": 0.3})], r"\[plant.wall.mu_static\] must be >= mu = 0.5"),
+    ([(("plant", "wall"), {"mu": 0.3, "v_smooth": 0.0})], r"\[plant.wall.v_smooth\] must be > 0"),
+    ([(("plant", "wall"), {"v_stribeck": 0.01})], r"\[plant.wall.v_stribeck\] shapes friction, and none is given"),
+    ([(("plant", "wall"), {"mu": 0.3, "friction": 0.3})], r"\[plant.wall.friction\] is not a known key"),
+    ([(("plant", "wall"), 0.3)], r"\[plant.wall\] must be a table"),
 ]
 
 

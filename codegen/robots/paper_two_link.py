@@ -106,6 +106,18 @@ def constraint(q: ca.SX, p: ca.SX) -> ca.SX:
     return s.l1 * ca.sin(q[0]) + s.l2 * s12 - s.a
 
 
+def tip(q: ca.SX, p: ca.SX) -> ca.SX:
+    """The tip (x, z): x = l1 sin q1 + l2 sin(q1+q2) horizontal, z upward (Fig. 3)."""
+    s = _unpack(p)
+    s12, c12 = _sin_cos_12(q)
+    return ca.vertcat(s.l1 * ca.sin(q[0]) + s.l2 * s12, s.l1 * ca.cos(q[0]) + s.l2 * c12)
+
+
+def wall_normal(q: ca.SX, p: ca.SX) -> ca.SX:
+    """d phi / d tip = (1, 0): the wall x = a is vertical."""
+    return ca.SX([1.0, 0.0])
+
+
 ROBOT = Robot(
     name="paper_two_link",
     n=2,
@@ -120,4 +132,6 @@ ROBOT = Robot(
     motor_inertia=motor_inertia,
     motor_friction=motor_friction,
     constraint=constraint,
+    contact_point=tip,
+    surface_normals=wall_normal,
 )

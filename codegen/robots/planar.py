@@ -30,6 +30,7 @@ class Surface:
     params: tuple[str, ...]
     phi: Callable[[ca.SX, ca.SX, ca.SX, dict], ca.SX]
     doc: str
+    touches: bool = True  # the tip on a curve, where a contact model applies; False for an orientation
 
 
 SURFACES = {s.name: s for s in (
@@ -41,7 +42,7 @@ SURFACES = {s.name: s for s in (
             "an arc: the tip on the circle of radius r about (cx, cz)"),
     Surface("orientation", ("angle",),
             lambda x, z, psi, p: psi - p["angle"],
-            "the tool held at a fixed absolute angle (e.g. normal to a wall)"),
+            "the tool held at a fixed absolute angle (e.g. normal to a wall)", touches=False),
 )}
 
 
@@ -90,14 +91,20 @@ def planar_chain(n: int, surfaces: tuple[str, ...]) -> Robot:
     coriolis = ca.jtimes(Mdq, q, dq) - 0.5 * ca.gradient(dq.T @ Mdq, q)
     h = coriolis + ca.gradient(V, q) + ca.vertcat(*c) * dq
 
-    constraints = []
+    constraints, normals = [], []
+    # Each surface's normal: the gradient of its phi in the tip, taken at a free point and moved to the tip.
+    point = ca.SX.sym("x", 2)
     for k, s in enumerate(surfaces, 1):
         sp = {name: v[f"s{k}_{name}"] for name in SURFACES[s].params}
         constraints.append(SURFACES[s].phi(x_base, z_base, phi_abs[-1], sp))
+        grad = ca.gradient(SURFACES[s].phi(point[0], point[1], phi_abs[-1], sp), point)
+        normals.append(ca.substitute(grad, point, ca.vertcat(x_base, z_base)))
 
     f_M = ca.Function("M", [q, p], [M], {"cse": True})
     f_h = ca.Function("h", [q, dq, p], [h], {"cse": True})
     f_phi = ca.Function("phi", [q, p], [ca.vertcat(*constraints)], {"cse": True})
+    f_tip = ca.Function("tip", [q, p], [ca.vertcat(x_base, z_base)], {"cse": True})
+    f_normals = ca.Function("normals", [q, p], [ca.horzcat(*normals)], {"cse": True})
     diag = {key: ca.Function(key, [p], [ca.vertcat(*_per_link(v, key, n))]) for key in JOINT_PARAMS}
     return Robot(
         name="planar",
@@ -113,4 +120,6 @@ def planar_chain(n: int, surfaces: tuple[str, ...]) -> Robot:
         motor_inertia=lambda pp: diag["t"](pp),
         motor_friction=lambda pp: diag["f"](pp),
         constraint=lambda qq, pp: f_phi(qq, pp),
+        contact_point=lambda qq, pp: f_tip(qq, pp),
+        surface_normals=lambda qq, pp: f_normals(qq, pp),
     )

@@ -40,6 +40,7 @@ class Surface:
     rows: int
     phi: Callable[[ca.SX, ca.SX, dict], list]
     doc: str
+    touches: bool = True  # the TCP on a surface, where a contact model applies; False for an orientation
 
 
 def _unit(v: ca.SX) -> ca.SX:
@@ -79,7 +80,7 @@ SURFACES = {s.name: s for s in (
             "the TCP on the cylinder of radius r about the axis through a along u, "
             "pushing outwards (inside a pipe)"),
     Surface("normal", ("nx", "ny", "nz"), 2, _normal,
-            "the tool's z axis along n (its x and y axes normal to n): two rows"),
+            "the tool's z axis along n (its x and y axes normal to n): two rows", touches=False),
 )}
 
 
@@ -260,14 +261,20 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     gravity = v["g"] * (kin.gravity_term(H, q)[6:] + v["payload"] * Jv[2, :].T)
     friction = ca.vertcat(*(v[f"c{j}"] for j in range(1, n + 1))) * dq
     h = coriolis + gravity + friction
-    rows = []
+    rows, normals = [], []
+    # Each row's normal: the gradient of its phi in the TCP, taken at a free point and moved to the TCP.
+    point = ca.SX.sym("x", 3)
     for k, s in enumerate(surfaces, 1):
-        rows += SURFACES[s].phi(x, R, {name: v[f"s{k}_{name}"] for name in SURFACES[s].params})
+        sp = {name: v[f"s{k}_{name}"] for name in SURFACES[s].params}
+        rows += SURFACES[s].phi(x, R, sp)
+        normals += [ca.substitute(ca.gradient(row, point), point, x) for row in SURFACES[s].phi(point, R, sp)]
 
     f_M = ca.Function("M", [q, p], [M], {"cse": True})
     f_h = ca.Function("h", [q, dq, p], [h], {"cse": True})
     f_phi = ca.Function("phi", [q, p], [ca.vertcat(*rows)], {"cse": True})
     f_T = ca.Function("tool", [q], [T], {"cse": True})
+    f_x = ca.Function("tcp", [q], [x], {"cse": True})
+    f_normals = ca.Function("normals", [q, p], [ca.horzcat(*normals)], {"cse": True})
     diag = {key: ca.Function(key, [p], [ca.vertcat(*(v[f"{key}{j}"] for j in range(1, n + 1)))])
             for key in ("k", "t", "f")}
     return Robot(
@@ -284,4 +291,6 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
         motor_friction=lambda pp: diag["f"](pp),
         constraint=lambda qq, pp: f_phi(qq, pp),
         tool_pose=lambda qq: f_T(qq),
+        contact_point=lambda qq, pp: f_x(qq),
+        surface_normals=lambda qq, pp: f_normals(qq, pp),
     )

@@ -229,13 +229,13 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
-/* The plant's own status bits: contact lost by the true lambda, and the true
+/* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
   int i, bits = ${PU}_OK;
 
   for (i = 0; i < ${PU}_M; ++i) {
-    if (lambda[i] < FJR_R(0.0)) bits |= ${PU}_CONTACT_LOST;
+    if (lambda[i] <= FJR_R(0.0)) bits |= ${PU}_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
   if (guard[${PU}_GUARD_DET_J_SIGMA_MIN] < limits[${PU}_GUARD_DET_J_SIGMA_MIN]) bits |= ${PU}_PLANT_J_SIGMA_SINGULAR;
   if (guard[${PU}_GUARD_DET_D_MIN] < limits[${PU}_GUARD_DET_D_MIN]) bits |= ${PU}_PLANT_D_SINGULAR;

@@ -26,7 +26,7 @@ from runtime.errors import NonFiniteState
 from runtime.library import Library, load
 from runtime.metrics import metrics
 from runtime.outputs import atomic_path
-from runtime.resolve import pack
+from runtime.resolve import pack, simulation_vector
 from runtime.loop import SimulationResult, run_start
 
 CHUNK = 1000  # control periods per call of the compiled loop
@@ -80,7 +80,7 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, p_plant: np.nd
     t, ref, x0 = run_start(config, lib, p_plant)
     n_samples = len(t)
     p_model = model_parameters(config) if p_model is None else np.asarray(p_model, dtype=float)
-    p_sim = pack(mf.layouts["simulation"], h=sim.h, baumgarte=sim.baumgarte)
+    p_sim = simulation_vector(config, mf.layouts["simulation"])
     gains = p_rigid(config.baseline, n, m, sim.control_period)
     loop = compiled_loop(lib, sim.substeps)
     x, xi = x0, np.zeros(m)
