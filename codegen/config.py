@@ -143,6 +143,25 @@ class Simulation:
         return self.control_period / self.substeps
 
 
+class SlipSource(enum.Enum):
+    """Which velocity the law's friction compensation takes the slip's direction from."""
+
+    MEASURED = "measured"  # the velocity the law uses (measured or estimated): follows a stuck tool
+    DESIRED = "desired"    # the reference's, made tangent to the model's surface: free of noise
+
+
+@dataclass(frozen=True)
+class FrictionCompensation:
+    """The law's model of friction (:func:`codegen.control.friction_torque`), per constraint row:
+    ``rows`` those it compensates (the surfaces the tool touches), ``mu_hat`` its Coulomb
+    coefficient and ``v_smooth_hat`` (m/s) the slip speed below which its sign is smoothed."""
+
+    rows: tuple[bool, ...]
+    mu_hat: tuple[float, ...]
+    v_smooth_hat: tuple[float, ...]
+    slip: SlipSource = SlipSource.MEASURED
+
+
 @dataclass(frozen=True)
 class Control:
     """Gains of (18)-(24) and (47); vectors have one entry per alpha (or sigma) joint."""
@@ -159,6 +178,7 @@ class Control:
     start_time: float  # s over which the first sample's errors fade out (0: the paper's law from t = 0)
     KI: tuple[float, ...] = ()  # 1/s: the reference shifts by -KI * integral of e1 (0: the paper's law)
     feedforward: bool = False  # the stiff-joint feedforward in (22) and (24) (codegen.control.beta)
+    friction: FrictionCompensation | None = None  # None: the paper's law, which has no friction term
 
 
 @dataclass(frozen=True)
@@ -366,7 +386,8 @@ class Config:
         shaped = FAMILIES[self.robot.name].shaped
         return Structure(robot=self.robot.name, sigma=self.chosen_sigma, n_xc=self.force.order,
                          n_links=self.robot.n if shaped and self.arm is None else 0, surfaces=self.surfaces,
-                         arm=self.arm, contact=self.contact_model)
+                         arm=self.arm, contact=self.contact_model,
+                         compensation=self.control.friction.rows if self.control.friction else ())
 
 
 def model_parameters(config: Config) -> np.ndarray:
@@ -531,7 +552,29 @@ def _Q1(t: _Table, size: int) -> np.ndarray:
     return t.matrix("Q1", size, size)
 
 
-def _control(t: _Table, na: int, m: int) -> Control:
+_COMPENSATION_KEYS = ("mu_hat", "v_smooth_hat", "friction_slip")
+
+
+def _friction_compensation(t: _Table, touching: tuple[bool, ...]) -> FrictionCompensation | None:
+    """[control] friction_compensation and its keys; ``touching`` the rows that can rub."""
+    if not t.boolean("friction_compensation", False):
+        for key in _COMPENSATION_KEYS:
+            if t.has(key):
+                t.fail(key, "is for friction_compensation = true only")
+        return None
+    if not any(touching):
+        t.fail("friction_compensation", "needs a surface the tool touches; this robot's hold orientations only")
+    m = len(touching)
+    mu = t.vector("mu_hat", m, nonnegative=True)
+    return FrictionCompensation(
+        rows=touching, mu_hat=tuple(v if on else 0.0 for v, on in zip(mu, touching)),
+        # 0.05 m/s: on the paper arm at mu = 0.3, 0.01 left 11 % force error and 0.1 7 %, with
+        # the position error rising from 8e-4 to 1.7e-3 rad (README, friction in the law).
+        v_smooth_hat=t.vector("v_smooth_hat", m, 0.05, positive=True),
+        slip=t.choice("friction_slip", SlipSource, "measured"))
+
+
+def _control(t: _Table, na: int, m: int, touching: tuple[bool, ...]) -> Control:
     Q1 = _Q1(t, 2 * na)
     if not np.allclose(Q1, Q1.T, rtol=0, atol=1e-14) or np.linalg.eigvalsh(Q1).min() <= 0:
         t.fail("Q1", "must be symmetric positive definite")
@@ -545,6 +588,7 @@ def _control(t: _Table, na: int, m: int) -> Control:
         start_time=t.number("start_time", 0.5, nonnegative=True),
         KI=t.vector("KI", na, 0.0, nonnegative=True),
         feedforward=t.boolean("feedforward", False),
+        friction=_friction_compensation(t, touching),
     )
 
 
@@ -865,6 +909,14 @@ def _fixed_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tup
     return robot, (), plant, None, contacts
 
 
+def _touching_rows(family: Family, surfaces: tuple[str, ...], m: int) -> tuple[bool, ...]:
+    """Per constraint row, whether it puts the tool on a surface (not an orientation)."""
+    if not family.shaped:
+        return (True,) * m  # a fixed robot's one surface, the paper arm's wall
+    catalogue = URDF_SURFACES if family.name == "urdf" else SURFACES
+    return tuple(catalogue[k].touches for k in surfaces for _ in range(getattr(catalogue[k], "rows", 1)))
+
+
 def parse(data: dict, path: Path) -> Config:
     """Validate a parsed TOML document; see :func:`load_config`."""
     top = _Table(data, path, "")
@@ -888,7 +940,7 @@ def parse(data: dict, path: Path) -> Config:
     if isinstance(ctrl_t.raw("sigma"), str) and not sigma_auto:
         ctrl_t.fail("sigma", f"must be a list of {m} joint indices (1-based) or \"auto\", got {ctrl_t.raw('sigma')!r}")
     sigma = None if sigma_auto else _joints(ctrl_t, "sigma", n, m)
-    control = _control(ctrl_t, n - m, m)
+    control = _control(ctrl_t, n - m, m, _touching_rows(family, surfaces, m))
     ctrl_t.done()
 
     guards = _guards(top.table("guards", {}))

@@ -98,7 +98,7 @@ def normal_force(delta: ca.SX, ddelta: ca.SX, cp: Params, k: int) -> ca.SX:
     return ca.if_else(delta > 0, ca.fmax(cp.stiffness[k] * delta + damping, 0), 0)
 
 
-def _tangent_projection(robot: Robot, q: ca.SX, p: ca.SX) -> tuple[ca.SX, list[ca.SX]]:
+def tangent_projection(robot: Robot, q: ca.SX, p: ca.SX) -> tuple[ca.SX, list[ca.SX]]:
     """The contact point's Jacobian J_p (d x n) and each row's tangent projection P_k (d x d)."""
     point = robot.contact_point(q, p)
     N = robot.surface_normals(q, p)
@@ -116,7 +116,7 @@ def _friction_terms(robot: Robot, contact: Contact, q, dq, p, cp: Params):
 
     Returns J_p and three dicts keyed by row.
     """
-    Jp, projections = _tangent_projection(robot, q, p)
+    Jp, projections = tangent_projection(robot, q, p)
     v_point = Jp @ dq
     slip, coulomb, viscous = {}, {}, {}
     for k in (k for k, f in enumerate(contact.friction) if f):
@@ -213,7 +213,7 @@ def signals(robot: Robot, contact: Contact, q, dq, lam, p, cp: Params) -> dict[s
     painleve = ca.SX(1)
     if any(contact.friction):
         Jp, v, coulomb, viscous = _friction_terms(robot, contact, q, dq, p, cp)
-        _, projections = _tangent_projection(robot, q, p)
+        _, projections = tangent_projection(robot, q, p)
         Minv_JpT = _unconstrained(robot, M, Jp.T)
         R = list(contact.rigid_rows)
         if R:

@@ -12,6 +12,7 @@ from typing import NamedTuple
 import casadi as ca
 
 from codegen import linalg
+from codegen.contact import tangent_projection
 from codegen.dynamics import D_and_g, Split, constraint_jacobian, motor_accelerations, split
 from codegen.layout import GUARDS, RHO_ALLOWED, RHO_SIGNALS, Layout
 from codegen.robot import Robot
@@ -43,6 +44,10 @@ class Gains:
     estimator: ca.SX
     KI: ca.SX
     feedforward: ca.SX
+    # A law with friction compensation only (codegen.layout.control_layout)
+    mu_hat: ca.SX | None = None
+    v_smooth_hat: ca.SX | None = None
+    slip_measured: ca.SX | None = None
 
     @classmethod
     def unpack(cls, p_ctrl: ca.SX, layout: Layout) -> "Gains":
@@ -115,6 +120,39 @@ def tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G: Gains, rho3, 
 def theta_d_sigma(e5, q_s, G: Gains) -> ca.SX:
     """theta^d_sigma = K5 e5 + q_sigma (47)."""
     return G.K5 * e5 + q_s
+
+
+def friction_torque(robot: Robot, q, dq_slip, lam, p_model, rows: tuple[bool, ...], G: Gains) -> ca.SX:
+    """Q^ = sum_k J_p^T F_k, the model's friction on the links, for the rows the law compensates.
+
+    F_k = -mu^_k lambda_k u_k, with u_k = v_k / sqrt(|v_k|^2 + v_smooth^_k^2) the smooth sign of
+    the model's slip v_k = P_k J_p q'_slip (:func:`codegen.contact.tangent_projection`) and
+    lambda the measured force. (1) with friction is (1) with h - Q: the law compensates it by
+    taking h^ - Q^ into g^ of (12), and into theta^d_sigma (:func:`compensated`).
+    """
+    Jp, projections = tangent_projection(robot, q, p_model)
+    v_point = Jp @ dq_slip
+    Q = ca.SX(robot.n, 1)
+    for k in (k for k, on in enumerate(rows) if on):
+        v = projections[k] @ v_point
+        u = v / ca.sqrt(ca.dot(v, v) + G.v_smooth_hat[k] ** 2)
+        Q += Jp.T @ (-G.mu_hat[k] * lam[k] * u)
+    return Q
+
+
+def compensated(sp: Split, g_hat, J_hat, K_hat, Q) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """g^ of (12) with h^ - Q^ for h^; the sigma motors' offset -K^_sigma^-1 Q^_sigma in (47);
+    and their torque -Q^_sigma, the part of (2) that holds the springs against it.
+
+    (12)'s g holds h as K_aa^-1 (h_alpha - J_alpha J_sigma^-1 h_sigma). The sigma rows of (1)
+    hold it as K_sigma (theta_sigma - q_sigma) = ... + h_sigma - Q_sigma: where friction moves,
+    the sigma motors must move by -K^-1 Q_sigma, which the force controller alone does at its
+    own pace (a 2 s settling time), while the torque that holds them there is known now.
+    """
+    a, s = sp.alpha, sp.sigma
+    Q_a, Q_s = split(Q, a), split(Q, s)
+    g = g_hat - (Q_a - split(J_hat, a) @ linalg.solve(split(J_hat, s), Q_s)) * linalg.reciprocal(split(K_hat, a))
+    return g, -Q_s * linalg.reciprocal(split(K_hat, s)), -Q_s
 
 
 def force_controller(xc, u, G: Gains) -> tuple[ca.SX, ca.SX]:
@@ -251,7 +289,8 @@ class ControlOutput:
 
 
 def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
-                x: State, p_model: ca.SX, G: Gains, steady: bool = False) -> ControlOutput:
+                x: State, p_model: ca.SX, G: Gains, steady: bool = False,
+                compensation: tuple[bool, ...] = ()) -> ControlOutput:
     """The whole controller of Fig. 2 for one sample, from measurements and references.
 
     Around the paper's law: velocities may come from the estimator instead of
@@ -263,6 +302,9 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     and t >= start_time), where the start's blend is exactly 0 and its ramps
     exactly 1: the terms they multiply drop out of the expression graph, and
     the outputs are bit for bit the full law's.
+
+    ``compensation`` (per constraint row) adds the model's friction on those rows
+    (:func:`friction_torque`, :func:`compensated`); () is the paper's law.
     """
     n = robot.n
     q, dq_meas, theta, dtheta_meas, lam = meas
@@ -298,6 +340,11 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
 
     D_hat, g_hat = D_and_g(robot, sp, q, dq, theta_s, p_model)
     B1_ = B1(D_hat)
+    friction_s = tau_friction_s = ca.SX(len(s), 1)
+    if any(compensation):
+        dq_slip = G.slip_measured * dq + (1 - G.slip_measured) * dq_ref
+        Q = friction_torque(robot, q, dq_slip, lam, p_model, compensation, G)
+        g_hat, friction_s, tau_friction_s = compensated(sp, g_hat, J_hat, robot.stiffness(p_model), Q)
 
     e1, o1 = faded(q_a - ref.qd, 0, na)                 # (13)
     e2, o2 = faded(dq_a - ref.dqd, na, na)              # (14)
@@ -323,13 +370,14 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
                       ddq_alpha_model(B1_, theta_a, g_hat))
 
     e5 = lam - ref.lambda_d                             # (45)
-    th_d_s = theta_d_sigma(e5, q_s, G)
+    th_d_s = theta_d_sigma(e5, q_s, G) + friction_s
     e6, o6 = faded(theta_s - th_d_s, 4 * na, m)         # (46)
     # A bumpless start takes over at the torque that holds the sigma motors still, (2) with theta'' = 0.
     F_ss, K_ss = (split(d(p_model), s) for d in (robot.motor_friction, robot.stiffness))
     tau_hold = F_ss * dtheta_s - K_ss * (q_s - theta_s)
-    xc = x.xc + first * starting * (G.xc_start @ (tau_hold - G.Dc @ (-e6)) - x.xc)
+    xc = x.xc + first * starting * (G.xc_start @ (tau_hold - tau_friction_s - G.Dc @ (-e6)) - x.xc)
     tau_s, xc_next = force_controller(xc, -e6, G)
+    tau_s = tau_s + tau_friction_s
 
     tau = ca.SX(n, 1)
     tau[list(a)] = tau_a

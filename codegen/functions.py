@@ -47,9 +47,12 @@ class SymbolicModel:
         if structure.contact is not None and len(structure.contact.compliant) != m:
             raise ValueError(f"{structure.name}: contact given for {len(structure.contact.compliant)} rows, "
                              f"the robot has m = {m}")
+        if structure.compensation and len(structure.compensation) != m:
+            raise ValueError(f"{structure.name}: compensation given for {len(structure.compensation)} rows, "
+                             f"the robot has m = {m}")
         return cls(structure=structure, robot=robot,
                    split=Split.from_sigma(n, structure.sigma),
-                   control=L.control_layout(n, m, structure.n_xc),
+                   control=L.control_layout(n, m, structure.n_xc, any(structure.compensation)),
                    simulation=L.simulation_layout(C.layout(m) if structure.contact else None),
                    measurement=L.measurement_layout(n, m),
                    reference=L.reference_layout(n, m),
@@ -96,7 +99,7 @@ def _law(model: SymbolicModel, meas: ca.SX, ref: ca.SX, xk: ca.SX, p_model: ca.S
         G = dataclasses.replace(G, estimator=ca.vertcat(*est))
     out = control_law(model.robot, model.split, Measurement(*model.measurement.views(meas)),
                       Reference(*model.reference.views(ref)), State(*model.state.views(xk)), p_model, G,
-                      steady=steady)
+                      steady=steady, compensation=model.structure.compensation)
     diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6, out.dq_used, out.dtheta_used)
     return {"tau": out.tau, "xk_next": ca.vertcat(*out.state), "diag": diag, "flags": out.flags}
 

@@ -83,9 +83,13 @@ RHO_ALLOWED = (("const", "r1", "dq"), ("const", "r1", "e3", "dq"), RHO_SIGNALS)
 GUARDS = ("det_J_sigma_min", "det_D_min", "phi_max")
 
 
-def control_layout(n: int, m: int, n_xc: int) -> Layout:
-    """Gains, bounds, P1, force-controller matrices, guards and torque limits, in p_ctrl order."""
+def control_layout(n: int, m: int, n_xc: int, compensation: bool = False) -> Layout:
+    """Gains, bounds, P1, force-controller matrices, guards and torque limits, in p_ctrl order;
+    then, for a law with friction compensation, the model's friction per constraint row
+    (``mu_hat``, and ``v_smooth_hat``, the slip speed below which its sign is smoothed) and
+    ``slip_measured`` (1: the slip from the velocity the law uses, 0: from the reference's)."""
     na = n - m
+    friction = (("mu_hat", (m, 1)), ("v_smooth_hat", (m, 1)), ("slip_measured", (1, 1))) if compensation else ()
     return Layout.of(
         ("K1", (na, 1)), ("K2", (na, 1)), ("K3", (na, 1)), ("K4", (na, 1)), ("K5", (m, 1)),
         ("eps", (3, 1)), ("rho", (3, len(RHO_SIGNALS))), ("P1", (2 * na, 2 * na)),
@@ -93,7 +97,7 @@ def control_layout(n: int, m: int, n_xc: int) -> Layout:
         ("guard", (len(GUARDS), 1)), ("tau_max", (n, 1)),
         ("L_aw", (n_xc, m)), ("xc_start", (n_xc, m)),
         ("period", (1, 1)), ("start_time", (1, 1)), ("estimator", (len(ESTIMATOR), 1)),
-        ("KI", (na, 1)), ("feedforward", (1, 1)),
+        ("KI", (na, 1)), ("feedforward", (1, 1)), *friction,
     )
 
 

@@ -43,6 +43,9 @@ class Structure:
     contact : Contact, optional
         The true plant's contact, per constraint row (compliant, friction);
         None is the paper's rigid, frictionless constraint.
+    compensation : tuple of bool
+        Per constraint row, whether the law compensates the model's friction there
+        (:func:`codegen.control.friction_torque`); () is the paper's law.
     """
 
     robot: str
@@ -52,14 +55,17 @@ class Structure:
     surfaces: tuple[str, ...] = ()
     arm: Arm | None = None
     contact: Contact | None = None
+    compensation: tuple[bool, ...] = ()
 
     @property
     def name(self) -> str:
         """C symbol prefix, e.g. ``fjr_paper_two_link_s2_c2``, ``fjr_planar3_line_s3_c2`` (sigma 1-based),
-        or ``fjr_paper_two_link_s2_c2_kcf`` for a compliant, rubbing wall (:attr:`Contact.label`)."""
+        ``fjr_paper_two_link_s2_c2_kcf`` for a compliant, rubbing wall (:attr:`Contact.label`), and
+        ``_fc`` after it for a law that compensates friction."""
         robot = FAMILIES[self.robot].label(self.n_links, self.surfaces, self.arm)
         contact = f"_k{self.contact.label}" if self.contact is not None else ""
-        return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}{contact}"
+        compensation = "_fc" if any(self.compensation) else ""
+        return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}{contact}{compensation}"
 
 
 def _module_file(root: Path, module: str) -> Path | None:
@@ -123,6 +129,8 @@ def model_hash(structure: Structure) -> str:
         del fields["arm"]
     if fields["contact"] is None:  # a rigid, frictionless plant's hash is as it was before contact models
         del fields["contact"]
+    if not any(fields["compensation"]):  # and the paper's law's as it was before friction compensation
+        del fields["compensation"]
     if not FAMILIES[structure.robot].shaped:
         # A fixed robot's hash is as it was before shaped families existed.
         del fields["n_links"], fields["surfaces"]

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from codegen.config import PID, Config, Sensor, StateSpace, model_parameters
+from codegen.config import PID, Config, Sensor, SlipSource, StateSpace, model_parameters
 from codegen.contact import PARAMS as CONTACT_PARAMS
 from codegen.layout import GUARDS, Layout
 from runtime.library import Library
@@ -95,6 +95,15 @@ def hardware_vector(config: Config, layout: Layout) -> np.ndarray:
                 contact_fatal=[float(config.simulation.stops_on_contact_loss)])
 
 
+def _compensation_blocks(config: Config) -> dict[str, list[float]]:
+    """p_ctrl's friction-compensation blocks, for a law that has them (codegen.layout.control_layout)."""
+    f = config.control.friction
+    if f is None:
+        return {}
+    return {"mu_hat": list(f.mu_hat), "v_smooth_hat": list(f.v_smooth_hat),
+            "slip_measured": [float(f.slip is SlipSource.MEASURED)]}
+
+
 def simulation_vector(config: Config, layout: Layout) -> np.ndarray:
     """p_sim: the plant's integration step and Baumgarte terms, then its contact's numbers per
     constraint row where it has a contact model (:mod:`codegen.contact`)."""
@@ -151,7 +160,8 @@ def resolve(config: Config, lib: Library, q0: np.ndarray, p_model: np.ndarray | 
                   L_aw=anti_windup_gain(force[1], force[3]), xc_start=start_map(force[0], force[2]),
                   period=sim.control_period, start_time=c.start_time,
                   estimator=[1.0, est.omega, est.zeta, float(est.model)] if est else [0.0, 0.0, 1.0, 0.0],
-                  KI=c.KI or np.zeros(len(config.alpha)), feedforward=[float(c.feedforward)])
+                  KI=c.KI or np.zeros(len(config.alpha)), feedforward=[float(c.feedforward)],
+                  **_compensation_blocks(config))
     p_sim = simulation_vector(config, layouts["simulation"])
     return Resolved(p_plant=p_plant, p_model=p_model, p_ctrl=p_ctrl, p_sim=p_sim,
                     p_hw=hardware_vector(config, layouts["hardware"]), P1=P,

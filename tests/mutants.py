@@ -9,21 +9,26 @@ unmutated clone, and a mutant whose tree does not build, or whose snippet is
 not found exactly once, is an error of the list, not a kill.
 
 The list holds at least one bug per equation group, per status bit, per sensor
-and actuator model and per runtime stage, and the seven of issue 16's table.
+and actuator model and per runtime stage.
 It is a curated list rather than mutmut or cosmic-ray: most of the law lives
 in generated C, which those tools cannot reach without a regeneration per
 mutant, and a named bug per place says what each test is for.
 
 Usage: ``python tests/mutants.py [NAME ...]`` (all by default). Exit 0 when
-every mutant is caught, 1 otherwise.
+every mutant is caught, 1 otherwise. Mutants run on one scratch clone per core
+(``FJR_MUTANT_JOBS`` sets how many), each clone's tests and builds its own.
 """
 
 from __future__ import annotations
 
+import os
+import queue
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -76,6 +81,15 @@ MUTANTS = (
            "return B1_[na:, :] @ (theta_a - g_hat)", "return theta_a - g_hat", CONTROL),
     Mutant("tau_alpha without the feedforward's rate (24)", "codegen/control.py",
            " + G.feedforward * ddq_a)", ")", CONTROL),
+    Mutant("friction compensation adds Q to h (12)", "codegen/control.py", "g = g_hat - (Q_a - split(J_hat, a)",
+           "g = g_hat + (Q_a - split(J_hat, a)", ("tests/test_control.py",)),
+    Mutant("friction compensation without the sigma motors' torque", "codegen/control.py",
+           "linalg.reciprocal(split(K_hat, s)), -Q_s\n", "linalg.reciprocal(split(K_hat, s)), 0 * Q_s\n",
+           ("tests/test_control.py",)),
+    Mutant("friction compensation's slip always measured", "codegen/control.py",
+           "dq_slip = G.slip_measured * dq + (1 - G.slip_measured) * dq_ref", "dq_slip = dq", ("tests/test_control.py",)),
+    Mutant("friction compensation without lambda", "codegen/control.py", "Q += Jp.T @ (-G.mu_hat[k] * lam[k] * u)",
+           "Q += Jp.T @ (-G.mu_hat[k] * u)", ("tests/test_control.py",)),
     Mutant("KI shaping integrates e2", "codegen/control.py", "e2 + G.KI * e1", "e2 + G.KI * e2", CONTROL),
     Mutant("integral not held while clipped", "codegen/control.py", "(z_next - x.z) * (n_clipped == 0)",
            "(z_next - x.z)", CONTROL),
@@ -247,57 +261,84 @@ def _tests(scratch: Path, tests: tuple[str, ...]) -> subprocess.CompletedProcess
                 scratch)
 
 
+def _scratch(tmp: Path, k: int) -> Path:
+    """A clone of the committed tree that shares this checkout's venv, built."""
+    scratch = tmp / f"tree{k}"
+    subprocess.run(["git", "clone", "-q", "--local", str(ROOT), str(scratch)], check=True)
+    (scratch / ".venv").symlink_to(ROOT / ".venv")
+    built = _run(["make", "-s", "build"], scratch)
+    if built.returncode:
+        raise RuntimeError(f"the unmutated clone does not build:\n{built.stderr[-2000:]}")
+    return scratch
+
+
+def _try(scratch: Path, m: Mutant) -> tuple[str, str]:
+    """Apply ``m`` in ``scratch``, run its tests, restore: ('caught' | 'survived' | 'error', detail)."""
+    target = scratch / m.path
+    text = target.read_text()
+    if text.count(m.old) != 1:
+        return "error", f"the snippet occurs {text.count(m.old)} times in {m.path}"
+    target.write_text(text.replace(m.old, m.new))
+    try:
+        if m.path.startswith("codegen/"):
+            regen = _regenerate(scratch)
+            if regen.returncode:
+                return "error", f"the mutated tree does not build: {(regen.stderr or regen.stdout).strip().splitlines()[-1:]}"
+        proc = _tests(scratch, m.tests)
+        failed = [ln for ln in proc.stdout.splitlines() if ln.startswith(("FAILED", "ERROR"))][:1]
+        return ("caught" if proc.returncode else "survived"), failed[0][:120] if failed else ""
+    finally:
+        _run(["git", "checkout", "-q", "--", "."], scratch)
+        if m.path.startswith("codegen/"):
+            _run(["make", "-s", "build"], scratch)
+
+
 def main(names: list[str]) -> int:
     chosen = [m for m in MUTANTS if not names or m.name in names]
     if names and len(chosen) != len(names):
         known = {m.name for m in MUTANTS}
         print(f"error: unknown mutant(s) {sorted(set(names) - known)}", file=sys.stderr)
         return 2
+    # One scratch clone per worker: a mutant regenerates and rebuilds its clone's C, so two
+    # never share one. FJR_MUTANT_JOBS overrides the default of one per core.
+    jobs = max(1, min(int(os.environ.get("FJR_MUTANT_JOBS", os.cpu_count() or 1)), len(chosen)))
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="mutants-") as tmp:
-        scratch = Path(tmp) / "tree"
-        subprocess.run(["git", "clone", "-q", "--local", str(ROOT), str(scratch)], check=True)
-        (scratch / ".venv").symlink_to(ROOT / ".venv")
-        built = _run(["make", "-s", "build"], scratch)
-        if built.returncode:
-            print(f"error: the unmutated clone does not build:\n{built.stderr[-2000:]}", file=sys.stderr)
+        try:
+            with ThreadPoolExecutor(jobs) as pool:
+                clones = list(pool.map(lambda k: _scratch(Path(tmp), k), range(jobs)))
+        except RuntimeError as exc:
+            print(f"error: {exc}", file=sys.stderr)
             return 1
         every = sorted({t for m in chosen for t in m.tests})
-        clean = _tests(scratch, tuple(every))
+        clean = _tests(clones[0], tuple(every))
         if clean.returncode:
             print(f"error: the tests fail without any mutant:\n{clean.stdout[-3000:]}", file=sys.stderr)
             return 1
-        print(f"{len(chosen)} mutants; the {len(every)} test selections pass unmutated "
+        print(f"{len(chosen)} mutants on {jobs} worker(s); the {len(every)} test selections pass unmutated "
               f"({time.perf_counter() - start:.0f} s)", flush=True)
-        survived, broken = [], []
-        for i, m in enumerate(chosen, 1):
-            t0 = time.perf_counter()
-            target = scratch / m.path
-            text = target.read_text()
-            if text.count(m.old) != 1:
-                broken.append(m.name)
-                print(f"[{i}/{len(chosen)}] ERROR {m.name}: the snippet occurs {text.count(m.old)} times in {m.path}")
-                continue
-            target.write_text(text.replace(m.old, m.new))
-            try:
-                if m.path.startswith("codegen/"):
-                    regen = _regenerate(scratch)
-                    if regen.returncode:
-                        broken.append(m.name)
-                        print(f"[{i}/{len(chosen)}] ERROR {m.name}: the mutated tree does not build: "
-                              f"{(regen.stderr or regen.stdout).strip().splitlines()[-1:]}")
-                        continue
-                proc = _tests(scratch, m.tests)
-                caught = proc.returncode != 0
-                if not caught:
-                    survived.append(m.name)
-                failed = [ln for ln in proc.stdout.splitlines() if ln.startswith(("FAILED", "ERROR"))][:1]
-                print(f"[{i}/{len(chosen)}] {'caught  ' if caught else 'SURVIVED'} {m.name} "
-                      f"({time.perf_counter() - t0:.0f} s){': ' + failed[0][:120] if failed else ''}", flush=True)
-            finally:
-                _run(["git", "checkout", "-q", "--", "."], scratch)
-                if m.path.startswith("codegen/"):
-                    _run(["make", "-s", "build"], scratch)
+        todo: queue.SimpleQueue = queue.SimpleQueue()
+        for item in enumerate(chosen, 1):
+            todo.put(item)
+        survived, broken, lock = [], [], threading.Lock()
+
+        def work(scratch: Path) -> None:
+            while True:
+                try:
+                    i, m = todo.get_nowait()
+                except queue.Empty:
+                    return
+                t0 = time.perf_counter()
+                verdict, detail = _try(scratch, m)
+                with lock:
+                    (survived if verdict == "survived" else broken if verdict == "error" else []).append(m.name)
+                    label = {"caught": "caught  ", "survived": "SURVIVED", "error": "ERROR"}[verdict]
+                    print(f"[{i}/{len(chosen)}] {label} {m.name} ({time.perf_counter() - t0:.0f} s)"
+                          f"{': ' + detail if detail else ''}", flush=True)
+
+        with ThreadPoolExecutor(jobs) as pool:
+            for f in [pool.submit(work, c) for c in clones]:
+                f.result()
         total = len(chosen) - len(broken)
         kills = total - len(survived)
         print(f"{kills} of {total} mutants caught ({kills / max(total, 1):.0%}); "

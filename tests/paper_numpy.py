@@ -56,9 +56,10 @@ def Jdot_t_dq(q, dq, p):
                      - s["l2"] * np.sin(q[0] + q[1]) * (dq[0] + dq[1]) ** 2])
 
 
-def D_g(q, dq, theta_s, p, a, s):
-    """(12)."""
+def D_g(q, dq, theta_s, p, a, s, Q=None):
+    """(12); ``Q``, friction's torques on the links, enters (1) as h - Q."""
     M, h = M_h(q, dq, p)
+    h = h if Q is None else h - Q
     K, _, _ = KTF(p)
     Jm = J(q, p)
     Js, Ja = Jm[s, :], Jm[a, :]
@@ -73,9 +74,11 @@ def D_g(q, dq, theta_s, p, a, s):
     return D, g
 
 
-def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,), z=None):
+def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,), z=None, Q=None):
     """One sample of the law; ``gains`` is a dict of K1..K5, KI, eps, rho (3x5), P1, Ac, Bc, Cc, Dc, guard,
-    tau_max, L_aw, period; ``z`` the integral of e1 (zeros by default).
+    tau_max, L_aw, period; ``z`` the integral of e1 (zeros by default). ``Q`` is the model's friction
+    torque on the links for a law that compensates it: h - Q in (12), and the sigma motors held
+    against it, by -K_sigma^-1 Q_sigma in (47) and -Q_sigma in their torque.
 
     Returns tau, xc_next, theta_d, rho, beta, e5, e6, the guard/saturation status bits and z_next.
     """
@@ -85,7 +88,7 @@ def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,), z=None):
     na = len(a)
     qd, dqd, ddqd, lamd = ref[:na], ref[na:2 * na], ref[2 * na:3 * na], ref[3 * na:]
     G = gains
-    D, g = D_g(q, dq, th[s], p_model, a, s)
+    D, g = D_g(q, dq, th[s], p_model, a, s, Q)
     B1 = np.vstack([np.zeros((na, na)), np.linalg.inv(D)])                      # (19)
     e1 = q[a] - qd                                                              # (13)
     e2 = dq[a] - dqd                                                            # (14)
@@ -111,10 +114,11 @@ def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,), z=None):
     tau_a = (T[a] * (-e3 - G["K4"] * e4 - e4 * rho3**2 / G["eps"][2] + kappa * ddq_a)
              + F[a] * dth[a] - K[a] * (q[a] - th[a]))                           # (24)
     e5 = lam - lamd                                                             # (45)
-    th_d_s = G["K5"] * e5 + q[s]                                                # (47)
+    Q_s = np.zeros(len(s)) if Q is None else Q[s]
+    th_d_s = G["K5"] * e5 + q[s] - Q_s / K[s]                                   # (47)
     e6 = th[s] - th_d_s                                                         # (46)
     u = -e6
-    tau_s = G["Cc"] @ xc + G["Dc"] @ u
+    tau_s = G["Cc"] @ xc + G["Dc"] @ u - Q_s
     xc_next = G["Ac"] @ xc + G["Bc"] @ u
     tau = np.zeros(n)
     tau[a], tau[s] = tau_a, tau_s

@@ -90,6 +90,14 @@ BAD = [
     ([(("plant", "wall"), {"v_stribeck": 0.01})], r"\[plant.wall.v_stribeck\] shapes friction, and none is given"),
     ([(("plant", "wall"), {"mu": 0.3, "friction": 0.3})], r"\[plant.wall.friction\] is not a known key"),
     ([(("plant", "wall"), 0.3)], r"\[plant.wall\] must be a table"),
+    # the law's friction compensation
+    ([(("control", "friction_compensation"), True)], r"\[control.mu_hat\] is missing"),
+    ([(("control", "mu_hat"), 0.3)], r"\[control.mu_hat\] is for friction_compensation = true only"),
+    ([(("control", "friction_compensation"), True), (("control", "mu_hat"), -0.3)], r"\[control.mu_hat\] must be >= 0"),
+    ([(("control", "friction_compensation"), True), (("control", "mu_hat"), 0.3),
+      (("control", "friction_slip"), "estimated")], r"\[control.friction_slip\] must be one of \['measured', 'desired'\]"),
+    ([(("control", "friction_compensation"), True), (("control", "mu_hat"), 0.3), (("control", "v_smooth_hat"), 0.0)],
+     r"\[control.v_smooth_hat\] must be > 0"),
 ]
 
 
@@ -182,3 +190,16 @@ def test_mismatch_signs_depend_on_the_seed(config):
     draws = {tuple(np.sign(model_parameters(dataclasses.replace(config, seed=s)) - config.plant))
              for s in range(6)}
     assert len(draws) == 6
+
+
+def test_friction_compensation_covers_the_rows_that_touch():
+    """On a wall and an orientation, the law compensates the wall's row only; the structure says so."""
+    path = PAPER.parent / "three_link_wall_normal.toml"
+    data = tomllib.loads(path.read_text())
+    data["control"].update(friction_compensation=True, mu_hat=[0.3, 0.7], friction_slip="desired")
+    cfg = parse(data, path)
+    f = cfg.control.friction
+    assert f.rows == (True, False) and f.mu_hat == (0.3, 0.0) and f.v_smooth_hat == (0.05, 0.05)
+    assert f.slip.value == "desired"
+    assert cfg.structure.compensation == (True, False) and cfg.structure.name.endswith("_fc")
+    assert parse(tomllib.loads(path.read_text()), path).structure.compensation == ()

@@ -7,6 +7,7 @@ import pytest
 
 import paper_numpy as ref
 from codegen.functions import SymbolicModel, controller
+from codegen.layout import control_layout
 from codegen.spec import Structure
 
 
@@ -220,3 +221,37 @@ def test_the_integral_of_e1_advances_by_period_e1_and_holds_while_clipped(paper_
     p[ctrl["tau_max"].offset:ctrl["tau_max"].stop] = 1e-3  # every torque clipped
     _, xk_next, _, flags = lib.controller(meas, r, xk, res.p_model, p)
     assert int(np.asarray(flags).ravel()[0]) & 32 and xk_next[lay["z"].offset] == 0.25
+
+
+def friction_by_hand(meas, r, p_model, mu_hat, v_smooth, measured):
+    """Q = Jz^T F of the paper arm's wall (normal x, slip along z): F = -mu^ lambda u(v), v the tip's z
+    velocity for the law's q' (measured) or the reference's made tangent, J^T q' = 0 (desired)."""
+    from test_contact import tip_jacobian
+    q, dq, lam = meas[:2], meas[2:4], meas[8]
+    J = ref.J(q, p_model)[:, 0]
+    dq_ref = np.array([r[1], -J[0] * r[1] / J[1]])
+    Jz = tip_jacobian(q, p_model)[1]
+    v = Jz @ (dq if measured else dq_ref)
+    return Jz * (-mu_hat * lam * v / np.sqrt(v**2 + v_smooth**2))
+
+
+def test_friction_compensation_matches_numpy(config, envelope):
+    """The law with friction compensation on the paper arm's wall: h^ - Q^ in (12), -K^-1 Q^_sigma in
+    (47) and -Q^_sigma in the sigma torque, Q^ from the slip of the reference or of the measurement."""
+    m = SymbolicModel.of(Structure(robot=config.robot.name, sigma=(1,), n_xc=2, compensation=(True,)))
+    assert m.control.names()[-3:] == ("mu_hat", "v_smooth_hat", "slip_measured")
+    f = controller(m)
+    for k in range(200):
+        meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
+        p_model = envelope.params()
+        mu_hat, v_smooth, measured = envelope.rng.uniform(0, 1), envelope.rng.uniform(1e-3, 0.2), k % 2
+        p_ctrl = np.concatenate([envelope.p_ctrl(control_layout(2, 1, 2)), [mu_hat, v_smooth, measured]])
+        tau, xk_next, d, flags = (np.array(o).ravel() for o in f(
+            meas, r, envelope.controller_state(m.state, xc), p_model, p_ctrl))
+        Q = friction_by_hand(meas, r, p_model, mu_hat, v_smooth, measured)
+        want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, m.control), Q=Q)
+        xc_next = xk_next[m.state["xc"].offset:m.state["xc"].stop]
+        z_next = xk_next[m.state["z"].offset:m.state["z"].stop]
+        got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks[:5]) + (flags, z_next)
+        _compare(got, want)
+        assert np.abs(Q).max() > 0 or mu_hat * meas[8] < 1e-9  # the check is not vacuous
