@@ -269,6 +269,31 @@ class RigidBaseline:
     kif: float = 20.0
 
 
+@dataclass(frozen=True)
+class Approach:
+    """Getting into contact: the task starts ``distance`` (m) off the true surface, along its normal,
+    and the free-space law drives the tool toward it at ``speed`` (m/s) until the measured lambda of
+    a row exceeds its ``threshold`` (N; inf for a row that does not count) on ``debounce`` samples
+    in a row. It first ``hold``s its distance (s; by default [control] start_time, over which the
+    free-space law starts bumplessly). The free-space law (:func:`codegen.control.free_space_law`,
+    the position law with m = 0) has gains of its own on all n joints: ``K1`` ... ``K4``, ``Q1``,
+    ``eps``, ``rho`` and ``KI``, as [control]'s."""
+
+    distance: float
+    speed: float
+    hold: float
+    threshold: tuple[float, ...]
+    debounce: int
+    K1: tuple[float, ...]
+    K2: tuple[float, ...]
+    K3: tuple[float, ...]
+    K4: tuple[float, ...]
+    Q1: np.ndarray
+    eps: tuple[float, float, float]
+    rho: np.ndarray  # 3 x len(RHO_SIGNALS), as Control.rho
+    KI: tuple[float, ...]
+
+
 class ContactKind(enum.Enum):
     """How the true plant's surface meets the tool (the model's is always rigid)."""
 
@@ -351,6 +376,7 @@ class Config:
     targets: Targets = Targets()
     arm: Arm | None = None  # robot = "urdf" only
     contact: tuple[SurfaceContact, ...] = ()  # per constraint row; () is rigid and frictionless everywhere
+    approach: Approach | None = None  # None: the task starts on the surface, as the paper's
 
     @property
     def contact_model(self) -> Contact | None:
@@ -387,7 +413,8 @@ class Config:
         return Structure(robot=self.robot.name, sigma=self.chosen_sigma, n_xc=self.force.order,
                          n_links=self.robot.n if shaped and self.arm is None else 0, surfaces=self.surfaces,
                          arm=self.arm, contact=self.contact_model,
-                         compensation=self.control.friction.rows if self.control.friction else ())
+                         compensation=self.control.friction.rows if self.control.friction else (),
+                         approach=self.approach is not None)
 
 
 def model_parameters(config: Config) -> np.ndarray:
@@ -721,8 +748,32 @@ def _reference(t: _Table, alpha: tuple[int, ...] | None, n: int,
             s.fail("value", f"must be > 0 at every knot (a wall can only push), got {list(vv)}")
         lam_d.append(PiecewiseLinear(t=tt, value=vv))
         s.done()
-    t.done()
     return tuple(q_d), tuple(lam_d)
+
+
+def _approach(t: _Table, free: _Table, control: Control, n: int, lambda_d: tuple[PiecewiseLinear, ...],
+              touching: tuple[bool, ...], contact: tuple[SurfaceContact, ...]) -> Approach:
+    """[reference.approach] and the free-space law's motor gains in [control.free]."""
+    if not all(touching) or not contact or not all(c.compliant for c in contact):
+        t.fail("", 'needs every surface compliant (contact = "compliant" in [plant]): a rigid one holds the '
+                   "tool on it from the first sample, and an orientation has nothing to approach")
+    if control.start_time <= 0:
+        t.fail("", "needs [control] start_time > 0: the constrained law takes over over that time, bumplessly")
+    lam0 = [p.value[0] for p in lambda_d]
+    approach = Approach(
+        distance=t.number("distance", positive=True), speed=t.number("speed", positive=True),
+        hold=t.number("hold", control.start_time, nonnegative=True),
+        threshold=t.vector("threshold", len(lam0), [0.2 * v for v in lam0], positive=True),
+        debounce=t.integer("debounce", 5, minimum=1),
+        K1=free.vector("K1", n, positive=True), K2=free.vector("K2", n, positive=True),
+        K3=free.vector("K3", n, positive=True), K4=free.vector("K4", n, positive=True),
+        Q1=_Q1(free, 2 * n), eps=free.vector("eps", 3, positive=True),  # type: ignore[arg-type]
+        rho=np.vstack([_rho(free, i) for i in range(3)]), KI=free.vector("KI", n, 0.0, nonnegative=True))
+    if not np.allclose(approach.Q1, approach.Q1.T, rtol=0, atol=1e-14) or np.linalg.eigvalsh(approach.Q1).min() <= 0:
+        free.fail("Q1", "must be symmetric positive definite")
+    t.done()
+    free.done()
+    return approach
 
 
 def _simulation(t: _Table) -> Simulation:
@@ -940,15 +991,24 @@ def parse(data: dict, path: Path) -> Config:
     if isinstance(ctrl_t.raw("sigma"), str) and not sigma_auto:
         ctrl_t.fail("sigma", f"must be a list of {m} joint indices (1-based) or \"auto\", got {ctrl_t.raw('sigma')!r}")
     sigma = None if sigma_auto else _joints(ctrl_t, "sigma", n, m)
-    control = _control(ctrl_t, n - m, m, _touching_rows(family, surfaces, m))
-    ctrl_t.done()
+    touching = _touching_rows(family, surfaces, m)
+    control = _control(ctrl_t, n - m, m, touching)
 
+    ctrl_t.table("free", {})  # read with [reference.approach] below
+    ctrl_t.done()
     guards = _guards(top.table("guards", {}))
     baseline = _baseline(top.table("baseline", {}))
     force = _force(top.table("force"), m)
     sim = _simulation(top.table("simulation"))
     alpha = None if sigma is None else tuple(j for j in range(n) if j not in sigma)
-    q_d, lam_d = _reference(top.table("reference"), alpha, n, m)
+    ref_t = top.table("reference")
+    q_d, lam_d = _reference(ref_t, alpha, n, m)
+    free_t = ctrl_t.table("free", {})
+    approach = (_approach(ref_t.table("approach"), free_t, control, n, lam_d, touching, contact)
+                if ref_t.has("approach") else None)
+    if approach is None and free_t.data:
+        ctrl_t.fail("free", "sets the free-space law's gains, for a task with [reference.approach] only")
+    ref_t.done()
 
     init_t = top.table("initial")
     q_sigma_guess = init_t.vector("q_sigma_guess", m)
@@ -964,7 +1024,8 @@ def parse(data: dict, path: Path) -> Config:
     return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
                   mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
                   lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
-                  sensors=sensors, actuators=actuators, targets=targets, arm=arm, contact=contact)
+                  sensors=sensors, actuators=actuators, targets=targets, arm=arm, contact=contact,
+                  approach=approach)
 
 
 def load_config(path: str | Path) -> Config:

@@ -198,7 +198,7 @@ def signals(robot: Robot, contact: Contact, q, dq, lam, p, cp: Params) -> dict[s
       A = J_R^T M^-1 J_R: above 0, friction cannot cancel the normal mass whatever the slip's
       direction (exact for one rigid row, conservative for several); 1 without such rows;
     - ``rate``: per row, the fastest rate (1/s) the contact adds to the plant: sqrt(k a) + d a for a
-      compliant row (a = J_k^T M^-1 J_k, its inverse normal mass), plus
+      compliant row (a = J_k^T M^-1 J_k, its inverse normal mass; d lambda / k for Hunt-Crossley), plus
       (mu_max lambda / v_smooth + viscous) b for friction (b = tr(P_k J_p M^-1 J_p^T P_k)).
       RK4 is stable for rate h < 2.78; the runtime asks for rate h <= 1.
     """
@@ -209,7 +209,10 @@ def signals(robot: Robot, contact: Contact, q, dq, lam, p, cp: Params) -> dict[s
     slip, friction, rate = [ca.SX(0)] * m, [ca.SX(0)] * m, [ca.SX(0)] * m
     for k in (k for k, c in enumerate(contact.compliant) if c):
         inv_mass = ca.dot(J[:, k], Minv_J[:, k])
-        rate[k] = ca.sqrt(cp.stiffness[k] * inv_mass) + cp.damping[k] * inv_mass
+        # Hunt-Crossley's damping is d delta: at the depth that holds lambda, lambda / k.
+        hc = cp.hunt_crossley[k]
+        damping = cp.damping[k] * (1 - hc + hc * ca.fabs(lam[k]) * linalg.reciprocal(cp.stiffness[k]))
+        rate[k] = ca.sqrt(cp.stiffness[k] * inv_mass) + damping * inv_mass
     painleve = ca.SX(1)
     if any(contact.friction):
         Jp, v, coulomb, viscous = _friction_terms(robot, contact, q, dq, p, cp)

@@ -6,7 +6,7 @@ are built from the robot evaluated at the model parameter vector ``p_model``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import NamedTuple
 
 import casadi as ca
@@ -48,6 +48,17 @@ class Gains:
     mu_hat: ca.SX | None = None
     v_smooth_hat: ca.SX | None = None
     slip_measured: ca.SX | None = None
+    # A task that starts in free space only
+    K1f: ca.SX | None = None
+    K2f: ca.SX | None = None
+    K3f: ca.SX | None = None
+    K4f: ca.SX | None = None
+    P1f: ca.SX | None = None
+    epsf: ca.SX | None = None
+    rhof: ca.SX | None = None
+    KIf: ca.SX | None = None
+    threshold: ca.SX | None = None
+    debounce: ca.SX | None = None
 
     @classmethod
     def unpack(cls, p_ctrl: ca.SX, layout: Layout) -> "Gains":
@@ -231,12 +242,16 @@ class Measurement(NamedTuple):
 
 
 class Reference(NamedTuple):
-    """Desired q_alpha with its first two derivatives, and desired lambda."""
+    """Desired q_alpha with its first two derivatives, and desired lambda; for a task that starts
+    in free space, the free-space law's q, q', q'' of all joints too."""
 
     qd: ca.SX
     dqd: ca.SX
     ddqd: ca.SX
     lambda_d: ca.SX
+    qf: ca.SX | None = None
+    dqf: ca.SX | None = None
+    ddqf: ca.SX | None = None
 
 
 def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX:
@@ -270,6 +285,11 @@ class State(NamedTuple):
     vel_hat: ca.SX
     tau_prev: ca.SX
     z: ca.SX
+    phase: ca.SX | None = None
+    count: ca.SX | None = None
+    t_free: ca.SX | None = None
+    offset_free: ca.SX | None = None
+    z_free: ca.SX | None = None
 
 
 @dataclass(frozen=True)
@@ -288,9 +308,64 @@ class ControlOutput:
     dtheta_used: ca.SX
 
 
+def free_space_law(robot: Robot, q, dq, theta, dtheta, ref: Reference, x: State, first, p_model,
+                   G: Gains) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
+    """(tau, theta^d, t_free+, offset_free+, z_free+): the law before contact, on all n joints.
+
+    The position law (12)-(24) with m = 0: with no constraint, (12) is D = K^-1 M and
+    g = K^-1 h + q, and B1 = [0; D^-1] = [0; M^-1 K]. Its gains are its own (``K1f`` ... ``K4f``,
+    ``P1f``, ``epsf``, ``rhof``, ``KIf``): B1 is that of the free arm's lightest link, not of
+    the constrained motion's D, so the constrained law's rho1^2/eps1 drives it unstable at the
+    control period (README). A collocated PD on the motors cannot stand in for it on a joint
+    whose spring is softer than gravity's gradient (the paper arm's k = 10 N m/rad against
+    about 15). It starts bumplessly as the constrained law does, on its own clock.
+    """
+    n = robot.n
+    Gf = Gains(**{**{f.name: getattr(G, f.name) for f in fields(G)},
+                  "K1": G.K1f, "K2": G.K2f, "K3": G.K3f, "K4": G.K4f, "P1": G.P1f, "eps": G.epsf, "KI": G.KIf})
+    K, T, F = robot.stiffness(p_model), robot.motor_inertia(p_model), robot.motor_friction(p_model)
+    M = robot.mass_matrix(q, p_model)
+    K_inv = linalg.reciprocal(K)
+    D = ca.diag(K_inv) @ M                                              # (12), m = 0
+    g = K_inv * robot.bias(q, dq, p_model) + q
+    B1_ = ca.vertcat(ca.SX(n, n), linalg.ldl_solve(M, ca.diag(K)))     # (19)
+    blend, dblend = start_blend(x.t_free, G.start_time[0])
+    ramp = rho_ramps(x.t_free, G.start_time[0])
+    offsets = []
+
+    def faded(raw, k):
+        o = first * raw + (1 - first) * x.offset_free[k * n:(k + 1) * n]
+        offsets.append(o)
+        return raw - blend * o
+
+    e1 = faded(q - ref.qf, 0)                                           # (13)
+    e2 = faded(dq - ref.dqf, 1) - dblend * offsets[0]                   # (14)
+    z_next = x.z_free + G.period * e1
+    e1, e2, ddqf = integral_shaping(e1, e2, ref.ddqf, x.z_free, Gf)
+    r1 = ca.vertcat(e1, e2)
+    signals = {"r1": r1, "dq": dq}
+    th_d = theta_d_alpha(D, g, ddqf, e1, e2, r1, B1_, Gf, ramp[0] * rho_bound(0, G.rhof, signals))  # (18)
+    e3 = faded(theta - th_d, 2)                                         # (16)
+    signals["e3"] = e3
+    beta_ = beta(B1_, r1, e3, Gf, ramp[1] * rho_bound(1, G.rhof, signals), dq)  # (22)
+    signals["e4"] = e4 = faded(dtheta - beta_, 3) - dblend * offsets[2]  # (17)
+    tau = tau_alpha(T, F, K, q, theta, dtheta, e3, e4, Gf, ramp[2] * rho_bound(2, G.rhof, signals),
+                    ddq_alpha_model(B1_, theta, g))                     # (24)
+    return tau, th_d, ca.fmin(x.t_free + G.period, G.start_time[0] + G.period), ca.vertcat(*offsets), z_next
+
+
+def contact_phase(x: State, lam, G: Gains) -> tuple[ca.SX, ca.SX]:
+    """The phase and the detector's count after this sample: 0 -> 1 once lambda has exceeded its
+    threshold on ``debounce`` samples in a row, then 1 -> 2 after the first sample in contact."""
+    count = (ca.sum1(lam > G.threshold) > 0) * (x.count + 1)
+    touched = count >= G.debounce[0]
+    phase = (x.phase == 0) * touched + (x.phase >= 1) * 2
+    return phase, count
+
+
 def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
                 x: State, p_model: ca.SX, G: Gains, steady: bool = False,
-                compensation: tuple[bool, ...] = ()) -> ControlOutput:
+                compensation: tuple[bool, ...] = (), approach: bool = False) -> ControlOutput:
     """The whole controller of Fig. 2 for one sample, from measurements and references.
 
     Around the paper's law: velocities may come from the estimator instead of
@@ -305,11 +380,19 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
 
     ``compensation`` (per constraint row) adds the model's friction on those rows
     (:func:`friction_torque`, :func:`compensated`); () is the paper's law.
+
+    ``approach``: the task starts in free space. Until the contact detector fires
+    (:func:`contact_phase`) the step runs :func:`free_space_law` and sets the
+    APPROACH bit; the constrained law then starts at the next sample, bumplessly,
+    from where the arm is, with its own clock. ``steady`` is the law in contact.
     """
     n = robot.n
     q, dq_meas, theta, dtheta_meas, lam = meas
     started = ca.SX(1) if steady else x.started
     first = 1 - started  # 1 at the first sample after init
+    # The constrained law's own first sample: the first after init, or the first in contact.
+    law_first = (x.phase == 1) if approach and not steady else first
+    law_started = (x.phase == 2) if approach and not steady else started
     a, s = sp.alpha, sp.sigma
     # Velocity estimator. At the first sample it starts on the measured positions and on
     # the reference's velocity, made tangent to the model's surface (J^T q' = 0) for the
@@ -320,7 +403,8 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     dq_ref = ca.SX(n, 1)
     dq_ref[list(a)] = ref.dqd
     dq_ref[list(s)] = -linalg.solve(split(J_hat, s).T, split(J_hat, a).T @ ref.dqd)
-    vel0 = first * ca.vertcat(dq_ref, dq_ref) + started * x.vel_hat
+    dq_start = ref.dqf if approach else dq_ref  # a task that approaches starts on its free-space reference
+    vel0 = first * ca.vertcat(dq_start, dq_start) + started * x.vel_hat
     accel = model_accelerations(robot, q, vel0[:n], theta, vel0[n:], lam, x.tau_prev, J_hat, p_model)
     pos_next, vel_est = velocity_estimate(y, pos0, vel0, started * accel, G)
     use_est = G.estimator[0]
@@ -335,7 +419,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
 
     def faded(raw, k, size):
         """raw minus s(t) times its first-sample value (captured now if this is the first sample)."""
-        o = first * raw + started * x.offset[k:k + size]
+        o = law_first * raw + law_started * x.offset[k:k + size]
         return raw - blend * o, o
 
     D_hat, g_hat = D_and_g(robot, sp, q, dq, theta_s, p_model)
@@ -375,7 +459,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     # A bumpless start takes over at the torque that holds the sigma motors still, (2) with theta'' = 0.
     F_ss, K_ss = (split(d(p_model), s) for d in (robot.motor_friction, robot.stiffness))
     tau_hold = F_ss * dtheta_s - K_ss * (q_s - theta_s)
-    xc = x.xc + first * starting * (G.xc_start @ (tau_hold - tau_friction_s - G.Dc @ (-e6)) - x.xc)
+    xc = x.xc + law_first * starting * (G.xc_start @ (tau_hold - tau_friction_s - G.Dc @ (-e6)) - x.xc)
     tau_s, xc_next = force_controller(xc, -e6, G)
     tau_s = tau_s + tau_friction_s
 
@@ -397,6 +481,26 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     z_next = x.z + (z_next - x.z) * (n_clipped == 0)
     state = State(xc=xc_next, started=ca.SX(1), t=t_next, offset=ca.vertcat(o1, o2, o3, o4, o6),
                   pos_hat=pos_next, vel_hat=vel_est, tau_prev=tau_c, z=z_next)
+    if approach:
+        phase, count = (ca.SX(2), x.count) if steady else contact_phase(x, lam, G)
+        if not steady:
+            # Before contact: the free-space law's torque and theta^d, and the constrained law's
+            # state held as init left it, so that it starts at the first sample in contact.
+            tau_f, th_d_f, t_free, offset_free, z_free = free_space_law(robot, q, dq, theta, dtheta, ref, x,
+                                                                        first, p_model, G)
+            tau_f, f_clipped, f_nonfinite = saturate(tau_f, G.tau_max)
+            free = x.phase == 0
+            held = State(xc=x.xc, started=ca.SX(1), t=x.t, offset=x.offset, pos_hat=pos_next, vel_hat=vel_est,
+                         tau_prev=tau_f, z=x.z)
+            state = State(*(ca.if_else(free, h, c) for h, c in zip(held[:8], state[:8])))
+            tau_c = ca.if_else(free, tau_f, tau_c)
+            theta_d = ca.if_else(free, th_d_f, theta_d)
+            flags = ca.if_else(free, Status.APPROACH + Status.NONFINITE_OUTPUT * (f_nonfinite > 0)
+                               + Status.TAU_SATURATED * (f_clipped > 0), flags)
+            state = state._replace(t_free=t_free, offset_free=offset_free, z_free=z_free)
+        else:
+            state = state._replace(t_free=x.t_free, offset_free=x.offset_free, z_free=x.z_free)
+        state = state._replace(phase=phase, count=count)
     return ControlOutput(flags=flags, tau=tau_c, state=state, theta_d=theta_d,
                          rho=ca.vertcat(rho1, rho2, rho3), beta=beta_, e5=e5, e6=e6,
                          dq_used=dq, dtheta_used=dtheta)

@@ -52,13 +52,13 @@ class SymbolicModel:
                              f"the robot has m = {m}")
         return cls(structure=structure, robot=robot,
                    split=Split.from_sigma(n, structure.sigma),
-                   control=L.control_layout(n, m, structure.n_xc, any(structure.compensation)),
+                   control=L.control_layout(n, m, structure.n_xc, any(structure.compensation), structure.approach),
                    simulation=L.simulation_layout(C.layout(m) if structure.contact else None),
                    measurement=L.measurement_layout(n, m),
-                   reference=L.reference_layout(n, m),
+                   reference=L.reference_layout(n, m, structure.approach),
                    diagnostics=L.diagnostics_layout(n, m),
                    log=L.log_layout(n, m),
-                   state=L.state_layout(n, m, structure.n_xc),
+                   state=L.state_layout(n, m, structure.n_xc, structure.approach),
                    hardware=L.hardware_layout(n, m),
                    hardware_state=L.hardware_state_layout(n, m),
                    plant_state=L.plant_state_layout(n))
@@ -99,9 +99,10 @@ def _law(model: SymbolicModel, meas: ca.SX, ref: ca.SX, xk: ca.SX, p_model: ca.S
         G = dataclasses.replace(G, estimator=ca.vertcat(*est))
     out = control_law(model.robot, model.split, Measurement(*model.measurement.views(meas)),
                       Reference(*model.reference.views(ref)), State(*model.state.views(xk)), p_model, G,
-                      steady=steady, compensation=model.structure.compensation)
+                      steady=steady, compensation=model.structure.compensation, approach=model.structure.approach)
     diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6, out.dq_used, out.dtheta_used)
-    return {"tau": out.tau, "xk_next": ca.vertcat(*out.state), "diag": diag, "flags": out.flags}
+    state = [v for v in out.state if v is not None]  # phase and count only for a task that approaches
+    return {"tau": out.tau, "xk_next": ca.vertcat(*state), "diag": diag, "flags": out.flags}
 
 
 def controller(model: SymbolicModel, steady: bool = False) -> ca.Function:

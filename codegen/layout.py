@@ -83,13 +83,19 @@ RHO_ALLOWED = (("const", "r1", "dq"), ("const", "r1", "e3", "dq"), RHO_SIGNALS)
 GUARDS = ("det_J_sigma_min", "det_D_min", "phi_max")
 
 
-def control_layout(n: int, m: int, n_xc: int, compensation: bool = False) -> Layout:
+def control_layout(n: int, m: int, n_xc: int, compensation: bool = False, approach: bool = False) -> Layout:
     """Gains, bounds, P1, force-controller matrices, guards and torque limits, in p_ctrl order;
     then, for a law with friction compensation, the model's friction per constraint row
     (``mu_hat``, and ``v_smooth_hat``, the slip speed below which its sign is smoothed) and
-    ``slip_measured`` (1: the slip from the velocity the law uses, 0: from the reference's)."""
+    ``slip_measured`` (1: the slip from the velocity the law uses, 0: from the reference's); then,
+    for a task that starts in free space, the free-space law's gains on all n joints (``K1f`` ...
+    ``K4f``, ``P1f``, ``epsf``, ``rhof``, ``KIf``), and the contact detector: ``threshold`` per row (N; inf: the row
+    does not count) and ``debounce``, the samples above it that make a contact."""
     na = n - m
     friction = (("mu_hat", (m, 1)), ("v_smooth_hat", (m, 1)), ("slip_measured", (1, 1))) if compensation else ()
+    free = (("K1f", (n, 1)), ("K2f", (n, 1)), ("K3f", (n, 1)), ("K4f", (n, 1)), ("P1f", (2 * n, 2 * n)),
+            ("epsf", (3, 1)), ("rhof", (3, len(RHO_SIGNALS))), ("KIf", (n, 1)),
+            ("threshold", (m, 1)), ("debounce", (1, 1))) if approach else ()
     return Layout.of(
         ("K1", (na, 1)), ("K2", (na, 1)), ("K3", (na, 1)), ("K4", (na, 1)), ("K5", (m, 1)),
         ("eps", (3, 1)), ("rho", (3, len(RHO_SIGNALS))), ("P1", (2 * na, 2 * na)),
@@ -97,7 +103,7 @@ def control_layout(n: int, m: int, n_xc: int, compensation: bool = False) -> Lay
         ("guard", (len(GUARDS), 1)), ("tau_max", (n, 1)),
         ("L_aw", (n_xc, m)), ("xc_start", (n_xc, m)),
         ("period", (1, 1)), ("start_time", (1, 1)), ("estimator", (len(ESTIMATOR), 1)),
-        ("KI", (na, 1)), ("feedforward", (1, 1)), *friction,
+        ("KI", (na, 1)), ("feedforward", (1, 1)), *friction, *free,
     )
 
 
@@ -106,7 +112,7 @@ def control_layout(n: int, m: int, n_xc: int, compensation: bool = False) -> Lay
 ESTIMATOR = ("on", "omega", "zeta", "model")
 
 
-def state_layout(n: int, m: int, n_xc: int) -> Layout:
+def state_layout(n: int, m: int, n_xc: int, approach: bool = False) -> Layout:
     """The controller's state between samples (the API's ``state.x``), zero after init.
 
     ``xc`` is the force controller's; ``started`` is 0 before the first sample;
@@ -114,12 +120,18 @@ def state_layout(n: int, m: int, n_xc: int) -> Layout:
     errors (e1, e2, e3, e4, e6) captured at the first sample for the bumpless
     start; ``pos_hat`` and ``vel_hat`` the velocity estimator's [q; theta] and
     [q'; theta']; ``tau_prev`` the last torque commanded, which drives the
-    model-based estimator; ``z`` the integral of e1 (the KI extension of (18)).
+    model-based estimator; ``z`` the integral of e1 (the KI extension of (18)). A task that
+    starts in free space adds ``phase`` (0 approach, 1 the first sample in contact, 2 in contact)
+    and ``count``, the samples in a row the contact detector has fired; ``t`` then counts from contact,
+    and ``t_free``, ``offset_free`` and ``z_free`` are the free-space law's clock, first errors (its
+    own bumpless start) and integral of e1.
     """
     na = n - m
     return Layout.of(("xc", (n_xc, 1)), ("started", (1, 1)), ("t", (1, 1)),
                      ("offset", (4 * na + m, 1)), ("pos_hat", (2 * n, 1)), ("vel_hat", (2 * n, 1)),
-                     ("tau_prev", (n, 1)), ("z", (na, 1)))
+                     ("tau_prev", (n, 1)), ("z", (na, 1)),
+                     *((("phase", (1, 1)), ("count", (1, 1)), ("t_free", (1, 1)), ("offset_free", (4 * n, 1)),
+                        ("z_free", (n, 1))) if approach else ()))
 
 
 def simulation_layout(contact: Layout | None = None) -> Layout:
@@ -165,10 +177,12 @@ def measurement_layout(n: int, m: int) -> Layout:
     return Layout.of(*plant_state_layout(n).named_shapes(), ("lambda", (m, 1)))
 
 
-def reference_layout(n: int, m: int) -> Layout:
-    """Desired q_alpha, q'_alpha, q''_alpha and lambda."""
+def reference_layout(n: int, m: int, approach: bool = False) -> Layout:
+    """Desired q_alpha, q'_alpha, q''_alpha and lambda; for a task that starts in free space, then
+    the free-space law's desired q, q', q'' of all n joints (``qf``, ``dqf``, ``ddqf``)."""
     na = n - m
-    return Layout.of(("qd", (na, 1)), ("dqd", (na, 1)), ("ddqd", (na, 1)), ("lambda_d", (m, 1)))
+    free = (("qf", (n, 1)), ("dqf", (n, 1)), ("ddqf", (n, 1))) if approach else ()
+    return Layout.of(("qd", (na, 1)), ("dqd", (na, 1)), ("ddqd", (na, 1)), ("lambda_d", (m, 1)), *free)
 
 
 def diagnostics_layout(n: int, m: int) -> Layout:

@@ -46,6 +46,9 @@ class Structure:
     compensation : tuple of bool
         Per constraint row, whether the law compensates the model's friction there
         (:func:`codegen.control.friction_torque`); () is the paper's law.
+    approach : bool
+        The task starts in free space: a free-space law until the contact detector
+        fires, then the constrained law (:func:`codegen.control.control_law`).
     """
 
     robot: str
@@ -56,16 +59,19 @@ class Structure:
     arm: Arm | None = None
     contact: Contact | None = None
     compensation: tuple[bool, ...] = ()
+    approach: bool = False
 
     @property
     def name(self) -> str:
         """C symbol prefix, e.g. ``fjr_paper_two_link_s2_c2``, ``fjr_planar3_line_s3_c2`` (sigma 1-based),
         ``fjr_paper_two_link_s2_c2_kcf`` for a compliant, rubbing wall (:attr:`Contact.label`), and
-        ``_fc`` after it for a law that compensates friction."""
+        ``_fc`` after it for a law that compensates friction, ``_ap`` for one that approaches from free space."""
         robot = FAMILIES[self.robot].label(self.n_links, self.surfaces, self.arm)
         contact = f"_k{self.contact.label}" if self.contact is not None else ""
         compensation = "_fc" if any(self.compensation) else ""
-        return f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}{contact}{compensation}"
+        approach = "_ap" if self.approach else ""
+        return (f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
+                f"{contact}{compensation}{approach}")
 
 
 def _module_file(root: Path, module: str) -> Path | None:
@@ -131,6 +137,8 @@ def model_hash(structure: Structure) -> str:
         del fields["contact"]
     if not any(fields["compensation"]):  # and the paper's law's as it was before friction compensation
         del fields["compensation"]
+    if not fields["approach"]:  # and before the approach from free space
+        del fields["approach"]
     if not FAMILIES[structure.robot].shaped:
         # A fixed robot's hash is as it was before shaped families existed.
         del fields["n_links"], fields["surfaces"]

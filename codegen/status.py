@@ -24,6 +24,7 @@ class Status(IntFlag):
     PLANT_J_SIGMA_SINGULAR = 1 << 8
     PLANT_D_SINGULAR = 1 << 9
     CONTACT_LOST = 1 << 10
+    APPROACH = 1 << 11
 
 
 # Whether each bit stops a step (tau = 0, state not advanced), and what it means:
@@ -40,6 +41,7 @@ MEANING: dict[Status, tuple[bool, str]] = {
     Status.PLANT_J_SIGMA_SINGULAR: (True, "(simulation only) the true J_sigma (Assumption 2)"),
     Status.PLANT_D_SINGULAR: (True, "(simulation only) the true D (Assumption 3)"),
     Status.CONTACT_LOST: (False, "lambda < 0: a wall would let go (in simulation fatal if p_hw says so)"),
+    Status.APPROACH: (False, "the step ran the free-space approach law: the tool is not in contact yet"),
 }
 
 FATAL = Status(sum(bit for bit, (fatal, _) in MEANING.items() if fatal))

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 8248e9637ac2333f
+ * Model hash: a44dbb9e19cfd68c
  * SX operations: controller 633, controller_steady 443, plant_rk4 627, plant_output 163, sample 1261, sample_steady 1072, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
@@ -472,10 +472,11 @@ static int sample_fused(const fjr_paper_two_link_s2_c2_params *params, const fjr
 }
 
 /* A simulated sample's status from its step's: the step flags the measured lambda, the
- * simulation judges contact by the true one (plant's bits); fatal, also for a lost
- * contact where p_hw says so. */
+ * simulation judges contact by the true one (plant's bits), except before contact (the
+ * step's APPROACH bit); fatal, also for a lost contact where p_hw says so. */
 static int judged(int step_status, int plant, int contact_fatal, int *fatal) {
-  int status = (step_status & ~FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST) | plant;
+  int status = (step_status & ~FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST) |
+               ((step_status & FJR_PAPER_TWO_LINK_S2_C2_APPROACH) ? (plant & ~FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST) : plant);
 
   *fatal = (status & FJR_PAPER_TWO_LINK_S2_C2_FATAL) || (contact_fatal && (status & FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST));
   return status;

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 8248e9637ac2333f
+ * Model hash: a44dbb9e19cfd68c
  * SX operations: controller 633, controller_steady 443, plant_rk4 627, plant_output 163, sample 1261, sample_steady 1072, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "8248e9637ac2333f"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "a44dbb9e19cfd68c"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -65,6 +65,7 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR 256  /* fatal: (simulation only) the true J_sigma (Assumption 2) */
 #define FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR 512  /* fatal: (simulation only) the true D (Assumption 3) */
 #define FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
+#define FJR_PAPER_TWO_LINK_S2_C2_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
 #define FJR_PAPER_TWO_LINK_S2_C2_FATAL (FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_INPUT | FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_OUTPUT | FJR_PAPER_TWO_LINK_S2_C2_J_SIGMA_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_D_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_CONSTRAINT_RESIDUAL | FJR_PAPER_TWO_LINK_S2_C2_EVAL_FAILED | FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_STATE | FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR)
 #define FJR_PAPER_TWO_LINK_S2_C2_GUARD_OFFSET 36  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 

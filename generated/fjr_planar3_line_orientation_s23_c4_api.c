@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: a2db536afa01a04f
+ * Model hash: e6f9786f0c9df4b5
  * SX operations: controller 1581, controller_steady 1024, plant_rk4 2624, plant_output 684, sample 4236, sample_steady 3680, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>
@@ -472,10 +472,11 @@ static int sample_fused(const fjr_planar3_line_orientation_s23_c4_params *params
 }
 
 /* A simulated sample's status from its step's: the step flags the measured lambda, the
- * simulation judges contact by the true one (plant's bits); fatal, also for a lost
- * contact where p_hw says so. */
+ * simulation judges contact by the true one (plant's bits), except before contact (the
+ * step's APPROACH bit); fatal, also for a lost contact where p_hw says so. */
 static int judged(int step_status, int plant, int contact_fatal, int *fatal) {
-  int status = (step_status & ~FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST) | plant;
+  int status = (step_status & ~FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST) |
+               ((step_status & FJR_PLANAR3_LINE_ORIENTATION_S23_C4_APPROACH) ? (plant & ~FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST) : plant);
 
   *fatal = (status & FJR_PLANAR3_LINE_ORIENTATION_S23_C4_FATAL) || (contact_fatal && (status & FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST));
   return status;

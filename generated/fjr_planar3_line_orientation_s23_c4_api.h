@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: a2db536afa01a04f
+ * Model hash: e6f9786f0c9df4b5
  * SX operations: controller 1581, controller_steady 1024, plant_rk4 2624, plant_output 684, sample 4236, sample_steady 3680, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "a2db536afa01a04f"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "e6f9786f0c9df4b5"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
@@ -65,6 +65,7 @@ extern "C" {
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR 256  /* fatal: (simulation only) the true J_sigma (Assumption 2) */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR 512  /* fatal: (simulation only) the true D (Assumption 3) */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_FATAL (FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_INPUT | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_OUTPUT | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_D_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONSTRAINT_RESIDUAL | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EVAL_FAILED | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_STATE | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR)
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_OFFSET 64  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 

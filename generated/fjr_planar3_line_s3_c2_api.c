@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: e229c90685be97f2
+ * Model hash: cdd2a6a7d35ce32d
  * SX operations: controller 1592, controller_steady 1049, plant_rk4 2405, plant_output 642, sample 4032, sample_steady 3490, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>
@@ -472,10 +472,11 @@ static int sample_fused(const fjr_planar3_line_s3_c2_params *params, const fjr_p
 }
 
 /* A simulated sample's status from its step's: the step flags the measured lambda, the
- * simulation judges contact by the true one (plant's bits); fatal, also for a lost
- * contact where p_hw says so. */
+ * simulation judges contact by the true one (plant's bits), except before contact (the
+ * step's APPROACH bit); fatal, also for a lost contact where p_hw says so. */
 static int judged(int step_status, int plant, int contact_fatal, int *fatal) {
-  int status = (step_status & ~FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST) | plant;
+  int status = (step_status & ~FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST) |
+               ((step_status & FJR_PLANAR3_LINE_S3_C2_APPROACH) ? (plant & ~FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST) : plant);
 
   *fatal = (status & FJR_PLANAR3_LINE_S3_C2_FATAL) || (contact_fatal && (status & FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST));
   return status;

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: e229c90685be97f2
+ * Model hash: cdd2a6a7d35ce32d
  * SX operations: controller 1592, controller_steady 1049, plant_rk4 2405, plant_output 642, sample 4032, sample_steady 3490, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "e229c90685be97f2"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "cdd2a6a7d35ce32d"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
@@ -65,6 +65,7 @@ extern "C" {
 #define FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR 256  /* fatal: (simulation only) the true J_sigma (Assumption 2) */
 #define FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR 512  /* fatal: (simulation only) the true D (Assumption 3) */
 #define FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
+#define FJR_PLANAR3_LINE_S3_C2_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
 #define FJR_PLANAR3_LINE_S3_C2_FATAL (FJR_PLANAR3_LINE_S3_C2_NONFINITE_INPUT | FJR_PLANAR3_LINE_S3_C2_NONFINITE_OUTPUT | FJR_PLANAR3_LINE_S3_C2_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_S3_C2_D_SINGULAR | FJR_PLANAR3_LINE_S3_C2_CONSTRAINT_RESIDUAL | FJR_PLANAR3_LINE_S3_C2_EVAL_FAILED | FJR_PLANAR3_LINE_S3_C2_NONFINITE_STATE | FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR)
 #define FJR_PLANAR3_LINE_S3_C2_GUARD_OFFSET 52  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 

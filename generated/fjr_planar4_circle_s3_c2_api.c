@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 9f791ae270ebb69e
+ * Model hash: a5ce9f0d72cf9905
  * SX operations: controller 2824, controller_steady 1890, plant_rk4 4534, plant_output 1233, sample 7459, sample_steady 6526, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>
@@ -472,10 +472,11 @@ static int sample_fused(const fjr_planar4_circle_s3_c2_params *params, const fjr
 }
 
 /* A simulated sample's status from its step's: the step flags the measured lambda, the
- * simulation judges contact by the true one (plant's bits); fatal, also for a lost
- * contact where p_hw says so. */
+ * simulation judges contact by the true one (plant's bits), except before contact (the
+ * step's APPROACH bit); fatal, also for a lost contact where p_hw says so. */
 static int judged(int step_status, int plant, int contact_fatal, int *fatal) {
-  int status = (step_status & ~FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST) | plant;
+  int status = (step_status & ~FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST) |
+               ((step_status & FJR_PLANAR4_CIRCLE_S3_C2_APPROACH) ? (plant & ~FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST) : plant);
 
   *fatal = (status & FJR_PLANAR4_CIRCLE_S3_C2_FATAL) || (contact_fatal && (status & FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST));
   return status;

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 9f791ae270ebb69e
+ * Model hash: a5ce9f0d72cf9905
  * SX operations: controller 2824, controller_steady 1890, plant_rk4 4534, plant_output 1233, sample 7459, sample_steady 6526, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "9f791ae270ebb69e"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "a5ce9f0d72cf9905"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
@@ -65,6 +65,7 @@ extern "C" {
 #define FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR 256  /* fatal: (simulation only) the true J_sigma (Assumption 2) */
 #define FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR 512  /* fatal: (simulation only) the true D (Assumption 3) */
 #define FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
 #define FJR_PLANAR4_CIRCLE_S3_C2_FATAL (FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_INPUT | FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_OUTPUT | FJR_PLANAR4_CIRCLE_S3_C2_J_SIGMA_SINGULAR | FJR_PLANAR4_CIRCLE_S3_C2_D_SINGULAR | FJR_PLANAR4_CIRCLE_S3_C2_CONSTRAINT_RESIDUAL | FJR_PLANAR4_CIRCLE_S3_C2_EVAL_FAILED | FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_STATE | FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR | FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR)
 #define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_OFFSET 76  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
 

@@ -234,11 +234,25 @@ def _fig4(result: SimulationResult, path: Path) -> None:
           (np.abs(q[:, j] - result["qd"][:, 0]), "", "-"))
     panel(9, r"force error $|\lambda - \lambda^d|$", "N",
           (np.abs(result["lambda"][:, 0] - result["lambda_d"][:, 0]), "", "-"))
-    panel(10, r"constraint residual $|\varphi(q)|$", "m", (np.abs(result["phi"][:, 0]), "", "-"))
+    if "slip" in result.signals:  # a contact model: what the wall does along itself, for the residual
+        panel(10, r"tangential force $|F_t|$ (left) and slip speed (right)", "N",
+              (result["friction"][:, 0], r"$|F_t|$", "-"))
+        slip = ax[10].twinx()
+        slip.plot(*envelope(t, result["slip"][:, 0]), "C1", lw=1.0)
+        slip.set_ylabel("m/s")
+    else:
+        panel(10, r"constraint residual $|\varphi(q)|$", "m", (np.abs(result["phi"][:, 0]), "", "-"))
     panel(11, r"bounds $\rho_1, \rho_2, \rho_3$", "", *[(result["rho"][:, i], rf"$\rho_{i + 1}$", "-") for i in range(3)])
-    for i in (8, 9, 10):
+    for i in (8, 9) if "slip" in result.signals else (8, 9, 10):
         _log_scale(ax[i])
-        ax[i].axvline(cfg.simulation.metrics_from, color="grey", lw=0.8, ls=":")
+    # An approach counts metrics_from from contact, and its steps before contact are shaded.
+    contact = result.metrics.get("contact_time", 0.0)
+    contact = contact if np.isfinite(contact) else t[-1]  # it never reached the surface
+    for i in (8, 9, 10):
+        ax[i].axvline(contact + cfg.simulation.metrics_from, color="grey", lw=0.8, ls=":")
+    if contact > 0:
+        for a_ in ax:
+            a_.axvspan(t[0], contact, color="grey", alpha=0.12, lw=0)
     for i in (5, 6):
         _torque_scale(ax[i], t, result["tau"])
     for a_ in axes[-1]:

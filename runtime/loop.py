@@ -81,6 +81,10 @@ def run_start(config: Config, lib: Library, p_plant: np.ndarray,
     ref, q_sigma_guess = reference_array(config, t)
     r = lib.manifest.layouts["reference"]
     lambda0 = ref[0, r["lambda_d"].offset:r["lambda_d"].stop]
+    if config.approach is not None:  # at rest in the motors, on the free-space reference, off the surface
+        q0, dq0 = (ref[0, r[k].offset:r[k].stop] for k in ("qf", "dqf"))
+        theta0 = lib.static_theta(q0, dq0, np.zeros(config.robot.m), p_plant)[0].copy()
+        return t, ref, np.concatenate([q0, dq0, theta0, dq0])
     x0 = consistent_initial_state(
         lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
         dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop], q_sigma_guess=q_sigma_guess,
@@ -119,7 +123,8 @@ def memory_estimate(config: Config, lib: Library, decimate: int = 1) -> tuple[in
     n_samples = config.simulation.n_steps + 1
     rows = -(-n_samples // decimate) + 1
     per_row = 8 * (lay["log"].size + lay["reference"].size + 2)
-    solved = 0 if config.drivers == config.alpha else 4 * 8 * n_samples * (lay["reference"].size + config.robot.n)
+    on_surface = config.drivers == config.alpha and config.approach is None
+    solved = 0 if on_surface else 4 * 8 * n_samples * (lay["reference"].size + config.robot.n)
     return rows, 3.0 * rows * per_row + solved
 
 
@@ -196,7 +201,7 @@ def simulate(config: Config, lib: Library | None = None,
     n_samples = sim.n_steps + 1
     # A sinusoid reference is evaluated chunk by chunk, so a long decimated run never
     # holds it whole; a motion solved on the surface is solved once, for every sample.
-    solved = config.drivers != config.alpha
+    solved = config.drivers != config.alpha or config.approach is not None
     _, ref_all, x0 = run_start(config, lib, p_plant, None if solved else np.zeros(1))
 
     def rows_of(start: int, stop: int) -> tuple[np.ndarray, np.ndarray]:

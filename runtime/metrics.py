@@ -19,6 +19,12 @@ if TYPE_CHECKING:
     from runtime.loop import SimulationResult
 
 
+# A task that approaches: the impact is the peak lambda this long after contact, and contact has
+# settled once every |lambda - lambda^d| stays within SETTLED of its peak lambda^d (within the window).
+IMPACT_WINDOW = 2.0
+SETTLED = 0.1
+
+
 def _max(a: np.ndarray) -> np.ndarray:
     return np.max(np.abs(a), axis=0) if len(a) else np.zeros(a.shape[1])
 
@@ -45,10 +51,16 @@ class Accumulator:
         self.contact = config.contact_model is not None
         self.lambda_max, self.slip_max, self.friction_max = np.zeros(m), np.zeros(m), np.zeros(m)
         self.penetration_max = np.zeros(m)
+        # A task that approaches: when contact began (the first sample the constrained law ran),
+        # the peak lambda within IMPACT_WINDOW of it, and the last time in it that |e5| was large.
+        self.t_contact = self.t_settled = np.nan
+        self.impact_max = np.zeros(m)
 
     def add(self, t: np.ndarray, signals: dict[str, np.ndarray], row_status: np.ndarray) -> None:
         cfg = self.config
-        keep = t >= cfg.simulation.metrics_from
+        if cfg.approach is not None:
+            self._approach(t, signals, row_status)
+        keep = t >= self.metrics_from
         e_pos = signals["q"][:, list(cfg.alpha)][keep] - signals["qd"][keep]
         e_force = signals["lambda"][keep] - signals["lambda_d"][keep]
         # A diverged baseline's squares overflow to inf, which is honestly its RMS.
@@ -71,6 +83,27 @@ class Accumulator:
             self.lambda_min = np.minimum(self.lambda_min, np.min(signals["lambda"], axis=0))
         self.n_all += len(t)
         self.n_saturated += int(np.count_nonzero(row_status & Status.TAU_SATURATED))
+
+    @property
+    def metrics_from(self) -> float:
+        """metrics_from, counted from contact for a task that approaches (inf before it)."""
+        if self.config.approach is None:
+            return self.config.simulation.metrics_from
+        return self.t_contact + self.config.simulation.metrics_from if np.isfinite(self.t_contact) else np.inf
+
+    def _approach(self, t: np.ndarray, signals: dict[str, np.ndarray], row_status: np.ndarray) -> None:
+        in_contact = (row_status & Status.APPROACH) == 0
+        if np.isnan(self.t_contact) and in_contact.any():
+            self.t_contact = float(t[np.argmax(in_contact)])
+        if np.isnan(self.t_contact):
+            return
+        window = (t >= self.t_contact) & (t < self.t_contact + IMPACT_WINDOW)
+        if window.any():
+            self.impact_max = np.maximum(self.impact_max, np.max(signals["lambda"][window], axis=0))
+            peaks = np.array([max(abs(v) for v in p.value) for p in self.config.lambda_d])
+            off = np.any(np.abs(signals["lambda"][window] - signals["lambda_d"][window]) > SETTLED * peaks, axis=1)
+            if off.any():
+                self.t_settled = float(t[window][off][-1])
 
     def metrics(self) -> dict[str, float]:
         cfg = self.config
@@ -111,6 +144,11 @@ class Accumulator:
             out[f"force_error_rms_{i + 1}"] = float(force_rms[i])
             out[f"force_error_rms_relative_{i + 1}"] = float(force_rel[i])
             out[f"lambda_min_{i + 1}"] = float(self.lambda_min[i]) if every else nan
+        if cfg.approach is not None:
+            out["contact_time"] = self.t_contact
+            out["impact_force_max"] = float(np.max(self.impact_max)) if np.isfinite(self.t_contact) else nan
+            out["contact_settle_time"] = (max(self.t_settled - self.t_contact, 0.0) if np.isfinite(self.t_settled)
+                                          else 0.0 if np.isfinite(self.t_contact) else nan)
         if self.contact:
             for key, a in (("lambda_max", self.lambda_max), ("penetration_max", self.penetration_max),
                            ("slip_max", self.slip_max), ("friction_max", self.friction_max)):
@@ -137,7 +175,11 @@ def metrics(result: "SimulationResult") -> dict[str, float]:
     ``metrics_from`` on, ``samples_computed`` all of them. A plant with a contact
     model adds, from t = 0 and per row (suffix ``_<i>``) as well as the worst:
     ``lambda_max`` (the peak normal force, an impact's), ``penetration_max`` (the
-    deepest phi), ``slip_max`` and ``friction_max`` (the tangential force).
+    deepest phi), ``slip_max`` and ``friction_max`` (the tangential force). A task that
+    approaches from free space counts ``metrics_from`` from ``contact_time`` (the first sample
+    the constrained law ran), and adds ``impact_force_max`` (the peak lambda within
+    IMPACT_WINDOW of contact) and ``contact_settle_time`` (from contact until every
+    |lambda - lambda^d| stays within SETTLED of its peak lambda^d, within that window).
     """
     acc = Accumulator(result.config)
     acc.add(result.t, result.signals, result.row_status)

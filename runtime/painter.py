@@ -28,6 +28,8 @@ from runtime.loop import SimulationResult
 
 # The signals runtime.figure.plot_run reads: the child gets these only, a third of the log.
 FIGURE_SIGNALS = ("q", "qd", "theta", "theta_d", "tau", "lambda", "lambda_d", "phi", "rho")
+# A plant with a contact model's, where the run has them.
+CONTACT_SIGNALS = ("slip", "friction")
 
 
 class FigureError(RuntimeError):
@@ -88,7 +90,8 @@ class Painter:
             return
         self._scratch = Path(tempfile.mkdtemp(dir=directory, prefix=".figure-"))
         # The child has the config already (from the fork; a planar robot's does not pickle).
-        slim = dataclasses.replace(result, config=None, signals={k: result.signals[k] for k in FIGURE_SIGNALS})
+        slim = dataclasses.replace(result, config=None, signals={k: result.signals[k] for k in
+                                                                 FIGURE_SIGNALS + CONTACT_SIGNALS if k in result.signals})
         self._send((slim, str(self._scratch / "figure.png")))
 
     def _send(self, job) -> None:

@@ -7,7 +7,7 @@ from functools import lru_cache, partial
 import numpy as np
 
 from codegen.config import Config, Sinusoid, driver_motion
-from codegen.motion import desired_motion
+from codegen.motion import constraint_function, desired_motion
 from codegen.robot import Robot
 
 
@@ -46,4 +46,44 @@ def reference_array(config: Config, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
         qd, dqd, ddqd = q[:, a].T, dq[:, a].T, ddq[:, a].T
         guess = q[0, s]
     lam = np.array([np.interp(t, p.t, p.value) for p in config.lambda_d])
-    return np.vstack([qd, dqd, ddqd, lam]).T, guess
+    rows = np.vstack([qd, dqd, ddqd, lam]).T
+    if config.approach is not None:
+        rows = np.hstack([rows, free_space_reference(config, t)])
+    return rows, guess
+
+
+def free_space_reference(config: Config, t: np.ndarray) -> np.ndarray:
+    """Rows [qf; dqf; ddqf] of all n joints for a task that approaches its surface from free space.
+
+    The start of the desired motion on the surface (:func:`codegen.motion.desired_motion`, the
+    [plant] geometry) moved off it by s(t) = distance - (the :func:`approach_profile` from hold on) along the sigma
+    joints' direction dq = -J_sigma^-T 1 there, which changes every phi by -s to first order: the
+    tool waits ``distance`` off the surface while the free-space law starts, then closes in at
+    ``speed`` along the normal, and s < 0 aims past it, until the contact detector hands over to
+    the constrained law. The position joints hold their start: the constrained law takes their
+    motion over bumplessly.
+    """
+    a = config.approach
+    t = np.asarray(t, dtype=float)
+    q0 = _motion_on_plant(config.robot, config.plant, config.q_d, config.q_sigma_guess, t[:1].tobytes())[0][0]
+    _, J = constraint_function(config.robot)(q0, np.array(config.plant))
+    s_idx = list(config.chosen_sigma)
+    away = np.zeros(config.robot.n)
+    away[s_idx] = -np.linalg.solve(J[s_idx, :].T, np.ones(config.robot.m))
+    travelled, speed, accel = approach_profile(t - a.hold, a.speed, APPROACH_RAMP)
+    s = a.distance - travelled
+    return np.hstack([q0 + np.outer(s, away), -np.outer(speed, away), -np.outer(accel, away)])
+
+
+# s over which the approach speeds up, as a quintic smoothstep: the reference's velocity is C2,
+# so the free-space law meets no step in e2 (a step of 5 mm/s gave a 40 N m spike on the paper arm).
+APPROACH_RAMP = 0.5
+
+
+def approach_profile(tau: np.ndarray, speed: float, ramp: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distance, speed and acceleration at time ``tau`` after the start of an approach at ``speed``
+    reached over ``ramp`` seconds by the smoothstep S(x) = 10 x^3 - 15 x^4 + 6 x^5 (0 before it)."""
+    x = np.clip(tau / ramp, 0.0, 1.0)
+    travelled = speed * ramp * (2.5 * x**4 - 3 * x**5 + x**6) + speed * np.maximum(tau - ramp, 0.0)
+    return (travelled, speed * (10 * x**3 - 15 * x**4 + 6 * x**5),
+            speed / ramp * 30 * x**2 * (1 - x) ** 2)

@@ -104,6 +104,15 @@ def _compensation_blocks(config: Config) -> dict[str, list[float]]:
             "slip_measured": [float(f.slip is SlipSource.MEASURED)]}
 
 
+def _approach_blocks(config: Config) -> dict[str, np.ndarray]:
+    """p_ctrl's free-space law and contact detector, for a task that approaches (control_layout)."""
+    a = config.approach
+    if a is None:
+        return {}
+    return {"K1f": a.K1, "K2f": a.K2, "K3f": a.K3, "K4f": a.K4, "P1f": P1(np.array(a.K1), np.array(a.K2), a.Q1),
+            "epsf": a.eps, "rhof": a.rho, "KIf": a.KI, "threshold": list(a.threshold), "debounce": [float(a.debounce)]}
+
+
 def simulation_vector(config: Config, layout: Layout) -> np.ndarray:
     """p_sim: the plant's integration step and Baumgarte terms, then its contact's numbers per
     constraint row where it has a contact model (:mod:`codegen.contact`)."""
@@ -161,7 +170,7 @@ def resolve(config: Config, lib: Library, q0: np.ndarray, p_model: np.ndarray | 
                   period=sim.control_period, start_time=c.start_time,
                   estimator=[1.0, est.omega, est.zeta, float(est.model)] if est else [0.0, 0.0, 1.0, 0.0],
                   KI=c.KI or np.zeros(len(config.alpha)), feedforward=[float(c.feedforward)],
-                  **_compensation_blocks(config))
+                  **_compensation_blocks(config), **_approach_blocks(config))
     p_sim = simulation_vector(config, layouts["simulation"])
     return Resolved(p_plant=p_plant, p_model=p_model, p_ctrl=p_ctrl, p_sim=p_sim,
                     p_hw=hardware_vector(config, layouts["hardware"]), P1=P,

@@ -34,7 +34,8 @@ def test_saturation_alone_is_not_a_fault():
 
 def test_the_header_defines_each_bit_once_and_fatal_as_the_api_documents(config):
     """The macros emitted from codegen.status: one distinct power of two per bit, and FATAL
-    is every bit but the two warnings (saturation, and contact, which only p_hw makes fatal)."""
+    is every bit but the three warnings (saturation, contact, which only p_hw makes fatal, and
+    the approach phase)."""
     import re
     from runtime.paths import GENERATED
     header = (GENERATED / f"{config.structure.name}_api.h").read_text()
@@ -46,7 +47,8 @@ def test_the_header_defines_each_bit_once_and_fatal_as_the_api_documents(config)
     names = re.findall(rf"{prefix}_(\w+)", fatal_line)
     fatal = sum(int(macros[n]) for n in names)
     assert len(set(names)) == len(names)
-    assert fatal == (1 << len(values)) - 1 - Status.TAU_SATURATED - Status.CONTACT_LOST == errors.FATAL
+    warnings = Status.TAU_SATURATED | Status.CONTACT_LOST | Status.APPROACH
+    assert fatal == (1 << len(values)) - 1 - warnings == errors.FATAL
 
 
 def test_every_fatal_bit_names_exactly_one_exception():

@@ -362,10 +362,11 @@ static int sample_fused(const ${P}_params *params, const ${P}_plant_params *pp, 
 }
 
 /* A simulated sample's status from its step's: the step flags the measured lambda, the
- * simulation judges contact by the true one (plant's bits); fatal, also for a lost
- * contact where p_hw says so. */
+ * simulation judges contact by the true one (plant's bits), except before contact (the
+ * step's APPROACH bit); fatal, also for a lost contact where p_hw says so. */
 static int judged(int step_status, int plant, int contact_fatal, int *fatal) {
-  int status = (step_status & ~${PU}_CONTACT_LOST) | plant;
+  int status = (step_status & ~${PU}_CONTACT_LOST) |
+               ((step_status & ${PU}_APPROACH) ? (plant & ~${PU}_CONTACT_LOST) : plant);
 
   *fatal = (status & ${PU}_FATAL) || (contact_fatal && (status & ${PU}_CONTACT_LOST));
   return status;
