@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from functools import lru_cache, partial
 
+import casadi as ca
 import numpy as np
 
 from codegen.config import Config, Sinusoid, driver_motion
@@ -56,8 +57,8 @@ def free_space_reference(config: Config, t: np.ndarray) -> np.ndarray:
     """Rows [qf; dqf; ddqf] of all n joints for a task that approaches its surface from free space.
 
     The start of the desired motion on the surface (:func:`codegen.motion.desired_motion`, the
-    [plant] geometry) moved off it by s(t) = distance - (the :func:`approach_profile` from hold on) along the sigma
-    joints' direction dq = -J_sigma^-T 1 there, which changes every phi by -s to first order: the
+    [plant] geometry) moved off it by s(t) = distance - (the :func:`approach_profile` from hold on)
+    along :func:`away_from_surface`, which changes every phi by -s to first order: the
     tool waits ``distance`` off the surface while the free-space law starts, then closes in at
     ``speed`` along the normal, and s < 0 aims past it, until the contact detector hands over to
     the constrained law. The position joints hold their start: the constrained law takes their
@@ -66,13 +67,23 @@ def free_space_reference(config: Config, t: np.ndarray) -> np.ndarray:
     a = config.approach
     t = np.asarray(t, dtype=float)
     q0 = _motion_on_plant(config.robot, config.plant, config.q_d, config.q_sigma_guess, t[:1].tobytes())[0][0]
-    _, J = constraint_function(config.robot)(q0, np.array(config.plant))
-    s_idx = list(config.chosen_sigma)
-    away = np.zeros(config.robot.n)
-    away[s_idx] = -np.linalg.solve(J[s_idx, :].T, np.ones(config.robot.m))
+    away = away_from_surface(config.robot, q0, np.array(config.plant))
     travelled, speed, accel = approach_profile(t - a.hold, a.speed, APPROACH_RAMP)
     s = a.distance - travelled
     return np.hstack([q0 + np.outer(s, away), -np.outer(speed, away), -np.outer(accel, away)])
+
+
+def away_from_surface(robot: Robot, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """dq that moves the contact point straight out along the surfaces' normals, scaled so that
+    every phi changes by -1: dq = J_p^+ N c with J^T J_p^+ N c = -1 (N the normals, d x m).
+    Along the normal, an approach meets the surface without sliding on it."""
+    qs, ps = ca.SX.sym("q", robot.n), ca.SX.sym("p", robot.n_p)
+    f = ca.Function("normal_motion", [qs, ps], [ca.jacobian(robot.contact_point(qs, ps), qs),
+                                                robot.surface_normals(qs, ps)])
+    Jp, N = (np.array(v) for v in f(q, p))
+    _, J = constraint_function(robot)(q, p)
+    direction = np.linalg.pinv(Jp) @ N
+    return direction @ np.linalg.solve(J.T @ direction, -np.ones(robot.m))
 
 
 # s over which the approach speeds up, as a quintic smoothstep: the reference's velocity is C2,

@@ -256,3 +256,16 @@ def test_the_example_of_a_rubbing_wall_reaches_it_and_keeps_it():
     assert 2.0 < result.metrics["contact_time"] < 4.0
     assert np.all(result["lambda"][after, 0] > 0) and result["slip"][after, 0].max() > 0.1
     assert result.metrics["position_error_max"] <= 5e-3
+
+
+def test_the_approach_direction_moves_the_tip_straight_out(config):
+    """away_from_surface on the paper arm: the tip's velocity J_p dq is along the wall's normal
+    (x) only, and it changes phi by -1, checked with the hand-written tip Jacobian and J."""
+    from runtime.references import away_from_surface
+    from test_contact import tip_jacobian
+    p = np.array(config.plant)
+    for q in ([0.4, 1.8], [0.3, 2.0], [0.5, 1.6]):
+        dq = away_from_surface(config.robot, np.array(q), p)
+        Jx, Jz = tip_jacobian(np.array(q), p)
+        assert abs(Jz @ dq) < 1e-12 and Jx @ dq == pytest.approx(-1.0, abs=1e-12)
+        assert ref.J(np.array(q), p)[:, 0] @ dq == pytest.approx(-1.0, abs=1e-12)
