@@ -5,7 +5,6 @@ closed loop that starts 5 mm off a compliant wall."""
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 
 import numpy as np
 import pytest
@@ -22,6 +21,7 @@ from runtime.resolve import P1, pack
 from runtime.references import approach_profile
 
 from conftest import PAPER
+from test_config import _with
 
 WALL = {"contact": "compliant", "stiffness": 1e5, "damping": 800.0}
 FREE = {"K1": 8.0, "K2": 16.0, "K3": 10.0, "K4": 10.0, "eps": [0.1, 0.1, 0.1], "rho1": 1.0, "rho2": 5.0,
@@ -30,20 +30,11 @@ APPROACH = {"distance": 0.005, "speed": 0.005, "threshold": [1.0], "debounce": 5
 
 
 def approach_data(**changes) -> dict:
-    data = tomllib.loads(PAPER.read_text())
-    data["plant"]["wall"] = dict(WALL)
-    data["control"]["free"] = dict(FREE)
-    data["reference"]["approach"] = dict(APPROACH)
-    for path, value in changes.items():
-        node = data
-        *head, last = path.split(".")
-        for k in head:
-            node = node[k]
-        if value is None:
-            del node[last]
-        else:
-            node[last] = value
-    return data
+    """The paper scenario 5 mm off a compliant wall; ``changes`` maps a dotted key to a value
+    (None deletes it)."""
+    added = [(("plant", "wall"), dict(WALL)), (("control", "free"), dict(FREE)),
+             (("reference", "approach"), dict(APPROACH))]
+    return _with(added + [(tuple(k.split(".")), v) for k, v in changes.items()])
 
 
 @pytest.fixture(scope="module")
