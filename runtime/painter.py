@@ -90,8 +90,8 @@ class Painter:
             return
         self._scratch = Path(tempfile.mkdtemp(dir=directory, prefix=".figure-"))
         # The child has the config already (from the fork; a planar robot's does not pickle).
-        slim = dataclasses.replace(result, config=None, signals={k: result.signals[k] for k in
-                                                                 FIGURE_SIGNALS + CONTACT_SIGNALS if k in result.signals})
+        keep = [k for k in FIGURE_SIGNALS + CONTACT_SIGNALS if k in result.signals]
+        slim = dataclasses.replace(result, config=None, signals={k: result.signals[k] for k in keep})
         self._send((slim, str(self._scratch / "figure.png")))
 
     def _send(self, job) -> None:

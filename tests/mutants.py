@@ -250,8 +250,8 @@ MUTANTS = (
     Mutant("the figure's process dies of a terminal's Ctrl-C", "runtime/painter.py",
            "    signal.signal(signal.SIGINT, signal.SIG_IGN)\n", "", ("tests/test_painter.py",)),
     Mutant("the figure's process draws the first rows only", "runtime/painter.py",
-           "signals={k: result.signals[k] for k in FIGURE_SIGNALS}",
-           "signals={k: result.signals[k][:1000] for k in FIGURE_SIGNALS}", ("tests/test_painter.py",)),
+           "signals={k: result.signals[k] for k in keep}",
+           "signals={k: result.signals[k][:1000] for k in keep}", ("tests/test_painter.py",)),
 )
 
 
