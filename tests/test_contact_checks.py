@@ -125,3 +125,14 @@ def test_a_compliant_start_is_pressed_to_its_static_depth(tmp_path):
     np.testing.assert_allclose(ref.phi(x0[:2], np.array(cfg.plant)), [5.0 / 1e5], rtol=1e-9)
     p_sim = simulation_vector(cfg, lib.manifest.layouts["simulation"])
     np.testing.assert_allclose(lib.plant_output(x0, np.array(cfg.plant), p_sim)[0], [5.0], rtol=1e-9)
+
+
+def test_the_bounds_check_refuses_a_plant_it_does_not_model(tmp_path):
+    """Theorem 1's eta1 is the rigid, frictionless plant's: a compliant wall gets one line, not
+    ratios computed for the wrong plant."""
+    from runtime.analyses import bounds
+    from runtime.errors import InputError
+    cfg = wall_config(tmp_path, DAMPED)
+    cfg = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, t_end=0.5, metrics_from=0.1))
+    with pytest.raises(InputError, match=r"the bounds check covers the paper's rigid, frictionless plant"):
+        bounds.check(simulate(cfg))

@@ -115,6 +115,11 @@ def check(result) -> dict:
         ``"metrics_from"``, the time the ``*_after_metrics_from`` keys start at.
     """
     cfg, res = result.config, result.resolved
+    if cfg.contact_model is not None or cfg.approach is not None or cfg.control.friction is not None:
+        # eta1 here is Theorem 1's for the paper's plant and law: friction, a compliant surface, the
+        # compensation and the free-space phase each change the terms the bounds must cover.
+        raise InputError(f"{cfg.path.name}: the bounds check covers the paper's rigid, frictionless plant and "
+                         "law; this config has a contact model, friction compensation or an approach")
     a = list(cfg.alpha)
     x = np.column_stack([result[k] for k in plant_state_layout(cfg.robot.n).names()])
     N = len(result.t)
