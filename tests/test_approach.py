@@ -260,3 +260,10 @@ def test_the_approach_direction_moves_the_tip_straight_out(config):
         Jx, Jz = tip_jacobian(np.array(q), p)
         assert abs(Jz @ dq) < 1e-12 and Jx @ dq == pytest.approx(-1.0, abs=1e-12)
         assert ref.J(np.array(q), p)[:, 0] @ dq == pytest.approx(-1.0, abs=1e-12)
+
+
+def test_the_rigid_baseline_refuses_an_approach(tmp_path):
+    from runtime.analyses.baseline import simulate_rigid
+    from runtime.errors import InputError
+    with pytest.raises(InputError, match=r"the rigid-joint baseline starts on the surface"):
+        simulate_rigid(parse(approach_data(), tmp_path / "approach.toml"))

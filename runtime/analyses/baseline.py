@@ -22,7 +22,7 @@ from codegen.status import Status
 from codegen.functions import SymbolicModel
 from runtime import paths
 from runtime.build import compile_shared
-from runtime.errors import NonFiniteState
+from runtime.errors import InputError, NonFiniteState
 from runtime.library import Library, load
 from runtime.metrics import metrics
 from runtime.outputs import atomic_path
@@ -73,6 +73,9 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, p_plant: np.nd
         When the plant state goes non-finite (the baseline diverged); the result
         holds the run up to there.
     """
+    if config.approach is not None:
+        raise InputError(f"{config.path.name}: the rigid-joint baseline starts on the surface; this config "
+                         "has [reference.approach]")
     lib = lib or load(config.structure)
     mf, sim = lib.manifest, config.simulation
     n, m = mf.n, mf.m
