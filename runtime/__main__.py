@@ -170,6 +170,15 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     for c in checks:
         print(c.line())
     print(verdict.summary_line(checks))
+    if config.approach is not None:
+        m = result.metrics
+        from runtime.metrics import IMPACT_WINDOW
+        settle = m["contact_settle_time"]
+        settled = (f"settled in {settle:.3g} s" if settle < IMPACT_WINDOW - 2 * config.simulation.control_period
+                   else f"not settled within {IMPACT_WINDOW:g} s")
+        print(f"contact at t={m['contact_time']:.4g} s: impact {m['impact_force_max']:.3g} N, {settled}; "
+              f"metrics from {config.simulation.metrics_from:g} s after it"
+              if math.isfinite(m["contact_time"]) else "the tool never reached its surface")
     kept = f" ({len(result.t)} kept, every {args.decimate}th)" if args.decimate > 1 else ""
     saved = f"{', '.join(written.files)} in {out}/"
     if interrupted:

@@ -267,3 +267,16 @@ def test_the_rigid_baseline_refuses_an_approach(tmp_path):
     from runtime.errors import InputError
     with pytest.raises(InputError, match=r"the rigid-joint baseline starts on the surface"):
         simulate_rigid(parse(approach_data(), tmp_path / "approach.toml"))
+
+
+def test_simulate_says_when_contact_came_and_what_it_cost(tmp_path):
+    import subprocess
+    import sys
+    from conftest import ROOT
+    example = ROOT / "examples" / "contact" / "approach_friction.toml"
+    run = subprocess.run([sys.executable, "-m", "runtime", "simulate", str(example), "--out", str(tmp_path / "o"),
+                          "--no-figure"], capture_output=True, text=True, cwd=ROOT)
+    assert run.returncode in (0, 3), run.stderr
+    line = next(ln for ln in run.stdout.splitlines() if ln.startswith("contact at t="))
+    metrics = __import__("json").loads((tmp_path / "o" / "metrics.json").read_text())
+    assert f"t={metrics['contact_time']:.4g} s" in line and f"impact {metrics['impact_force_max']:.3g} N" in line
