@@ -73,8 +73,9 @@ class Accumulator:
         if self.contact and len(t):
             self.lambda_max = np.maximum(self.lambda_max, np.max(signals["lambda"], axis=0))
             self.penetration_max = np.maximum(self.penetration_max, np.max(signals["phi"], axis=0))
-            self.slip_max = np.maximum(self.slip_max, _max(signals["slip"]))
-            self.friction_max = np.maximum(self.friction_max, _max(signals["friction"]))
+            if "slip" in signals:  # a loop that logs the contact's signals (the rigid baseline's does not)
+                self.slip_max = np.maximum(self.slip_max, _max(signals["slip"]))
+                self.friction_max = np.maximum(self.friction_max, _max(signals["friction"]))
         self.tau_max = np.maximum(self.tau_max, _max(signals["tau"][keep]))
         self.n_kept += int(np.count_nonzero(keep))
         tau_applied = signals.get("tau_applied", signals["tau"])

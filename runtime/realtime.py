@@ -34,6 +34,7 @@ import numpy as np
 
 from codegen.config import Config
 from codegen.status import Status
+from runtime import contact
 from runtime.controller import Controller
 from runtime.errors import ControllerFault, fatal_mask, fault_for
 from runtime.library import Library
@@ -279,8 +280,10 @@ class SimulatedRobot:
 
     def write(self, tau: np.ndarray) -> None:
         c = self.controller
-        # The step flags the measured lambda; the simulation judges contact by the true one, as P_simulate.
-        status = (c.status & ~int(Status.CONTACT_LOST)) | self.plant_status
+        # The step flags the measured lambda; the simulation judges contact by the true one, except
+        # before contact (the step's APPROACH bit), as P_simulate's judged().
+        plant = self.plant_status & ~int(Status.CONTACT_LOST) if c.status & Status.APPROACH else self.plant_status
+        status = (c.status & ~int(Status.CONTACT_LOST)) | plant
         # An address, not tau.ctypes.data_as: that builds a reference cycle per call, and the loop runs without gc.
         self._write(self._substeps, self.first.value, tau.ctypes.data, *self._write_args)
         row = self.log[self.k]
@@ -301,7 +304,9 @@ class SimulatedRobot:
         done = self.k
         t = np.arange(done) * self.config.simulation.control_period
         log, ref = self.log[:done], self.reference[:done]
-        result = SimulationResult(config=self.config, t=t, signals=log_signals(self.lib.manifest.layouts, log, ref),
+        signals = {**log_signals(self.lib.manifest.layouts, log, ref),
+                   **contact.log_signals(self.lib, log, self.res.p_plant, self.res.p_sim)}
+        result = SimulationResult(config=self.config, t=t, signals=signals,
                                   status=int(np.bitwise_or.reduce(self.row_status[:done])) if done else 0,
                                   row_status=self.row_status[:done], resolved=self.res, x0=self.x0)
         result.metrics.update(metrics(result))

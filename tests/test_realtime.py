@@ -80,6 +80,22 @@ def test_with_no_deadline_missed_the_trajectory_is_simulate_bit_for_bit(name):
     assert got.metrics == offline.metrics
 
 
+def test_an_approach_off_its_wall_runs_as_simulate_does():
+    """The wall-clock loop's simulated robot judges contact as P_simulate: not before it (a start
+    off the wall is no lost contact), bit for bit the same run."""
+    config = load_config(ROOT / "examples" / "contact" / "approach_friction.toml")
+    config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.05,
+                                                                        metrics_from=0.0))
+    controller, robot, ref = _setup(config, 501)
+    loop = realtime.run(controller, robot.read, robot.write, ref, 10000, 0.0501, clock=_PunctualClock())
+    assert loop.cycles == 501 and not loop.missed.any()
+    offline, got = simulate(config), robot.result()
+    for key in ("q", "tau", "lambda", "slip", "friction"):
+        assert np.array_equal(got[key], offline[key]), key
+    assert np.array_equal(got.row_status, offline.row_status) and np.all(got.row_status & 2048)
+    np.testing.assert_equal(got.metrics, offline.metrics)
+
+
 def test_on_the_real_clock_the_on_time_cycles_are_simulate_bit_for_bit():
     """The same at 1 kHz of wall time, up to the first miss this shared machine may cause."""
     config = load_config(PAPER)
