@@ -328,3 +328,37 @@ def test_the_ur5_task_needs_the_feedforward(ur5_task):
     config, lib = ur5_task
     off = dataclasses.replace(config, control=dataclasses.replace(config.control, feedforward=False))
     assert simulate(off, lib, decimate=50).metrics["position_error_max"] > 5e-2
+
+
+# A vendor file's extras: a transmission per joint and a Gazebo block, both naming joints.
+_EXTRAS = "".join(
+    f'<transmission name="t{j}"><type>transmission_interface/SimpleTransmission</type>'
+    f'<joint name="{j}"><hardwareInterface>EffortJointInterface</hardwareInterface></joint>'
+    f'<actuator name="m{j}"><mechanicalReduction>100</mechanicalReduction></actuator></transmission>'
+    for j in UR5_JOINTS) + '<gazebo reference="joint6"><implicitSpringDamper>1</implicitSpringDamper></gazebo>'
+UR5_VENDOR = UR5.replace("</robot>", _EXTRAS + "</robot>")
+
+
+def test_transmissions_and_gazebo_blocks_name_no_joints():
+    """Only the <robot>'s own <joint> elements are joints: locking a joint that has a transmission
+    works, and gives the URDF the plain file gives; the movable joints are the same six."""
+    from codegen.robots.urdf import movable
+    import xml.etree.ElementTree as ET
+    assert movable(ET.fromstring(UR5_VENDOR)) == movable(ET.fromstring(UR5)) == list(UR5_JOINTS)
+    locked, plain = (ET.fromstring(lock_joints(u, {"joint6": 0.3})) for u in (UR5_VENDOR, UR5))
+    joint = [j for j in locked.findall("joint") if j.get("name") == "joint6"][0]
+    want = [j for j in plain.findall("joint") if j.get("name") == "joint6"][0]
+    assert joint.get("type") == "fixed" and joint.find("origin").attrib == want.find("origin").attrib
+
+
+@pytest.mark.parametrize("call,message", [
+    (lambda: urdf_arm(UR5, UR5_JOINTS[:5] + ("jiont6",), "tool0", ("plane",)),
+     r"joints not among the URDF's movable ones: 'jiont6' \(did you mean 'joint6'\?\); its movable joints: "
+     r"\['joint1', 'joint2', 'joint3', 'joint4', 'joint5', 'joint6'\]"),
+    (lambda: lock_joints(UR5, {"jont6": 0.0}), r"locked joints not in the URDF: 'jont6' \(did you mean 'joint6'\?\)"),
+    (lambda: attach_tool(UR5, "tool9", None, (0.0, 0.0, 0.1)),
+     r"tool frame 'tool9' is not a link of the URDF \(did you mean 'tool0'\?\); its links: \['base_link'"),
+])
+def test_a_misspelt_name_is_named_with_its_closest_match_and_the_choices(call, message):
+    with pytest.raises(ValueError, match=message):
+        call()

@@ -18,6 +18,7 @@ the contact frame's origin (the tool frame's, or the TCP's when one is set).
 
 from __future__ import annotations
 
+import difflib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import lru_cache
@@ -106,6 +107,22 @@ def _axis_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * K + (1 - np.cos(angle)) * K @ K
 
 
+def movable(root: ET.Element) -> list[str]:
+    """The URDF's joints that move, in file order: the ``<robot>``'s own ``<joint>`` elements only
+    (a ``<transmission>`` or a Gazebo block names joints too, and is no joint)."""
+    return [j.get("name") for j in root.findall("joint") if j.get("type") != "fixed"]
+
+
+def _closest(name: str, candidates: list[str]) -> str:
+    match = difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+def _named(unknown: list[str], candidates: list[str]) -> str:
+    """``unknown`` names, each with its closest candidate, then the candidates themselves."""
+    return f"{', '.join(repr(u) + _closest(u, candidates) for u in unknown)}; its movable joints: {candidates}"
+
+
 def lock_joints(urdf: str, locked: dict[str, float]) -> str:
     """The URDF with each joint of ``locked`` made fixed at its value (rad, or m if prismatic).
 
@@ -113,10 +130,10 @@ def lock_joints(urdf: str, locked: dict[str, float]) -> str:
     link sits where the moving joint would put it.
     """
     root = ET.fromstring(urdf)
-    joints = {j.get("name"): j for j in root.iter("joint")}
+    joints = {j.get("name"): j for j in root.findall("joint")}
     unknown = sorted(set(locked) - set(joints))
     if unknown:
-        raise ValueError(f"locked joints not in the URDF: {unknown}")
+        raise ValueError(f"locked joints not in the URDF: {_named(unknown, movable(root))}")
     for name, value in locked.items():
         joint = joints[name]
         kind = joint.get("type")
@@ -162,8 +179,9 @@ def attach_tool(urdf: str, frame: str, body: ToolBody | None, tcp: tuple[float, 
     if body is None and not any(tcp):
         return urdf, frame
     root = ET.fromstring(urdf)
-    if frame not in {link.get("name") for link in root.iter("link")}:
-        raise ValueError(f"tool frame {frame!r} is not a link of the URDF")
+    links = [link.get("name") for link in root.findall("link")]
+    if frame not in links:
+        raise ValueError(f"tool frame {frame!r} is not a link of the URDF{_closest(frame, links)}; its links: {links}")
 
     def fixed(child: str, xyz) -> ET.Element:
         joint = ET.SubElement(root, "joint", name=f"{child}_fixed", type="fixed")
@@ -238,7 +256,10 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     if unknown:
         raise ValueError(f"unknown surfaces {unknown}; known: {sorted(SURFACES)}")
     text, contact = attach_tool(lock_joints(urdf, locked), tool, tool_body, tcp)
-    moving = [j.get("name") for j in ET.fromstring(text).iter("joint") if j.get("type") != "fixed"]
+    moving = movable(ET.fromstring(text))
+    absent = [j for j in joints if j not in moving]
+    if absent:
+        raise ValueError(f"joints not among the URDF's movable ones: {_named(absent, moving)}")
     loose = sorted(set(moving) - set(joints))
     if loose:
         raise ValueError(f"joints neither used nor locked: {loose}")
