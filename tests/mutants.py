@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import os
 import queue
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -285,7 +286,19 @@ def _scratch(tmp: Path, k: int) -> Path:
     built = _run(["make", "-s", "build"], scratch)
     if built.returncode:
         raise RuntimeError(f"the unmutated clone does not build:\n{built.stderr[-2000:]}")
+    # The unmutated libraries, put back after each codegen/ mutant instead of compiled again.
+    shutil.copytree(scratch / "build", _clean_build(scratch), ignore=shutil.ignore_patterns("cache"))
     return scratch
+
+
+def _clean_build(scratch: Path) -> Path:
+    return scratch.parent / f"{scratch.name}-clean-build"
+
+
+def _restore_build(scratch: Path) -> None:
+    """The unmutated libraries back in ``scratch``'s build/ (copy2 keeps their stamps: a library
+    is judged by the source digest it carries, which matches the checked-out C again)."""
+    shutil.copytree(_clean_build(scratch), scratch / "build", dirs_exist_ok=True)
 
 
 def _try(scratch: Path, m: Mutant) -> tuple[str, str]:
@@ -306,7 +319,7 @@ def _try(scratch: Path, m: Mutant) -> tuple[str, str]:
     finally:
         _run(["git", "checkout", "-q", "--", "."], scratch)
         if m.path.startswith("codegen/"):
-            _run(["make", "-s", "build"], scratch)
+            _restore_build(scratch)
 
 
 def main(names: list[str]) -> int:
