@@ -51,7 +51,7 @@ def check(config: Config, lib: Library, p_plant: np.ndarray, p_sim: np.ndarray) 
     """
     if lib.contact_signals is None:
         return
-    sim, n = config.simulation, config.robot.n
+    sim = config.simulation
     t = np.linspace(0.0, sim.t_end, CHECK_POINTS)
     try:
         q, dq, _ = desired_motion(config.robot, p_plant, config.drivers, config.driver_motion,
