@@ -95,7 +95,9 @@ def normal_force(delta: ca.SX, ddelta: ca.SX, cp: Params, k: int) -> ca.SX:
     """Row k's compliant normal force: Kelvin-Voigt, or Hunt-Crossley where ``hunt_crossley`` = 1."""
     hc = cp.hunt_crossley[k]
     damping = cp.damping[k] * ddelta * (1 - hc + hc * delta)
-    return ca.if_else(delta > 0, ca.fmax(cp.stiffness[k] * delta + damping, 0), 0)
+    # A product, not if_else: CasADi writes if_else as a ?: on a double, which clang's
+    # -Wfloat-conversion refuses (codegen/templates/cflags.txt).
+    return (delta > 0) * ca.fmax(cp.stiffness[k] * delta + damping, 0)
 
 
 def tangent_projection(robot: Robot, q: ca.SX, p: ca.SX) -> tuple[ca.SX, list[ca.SX]]:

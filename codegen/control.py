@@ -354,6 +354,13 @@ def free_space_law(robot: Robot, q, dq, theta, dtheta, ref: Reference, x: State,
     return tau, th_d, ca.fmin(x.t_free + G.period, G.start_time[0] + G.period), ca.vertcat(*offsets), z_next
 
 
+def _select(c, a, b):
+    """a where c is 1, b where it is 0, as arithmetic: CasADi writes if_else as a ?: on a double,
+    which clang's -Wfloat-conversion refuses. Exact for finite a and b (0 x finite is 0); a
+    non-finite value in the branch not taken still shows, and the step's output check stops it."""
+    return c * a + (1 - c) * b
+
+
 def contact_phase(x: State, lam, G: Gains) -> tuple[ca.SX, ca.SX]:
     """The phase and the detector's count after this sample: 0 -> 1 once lambda has exceeded its
     threshold on ``debounce`` samples in a row, then 1 -> 2 after the first sample in contact."""
@@ -492,11 +499,11 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
             free = x.phase == 0
             held = State(xc=x.xc, started=ca.SX(1), t=x.t, offset=x.offset, pos_hat=pos_next, vel_hat=vel_est,
                          tau_prev=tau_f, z=x.z)
-            state = State(*(ca.if_else(free, h, c) for h, c in zip(held[:8], state[:8])))
-            tau_c = ca.if_else(free, tau_f, tau_c)
-            theta_d = ca.if_else(free, th_d_f, theta_d)
-            flags = ca.if_else(free, Status.APPROACH + Status.NONFINITE_OUTPUT * (f_nonfinite > 0)
-                               + Status.TAU_SATURATED * (f_clipped > 0), flags)
+            state = State(*(_select(free, h, c) for h, c in zip(held[:8], state[:8])))
+            tau_c = _select(free, tau_f, tau_c)
+            theta_d = _select(free, th_d_f, theta_d)
+            flags = _select(free, Status.APPROACH + Status.NONFINITE_OUTPUT * (f_nonfinite > 0)
+                            + Status.TAU_SATURATED * (f_clipped > 0), flags)
             state = state._replace(t_free=t_free, offset_free=offset_free, z_free=z_free)
         else:
             state = state._replace(t_free=x.t_free, offset_free=x.offset_free, z_free=x.z_free)

@@ -50,6 +50,36 @@ def test_generated_c_compiles_without_a_warning(tmp_path, cc, precision):
 
 
 @pytest.fixture(scope="module")
+def contact_c(tmp_path_factory):
+    """The C of structures that only build on demand: a compliant, rubbing wall with friction
+    compensation and an approach (the example), and a rigid rubbing wall on a planar chain."""
+    from codegen.config import load_config
+    from codegen.emit import generate
+    from codegen.contact import Contact
+    import dataclasses
+    out = tmp_path_factory.mktemp("contact_c")
+    approach = load_config(ROOT / "examples" / "contact" / "approach_friction.toml").structure
+    chain = load_config(ROOT / "configs" / "three_link_wall_normal.toml").structure
+    for structure in (approach, dataclasses.replace(chain, contact=Contact((False, False), (True, False)))):
+        generate(structure, out)
+    return out
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("cc", ["gcc", pytest.param("clang", marks=need("clang", "clang"))])
+def test_the_contact_models_c_compiles_without_a_warning(contact_c, cc, precision):
+    """The same gate for the contact models, the compensation and the approach: no ?: on a double
+    (clang's -Wfloat-conversion), no double promotion in the float build."""
+    flags = STRICT + (["-DFJR_FLOAT"] if precision == "float" else []) + ["-DFJR_SOURCE_DIGEST=\"x\""]
+    sources = sorted(contact_c.glob("*.c"))
+    assert len(sources) == 4
+    for src in sources:
+        proc = subprocess.run([cc, *flags, "-O2", "-I", str(contact_c), "-c", str(src), "-o",
+                               str(contact_c / f"{src.stem}_{cc}_{precision}.o")], capture_output=True, text=True)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+
+
+@pytest.fixture(scope="module")
 def host_runs():
     make("firmware")
     out = {}
