@@ -753,7 +753,7 @@ def _reference(t: _Table, alpha: tuple[int, ...] | None, n: int,
 
 def _approach(t: _Table, free: _Table, control: Control, n: int, lambda_d: tuple[PiecewiseLinear, ...],
               touching: tuple[bool, ...], contact: tuple[SurfaceContact, ...]) -> Approach:
-    """[reference.approach] and the free-space law's motor gains in [control.free]."""
+    """[reference.approach], and the free-space law's gains in [control.free]."""
     if not all(touching) or not contact or not all(c.compliant for c in contact):
         t.fail("", 'needs every surface compliant (contact = "compliant" in [plant]): a rigid one holds the '
                    "tool on it from the first sample, and an orientation has nothing to approach")
@@ -994,7 +994,7 @@ def parse(data: dict, path: Path) -> Config:
     touching = _touching_rows(family, surfaces, m)
     control = _control(ctrl_t, n - m, m, touching)
 
-    ctrl_t.table("free", {})  # read with [reference.approach] below
+    free_t = ctrl_t.table("free", {})  # read with [reference.approach] below
     ctrl_t.done()
     guards = _guards(top.table("guards", {}))
     baseline = _baseline(top.table("baseline", {}))
@@ -1003,7 +1003,6 @@ def parse(data: dict, path: Path) -> Config:
     alpha = None if sigma is None else tuple(j for j in range(n) if j not in sigma)
     ref_t = top.table("reference")
     q_d, lam_d = _reference(ref_t, alpha, n, m)
-    free_t = ctrl_t.table("free", {})
     approach = (_approach(ref_t.table("approach"), free_t, control, n, lam_d, touching, contact)
                 if ref_t.has("approach") else None)
     if approach is None and free_t.data:
