@@ -10,8 +10,8 @@ add up to (M + T) q'' + h + F q' + J lambda = tau, so
 - force, sigma joints: a PI on e_lambda = lambda^d - lambda, through J_sigma;
 - tau = (M + T) v + h + F q' + J lambda^d + S_sigma^T J_sigma (Kpf e_lambda + Kif xi).
 
-Everything is the model's (hats). Issue 7 compares it with the robust law on
-the same draws, to show what modelling the flexibility buys.
+Everything is the model's (hats). `sweep --compare rigid` runs it beside the robust law
+on the same draws, to show what modelling the flexibility buys.
 """
 
 from __future__ import annotations

@@ -169,7 +169,7 @@ def test_ctrl_c_saves_the_partial_run(tmp_path):
     assert run["verdict"] == "FAIL"
 
 
-# Issue 12's cases, each through the CLI: (name, argv builder, exit status, text the one stderr line holds).
+# Bad input and faults, each through the CLI: (name, argv builder, exit status, text the one stderr line holds).
 # The builders get tmp_path and return the arguments after `python -m runtime`.
 def _auto(tmp_path, old_new=()):
     text = (ROOT / "configs" / "three_link_wall_normal_auto.toml").read_text()

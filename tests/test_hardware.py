@@ -165,7 +165,7 @@ def _full(path: Path, **tables):
 
 @pytest.mark.parametrize("seed", range(1, 7))
 def test_hardware_config_meets_its_targets(seed):
-    """Issue 11: seeds 1-6 (model draw and sensor noise), every target of the config's [targets]."""
+    """The hardware scenario on seeds 1-6 (model draw and sensor noise), every target of the config's [targets]."""
     from runtime import verdict
 
     cfg = _full(HARDWARE, model={"seed": seed}, sensors={"seed": seed})
@@ -194,7 +194,7 @@ def test_the_integral_removes_the_offset_the_model_error_leaves():
 
 @pytest.mark.slow
 def test_hardware_config_passes_on_a_thousand_draws(tmp_path):
-    """Issue 11's campaign: >= 99 % of 1,000 random-sign +-10 % draws meet every hardware target."""
+    """The hardware campaign: >= 99 % of 1,000 random-sign +-10 % draws meet every hardware target."""
     from codegen.config import load_config
     from runtime.analyses import sweep
 

@@ -82,7 +82,7 @@ def test_summary_counts_passes_and_failures(serial):
 
 @pytest.mark.slow
 def test_a_thousand_draws_meet_the_paper_targets(tmp_path):
-    """Issue 7's campaign: >= 99 % of 1,000 random-sign +-10 % draws meet the pipeline targets."""
+    """The paper campaign: >= 99 % of 1,000 random-sign +-10 % draws meet the pipeline targets."""
     table = sweep.run_sweep(str(PAPER), 1000, 0.1, "random-sign", 0, tmp_path, ["robust"], progress=False)
     s = sweep.summarize(sweep.read_table(table), load_config(PAPER))["variants"]["robust"]
     assert s["draws"] == 1000
