@@ -19,7 +19,7 @@ UR5_JOINTS = tuple(f"joint{i}" for i in range(1, 7))
 PANDA_JOINTS = tuple(f"joint{i}" for i in range(1, 8))
 FINGERS = {"finger_joint1": 0.02, "finger_joint2": 0.035}
 G = 9.80665
-LIMIT = 1e-10  # the issue's; adam and Pinocchio agree to about 1e-14 here
+LIMIT = 1e-10  # the parity target; adam and Pinocchio agree to about 1e-14 here
 
 
 def _pinocchio(urdf: str, locked: dict[str, float] | None = None, payload: float = 0.0, tool: str = "tool0"):
@@ -298,9 +298,9 @@ def ur5_task(request):
 
 @pytest.mark.parametrize("seed", range(1, 7))
 def test_the_shipped_ur5_tasks_meet_the_issues_targets(ur5_task, seed):
-    """Issue 14's targets after 3 s, on model seeds 1-6 (and sensor seeds 1-6 on the hardware):
+    """The UR5 task's targets after 3 s, on model seeds 1-6 (and sensor seeds 1-6 on the hardware):
     every position error <= 1e-2 rad, force RMS <= 5 % of the peak, |phi| <= 1e-8, no NaN; and
-    the table never pulls. The numbers are the issue's, not the configs' [targets]."""
+    the table never pulls. The numbers are the task's own, not the configs' [targets]."""
     import dataclasses
 
     from runtime.loop import simulate
