@@ -116,7 +116,7 @@ def tangent_projection(robot: Robot, q: ca.SX, p: ca.SX) -> tuple[ca.SX, list[ca
 def _friction_terms(robot: Robot, contact: Contact, q, dq, p, cp: Params):
     """Per rubbing row: slip v_k, mu_k(v) u_k (the Coulomb direction times its coefficient), viscous force.
 
-    Returns J_p and three dicts keyed by row.
+    Returns J_p, the rows' tangent projections and three dicts keyed by row.
     """
     Jp, projections = tangent_projection(robot, q, p)
     v_point = Jp @ dq
@@ -128,7 +128,7 @@ def _friction_terms(robot: Robot, contact: Contact, q, dq, p, cp: Params):
         slip[k] = v
         coulomb[k] = mu * v / ca.sqrt(v2 + cp.v_smooth[k] ** 2)
         viscous[k] = -cp.viscous[k] * v
-    return Jp, slip, coulomb, viscous
+    return Jp, projections, slip, coulomb, viscous
 
 
 def _unconstrained(robot: Robot, M: ca.SX, f: ca.SX) -> ca.SX:
@@ -153,7 +153,7 @@ def accelerations(robot: Robot, contact: Contact, q, dq, theta, p, cp: Params, b
         f -= J[:, k] * lam[k]
     W = {}
     if any(contact.friction):
-        Jp, _, coulomb, viscous = _friction_terms(robot, contact, q, dq, p, cp)
+        Jp, _, _, coulomb, viscous = _friction_terms(robot, contact, q, dq, p, cp)
         for k in coulomb:
             f += Jp.T @ viscous[k]
             if contact.compliant[k]:
@@ -217,8 +217,7 @@ def signals(robot: Robot, contact: Contact, q, dq, lam, p, cp: Params) -> dict[s
         rate[k] = ca.sqrt(cp.stiffness[k] * inv_mass) + damping * inv_mass
     painleve = ca.SX(1)
     if any(contact.friction):
-        Jp, v, coulomb, viscous = _friction_terms(robot, contact, q, dq, p, cp)
-        _, projections = tangent_projection(robot, q, p)
+        Jp, projections, v, coulomb, viscous = _friction_terms(robot, contact, q, dq, p, cp)
         Minv_JpT = _unconstrained(robot, M, Jp.T)
         R = list(contact.rigid_rows)
         if R:
