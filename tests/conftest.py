@@ -121,12 +121,12 @@ def _default_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
-def start_runtime(args, **popen) -> subprocess.Popen:
-    """``python -m runtime ARGS`` with text pipes, Ctrl-C-able however this suite was started: a
-    shell runs a background job (``make test &`` in a script) with SIGINT ignored, the child
-    would inherit that, and Python then keeps it ignored."""
+def start_runtime(args, launch=("-m", "runtime"), **popen) -> subprocess.Popen:
+    """``python -m runtime ARGS`` (or ``python *launch ARGS``) with text pipes, Ctrl-C-able however
+    this suite was started: a shell runs a background job (``make test &`` in a script) with SIGINT
+    ignored, the child would inherit that, and Python then keeps it ignored."""
     import sys
-    return subprocess.Popen([sys.executable, "-m", "runtime", *args], cwd=ROOT, stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, *launch, *args], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint, **popen)
 
 

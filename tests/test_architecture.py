@@ -35,7 +35,7 @@ def test_codegen_never_imports_the_runtime(path):
     assert not {m for m in _imports(path) if m.split(".")[0] == "runtime"}
 
 
-@pytest.mark.parametrize("path", [p for p in _modules("runtime") if p.name != "__main__.py"],
+@pytest.mark.parametrize("path", [p for p in _modules("runtime") if p.name != "cli.py"],
                          ids=lambda p: p.relative_to(ROOT).as_posix())
 def test_the_loop_path_never_imports_an_analysis(path):
     assert not {m for m in _imports(path) if m.startswith("runtime.analyses")}

@@ -379,15 +379,17 @@ def test_ctrl_c_while_writing_the_csv_finishes_the_files(tmp_path):
 
 def test_ctrl_c_twice_while_writing_leaves_the_previous_files(tmp_path):
     import signal
-    import time
 
     out = tmp_path / "o"
     out.mkdir()
     (out / "trajectory.csv").write_text("an earlier run\n")
-    proc = _start(["simulate", str(_paper_for(tmp_path, 30.0)), "--out", str(out), "--no-figure"])
+    # A million rows: seconds of writing, so the second Ctrl-C, sent as soon as the first is
+    # acknowledged, lands while the CSV is still being written even on an idle machine.
+    proc = _start(["simulate", str(_paper_for(tmp_path, 100.0)), "--out", str(out), "--no-figure"])
     _wait_for_stage(out, ".trajectory.csv.*", proc)
     proc.send_signal(signal.SIGINT)
-    time.sleep(0.3)
+    first = proc.stderr.readline()
+    assert first.startswith("finishing the output files; press Ctrl-C again"), first
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "Traceback" not in err
@@ -425,19 +427,21 @@ def test_ctrl_c_during_a_sweep_counts_the_saved_draws(tmp_path):
 
 @pytest.mark.parametrize("delay", [0.05, 0.3, 1.0])
 def test_ctrl_c_while_starting_is_one_line(tmp_path, delay):
+    """Timed from the moment the interpreter has started (its own start-up, ``site`` and the .pth
+    files, answers a Ctrl-C with Python's traceback whatever the program, and takes 30 ms idle but
+    far longer on a loaded machine): from the first line of ``python -m runtime`` on, one line."""
     import signal
     import time
 
-    proc = _start(["simulate", str(PAPER), "--out", str(tmp_path / "o"), "--no-figure"])
+    ready = "import runpy, sys; print('ready', file=sys.stderr); runpy.run_module('runtime', run_name='__main__')"
+    proc = start_runtime(["simulate", str(PAPER), "--out", str(tmp_path / "o"), "--no-figure"], launch=("-c", ready))
+    assert proc.stderr.readline() == "ready\n"
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert "Traceback" not in err
     if proc.returncode == 0:
         return  # the whole run beat the signal
-    if proc.returncode == -signal.SIGINT:  # before the interpreter handles signals at all: killed, silently
-        assert err == ""
-        return
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("interrupted"), err
 
@@ -507,7 +511,7 @@ def test_ctrl_c_inside_casadi_is_an_interrupt(monkeypatch, capsys, tmp_path):
     """A Ctrl-C landing inside CasADi's C++ comes back as a SystemError caused by the KeyboardInterrupt
     (the startup motion check met it one run in ten at 0.9 s); it is an interrupt all the same: 130
     and one line. Any other SystemError still raises."""
-    import runtime.__main__ as cli
+    import runtime.cli as cli
 
     def interrupted_in_casadi(args):
         try:

@@ -1,0 +1,788 @@
+"""Command line: ``fjr simulate CONFIG --out DIR`` (or ``python -m runtime``), and the analyses beside it.
+
+Exit status: 0 every target met, 1 stopped (a fatal status), 2 bad input (one
+line naming the key or value; ``--debug`` shows the traceback), 3 a target
+missed, 130 interrupted. Modules load inside the commands, so that ``--help``
+answers at once and a Ctrl-C while loading gets one line.
+"""
+
+from __future__ import annotations
+
+import time
+
+STARTED = time.perf_counter()
+
+import argparse  # noqa: E402 - after the clock, which times the whole command
+import math  # noqa: E402
+import sys  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+EXIT_PASS, EXIT_STOPPED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+SAMPLERS = ("random-sign", "uniform", "lhs")  # runtime.analyses.draws.SAMPLERS, without importing it for --help
+
+
+def _input_error(message: str) -> Exception:
+    """A bad option value, reported in one line with the option's name (runtime.errors.InputError)."""
+    from runtime.errors import InputError
+    return InputError(message)
+
+
+def _integer_from(lowest: int):
+    """An argparse type: an integer >= ``lowest``."""
+    def parse(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {lowest}, got {text!r}") from None
+        if v < lowest:
+            raise argparse.ArgumentTypeError(f"must be an integer >= {lowest}, got {text!r}")
+        return v
+    return parse
+
+
+_positive_int, _non_negative_int = _integer_from(1), _integer_from(0)
+
+
+def _open_fraction(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}") from None
+    if not 0 < v < 1:
+        raise argparse.ArgumentTypeError(f"must be a number in (0, 1), got {text!r}")
+    return v
+
+
+def _digits(text: str) -> int:
+    v = _positive_int(text)
+    if v > 17:
+        raise argparse.ArgumentTypeError(f"must be 1..17 significant digits (17 is lossless), got {text!r}")
+    return v
+
+
+def _out_dir(text: str) -> Path:
+    """``--out`` as a directory, made if missing; an existing file is refused."""
+    out = Path(text)
+    if out.exists() and not out.is_dir():
+        raise _input_error(f"--out {text}: is an existing file; name a directory (it is made if missing)")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
+# The reach check follows the motion in 0.01 s Newton steps, about 0.3 ms each:
+# beyond this horizon it would take longer than the run itself.
+REACH_HORIZON = 100.0
+
+
+def _load(path):
+    """Read a config and choose its sigma: every verb but select-joints works on a chosen one."""
+    from codegen.selection import load_chosen
+    return load_chosen(path)
+
+
+def _check_reachable(config, lib) -> None:
+    """The desired motion on the plant's surface, before anything is simulated (by the library's compiled phi, J)."""
+    import dataclasses
+
+    from codegen.config import ConfigError
+    from codegen.motion import SurfaceError
+    from codegen.selection import coarse_motion
+
+    sim = config.simulation
+    if sim.t_end > REACH_HORIZON:
+        print(f"note: the desired motion's reach is checked up to t = {REACH_HORIZON:g} s of {sim.t_end:g} s",
+              file=sys.stderr)
+        config = dataclasses.replace(config, simulation=dataclasses.replace(sim, t_end=REACH_HORIZON))
+    try:
+        coarse_motion(config, lib.phi_J)
+    except SurfaceError as exc:
+        raise ConfigError(f"{config.path.name}: [reference] {exc}; nothing was simulated "
+                          f"(`python -m runtime select-joints` shows the motion's reach)") from None
+
+
+def _progress(done: int, total: int) -> None:
+    print(f"\r  {done}/{total} samples ({done / total:.0%})", end="\n" if done == total else "",
+          file=sys.stderr, flush=True)
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    config = _load(args.config)
+    if args.no_figure:
+        return _simulate_drawing(args, config, None)
+    from runtime.painter import Painter
+    with Painter(config) as painter:  # forked now, so that it imports matplotlib while the run simulates
+        return _simulate_drawing(args, config, painter)
+
+
+def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
+    from runtime import verdict
+    from runtime.errors import ControllerFault
+    from runtime.library import load
+    from runtime.outputs import run_record, write_csv, write_json, write_npz, write_run
+    from runtime.loop import SimulationInterrupted, check_memory, simulate
+
+    out = _out_dir(args.out)
+    lib = load(config.structure)
+    check_memory(config, lib, args.decimate)
+    _check_reachable(config, lib)
+    sim = config.simulation
+    print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
+          f"{lib.path.name} ...", flush=True)
+    loop_start = time.perf_counter()
+    stopped = interrupted = None
+    try:
+        result = simulate(config, lib, progress=_progress if sys.stderr.isatty() else None, decimate=args.decimate)
+    except ControllerFault as fault:
+        result, stopped = fault.result, fault
+    except SimulationInterrupted as stop:
+        result, interrupted = stop.result, stop
+    loop_time = time.perf_counter() - loop_start
+    computed = result.metrics["samples_computed"]
+    why = (f"{type(stopped).__name__} at t={stopped.t:.6g} s" if stopped else
+           f"interrupted at t={result.t[-1] if len(result.t) else 0:.6g} s" if interrupted else None)
+    checks = verdict.checks(result.metrics, config, stopped=why)
+    trajectory = f"trajectory.{args.format}"
+
+    def write_trajectory(path: Path) -> None:
+        if args.format == "csv":
+            write_csv(result, path, args.precision)
+        else:
+            write_npz(result, path)
+
+    def write_record(path: Path, written) -> None:
+        record = run_record(result, lib.path, lib.manifest.model_hash)
+        record.update(stopped=str(stopped) if stopped else None, interrupted=interrupted is not None or written.interrupted,
+                      samples_computed=computed, samples_kept=len(result.t), decimate=args.decimate,
+                      verdict="PASS" if verdict.passed(checks) else "FAIL", files=list(written.files),
+                      loop_time_s=loop_time, wall_time_s=time.perf_counter() - STARTED)
+        write_json(record, path)
+
+    steps = [(trajectory, write_trajectory),
+             ("metrics.json", lambda p: write_json({**result.metrics, "verdict": verdict.record(checks)}, p))]
+    if painter is not None and len(result.t) > 1:
+        painter.start(result, out)
+        steps.append(("figure.png", painter.finish))
+    written = write_run(out, steps, ("run.json", write_record))
+    if written.abandoned_at:
+        print(f"interrupted again while writing {written.abandoned_at}: abandoned this run's files; "
+              f"{out}/ is as it was before it", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    for c in checks:
+        print(c.line())
+    print(verdict.summary_line(checks))
+    if config.approach is not None:
+        m = result.metrics
+        from runtime.metrics import IMPACT_WINDOW
+        settle = m["contact_settle_time"]
+        settled = (f"settled in {settle:.3g} s" if settle < IMPACT_WINDOW - 2 * config.simulation.control_period
+                   else f"not settled within {IMPACT_WINDOW:g} s")
+        print(f"contact at t={m['contact_time']:.4g} s: impact {m['impact_force_max']:.3g} N, {settled}; "
+              f"metrics from {config.simulation.metrics_from:g} s after it"
+              if math.isfinite(m["contact_time"]) else "the tool never reached its surface")
+    kept = f" ({len(result.t)} kept, every {args.decimate}th)" if args.decimate > 1 else ""
+    saved = f"{', '.join(written.files)} in {out}/"
+    if interrupted:
+        print(f"interrupted at t={result.t[-1] if len(result.t) else 0:g} s: saved the {computed} samples computed"
+              f"{kept} of {sim.n_steps + 1}: {saved}", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if written.interrupted:
+        print(f"interrupted while writing: finished all of {saved} for the {computed} samples{kept}",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    if stopped:
+        print(f"stopped: {stopped}; saved the {computed} samples up to it{kept}: {saved}", file=sys.stderr)
+        return EXIT_STOPPED
+    print(f"loop {loop_time:.2f} s, command {time.perf_counter() - STARTED:.2f} s; {computed} samples{kept}; "
+          f"wrote {saved}")
+    return EXIT_PASS if verdict.passed(checks) else EXIT_MISSED
+
+
+def _tune_force(args: argparse.Namespace) -> int:
+    from runtime.library import load
+    from runtime.loop import controller_at_start
+    from runtime.tuning import settling_time
+
+    config = _load(args.config)
+    _, res = controller_at_start(config, load(config.structure))
+    if res.loops is None:
+        print(f"{config.path.name}: the force controller has fixed gains; nothing is tuned")
+        return EXIT_PASS
+    for j, loop, g in zip(config.sigma, res.loops, res.pid):
+        print(f"joint {j + 1}: loop gamma/(T s^2 + F s + K) with T={loop.T:.4g}, F={loop.F:.4g}, "
+              f"K={loop.K:.4g}, gamma={loop.gamma:.4g}")
+        print(f"  PID kp={g.kp:.6g} ki={g.ki:.6g} kd={g.kd:.6g} tf={g.tf:g}: "
+              f"2 % settling time {settling_time(loop, g):.3f} s")
+    return EXIT_PASS
+
+
+def _export_scenario(args: argparse.Namespace) -> int:
+    from codegen.config import ConfigError
+    from runtime.errors import ControllerFault
+    from runtime.firmware import scenario_header
+    from runtime.library import load
+    from runtime.outputs import atomic_path
+    from runtime.loop import simulate
+
+    config = _load(args.config)
+    if config.drivers != config.alpha:
+        raise ConfigError(f"{config.path.name}: export-scenario writes q^d as one sinusoid per position joint, but "
+                          f"with sigma = \"auto\" the position joints {[j + 1 for j in config.alpha]} follow a motion "
+                          f"solved on the surface; give the reference on the position joints instead")
+    out = Path(args.out)
+    if out.is_dir():
+        raise _input_error(f"--out {args.out}: is a directory; name the header file to write")
+    lib = load(config.structure)
+    try:
+        result = simulate(config, lib)
+    except ControllerFault as fault:
+        raise ConfigError(f"{config.path.name}: not exported, the scenario does not reach t_end: {fault}") from None
+    with atomic_path(out) as tmp:
+        tmp.write_text(scenario_header(config, lib, result))
+    print(f"wrote {out} (the scenario runs to t_end = {config.simulation.t_end:g} s)")
+    return EXIT_PASS
+
+
+def _precision(args: argparse.Namespace) -> int:
+    from runtime import interrupts
+    from runtime.analyses import precision
+    from runtime.library import load
+    from runtime.outputs import write_json
+    from runtime.loop import simulate
+
+    config = _load(args.config)
+    out = _out_dir(args.out)
+    double = load(config.structure)
+    single = load(config.structure, precision="float")
+    p = precision.controller_precision(simulate(config, double), double, single)
+    s = precision.summary(p, config.simulation.metrics_from)
+    with interrupts.deferred() as stop:  # both files or neither
+        write_json(s, out / "precision.json")
+        precision.plot(p, out / "precision.png")
+    if stop.requested:
+        print(f"interrupted: {out}/precision.json and precision.png were finished first", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    for k, v in s.items():
+        print(f"{k}: {v:.3g}")
+    print(f"wrote {out}/precision.json and precision.png")
+    return EXIT_PASS
+
+
+def _select_joints(args: argparse.Namespace) -> int:
+    from codegen import selection
+    from codegen.config import ConfigError, load_config
+    from codegen.motion import SurfaceError
+
+    # Read, not chosen: with sigma = "auto" the table is wanted most when no
+    # candidate is sound, and choosing would then refuse the config.
+    config = load_config(args.config)
+    try:
+        candidates = selection.evaluate(config)
+    except SurfaceError as exc:
+        raise ConfigError(f"{config.path.name}: {exc}") from None
+    table, best = selection.report(config, candidates)
+    print(f"{config.path.name}: candidate force-controlled joints along the desired motion")
+    print(table)
+    sound = best is not None and (config.sigma_auto or best == config.sigma)
+    print("verdict: PASS, the config's sigma keeps Assumptions 2 and 3 along the motion (it says nothing of "
+          "tracking: `simulate` checks the targets)" if sound else
+          "verdict: FAIL, the config's sigma is not the best sound candidate")
+    return EXIT_PASS if sound else EXIT_MISSED
+
+
+def _bounds(args: argparse.Namespace) -> int:
+    from runtime.analyses import bounds
+    from runtime.errors import ControllerFault
+    from runtime.library import load
+    from runtime.loop import simulate
+
+    config = _load(args.config)
+    stopped = None
+    try:
+        result = simulate(config, load(config.structure))
+    except ControllerFault as fault:
+        result, stopped = fault.result, fault
+        if len(result.t) < 3:
+            print(f"error: {fault}; too few samples before it to check the bounds", file=sys.stderr)
+            return EXIT_STOPPED
+    b = bounds.check(result)
+    print(f"{config.path.name}: the real uncertainty terms against the bounds over the whole run, "
+          f"t = 0 to {result.t[-1]:g} s (the differenced terms of rho2, rho3 from the second sample)")
+    for name, what in (("rho1", "|eta1| (20)"), ("rho2", "|theta'^d_alpha| (23)"), ("rho3", "|eta3| (25)")):
+        r = b[name]
+        since = (f"holds from t={r['holds_from']:.4g} s on" if math.isfinite(r["holds_from"])
+                 else "does not hold at the end of the run")
+        worst = f"{r['worst_ratio']:.3g}" + (" (rho = 0, term not)" if math.isinf(r["worst_ratio"]) else "")
+        print(f"  {name} vs {what:<22} held in {r['held_fraction']:.2%} of samples; worst ratio "
+              f"{worst} at t={r['worst_t']:.4g} s; {since}")
+        print(f"  {'':<29}after metrics_from = {config.simulation.metrics_from:g} s: held in "
+              f"{r['held_fraction_after_metrics_from']:.2%}; worst ratio {r['worst_ratio_after_metrics_from']:.3g}"
+              f" at t={r['worst_t_after_metrics_from']:.4g} s")
+    if stopped:
+        print(f"stopped: {stopped}; the figures above cover the run up to it", file=sys.stderr)
+        return EXIT_STOPPED
+    return EXIT_PASS
+
+
+def _whole_run(b: dict) -> str:
+    """A sweep summary's whole-run figures for one bound (from t = 0, start-up included)."""
+    if "worst_ratio_whole_run" not in b:
+        return "no whole-run figures in this table"
+    since = (f"held from t={b['latest_holds_from']:.4g} s on in every draw" if math.isfinite(b["latest_holds_from"])
+             else f"held at the end in {b['draws_where_it_holds_at_the_end']:.1%} of draws")
+    return (f"from t = 0 held on {b['held_fraction_mean_whole_run']:.2%} of samples, always held in "
+            f"{b['draws_where_it_always_held_whole_run']:.1%} of draws, worst ratio "
+            f"{b['worst_ratio_whole_run']:.3g}, {since}")
+
+
+def _sweep_verdict(summary: dict, variant: str = "robust") -> str:
+    s = summary["variants"][variant]
+    required = summary["pass_rate_required"]
+    word = "PASS" if summary["pass"] else "FAIL"
+    return (f"verdict: {word}, {s['pass_rate']:.1%} of the {s['draws']} draws met every target "
+            f"({'at least' if summary['pass'] else 'below'} the required {required:.1%}, [targets] pass_rate)")
+
+
+def _interrupted_sweep(stop, what: str) -> int:
+    print(f"interrupted: {stop.saved} of {stop.total} draws are saved in {stop.table}; {what}", file=sys.stderr)
+    return EXIT_INTERRUPTED
+
+
+def _suggest_bounds(args: argparse.Namespace) -> int:
+    from runtime.analyses import suggest
+    from runtime.analyses.sweep import SweepInterrupted
+    from runtime.outputs import write_json
+
+    out = _out_dir(args.out)
+    try:
+        s = suggest.suggest_bounds(args.config, args.draws, args.margin, args.seed, out, args.workers,
+                                 progress=sys.stderr.isatty(), affine=args.affine)
+    except SweepInterrupted as stop:
+        return _interrupted_sweep(stop, "run the same command again to continue where it stopped")
+    write_json({k: v for k, v in s.items() if k != "fragment"}, out / "suggest.json")
+    print(s["fragment"], end="")
+    v = s["verify"]
+    for k, r in enumerate(s["rounds"]):
+        under = "the config's rho" if r["rho"] is None else "the previous round's fit"
+        terms = ", ".join(f"{t:.4g}" for t in r["largest_terms"])
+        ratios = ", ".join(f"{w:.3g}" for w in r["worst_ratio"])
+        print(f"  round {k}, under {under}: largest terms {terms}; worst term/bound {ratios}")
+    print(f"checked on {v['draws']} fresh draws: {v['completed']} completed, pass rate {v['pass_rate']:.1%}, "
+          f"failures {v['failed'] or 'none'}")
+    held_everywhere = True
+    for name, b in v.get("bounds", {}).items():
+        always = round(b["draws_where_it_always_held"] * v["completed"])
+        held_everywhere &= always == v["draws"]
+        print(f"  {name}: after metrics_from held on every sample in {always} of the {v['draws']} fresh draws "
+              f"({always / v['draws']:.1%}), worst ratio {b['worst_ratio']:.3g}; {_whole_run(b)}")
+    print(f"wrote {out}/bounds.toml and suggest.json")
+    required = s["pass_rate_required"]
+    if not held_everywhere:
+        print("verdict: FAIL, a fitted bound did not hold on every fresh draw: fit on more draws or raise --margin")
+        return EXIT_MISSED
+    if not v["pass_rate"] >= required:
+        print(f"verdict: FAIL, the bounds held, but only {v['pass_rate']:.1%} of the fresh draws met every target "
+              f"under them (required {required:.1%}): the law needs larger rho than the terms it bounds")
+        return EXIT_MISSED
+    print(f"verdict: PASS, every fitted bound held on every sample after metrics_from in every fresh draw, and "
+          f"{v['pass_rate']:.1%} of them met every target")
+    return EXIT_PASS
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from runtime.analyses import draws, sweep, sweep_figures
+    from runtime.figure import plot_run
+    from runtime.outputs import write_json
+    from runtime.loop import simulate
+
+    variants = ["robust"] + [v for v in (args.compare.split(",") if args.compare else []) if v]
+    out = _out_dir(args.out)
+    try:
+        table = sweep.run_sweep(args.config, args.draws, args.box, args.sampler, args.seed, out, variants,
+                                args.workers, args.scheduler, args.resume, progress=sys.stderr.isatty(),
+                                check_bounds=args.bounds, unmodelled_friction=args.unmodelled_friction)
+    except sweep.SweepInterrupted as stop:
+        return _interrupted_sweep(stop, "continue with the same command and --resume")
+    rows = sweep.read_table(table)
+    config = _load(args.config)
+    summary = sweep.summarize(rows, config)
+    summary["wall_time_s"] = time.perf_counter() - STARTED
+    write_json(summary, out / "summary.json")
+    sweep_figures.plot_errors(rows, out / "cdf.png", config)
+    figures = ["cdf.png"]
+    if args.bounds:
+        sweep_figures.plot_bounds(rows, out / "bounds.png")
+        figures.append("bounds.png")
+    robust = [r for r in rows if r["variant"] == "robust" and r["status"] == "ok"]
+    if robust:
+        worst = max(robust, key=lambda r: r["position_error_max"])
+        _, lib = draws.worker_state(str(Path(args.config).resolve()))
+        factors = draws.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
+                                     args.seed)[worst["draw"]]
+        plot_run(simulate(config, lib, p_plant=draws.p_plant_for(config, args.unmodelled_friction),
+                          p_model=draws.p_model_for(config, factors),
+                          sensor_seed=draws.sensor_seed_for(config, worst["draw"])), out / "worst_draw.png")
+        figures.append("worst_draw.png")
+    for variant, s in summary["variants"].items():
+        print(f"{variant}: {s['completed']}/{s['draws']} completed, pass rate {s['pass_rate']:.1%}; worst "
+              f"position error {s['worst_position_error_max']:.3g} rad, worst force RMS "
+              f"{s['worst_force_error_rms_relative']:.2%} of peak (worst constraint); failures {s['failed'] or 'none'}")
+        each = ", ".join(f"{k} {v:.1%}" for k, v in s["pass_rate_each"].items())
+        print(f"  passed per target: {each}")
+        for name, b in s.get("bounds", {}).items():
+            print(f"  {name}: after metrics_from held on {b['held_fraction_mean']:.1%} of samples (mean over draws), "
+                  f"always held in {b['draws_where_it_always_held']:.1%} of draws, worst ratio "
+                  f"{b['worst_ratio']:.3g}; {_whole_run(b)}")
+    print(f"wrote {table.name}, summary.json, {', '.join(figures)} in {out}/ in {summary['wall_time_s']:.0f} s")
+    print(_sweep_verdict(summary))
+    return EXIT_PASS if summary["pass"] else EXIT_MISSED
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from runtime.analyses import autotune
+
+    frontier = autotune.parse_frontier(args.frontier) if args.frontier else None
+    out = _out_dir(args.out)
+    options = dict(draws=args.draws, budget=args.budget, seed=args.seed, workers=args.workers,
+                   scheduler=args.scheduler, resume=args.resume, verify=args.verify, box=args.box,
+                   sampler=args.sampler, integral=not args.no_integral, progress=sys.stderr.isatty())
+    try:
+        if frontier:
+            def say(r: dict) -> None:
+                print(f"  {r['key']} = {r['value']:g}: cost {r['cost']:.3g}, pass rate {r['pass_rate']:.1%} on fresh "
+                      f"draws, worst position error {r['worst_position_error_max']:.3g} rad, worst force RMS "
+                      f"{r['worst_force_error_rms_relative']:.2%} ({r['tuned']})", flush=True)
+
+            autotune.tune_frontier(args.config, *frontier, out, report=say, **options)
+            print(f"wrote {out}/frontier.csv and frontier.png")
+            return EXIT_PASS
+        result = autotune.tune(args.config, out=out, **options)
+    except autotune.TuneInterrupted as stop:
+        print(f"interrupted: {stop.evaluated} of {stop.budget} candidates are saved in {stop.out}; continue with the "
+              f"same command and --resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    s = result.summary
+    rr = s["rerank"]
+    print(f"chosen: candidate {s['candidate']} of {s['evaluated']} ({s['cut']} cut early), cost {s['cost']:.4g} on "
+          f"{rr['draws']} draws, the best of {len(rr['finalists'])} finalists (tuning cost {s['tuning_cost']:.4g} on "
+          f"{s['draws']}; the start's {s['start_cost']:.4g}; <= 1 meets every target)")
+    print("  " + ", ".join(f"{k} = {v:.4g}" for k, v in s["best"].items()))
+    print(f"wrote tuned.toml, summary.json, history.csv and convergence.png in {out}/ in {s['wall_time_s']:.0f} s")
+    v = s["verify"]
+    if v is None:
+        met = s["cost"] <= 1.0
+        print(f"verdict: {'PASS' if met else 'FAIL'}, the best candidate {'met' if met else 'missed'} every target "
+              f"on the {s['draws']} tuning draws (no fresh draws: --verify 0)")
+        return EXIT_PASS if met else EXIT_MISSED
+    word = "PASS" if v["pass"] else "FAIL"
+    print(f"verdict: {word}, {v['pass_rate']:.1%} of {v['draws']} fresh draws met every target "
+          f"({'at least' if v['pass'] else 'below'} the required {v['pass_rate_required']:.1%}, [targets] pass_rate); "
+          f"worst position error {v['worst_position_error_max']:.3g} rad, worst force RMS "
+          f"{v['worst_force_error_rms_relative']:.2%}")
+    return EXIT_PASS if v["pass"] else EXIT_MISSED
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from runtime.errors import ControllerFault
+    from runtime.figure import plot_side_by_side
+    from runtime.loop import simulate
+
+    results = []
+    for path in args.configs:
+        config = _load(path)
+        try:
+            results.append(simulate(config))
+        except ControllerFault as fault:
+            print(f"{config.path.name}: {fault}; drawing the {len(fault.result.t)} samples before it", file=sys.stderr)
+            results.append(fault.result)
+    plot_side_by_side(results, Path(args.out))
+    print(f"wrote {args.out}")
+    return EXIT_PASS
+
+
+def _frontier(args: argparse.Namespace) -> int:
+    from runtime.analyses import frontier
+
+    config = _load(args.config)
+    try:
+        limits = [float(v) for v in args.tau_max.split(",") if v]
+        bits = [int(v) for v in args.bits.split(",") if v]
+    except ValueError:
+        raise _input_error(f"--tau-max and --bits must be comma-separated numbers, got {args.tau_max!r} and "
+                         f"{args.bits!r}") from None
+    if any(not v > 0 for v in limits) or any(not 4 <= b <= 32 for b in bits):
+        raise _input_error(f"--tau-max must be > 0 and --bits in 4..32, got {args.tau_max!r} and {args.bits!r}")
+    out = _out_dir(args.out)
+
+    def say(r: dict) -> None:
+        print(f"  {r['sweep']} = {r['value']:g}: {r['status']}, position error {r['position_error_max']:.3g} rad, "
+              f"force RMS {r['force_error_rms_relative']:.2%}, |tau| <= {r['tau_max_whole_run']:.3g} N m",
+              flush=True)
+
+    rows = frontier.frontier(config, limits, bits, progress=say)
+    frontier.write(rows, out / "frontier.csv")
+    frontier.plot(rows, config, out / "frontier.png")
+    print(f"wrote {out}/frontier.csv and frontier.png")
+    return EXIT_PASS
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}") from None
+    if not v > 0 or not math.isfinite(v):
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got {text!r}")
+    return v
+
+
+def _realtime(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from runtime import realtime
+    from runtime.controller import Controller
+    from runtime.library import load
+    from runtime.outputs import write_csv, write_json
+    from runtime.references import reference_array
+    from runtime.loop import controller_at_start
+
+    config = _load(args.config)
+    out = _out_dir(args.out)
+    if sys.platform != "linux":
+        raise _input_error("realtime needs Linux (clock_nanosleep with TIMER_ABSTIME)")
+    cycles = int(round(args.rate * args.duration))
+    if cycles < 1:
+        raise _input_error(f"--rate {args.rate:g} --duration {args.duration:g} is {cycles} cycles; give at least one")
+    lib = load(config.structure)
+    sim = config.simulation
+    x0, res = controller_at_start(config, lib)
+    ref, _ = reference_array(config, np.arange(cycles) * sim.control_period)
+    controller = Controller(lib, res.p_model, res.p_ctrl)
+    robot = realtime.SimulatedRobot(config, lib, res, controller, x0, ref, config.sensors.seed)
+    notes = realtime.prepare(args.priority, args.cpu, args.lock_memory)
+    if abs(args.rate * sim.control_period - 1) > 1e-9:
+        notes.append(f"--rate {args.rate:g} Hz is not 1/control_period ({1 / sim.control_period:g} Hz): the simulated "
+                     f"robot still advances {sim.control_period:g} s per cycle")
+    for note in notes:
+        print(f"note: {note}", file=sys.stderr)
+    print(f"realtime {config.path.name}: {cycles} cycles at {args.rate:g} Hz against the simulated robot "
+          f"(policy {args.policy}, stop after {args.max_misses} consecutive misses) ...", flush=True)
+    loop = realtime.run(controller, robot.read, robot.write, ref, args.rate, args.duration, policy=args.policy,
+                        max_misses=args.max_misses, spin_us=args.spin)
+    loop.notes = notes
+    stats = loop.statistics()
+    result = robot.result()
+    others = {}
+    if args.compare:
+        others = {Path(p).stem: json.loads(Path(p).read_text()) for p in args.compare}
+    from runtime import interrupts
+    with interrupts.deferred() as stop:  # the files of one run together
+        write_json(stats, out / "realtime.json")
+        write_csv(result, out / "trajectory.csv")
+        realtime.plot(stats, others, out / "latency.png")
+    if stop.requested:
+        print(f"interrupted: realtime.json, trajectory.csv and latency.png in {out} were finished first",
+              file=sys.stderr)
+        return EXIT_INTERRUPTED
+    lat, comp = stats["wakeup_latency_us"], stats["compute_us"]
+    print(f"{'us':<16}{'min':>8}{'mean':>8}{'p50':>8}{'p99':>8}{'p99.9':>8}{'max':>9}")
+    for name, d in (("wake-up latency", lat), ("compute", comp)):
+        print(f"{name:<16}" + "".join(f"{d.get(k, float('nan')):>8.1f}" for k in ("min", "mean", "p50", "p99", "p99.9"))
+              + f"{d.get('max', float('nan')):>9.1f}")
+    print(f"cycles {stats['cycles']}/{cycles}, missed deadlines {stats['missed_deadlines']} "
+          f"({stats['missed_fraction']:.3%}), longest run {stats['longest_consecutive_misses']}, "
+          f"latency over {realtime.HISTOGRAM_US} us: {stats['latency_histogram_us']['overflow']}")
+    print(f"wrote realtime.json, trajectory.csv and latency.png in {out}/")
+    if loop.status != "ok":
+        print(f"stopped: {loop.status}: {loop.detail}; τ = 0 sent, {stats['cycles']} cycles kept", file=sys.stderr)
+        return EXIT_STOPPED
+    if stats["missed_fraction"] > args.miss_budget:
+        print(f"verdict: FAIL, {stats['missed_fraction']:.3%} of deadlines missed, above --miss-budget "
+              f"{args.miss_budget:.3%}")
+        return EXIT_MISSED
+    print(f"verdict: PASS, {stats['missed_fraction']:.3%} of deadlines missed (budget {args.miss_budget:.3%})")
+    return EXIT_PASS
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, with its errors in one line (the usage is one ``--help`` away)."""
+
+    def error(self, message: str):
+        print(f"error: {self.prog}: {message} (see --help)", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _verb(sub, name: str, run, help: str) -> argparse.ArgumentParser:
+    """The parser of a verb that takes one config, and runs ``run(args)``."""
+    p = sub.add_parser(name, help=help)
+    p.add_argument("config")
+    p.set_defaults(run=run)
+    return p
+
+
+def parser() -> argparse.ArgumentParser:
+    from runtime.paths import package_version
+
+    prog = "fjr" if Path(sys.argv[0]).name == "fjr" else "python -m runtime"
+    top = _Parser(prog=prog, description=__doc__.splitlines()[0])
+    top.add_argument("--debug", action="store_true", help="show tracebacks")
+    top.add_argument("--version", action="version", version=f"fjr-codegen {package_version()}")
+    top.add_argument("--cache", metavar="DIR", default=None,
+                     help="where libraries built on demand go (default: $FJR_CACHE, build/cache in a checkout, "
+                          "else the user cache directory)")
+    sub = top.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = _verb(sub, "simulate", _simulate, "simulate a config with its generated library; PASS/FAIL per target")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--no-figure", action="store_true", help="skip figure.png")
+    p.add_argument("--format", choices=("csv", "npz"), default="csv",
+                   help="trajectory.csv, or trajectory.npz: one lossless array per CSV column (default csv)")
+    p.add_argument("--precision", type=_digits, default=None, metavar="DIGITS",
+                   help="significant digits in the CSV (default: the fewest that read back exactly)")
+    p.add_argument("--decimate", type=_positive_int, default=1, metavar="N",
+                   help="keep every N-th sample (and the last) in the outputs; metrics use every sample")
+    _verb(sub, "tune-force", _tune_force, "show the force PID tuning of a config")
+    p = _verb(sub, "export-scenario", _export_scenario, "write a config's resolved numbers as a C header")
+    p.add_argument("--out", required=True, help="header file to write")
+    _verb(sub, "bounds", _bounds, "check rho1..rho3 against the real uncertainty terms")
+    p = _verb(sub, "sweep", _sweep, "Monte Carlo over the uncertainty box, on Dask; PASS/FAIL on the pass rate")
+    p.add_argument("--draws", type=_positive_int, required=True)
+    p.add_argument("--box", type=_open_fraction, default=0.10, help="relative half-width of the box, in (0, 1) "
+                   "(default 0.10)")
+    p.add_argument("--sampler", default="random-sign", choices=SAMPLERS)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--compare", default="", help="baselines on the same draws, comma-separated: nominal (rho = 0), "
+                   "rigid (computed torque + PI force, joints assumed rigid)")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep in --out")
+    p.add_argument("--bounds", action="store_true", help="also check rho1..rho3 against the real terms")
+    p.add_argument("--unmodelled-friction", type=float, default=0.0, metavar="C",
+                   help="add C N m s/rad of viscous friction to every link of the plant only (default 0)")
+    p.add_argument("--out", required=True)
+    p = _verb(sub, "tune", _tune, "search the gains for the targets over model draws (CMA-ES, on Dask)")
+    p.add_argument("--draws", type=_positive_int, required=True, help="model draws every candidate is run on")
+    p.add_argument("--budget", type=_positive_int, required=True, help="candidates to evaluate")
+    p.add_argument("--seed", type=int, default=0, help="seeds the draws and CMA-ES (fresh draws: seed + 1)")
+    p.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default: all cores)")
+    p.add_argument("--scheduler", default=None, help="a Dask scheduler address, e.g. tcp://host:8786")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted search in --out")
+    p.add_argument("--verify", type=_non_negative_int, default=50,
+                   help="fresh draws the best candidate is checked on (default 50; 0: none)")
+    p.add_argument("--box", type=_open_fraction, default=0.10, help="relative half-width of the box (default 0.10)")
+    p.add_argument("--sampler", default="random-sign", choices=SAMPLERS)
+    p.add_argument("--no-integral", action="store_true", help="keep [control] KI as it is (default: search it)")
+    p.add_argument("--frontier", default=None, metavar="KEY=V1,V2,...",
+                   help="tune once per value of tau_max (N m) or encoder_bits, and plot frontier.png")
+    p.add_argument("--out", required=True)
+    p = _verb(sub, "suggest-bounds", _suggest_bounds, "fit rho1..rho3 (constant or affine) on draws, verify on fresh ones")
+    p.add_argument("--draws", type=_positive_int, required=True)
+    p.add_argument("--margin", type=float, default=0.2, help="relative margin over the largest term (default 0.2)")
+    p.add_argument("--affine", action="store_true",
+                   help="fit each rho as const + coefficients on the error norms it may use (a linear program)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=_positive_int, default=None)
+    p.add_argument("--out", required=True)
+    _verb(sub, "select-joints", _select_joints, "score every choice of force-controlled joints")
+    p = sub.add_parser("compare", help="runs of several configs side by side: torque, lambda and the errors")
+    p.add_argument("configs", nargs="+")
+    p.add_argument("--out", required=True, help="PNG file to write")
+    p.set_defaults(run=_compare)
+    p = _verb(sub, "frontier", _frontier, "position and force error against the torque limit and encoder bits")
+    p.add_argument("--tau-max", default="10,20,30,50,100", help="torque limits in N m (default 10,20,30,50,100)")
+    p.add_argument("--bits", default="14,16,18,20,22", help="encoder resolutions in bits (default 14,16,18,20,22)")
+    p.add_argument("--out", required=True, help="output directory")
+    p = _verb(sub, "realtime", _realtime, "the controller at a wall-clock rate against the simulated robot")
+    p.add_argument("--rate", type=_positive_float, required=True, help="cycles per second (Hz)")
+    p.add_argument("--duration", type=_positive_float, required=True, help="seconds")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--policy", choices=("hold", "stop"), default="hold",
+                   help="on a missed deadline: send the last on-time torque (default), or stop")
+    p.add_argument("--max-misses", type=_positive_int, default=20, metavar="N",
+                   help="consecutive misses after which hold stops too (default 20, as libfranka)")
+    p.add_argument("--priority", type=_positive_int, default=None, metavar="P", help="SCHED_FIFO priority")
+    p.add_argument("--cpu", type=int, default=None, metavar="C", help="pin the loop to CPU C")
+    p.add_argument("--lock-memory", action="store_true", help="mlockall before the loop")
+    p.add_argument("--spin", type=float, default=0.0, metavar="US",
+                   help="busy-wait the last US microseconds before each deadline (default 0)")
+    p.add_argument("--miss-budget", type=float, default=0.01, metavar="F",
+                   help="the share of missed deadlines that still passes (default 0.01)")
+    p.add_argument("--compare", nargs="*", default=(), metavar="JSON",
+                   help="other loops' realtime.json to draw beside this one (e.g. the C-only loop's)")
+    p = _verb(sub, "precision", _precision, "compare the float and double controller builds")
+    p.add_argument("--out", required=True, help="output directory")
+    return top
+
+
+def _user_fixable(exc: BaseException) -> int | None:
+    """The exit status of an error a user can fix (one line), or None for a bug (a traceback).
+
+    Only the project's own input errors count: a ValueError from deep inside
+    NumPy is a bug, and shows its traceback.
+    """
+    kinds = [OSError]
+    for module, name in (("codegen.config", "ConfigError"), ("codegen.motion", "SurfaceError"),
+                         ("runtime.errors", "InputError"), ("runtime.library", "LibraryError")):
+        if module in sys.modules:
+            kinds.append(getattr(sys.modules[module], name))
+    if isinstance(exc, tuple(kinds)):
+        return EXIT_BAD_INPUT
+    errors = sys.modules.get("runtime.errors")
+    if errors is not None and isinstance(exc, errors.ControllerFault):
+        return EXIT_STOPPED
+    return None
+
+
+def _load_extensions() -> bool:
+    """Import what every command needs, holding a Ctrl-C until the imports finish: inside
+    numpy's or CasADi's C initialisers it would give an ImportError traceback, or an exit by
+    SIGINT after the message. Returns whether one came."""
+    from importlib import import_module
+
+    from runtime import interrupts
+    with interrupts.deferred() as starting:
+        for module in ("codegen.selection", "runtime.loop"):  # numpy, scipy, casadi; the library and the loop
+            import_module(module)
+    return starting.requested
+
+
+def _is_interrupt(exc: BaseException) -> bool:
+    """A Ctrl-C, also as the cause of the SystemError CasADi's bindings raise when one lands inside their C++."""
+    while exc is not None:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        exc = exc.__cause__ or exc.__context__
+    return False
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    if args.cache:
+        import os
+        os.environ["FJR_CACHE"] = str(Path(args.cache).resolve())  # read by runtime.paths, in Dask workers too
+    if _load_extensions():
+        print("interrupted while starting; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    try:
+        return args.run(args)
+    except (KeyboardInterrupt, SystemError) as exc:
+        if args.debug or not _is_interrupt(exc):
+            raise
+        # Commands that write answer their own interrupts; any other wrote nothing yet.
+        print(f"interrupted: {args.command} was stopped before it wrote anything", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Exception as exc:
+        status = _user_fixable(exc)
+        if args.debug or status is None:
+            raise
+        print(f"{'error' if status == EXIT_BAD_INPUT else 'stopped'}: {exc}", file=sys.stderr)
+        return status
+
+
+def cli() -> None:
+    """The ``fjr`` console script, and ``python -m runtime``."""
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:  # before main's own handler is in place
+        print("interrupted while starting; nothing was written", file=sys.stderr)
+        sys.exit(EXIT_INTERRUPTED)
