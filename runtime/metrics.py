@@ -80,8 +80,10 @@ class Accumulator:
         self.n_kept += int(np.count_nonzero(keep))
         tau_applied = signals.get("tau_applied", signals["tau"])
         self.tau_applied_max = np.maximum(self.tau_applied_max, _max(tau_applied))
-        if len(t):
-            self.lambda_min = np.minimum(self.lambda_min, np.min(signals["lambda"], axis=0))
+        # A task that approaches is in free space, at lambda = 0, until contact: its minimum counts from there.
+        touching = t >= self.t_contact if cfg.approach is not None else np.ones(len(t), dtype=bool)
+        if touching.any():
+            self.lambda_min = np.minimum(self.lambda_min, np.min(signals["lambda"][touching], axis=0))
         self.n_all += len(t)
         self.n_saturated += int(np.count_nonzero(row_status & Status.TAU_SATURATED))
 
@@ -133,7 +135,7 @@ class Accumulator:
             "tau_max": worst(self.tau_max),
             "samples": kept,
             "samples_computed": every,
-            "lambda_min": float(np.min(self.lambda_min)) if every else nan,
+            "lambda_min": float(np.min(self.lambda_min)) if np.isfinite(self.lambda_min).all() else nan,
             "tau_max_whole_run": float(np.max(self.tau_applied_max)) if every else nan,
             "tau_saturated_fraction": self.n_saturated / every if every else nan,
         }
@@ -144,7 +146,7 @@ class Accumulator:
             out[f"force_error_max_{i + 1}"] = float(force_max[i])
             out[f"force_error_rms_{i + 1}"] = float(force_rms[i])
             out[f"force_error_rms_relative_{i + 1}"] = float(force_rel[i])
-            out[f"lambda_min_{i + 1}"] = float(self.lambda_min[i]) if every else nan
+            out[f"lambda_min_{i + 1}"] = float(self.lambda_min[i]) if np.isfinite(self.lambda_min[i]) else nan
         if cfg.approach is not None:
             out["contact_time"] = self.t_contact
             out["impact_force_max"] = float(np.max(self.impact_max)) if np.isfinite(self.t_contact) else nan
@@ -172,7 +174,8 @@ def metrics(result: "SimulationResult") -> dict[str, float]:
     is rigid), ``tau_max`` the largest command. Over the whole run from t = 0:
     ``lambda_min`` (and ``lambda_min_<i>``), the largest torque the actuators
     applied ``tau_max_whole_run``, and the share of samples the controller
-    clipped, ``tau_saturated_fraction``. ``samples`` counts the samples from
+    clipped, ``tau_saturated_fraction`` (``lambda_min`` from contact on, for a task that
+    approaches). ``samples`` counts the samples from
     ``metrics_from`` on, ``samples_computed`` all of them. A plant with a contact
     model adds, from t = 0 and per row (suffix ``_<i>``) as well as the worst:
     ``lambda_max`` (the peak normal force, an impact's), ``penetration_max`` (the

@@ -60,7 +60,8 @@ def checks(metrics: Mapping[str, float], config: Config, stopped: str | None = N
         out.append(Check("tau_max_whole_run", "|tau| applied max, from t = 0", metrics["tau_max_whole_run"],
                          tg.tau_max, "N m"))
     if math.isfinite(tg.lambda_min):
-        out += [Check(f"lambda_min_{i + 1}", f"lambda{i + 1} min, from t = 0", metrics[f"lambda_min_{i + 1}"],
+        since = "from contact" if config.approach is not None else "from t = 0"
+        out += [Check(f"lambda_min_{i + 1}", f"lambda{i + 1} min, {since}", metrics[f"lambda_min_{i + 1}"],
                       tg.lambda_min, "N", above=True) for i in range(config.robot.m)]
     out.append(Check("stop", "no fatal stop", 0.0 if stopped else 1.0, 0.5, above=True,
                      detail=f"stopped: {stopped}" if stopped else "ran to t_end"))

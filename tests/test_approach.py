@@ -205,6 +205,8 @@ def test_an_approach_reaches_the_wall_and_holds_it(tmp_path):
     before = result.t < m["contact_time"]
     assert np.all(result.row_status[before] & Status.APPROACH) and not np.any(result.row_status[~before] & Status.APPROACH)
     assert np.all(result["lambda"][~before, 0] > 0)
+    # lambda_min judges the contact, not the free space before it, where lambda is 0
+    assert m["lambda_min"] == result["lambda"][~before, 0].min() > 0
     assert abs(result["phi"][0, 0] + 0.005) < 5e-5  # it starts 5 mm off the wall (to first order)
     assert np.all(result["lambda"][result.t < 2.0, 0] == 0)  # and stays off it while it holds
     assert m["impact_force_max"] <= 2 * 10.0
