@@ -8,7 +8,8 @@ import casadi as ca
 import numpy as np
 
 from codegen.config import Config, Sinusoid, driver_motion
-from codegen.motion import constraint_function, desired_motion
+from codegen.dynamics import constraint_jacobian
+from codegen.motion import desired_motion
 from codegen.robot import Robot
 
 
@@ -56,34 +57,47 @@ def reference_array(config: Config, t: np.ndarray) -> tuple[np.ndarray, np.ndarr
 def free_space_reference(config: Config, t: np.ndarray) -> np.ndarray:
     """Rows [qf; dqf; ddqf] of all n joints for a task that approaches its surface from free space.
 
-    The start of the desired motion on the surface (:func:`codegen.motion.desired_motion`, the
-    [plant] geometry) moved off it by s(t) = distance - (the :func:`approach_profile` from hold on)
-    along :func:`away_from_surface`, which changes every phi by -s to first order: the
-    tool waits ``distance`` off the surface while the free-space law starts, then closes in at
-    ``speed`` along the normal, and s < 0 aims past it, until the contact detector hands over to
-    the constrained law. The position joints hold their start: the constrained law takes their
-    motion over bumplessly.
+    The desired motion on the surface (:func:`codegen.motion.desired_motion`, the [plant]
+    geometry) moved off it by s(t) = distance - (the :func:`approach_profile` from hold on)
+    along :func:`away_from_surface`, which changes every phi by -s to first order: the tool
+    follows the task's motion ``distance`` off the surface while the free-space law starts,
+    then closes in at ``speed`` along the normal, and s < 0 aims past it, until the contact
+    detector hands over to the constrained law. The tool touches down where the task's
+    motion is at that moment, moving as it moves, so the constrained law takes over with
+    next to no error to fade out, and a rubbing surface meets the tool already sliding.
     """
     a = config.approach
     t = np.asarray(t, dtype=float)
-    q0 = _motion_on_plant(config.robot, config.plant, config.q_d, config.q_sigma_guess, t[:1].tobytes())[0][0]
-    away = away_from_surface(config.robot, q0, np.array(config.plant))
+    q, dq, ddq = _motion_on_plant(config.robot, config.plant, config.q_d, config.q_sigma_guess, t.tobytes())
+    # The direction turns with the pose: its rates by forward-mode AD along the motion, exact and
+    # sample by sample, so a reference does not depend on how many samples were asked for.
+    f = _normal_motion(config.robot).map(len(t))
+    away, d_away, dd_away = (np.array(v).T for v in f(q.T, dq.T, ddq.T, np.array(config.plant)))
     travelled, speed, accel = approach_profile(t - a.hold, a.speed, APPROACH_RAMP)
-    s = a.distance - travelled
-    return np.hstack([q0 + np.outer(s, away), -np.outer(speed, away), -np.outer(accel, away)])
+    s, ds, dds = (a.distance - travelled)[:, None], -speed[:, None], -accel[:, None]
+    return np.hstack([q + s * away, dq + ds * away + s * d_away,
+                      ddq + dds * away + 2 * ds * d_away + s * dd_away])
+
+
+@lru_cache(maxsize=8)
+def _normal_motion(robot: Robot) -> ca.Function:
+    """(q, q', q'', p) -> the :func:`away_from_surface` direction at q and its first two time
+    rates along the motion (q, q', q'')."""
+    q, dq, ddq = (ca.SX.sym(k, robot.n) for k in ("q", "dq", "ddq"))
+    p = ca.SX.sym("p", robot.n_p)
+    direction = ca.pinv(ca.jacobian(robot.contact_point(q, p), q)) @ robot.surface_normals(q, p)
+    away = direction @ ca.solve(constraint_jacobian(robot, q, p).T @ direction, -ca.DM.ones(robot.m))
+    d_away = ca.jtimes(away, q, dq)
+    dd_away = ca.jtimes(d_away, ca.vertcat(q, dq), ca.vertcat(dq, ddq))
+    return ca.Function("normal_motion", [q, dq, ddq, p], [away, d_away, dd_away])
 
 
 def away_from_surface(robot: Robot, q: np.ndarray, p: np.ndarray) -> np.ndarray:
     """dq that moves the contact point straight out along the surfaces' normals, scaled so that
     every phi changes by -1: dq = J_p^+ N c with J^T J_p^+ N c = -1 (N the normals, d x m).
     Along the normal, an approach meets the surface without sliding on it."""
-    qs, ps = ca.SX.sym("q", robot.n), ca.SX.sym("p", robot.n_p)
-    f = ca.Function("normal_motion", [qs, ps], [ca.jacobian(robot.contact_point(qs, ps), qs),
-                                                robot.surface_normals(qs, ps)])
-    Jp, N = (np.array(v) for v in f(q, p))
-    _, J = constraint_function(robot)(q, p)
-    direction = np.linalg.pinv(Jp) @ N
-    return direction @ np.linalg.solve(J.T @ direction, -np.ones(robot.m))
+    zero = np.zeros(robot.n)
+    return np.array(_normal_motion(robot)(q, zero, zero, p)[0]).ravel()
 
 
 # s over which the approach speeds up, as a quintic smoothstep: the reference's velocity is C2,

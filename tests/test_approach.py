@@ -193,6 +193,31 @@ def test_the_free_space_reference_holds_then_closes_in_smoothly():
     assert np.abs(np.diff(speed)).max() < 1e-5  # C1 at least: no step anywhere
 
 
+def test_the_free_space_reference_rides_the_task_off_the_wall_then_closes_in(tmp_path):
+    """The free-space reference follows the task's motion ``distance`` off the wall: its phi is
+    -s(t), and its tip's height along the wall is that of the task's pose at the same time
+    (q1 = 0.4 + 0.1 sin t, q2 on the wall's elbow branch, solved by hand), both to second order
+    in s. Its velocity and acceleration are the rates of its position and velocity."""
+    from runtime.references import APPROACH_RAMP, free_space_reference
+    cfg = parse(approach_data(), tmp_path / "approach.toml")
+    h = 1e-3
+    t = np.arange(0.0, 4.0, h)
+    rows = free_space_reference(cfg, t)
+    qf, dqf, ddqf = rows[:, :2], rows[:, 2:4], rows[:, 4:]
+    p = np.array(cfg.plant)
+    w = ref.unpack(p)
+    s = 0.005 - approach_profile(t - cfg.approach.hold, 0.005, APPROACH_RAMP)[0]
+    assert s.max() == 0.005 and s.min() < -0.003  # it holds off, then aims past the wall
+    phi = np.array([ref.phi(q, p) for q in qf]).ravel()
+    assert np.abs(phi + s).max() < (s**2).max()
+    q1 = 0.4 + 0.1 * np.sin(t)
+    q12 = np.pi - np.arcsin((w["a"] - w["l1"] * np.sin(q1)) / w["l2"])
+    height = w["l1"] * np.cos(q1) + w["l2"] * np.cos(q12)
+    assert np.abs(w["l1"] * np.cos(qf[:, 0]) + w["l2"] * np.cos(qf[:, 0] + qf[:, 1]) - height).max() < (s**2).max()
+    np.testing.assert_allclose(np.diff(qf, axis=0), (dqf[1:] + dqf[:-1]) / 2 * h, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(np.diff(dqf, axis=0), (ddqf[1:] + ddqf[:-1]) / 2 * h, rtol=0, atol=1e-6)
+
+
 def test_an_approach_reaches_the_wall_and_holds_it(tmp_path):
     """The paper arm 5 mm off a compliant wall, approaching at 5 mm/s: contact within a few tenths of
     a second of when the reference gets there, no loss of contact after it, an impact below twice
