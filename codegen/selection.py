@@ -135,6 +135,33 @@ def report(config: Config, candidates: list[Candidate]) -> tuple[str, tuple[int,
     return "\n".join(lines), best if good else None
 
 
+def _own(config: Config, candidates: list[Candidate]) -> Candidate:
+    return next(c for c in candidates if c.sigma == config.sigma)
+
+
+def sound(config: Config, candidates: list[Candidate]) -> bool:
+    """Whether the sigma the config will run keeps Assumptions 2 and 3 along the motion: for
+    ``sigma = "auto"`` whether any candidate does, else whether the config's own does, ranked
+    first or not (the ranking is a static score, not a prediction of which tracks best)."""
+    if config.sigma_auto:
+        return any(c.failure() is None for c in candidates)
+    return _own(config, candidates).failure() is None
+
+
+def verdict(config: Config, candidates: list[Candidate]) -> str:
+    """select-joints' last line: PASS when :func:`sound`, with the rank of a hand-set sigma."""
+    if not sound(config, candidates):
+        why = (candidates[0].failure() if config.sigma_auto else _own(config, candidates).failure())
+        return f"verdict: FAIL, the config's sigma breaks an assumption along the motion: {why}"
+    note = ""
+    if not config.sigma_auto:
+        rank = [c.sigma for c in candidates if c.failure() is None].index(config.sigma) + 1
+        if rank > 1:
+            note = f"; it ranks {rank} of the sound candidates by the score above, which predicts no tracking"
+    return ("verdict: PASS, the config's sigma keeps Assumptions 2 and 3 along the motion" + note
+            + " (it says nothing of tracking: `simulate` checks the targets)")
+
+
 def choose(config: Config) -> tuple[int, ...]:
     """The best sigma for ``sigma = "auto"`` (0-based).
 

@@ -282,11 +282,8 @@ def _select_joints(args: argparse.Namespace) -> int:
     table, best = selection.report(config, candidates)
     print(f"{config.path.name}: candidate force-controlled joints along the desired motion")
     print(table)
-    sound = best is not None and (config.sigma_auto or best == config.sigma)
-    print("verdict: PASS, the config's sigma keeps Assumptions 2 and 3 along the motion (it says nothing of "
-          "tracking: `simulate` checks the targets)" if sound else
-          "verdict: FAIL, the config's sigma is not the best sound candidate")
-    return EXIT_PASS if sound else EXIT_MISSED
+    print(selection.verdict(config, candidates))
+    return EXIT_PASS if selection.sound(config, candidates) else EXIT_MISSED
 
 
 def _bounds(args: argparse.Namespace) -> int:

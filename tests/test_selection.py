@@ -39,3 +39,30 @@ def test_unreachable_auto_motion_is_one_line_naming_the_file(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: bad_auto.toml: the desired motion leaves")
+
+
+def test_select_joints_passes_a_sound_sigma_that_ranks_second_and_says_so(monkeypatch, capsys):
+    """The paper arm's sigma = [2], scored below [1] but sound: exit 0, with its rank; the verdict is
+    on the sigma the config runs, not on whether it tops a static score."""
+    import runtime.cli as cli
+    from codegen import selection
+    monkeypatch.setattr(selection, "evaluate", lambda config: [_candidate((0,), 0.5, 0.5), _candidate((1,), 0.4, 0.4)])
+    assert cli.main(["select-joints", str(PAPER)]) == 0
+    out = capsys.readouterr().out
+    assert out.strip().splitlines()[-1].startswith("verdict: PASS") and "it ranks 2 of the sound candidates" in out
+
+
+def test_select_joints_fails_the_config_sigma_where_it_breaks_an_assumption(monkeypatch, capsys):
+    import runtime.cli as cli
+    from codegen import selection
+    monkeypatch.setattr(selection, "evaluate", lambda config: [_candidate((0,), 0.5, 0.5), _candidate((1,), 1e-5, 0.4)])
+    assert cli.main(["select-joints", str(PAPER)]) == 3
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("verdict: FAIL") and "J_sigma near singular (Assumption 2)" in last
+
+
+def test_auto_is_sound_when_any_candidate_is(config):
+    from codegen.selection import sound
+    auto = dataclasses.replace(config, sigma_auto=True)
+    assert sound(auto, [_candidate((1,), 1e-5, 0.2), _candidate((0,), 0.3, 0.2)])
+    assert not sound(auto, [_candidate((1,), 1e-5, 0.2), _candidate((0,), 0.3, 1e-6)])
