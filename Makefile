@@ -124,7 +124,7 @@ realtime: $(VENV)/.installed realtime-c
 	$(PY) -m runtime realtime configs/paper_fig4.toml --rate $(RT_RATE) --duration $(RT_DURATION) --spin $(RT_SPIN) \
 		--out out/realtime --compare out/realtime/realtime_c.json
 
-# Gain design (issue 17): from paper_fig4's gains to ones that meet the hardware targets, then the
+# Gain design: from paper_fig4's gains to ones that meet the hardware targets, then the
 # best the tuner finds at each torque limit, started from that result.
 TUNE_START := examples/tune/paper_fig4_hardware_paper_gains.toml
 tune: $(VENV)/.installed

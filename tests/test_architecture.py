@@ -45,3 +45,22 @@ def test_the_config_reader_imports_no_model_or_emitter():
     """config.py is the edge: it may know the robots' parameter names, not the law, the C or the selection."""
     banned = {"codegen.control", "codegen.functions", "codegen.emit", "codegen.selection", "codegen.motion"}
     assert not _imports(ROOT / "codegen" / "config.py") & banned
+
+
+def test_no_shipped_file_speaks_of_the_tracker():
+    """Code, configs, docs and tests speak to the product's users; history goes in CHANGELOG.md."""
+    import re
+    import subprocess
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    word = re.compile(r"\bissues?\b", re.IGNORECASE)
+    found = []
+    for name in files:
+        path = ROOT / name
+        if name == "CHANGELOG.md" or name == "tests/test_architecture.py" or not path.is_file():
+            continue
+        try:
+            text = path.read_text()
+        except UnicodeDecodeError:
+            continue  # binary: a figure
+        found += [f"{name}:{i}" for i, line in enumerate(text.splitlines(), 1) if word.search(line)]
+    assert not found, found

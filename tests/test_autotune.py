@@ -34,7 +34,7 @@ def test_dimension_is_log_uniform_between_its_bounds():
     assert d.from_unit(-3.0) == 0.5 and d.from_unit(SCALE + 1) == 500.0  # outside the box: its edge
 
 
-def test_space_is_what_the_issue_lists_started_at_the_configs_values(config, hardware):
+def test_space_is_the_laws_gains_started_at_the_configs_values(config, hardware):
     keys = [d.key for d in space(hardware)]
     assert keys == ["K1[0]", "K2[0]", "K3[0]", "K4[0]", "K5[0]", "KI[0]", "eps[0]", "eps[1]", "eps[2]",
                     "rho1", "rho2", "rho3", "settling_time", "pole_ratio", "bandwidth"]

@@ -193,7 +193,7 @@ def _existing_sweep(tmp_path):
     return out
 
 
-ISSUE_12 = [
+CLI_CASES = [
     ("wrong elbow branch", lambda p: ["simulate", str(_diverging(p)), "--out", str(p / "o")], 1,
      "stopped: contact lost: the true lambda went negative"),
     ("select-joints on the other branch", lambda p: ["select-joints", str(_diverging(p))], 0, None),
@@ -238,8 +238,8 @@ ISSUE_12 = [
 ]
 
 
-@pytest.mark.parametrize("name,argv,status,message", ISSUE_12, ids=[c[0] for c in ISSUE_12])
-def test_issue_12_cases_through_the_cli(tmp_path, name, argv, status, message):
+@pytest.mark.parametrize("name,argv,status,message", CLI_CASES, ids=[c[0] for c in CLI_CASES])
+def test_each_case_through_the_cli(tmp_path, name, argv, status, message):
     import time
 
     start = time.perf_counter()

@@ -172,7 +172,7 @@ def test_hardware_config_meets_its_targets(seed):
     result = simulate(cfg)
     checks = verdict.checks(result.metrics, cfg)
     assert verdict.passed(checks), [c.line() for c in checks if not c.passed]
-    # The targets of the issue, written out, on the run's own arrays.
+    # The hardware targets, written out, on the run's own arrays.
     after = result.t >= 3.0
     assert np.max(np.abs(result["q"][after, 0] - result["qd"][after, 0])) <= 5e-3
     e = result["lambda"][after, 0] - result["lambda_d"][after, 0]

@@ -297,7 +297,7 @@ def ur5_task(request):
 
 
 @pytest.mark.parametrize("seed", range(1, 7))
-def test_the_shipped_ur5_tasks_meet_the_issues_targets(ur5_task, seed):
+def test_the_shipped_ur5_tasks_meet_their_targets(ur5_task, seed):
     """The UR5 task's targets after 3 s, on model seeds 1-6 (and sensor seeds 1-6 on the hardware):
     every position error <= 1e-2 rad, force RMS <= 5 % of the peak, |phi| <= 1e-8, no NaN; and
     the table never pulls. The numbers are the task's own, not the configs' [targets]."""
