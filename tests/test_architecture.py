@@ -56,7 +56,8 @@ def test_no_shipped_file_speaks_of_the_tracker():
     found = []
     for name in files:
         path = ROOT / name
-        if name == "CHANGELOG.md" or name == "tests/test_architecture.py" or not path.is_file():
+        if name in ("CHANGELOG.md", "tests/test_architecture.py") or name.startswith("tests/vendor/") \
+                or not path.is_file():  # the vendor files are third-party text, licences included
             continue
         try:
             text = path.read_text()

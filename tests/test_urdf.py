@@ -362,3 +362,39 @@ def test_transmissions_and_gazebo_blocks_name_no_joints():
 def test_a_misspelt_name_is_named_with_its_closest_match_and_the_choices(call, message):
     with pytest.raises(ValueError, match=message):
         call()
+
+
+VENDOR = Path(__file__).resolve().parent / "vendor"
+
+
+def vendor_urdf(name: str) -> str:
+    """A third-party URDF from tests/vendor, checked to be the published file (SHA256SUMS)."""
+    import hashlib
+    sums = dict(reversed(line.split()) for line in (VENDOR / "SHA256SUMS").read_text().splitlines())
+    data = (VENDOR / name).read_bytes()
+    assert hashlib.sha256(data).hexdigest() == sums[name], f"tests/vendor/{name} is not the published file"
+    return data.decode()
+
+
+def test_every_vendor_urdf_is_the_published_file():
+    names = sorted(p.name for p in VENDOR.glob("*.urdf"))
+    assert names == ["kinova.urdf", "panda.urdf", "ur10_robot.urdf", "ur5_robot.urdf", "xarm7.urdf"]
+    for name in names:
+        vendor_urdf(name)
+
+
+@pytest.mark.parametrize("name, joints, tool, locked", [
+    ("panda.urdf", tuple(f"panda_joint{i}" for i in range(1, 8)), "panda_link8",
+     {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
+    ("xarm7.urdf", tuple(f"joint{i}" for i in range(1, 8)), "link_eef", {}),
+])
+def test_a_vendor_urdf_is_read_without_a_word_on_stderr(capfd, caplog, name, joints, tool, locked):
+    """The Panda's and the xArm7's vendor attributes (a <dynamics> with D, K, mu_coulomb ...) made
+    the URDF parser write a line each to stderr on every command; they are counted in the log."""
+    import logging
+    caplog.set_level(logging.INFO, logger="codegen.robots.urdf")
+    robot = urdf_arm(vendor_urdf(name), joints, tool, ("plane",), locked=locked)
+    assert robot.n == 7
+    assert capfd.readouterr().err == ""
+    if name == "panda.urdf":
+        assert any("the URDF parser ignored" in r.getMessage() for r in caplog.records)

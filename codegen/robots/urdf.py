@@ -19,7 +19,9 @@ the contact frame's origin (the tool frame's, or the TCP's when one is set).
 from __future__ import annotations
 
 import difflib
+import logging
 import xml.etree.ElementTree as ET
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import lru_cache
 from typing import Callable
@@ -28,6 +30,8 @@ import casadi as ca
 import numpy as np
 
 from codegen.robot import Robot
+
+log = logging.getLogger(__name__)
 
 JOINT_PARAMS = ("c", "k", "t", "f")  # link viscous friction, stiffness, motor inertia, motor friction
 
@@ -248,6 +252,20 @@ def urdf_arm(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str,
                        tool_body, tuple(float(v) for v in tcp))
 
 
+@contextmanager
+def _quiet_parser():
+    """urdf_parser_py's complaints about the tags and attributes it does not know, collected
+    instead of written to stderr: vendor URDFs carry dozens (Gazebo, ROS, a vendor's
+    ``<dynamics>`` extras), none of which the dynamics read."""
+    from urdf_parser_py.xml_reflection import core
+    ignored: list[str] = []
+    previous, core.on_error = core.on_error, ignored.append
+    try:
+        yield ignored
+    finally:
+        core.on_error = previous
+
+
 def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
            locked: dict[str, float], tool_body: ToolBody | None, tcp: tuple[float, float, float]) -> Robot:
     from adam.casadi import KinDynComputations
@@ -270,7 +288,11 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     v = dict(zip(names, ca.vertsplit(p)))
     H = ca.SX.eye(4)
     # Gravity is a parameter: the gravity torques are linear in it, so adam computes them for 1 m/s^2.
-    kin = KinDynComputations(text, list(joints), gravity=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]))
+    with _quiet_parser() as ignored:
+        kin = KinDynComputations(text, list(joints), gravity=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]))
+    if ignored:
+        log.info("the URDF parser ignored %d tags or attributes it does not know (vendor, Gazebo and ROS "
+                 "extensions), the first: %s", len(ignored), ignored[0])
     T = kin.forward_kinematics(contact, H, q)
     x, R = T[:3, 3], T[:3, :3]
     Jv = ca.jacobian(x, q)
