@@ -241,8 +241,10 @@ class Targets:
     ``position_error_max`` holds for every alpha joint and
     ``force_error_rms_relative`` for every constraint, each against its own
     peak |lambda^d|; ``tau_max`` (N m, inf: not a target) and ``lambda_min``
-    (N, -inf: not a target) hold over the whole run. A run that stops early
-    fails. ``pass_rate`` is the share of draws a sweep needs to pass.
+    (N, -inf: not a target) hold over the whole run (``lambda_min`` from contact
+    for a task that approaches, which may also bound ``impact_force_max``, N, the
+    peak lambda just after contact). A run that stops early fails. ``pass_rate``
+    is the share of draws a sweep needs to pass.
     """
 
     position_error_max: float = 5e-3
@@ -250,6 +252,7 @@ class Targets:
     constraint_residual_max: float = 1e-8
     tau_max: float = math.inf
     lambda_min: float = -math.inf
+    impact_force_max: float = math.inf
     pass_rate: float = 0.99
 
 
@@ -665,8 +668,10 @@ def _actuators(t: _Table, n: int) -> Actuators:
     return a
 
 
-def _targets(t: _Table) -> Targets:
+def _targets(t: _Table, approach: bool) -> Targets:
     d = Targets()
+    if t.has("impact_force_max") and not approach:
+        t.fail("impact_force_max", "bounds the impact of a task with [reference.approach] only")
     tg = Targets(position_error_max=t.number("position_error_max", d.position_error_max, positive=True),
                  force_error_rms_relative=t.number("force_error_rms_relative", d.force_error_rms_relative,
                                                    positive=True),
@@ -674,6 +679,8 @@ def _targets(t: _Table) -> Targets:
                                                   positive=True),
                  tau_max=t.number("tau_max", 0.0, nonnegative=True) or math.inf,
                  lambda_min=t.number("lambda_min", d.lambda_min) if t.has("lambda_min") else d.lambda_min,
+                 impact_force_max=(t.number("impact_force_max", None, positive=True) if t.has("impact_force_max")
+                                   else d.impact_force_max),
                  pass_rate=t.number("pass_rate", d.pass_rate, positive=True))
     if tg.pass_rate > 1:
         t.fail("pass_rate", f"must be a fraction in (0, 1], got {tg.pass_rate!r}")
@@ -1018,7 +1025,7 @@ def parse(data: dict, path: Path) -> Config:
         top.fail("sensors", "has no velocity sensor (dq or dtheta = \"none\"): add an [estimator] "
                  "table (bandwidth = ... rad/s) so the controller estimates velocities")
     actuators = _actuators(top.table("actuators"), n) if top.has("actuators") else None
-    targets = _targets(top.table("targets", {}))
+    targets = _targets(top.table("targets", {}), approach is not None)
     top.done()
     return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
                   mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,

@@ -63,6 +63,9 @@ def checks(metrics: Mapping[str, float], config: Config, stopped: str | None = N
         since = "from contact" if config.approach is not None else "from t = 0"
         out += [Check(f"lambda_min_{i + 1}", f"lambda{i + 1} min, {since}", metrics[f"lambda_min_{i + 1}"],
                       tg.lambda_min, "N", above=True) for i in range(config.robot.m)]
+    if math.isfinite(tg.impact_force_max):
+        out.append(Check("impact_force_max", "impact force max, 2 s after contact", metrics["impact_force_max"],
+                         tg.impact_force_max, "N"))
     out.append(Check("stop", "no fatal stop", 0.0 if stopped else 1.0, 0.5, above=True,
                      detail=f"stopped: {stopped}" if stopped else "ran to t_end"))
     return out

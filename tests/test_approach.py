@@ -238,7 +238,20 @@ def test_an_approach_reaches_the_wall_and_holds_it(tmp_path):
     assert m["position_error_max"] <= 5e-3 and m["force_error_rms_relative"] <= 0.03
 
 
+def test_the_impact_is_a_target_of_a_task_that_approaches(tmp_path):
+    """[targets] impact_force_max: the run's peak lambda just after contact, checked like any target."""
+    from runtime import verdict
+    cfg = parse(approach_data(**{"targets": {"impact_force_max": 20.0}}), tmp_path / "approach.toml")
+    result = simulate(cfg)
+    impact = next(c for c in verdict.checks(result.metrics, cfg) if c.key == "impact_force_max")
+    assert impact.passed and impact.value == result.metrics["impact_force_max"] > 0
+    tight = dataclasses.replace(cfg, targets=dataclasses.replace(cfg.targets, impact_force_max=impact.value / 2))
+    assert not verdict.passed(verdict.checks(result.metrics, tight))
+
+
 @pytest.mark.parametrize("changes, message", [
+    ({"reference.approach": None, "control.free": None, "targets": {"impact_force_max": 20.0}},
+     r"\[targets.impact_force_max\] bounds the impact of a task with \[reference.approach\] only"),
     ({"plant.wall": None}, r"\[reference.approach\] needs every surface compliant"),
     ({"plant.wall": {"mu": 0.3}}, r"\[reference.approach\] needs every surface compliant"),
     ({"control.start_time": 0.0}, r"\[reference.approach\] needs \[control\] start_time > 0"),
