@@ -320,3 +320,31 @@ def test_simulate_says_when_contact_came_and_what_it_cost(tmp_path):
     line = next(ln for ln in run.stdout.splitlines() if ln.startswith("contact at t="))
     metrics = __import__("json").loads((tmp_path / "o" / "metrics.json").read_text())
     assert f"t={metrics['contact_time']:.4g} s" in line and f"impact {metrics['impact_force_max']:.3g} N" in line
+
+
+CONTACT_TASK = PAPER.parent / "paper_fig4_contact.toml"
+
+
+@pytest.mark.parametrize("seed", range(1, 7))
+def test_the_contact_task_meets_its_targets(seed):
+    """configs/paper_fig4_contact.toml on seeds 1-6 (model draw and sensor noise): the hardware
+    arm reaches a compliant wall that rubs at mu = 0.3 from 5 mm off it, every [targets] entry
+    holds, and the targets, written out on the run's own arrays: no loss of contact after it, an
+    impact at most twice the peak lambda^d, and 3 s after contact 5e-3 rad, 5 % and 30 N m."""
+    import tomllib
+    from runtime import verdict
+    data = tomllib.loads(CONTACT_TASK.read_text())
+    data["model"]["seed"] = data["sensors"]["seed"] = seed
+    cfg = parse(data, CONTACT_TASK)
+    result = simulate(cfg)
+    checks = verdict.checks(result.metrics, cfg)
+    assert verdict.passed(checks), [c.line() for c in checks if not c.passed]
+    touched = result.t >= result.metrics["contact_time"]
+    assert np.all(result["lambda"][touched, 0] > 0)
+    assert np.max(result["lambda"][touched & (result.t < result.metrics["contact_time"] + 2.0), 0]) <= 2 * 10.0
+    after = result.t >= result.metrics["contact_time"] + 3.0
+    assert np.max(np.abs(result["q"][after, 0] - result["qd"][after, 0])) <= 5e-3
+    e = result["lambda"][after, 0] - result["lambda_d"][after, 0]
+    assert np.sqrt(np.mean(e**2)) <= 0.05 * 10.0
+    assert np.max(np.abs(result["tau_applied"])) <= 30.0
+    assert result["slip"][after, 0].max() > 0.05 and result["friction"][after, 0].max() > 0.25 * 7.0  # it rubs

@@ -1,0 +1,169 @@
+/* GENERATED FILE - DO NOT EDIT. Regenerate with `make generate`.
+ * Controller API, from codegen/templates/api.h.
+ * Generator: codegen (this repository), CasADi 3.7.2
+ * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
+ * Model hash: 2041fa345400695c
+ * SX operations: controller 1138, controller_steady 509, plant_rk4 641, plant_output 92, sample 1763, sample_steady 1135, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
+ */
+/* Controller and plant API for fjr_paper_two_link_s2_c2_kcf_fc_ap.
+ *
+ * Call fjr_paper_two_link_s2_c2_kcf_fc_ap_init once, then fjr_paper_two_link_s2_c2_kcf_fc_ap_step once per control period. All memory is
+ * the caller's (the structs below) or on the stack; there is no heap, no static
+ * mutable state and no I/O, so several controllers can run side by side.
+ *
+ * Memory: each call keeps its work arrays on the stack, at most FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_SZ_W
+ * casadi_real plus the packed inputs; `make firmware-arm` reports the measured
+ * stack per function (gcc -fstack-usage). */
+#ifndef FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_API_H
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_API_H
+
+#include <stddef.h>
+
+#include "fjr_real.h"
+#include "fjr_paper_two_link_s2_c2_kcf_fc_ap.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "2041fa345400695c"
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N 2          /* joints */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_M 1          /* constraints */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NA 1        /* position-controlled joints, n - m */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NX 8        /* plant state [q; dq; theta; dtheta] */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXC 2      /* force-controller state */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXK 33      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2_kcf_fc_ap.json) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NHW 43      /* p_hw: simulated actuators and sensors (layout "hardware") */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NHWS 156    /* simulated hardware state: applied torque, sensor history */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NP 18        /* robot parameters (plant and model alike) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NCTRL 102  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NSIM 11    /* p_sim: plant substep h, Baumgarte a and b */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NMEAS 9  /* measurement [q; dq; theta; dtheta; lambda] */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NDIAG 12  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NLOG 35    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_SZ_W 43061    /* largest work array of any generated function */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_THETA_D 0  /* theta_d (2) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_RHO 2  /* rho (3) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_BETA 5  /* beta (1) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_E5 6  /* e5 (1) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_E6 7  /* e6 (1) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_DQ_USED 8  /* dq_used (2) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_DTHETA_USED 10  /* dtheta_used (2) in diag */
+
+/* Status bits returned by fjr_paper_two_link_s2_c2_kcf_fc_ap_step (and fjr_paper_two_link_s2_c2_kcf_fc_ap_simulate); any FATAL bit stops the step. */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_OK 0
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_INPUT 1  /* fatal: a measurement, reference or state is inf/NaN */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_OUTPUT 2  /* fatal: the law produced inf/NaN */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_J_SIGMA_SINGULAR 4  /* fatal: |det J_sigma(model)| below its threshold (Assumption 2) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_D_SINGULAR 8  /* fatal: |det D(model)| below its threshold (Assumption 3) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CONSTRAINT_RESIDUAL 16  /* fatal: |phi_model(q)| above its threshold */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_TAU_SATURATED 32  /* warning: a torque was clipped to its limit */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_EVAL_FAILED 64  /* fatal: a generated function returned an error */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_STATE 128  /* fatal: (simulation only) the plant state went inf/NaN */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_J_SIGMA_SINGULAR 256  /* fatal: (simulation only) the true J_sigma (Assumption 2) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_D_SINGULAR 512  /* fatal: (simulation only) the true D (Assumption 3) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_FATAL (FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_INPUT | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_OUTPUT | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_J_SIGMA_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_D_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CONSTRAINT_RESIDUAL | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_EVAL_FAILED | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_STATE | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_J_SIGMA_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_D_SINGULAR)
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_OFFSET 36  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+
+typedef struct {
+  casadi_real p_model[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NP];    /* the controller's robot parameters */
+  casadi_real p_ctrl[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NCTRL];  /* layout in fjr_paper_two_link_s2_c2_kcf_fc_ap.json; tau_max = INFINITY for no limit */
+} fjr_paper_two_link_s2_c2_kcf_fc_ap_params;
+
+typedef struct {
+  casadi_real q[2], dq[2], theta[2], dtheta[2], lambda[1];  /* layout "measurement" in fjr_paper_two_link_s2_c2_kcf_fc_ap.json */
+} fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement;
+
+typedef struct {
+  casadi_real qd[1], dqd[1], ddqd[1], lambda_d[1], qf[2], dqf[2], ddqf[2];  /* layout "reference" */
+} fjr_paper_two_link_s2_c2_kcf_fc_ap_reference;
+
+typedef struct {
+  /* Zeroed by fjr_paper_two_link_s2_c2_kcf_fc_ap_init. Layout "state" in fjr_paper_two_link_s2_c2_kcf_fc_ap.json: the force controller's
+   * xc, a started flag, the time since the first sample, the first sample's
+   * errors (bumpless start) and the velocity estimator's state. */
+  casadi_real x[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXK];
+} fjr_paper_two_link_s2_c2_kcf_fc_ap_state;
+
+typedef struct {
+  casadi_real p_plant[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NP];  /* the true robot's parameters */
+  casadi_real p_sim[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NSIM];
+} fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_params;
+
+typedef struct {
+  casadi_real q[2], dq[2], theta[2], dtheta[2];  /* layout "plant_state" */
+} fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_state;
+
+/* The model hash this code was generated for (checked by the runtime). */
+const char *fjr_paper_two_link_s2_c2_kcf_fc_ap_model_hash(void);
+
+/* Digest of the sources the library was built from ("unstamped" outside the Makefile). */
+const char *fjr_paper_two_link_s2_c2_kcf_fc_ap_source_digest(void);
+
+/* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
+void fjr_paper_two_link_s2_c2_kcf_fc_ap_init(fjr_paper_two_link_s2_c2_kcf_fc_ap_state *state);
+
+/* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
+ * and the state is not advanced. */
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_step(const fjr_paper_two_link_s2_c2_kcf_fc_ap_params *params, const fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement *meas,
+              const fjr_paper_two_link_s2_c2_kcf_fc_ap_reference *ref, fjr_paper_two_link_s2_c2_kcf_fc_ap_state *state, casadi_real *tau,
+              casadi_real *diag);
+
+/* What the plant's sensors report at a state: the measurement, the true phi (m)
+ * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_measure(const fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_params *pp, const fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_state *x,
+                       fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement *meas, casadi_real *phi, casadi_real *guard);
+
+/* One RK4 substep of the true plant with tau held. */
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_step(const fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_params *pp, const casadi_real *tau, fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_state *x);
+
+/* The simulated robot one sample at a time, the two halves of fjr_paper_two_link_s2_c2_kcf_fc_ap_simulate
+ * around fjr_paper_two_link_s2_c2_kcf_fc_ap_step, for a loop that runs the controller itself (a wall-clock
+ * loop). robot_read, at global sample k: the true signals and what the sensors
+ * of p_hw report (each NMEAS, packed q, dq, theta, dtheta, lambda), the true
+ * phi (m), and *first (the robot's first sample); it returns the plant's
+ * status bits (contact lost by the true lambda, the true J_sigma and D against
+ * p_ctrl's guards) or an evaluation error. robot_write: tau through the
+ * actuators (applied, n), then substeps RK4 steps of the plant state x (NX).
+ * Called in turn with fjr_paper_two_link_s2_c2_kcf_fc_ap_step, they give fjr_paper_two_link_s2_c2_kcf_fc_ap_simulate's bits. */
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_robot_read(long long k, unsigned long long seed, const casadi_real *x, casadi_real *hw,
+                    const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                    const casadi_real *p_ctrl, casadi_real *truth, casadi_real *meas, casadi_real *phi,
+                    int *first);
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
+                     const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
+                     casadi_real *applied);
+
+/* Whether the simulated hardware p_hw is ideal, so that fjr_paper_two_link_s2_c2_kcf_fc_ap_simulate with fuse
+ * runs each sample as one function: the sensors report the truth (no noise,
+ * bias, quantisation or delay) and the actuators apply the command (no limit,
+ * rate limit or lag). */
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_fuses(const casadi_real *p_hw);
+
+/* Simulation: n_steps samples from the plant state x0, controller state xk0
+ * and hardware state hw0 (all zero at the start of a run), substeps RK4 steps
+ * per sample, through the actuators and sensors of p_hw. k0 is the global
+ * index of the first sample: the sensor noise of sample k is drawn from
+ * (seed, k) alone, so a run split into several calls gives the same bits.
+ * ref holds n_steps rows of NREF, log receives n_steps rows of NLOG. Stops at
+ * the first fatal status; *n_done counts complete rows, and the stopping
+ * sample's row is logged with its (safe) output. With fuse != 0 and ideal
+ * hardware (fjr_paper_two_link_s2_c2_kcf_fc_ap_fuses), each sample is one generated function (fjr_paper_two_link_s2_c2_kcf_fc_ap_sample: the plant's output, the law
+ * and the first RK4 substep), with the same bits as the sample taken apart. */
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_simulate(long long n_steps, long long substeps, long long k0, unsigned long long seed, int fuse,
+                  const casadi_real *x0, const casadi_real *xk0, const casadi_real *hw0,
+                  const casadi_real *ref, const casadi_real *p_plant, const casadi_real *p_model,
+                  const casadi_real *p_ctrl, const casadi_real *p_sim, const casadi_real *p_hw,
+                  casadi_real *log, casadi_real *x_out, casadi_real *xk_out, casadi_real *hw_out,
+                  long long *n_done, int *status_log);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
