@@ -154,12 +154,14 @@ class SlipSource(enum.Enum):
 class FrictionCompensation:
     """The law's model of friction (:func:`codegen.control.friction_torque`), per constraint row:
     ``rows`` those it compensates (the surfaces the tool touches), ``mu_hat`` its Coulomb
-    coefficient and ``v_smooth_hat`` (m/s) the slip speed below which its sign is smoothed."""
+    coefficient, ``v_smooth_hat`` (m/s) the slip speed below which its sign is smoothed and
+    ``lambda_filter`` (s) the time constant of the low pass on the measured lambda it takes."""
 
     rows: tuple[bool, ...]
     mu_hat: tuple[float, ...]
     v_smooth_hat: tuple[float, ...]
     slip: SlipSource = SlipSource.MEASURED
+    lambda_filter: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -582,7 +584,7 @@ def _Q1(t: _Table, size: int) -> np.ndarray:
     return t.matrix("Q1", size, size)
 
 
-_COMPENSATION_KEYS = ("mu_hat", "v_smooth_hat", "friction_slip")
+_COMPENSATION_KEYS = ("mu_hat", "v_smooth_hat", "friction_slip", "lambda_filter")
 
 
 def _friction_compensation(t: _Table, touching: tuple[bool, ...]) -> FrictionCompensation | None:
@@ -601,7 +603,11 @@ def _friction_compensation(t: _Table, touching: tuple[bool, ...]) -> FrictionCom
         # 0.05 m/s: on the paper arm at mu = 0.3, 0.01 left 11 % force error and 0.1 7 %, with
         # the position error rising from 8e-4 to 1.7e-3 rad (README, friction in the law).
         v_smooth_hat=t.vector("v_smooth_hat", m, 0.05, positive=True),
-        slip=t.choice("friction_slip", SlipSource, "measured"))
+        slip=t.choice("friction_slip", SlipSource, "measured"),
+        # 0: the sensor's lambda as it comes. 20 ms cuts the paper arm's sensor noise (0.05 N at
+        # 10 kHz) to 2.5e-3 N in the compensation, and tau_1's spread from 12 to 5 N m, but the
+        # contact task's gains, searched without it, then lose three seeds of six (README).
+        lambda_filter=t.number("lambda_filter", 0.0, nonnegative=True))
 
 
 def _control(t: _Table, na: int, m: int, touching: tuple[bool, ...]) -> Control:

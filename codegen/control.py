@@ -48,6 +48,7 @@ class Gains:
     mu_hat: ca.SX | None = None
     v_smooth_hat: ca.SX | None = None
     slip_measured: ca.SX | None = None
+    lambda_filter: ca.SX | None = None
     # A task that starts in free space only
     K1f: ca.SX | None = None
     K2f: ca.SX | None = None
@@ -133,13 +134,27 @@ def theta_d_sigma(e5, q_s, G: Gains) -> ca.SX:
     return G.K5 * e5 + q_s
 
 
+def low_passed_lambda(lam, lambda_f, first, G: Gains) -> ca.SX:
+    """lambda through a first-order low pass of time constant ``lambda_filter`` (backward Euler,
+    exact at 0: no filter), started on the measurement at the first sample: the size of the
+    friction the compensation takes.
+
+    The force sensor's noise would otherwise reach the torque through mu^ lambda K^-1 and the
+    law's inner gains; the filter's lag (tens of ms against a force loop of seconds) is part of
+    the compensation's error that rho1 covers (Theorem 1).
+    """
+    a = G.period / (G.period + G.lambda_filter)
+    return first * lam + (1 - first) * (lambda_f + a * (lam - lambda_f))
+
+
 def friction_torque(robot: Robot, q, dq_slip, lam, p_model, rows: tuple[bool, ...], G: Gains) -> ca.SX:
     """Q^ = sum_k J_p^T F_k, the model's friction on the links, for the rows the law compensates.
 
     F_k = -mu^_k lambda_k u_k, with u_k = v_k / sqrt(|v_k|^2 + v_smooth^_k^2) the smooth sign of
     the model's slip v_k = P_k J_p q'_slip (:func:`codegen.contact.tangent_projection`) and
-    lambda the measured force. (1) with friction is (1) with h - Q: the law compensates it by
-    taking h^ - Q^ into g^ of (12), and into theta^d_sigma (:func:`compensated`).
+    lambda the measured force, low-passed (:func:`low_passed_lambda`). (1) with friction is (1)
+    with h - Q: the law compensates it by taking h^ - Q^ into g^ of (12), and into
+    theta^d_sigma (:func:`compensated`).
     """
     Jp, projections = tangent_projection(robot, q, p_model)
     v_point = Jp @ dq_slip
@@ -290,6 +305,7 @@ class State(NamedTuple):
     t_free: ca.SX | None = None
     offset_free: ca.SX | None = None
     z_free: ca.SX | None = None
+    lambda_f: ca.SX | None = None
 
 
 @dataclass(frozen=True)
@@ -432,9 +448,11 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     D_hat, g_hat = D_and_g(robot, sp, q, dq, theta_s, p_model)
     B1_ = B1(D_hat)
     friction_s = tau_friction_s = ca.SX(len(s), 1)
+    lam_f = None
     if any(compensation):
         dq_slip = G.slip_measured * dq + (1 - G.slip_measured) * dq_ref
-        Q = friction_torque(robot, q, dq_slip, lam, p_model, compensation, G)
+        lam_f = low_passed_lambda(lam, x.lambda_f, first, G)
+        Q = friction_torque(robot, q, dq_slip, lam_f, p_model, compensation, G)
         g_hat, friction_s, tau_friction_s = compensated(sp, g_hat, J_hat, robot.stiffness(p_model), Q)
 
     e1, o1 = faded(q_a - ref.qd, 0, na)                 # (13)
@@ -508,6 +526,8 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
         else:
             state = state._replace(t_free=x.t_free, offset_free=x.offset_free, z_free=x.z_free)
         state = state._replace(phase=phase, count=count)
+    if lam_f is not None:  # filtered in every phase, so that it is settled at contact
+        state = state._replace(lambda_f=lam_f)
     return ControlOutput(flags=flags, tau=tau_c, state=state, theta_d=theta_d,
                          rho=ca.vertcat(rho1, rho2, rho3), beta=beta_, e5=e5, e6=e6,
                          dq_used=dq, dtheta_used=dtheta)

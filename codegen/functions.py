@@ -58,7 +58,7 @@ class SymbolicModel:
                    reference=L.reference_layout(n, m, structure.approach),
                    diagnostics=L.diagnostics_layout(n, m),
                    log=L.log_layout(n, m),
-                   state=L.state_layout(n, m, structure.n_xc, structure.approach),
+                   state=L.state_layout(n, m, structure.n_xc, structure.approach, any(structure.compensation)),
                    hardware=L.hardware_layout(n, m),
                    hardware_state=L.hardware_state_layout(n, m),
                    plant_state=L.plant_state_layout(n))
@@ -97,11 +97,12 @@ def _law(model: SymbolicModel, meas: ca.SX, ref: ca.SX, xk: ca.SX, p_model: ca.S
         est = ca.vertsplit(G.estimator)
         est[L.ESTIMATOR.index("model")] = ca.SX(0)
         G = dataclasses.replace(G, estimator=ca.vertcat(*est))
+    state_in = State(**dict(zip(model.state.names(), model.state.views(xk))))
     out = control_law(model.robot, model.split, Measurement(*model.measurement.views(meas)),
-                      Reference(*model.reference.views(ref)), State(*model.state.views(xk)), p_model, G,
+                      Reference(*model.reference.views(ref)), state_in, p_model, G,
                       steady=steady, compensation=model.structure.compensation, approach=model.structure.approach)
     diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6, out.dq_used, out.dtheta_used)
-    state = [v for v in out.state if v is not None]  # phase and count only for a task that approaches
+    state = [getattr(out.state, name) for name in model.state.names()]  # the blocks this structure has
     return {"tau": out.tau, "xk_next": ca.vertcat(*state), "diag": diag, "flags": out.flags}
 
 

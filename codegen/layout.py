@@ -87,12 +87,14 @@ def control_layout(n: int, m: int, n_xc: int, compensation: bool = False, approa
     """Gains, bounds, P1, force-controller matrices, guards and torque limits, in p_ctrl order;
     then, for a law with friction compensation, the model's friction per constraint row
     (``mu_hat``, and ``v_smooth_hat``, the slip speed below which its sign is smoothed) and
-    ``slip_measured`` (1: the slip from the velocity the law uses, 0: from the reference's); then,
+    ``slip_measured`` (1: the slip from the velocity the law uses, 0: from the reference's) and
+    ``lambda_filter`` (s, the time constant of the low pass on lambda; 0: none); then,
     for a task that starts in free space, the free-space law's gains on all n joints (``K1f`` ...
     ``K4f``, ``P1f``, ``epsf``, ``rhof``, ``KIf``), and the contact detector: ``threshold`` per row (N; inf: the row
     does not count) and ``debounce``, the samples above it that make a contact."""
     na = n - m
-    friction = (("mu_hat", (m, 1)), ("v_smooth_hat", (m, 1)), ("slip_measured", (1, 1))) if compensation else ()
+    friction = (("mu_hat", (m, 1)), ("v_smooth_hat", (m, 1)), ("slip_measured", (1, 1)),
+                ("lambda_filter", (1, 1))) if compensation else ()
     free = (("K1f", (n, 1)), ("K2f", (n, 1)), ("K3f", (n, 1)), ("K4f", (n, 1)), ("P1f", (2 * n, 2 * n)),
             ("epsf", (3, 1)), ("rhof", (3, len(RHO_SIGNALS))), ("KIf", (n, 1)),
             ("threshold", (m, 1)), ("debounce", (1, 1))) if approach else ()
@@ -112,7 +114,7 @@ def control_layout(n: int, m: int, n_xc: int, compensation: bool = False, approa
 ESTIMATOR = ("on", "omega", "zeta", "model")
 
 
-def state_layout(n: int, m: int, n_xc: int, approach: bool = False) -> Layout:
+def state_layout(n: int, m: int, n_xc: int, approach: bool = False, compensation: bool = False) -> Layout:
     """The controller's state between samples (the API's ``state.x``), zero after init.
 
     ``xc`` is the force controller's; ``started`` is 0 before the first sample;
@@ -124,14 +126,16 @@ def state_layout(n: int, m: int, n_xc: int, approach: bool = False) -> Layout:
     starts in free space adds ``phase`` (0 approach, 1 the first sample in contact, 2 in contact)
     and ``count``, the samples in a row the contact detector has fired; ``t`` then counts from contact,
     and ``t_free``, ``offset_free`` and ``z_free`` are the free-space law's clock, first errors (its
-    own bumpless start) and integral of e1.
+    own bumpless start) and integral of e1. A law with friction compensation adds ``lambda_f``, the
+    low-passed lambda it takes the friction's size from.
     """
     na = n - m
     return Layout.of(("xc", (n_xc, 1)), ("started", (1, 1)), ("t", (1, 1)),
                      ("offset", (4 * na + m, 1)), ("pos_hat", (2 * n, 1)), ("vel_hat", (2 * n, 1)),
                      ("tau_prev", (n, 1)), ("z", (na, 1)),
                      *((("phase", (1, 1)), ("count", (1, 1)), ("t_free", (1, 1)), ("offset_free", (4 * n, 1)),
-                        ("z_free", (n, 1))) if approach else ()))
+                        ("z_free", (n, 1))) if approach else ()),
+                     *((("lambda_f", (m, 1)),) if compensation else ()))
 
 
 def simulation_layout(contact: Layout | None = None) -> Layout:

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 87b6046a89e2aedf
+ * Model hash: f3084a7b01286fdc
  * SX operations: controller 633, controller_steady 443, plant_rk4 627, plant_output 163, sample 1261, sample_steady 1072, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>

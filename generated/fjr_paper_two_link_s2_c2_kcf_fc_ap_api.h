@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 2041fa345400695c
- * SX operations: controller 1138, controller_steady 509, plant_rk4 641, plant_output 92, sample 1763, sample_steady 1135, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
+ * Model hash: 8e40f60ef18b26d4
+ * SX operations: controller 1149, controller_steady 517, plant_rk4 641, plant_output 92, sample 1774, sample_steady 1143, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2_kcf_fc_ap.
  *
@@ -26,18 +26,18 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "2041fa345400695c"
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "8e40f60ef18b26d4"
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NA 1        /* position-controlled joints, n - m */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NX 8        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXC 2      /* force-controller state */
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXK 33      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2_kcf_fc_ap.json) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXK 34      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2_kcf_fc_ap.json) */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NHW 43      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NHWS 156    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NP 18        /* robot parameters (plant and model alike) */
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NCTRL 102  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NCTRL 103  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NSIM 11    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NMEAS 9  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 739c677546d41292
+ * Model hash: bfa10a9909f07e41
  * SX operations: controller 1581, controller_steady 1024, plant_rk4 2624, plant_output 684, sample 4236, sample_steady 3680, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include "fjr_real.h"

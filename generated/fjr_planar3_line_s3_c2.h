@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: e2a2a541129803ce
+ * Model hash: fee44897b43c780b
  * SX operations: controller 1592, controller_steady 1049, plant_rk4 2405, plant_output 642, sample 4032, sample_steady 3490, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include "fjr_real.h"

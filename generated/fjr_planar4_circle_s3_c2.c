@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: dc057d09f55d726b
+ * Model hash: 9405e2ae87f1d5b3
  * SX operations: controller 2824, controller_steady 1890, plant_rk4 4534, plant_output 1233, sample 7459, sample_steady 6526, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include "fjr_real.h"

@@ -101,7 +101,7 @@ def _compensation_blocks(config: Config) -> dict[str, list[float]]:
     if f is None:
         return {}
     return {"mu_hat": list(f.mu_hat), "v_smooth_hat": list(f.v_smooth_hat),
-            "slip_measured": [float(f.slip is SlipSource.MEASURED)]}
+            "slip_measured": [float(f.slip is SlipSource.MEASURED)], "lambda_filter": [f.lambda_filter]}
 
 
 def _approach_blocks(config: Config) -> dict[str, np.ndarray]:

@@ -90,15 +90,15 @@ class Envelope:
                     period=r.uniform(1e-5, 1e-3), start_time=r.uniform(0.1, 1.0), estimator=[0.0, 0.0, 1.0, 0.0],
                     KI=r.choice([0.0, r.uniform(0, 50)], 1), feedforward=r.choice([0.0, 1.0, r.uniform(0, 1)], 1))
 
-    def controller_state(self, layout, xc: np.ndarray, z: np.ndarray | None = None) -> np.ndarray:
+    def controller_state(self, layout, xc: np.ndarray, z: np.ndarray | None = None, **extra) -> np.ndarray:
         """A controller state past its start (the paper's law): force-controller state ``xc``,
         integral of e1 ``z`` (zeros by default), and offsets and estimator states that must
-        then have no effect."""
+        then have no effect; ``extra`` the blocks a structure adds (``lambda_f``)."""
         from runtime.resolve import pack
         r = self.rng
         return pack(layout, xc=xc, started=1.0, t=10.0, offset=r.uniform(-1, 1, layout["offset"].size),
                     pos_hat=r.uniform(-1, 1, 4), vel_hat=r.uniform(-1, 1, 4), tau_prev=r.uniform(-5, 5, 2),
-                    z=np.zeros(layout["z"].size) if z is None else z)
+                    z=np.zeros(layout["z"].size) if z is None else z, **extra)
 
     def any_controller_state(self, layout) -> np.ndarray:
         """Any controller state at all, first sample or not, for parity between builds."""

@@ -98,6 +98,9 @@ BAD = [
       (("control", "friction_slip"), "estimated")], r"\[control.friction_slip\] must be one of \['measured', 'desired'\]"),
     ([(("control", "friction_compensation"), True), (("control", "mu_hat"), 0.3), (("control", "v_smooth_hat"), 0.0)],
      r"\[control.v_smooth_hat\] must be > 0"),
+    ([(("control", "friction_compensation"), True), (("control", "mu_hat"), 0.3), (("control", "lambda_filter"), -0.01)],
+     r"\[control.lambda_filter\] must be >= 0"),
+    ([(("control", "lambda_filter"), 0.02)], r"\[control.lambda_filter\] is for friction_compensation = true only"),
 ]
 
 
@@ -200,6 +203,6 @@ def test_friction_compensation_covers_the_rows_that_touch():
     cfg = parse(data, path)
     f = cfg.control.friction
     assert f.rows == (True, False) and f.mu_hat == (0.3, 0.0) and f.v_smooth_hat == (0.05, 0.05)
-    assert f.slip.value == "desired"
+    assert f.slip.value == "desired" and f.lambda_filter == 0.0
     assert cfg.structure.compensation == (True, False) and cfg.structure.name.endswith("_fc")
     assert parse(tomllib.loads(path.read_text()), path).structure.compensation == ()

@@ -223,11 +223,11 @@ def test_the_integral_of_e1_advances_by_period_e1_and_holds_while_clipped(paper_
     assert int(np.asarray(flags).ravel()[0]) & 32 and xk_next[lay["z"].offset] == 0.25
 
 
-def friction_by_hand(meas, r, p_model, mu_hat, v_smooth, measured):
+def friction_by_hand(meas, r, p_model, mu_hat, v_smooth, measured, lam):
     """Q = Jz^T F of the paper arm's wall (normal x, slip along z): F = -mu^ lambda u(v), v the tip's z
     velocity for the law's q' (measured) or the reference's made tangent, J^T q' = 0 (desired)."""
     from test_contact import tip_jacobian
-    q, dq, lam = meas[:2], meas[2:4], meas[8]
+    q, dq = meas[:2], meas[2:4]
     J = ref.J(q, p_model)[:, 0]
     dq_ref = np.array([r[1], -J[0] * r[1] / J[1]])
     Jz = tip_jacobian(q, p_model)[1]
@@ -235,20 +235,41 @@ def friction_by_hand(meas, r, p_model, mu_hat, v_smooth, measured):
     return Jz * (-mu_hat * lam * v / np.sqrt(v**2 + v_smooth**2))
 
 
+def test_the_low_pass_on_lambda_starts_on_the_measurement(config, envelope):
+    """At the first sample after init (started = 0) the filter's state is the measured lambda,
+    whatever it held, so the compensation does not ramp up from zero at contact."""
+    m = SymbolicModel.of(Structure(robot=config.robot.name, sigma=(1,), n_xc=2, compensation=(True,)))
+    f = controller(m)
+    for _ in range(20):
+        meas = envelope.measurement()
+        p_ctrl = np.concatenate([envelope.p_ctrl(control_layout(2, 1, 2)), [0.3, 0.05, 1.0, 0.02]])
+        x = envelope.any_controller_state(m.state)
+        x[m.state["started"].offset] = 0.0
+        xk_next = np.array(f(meas, envelope.reference(), x, envelope.params(), p_ctrl)[1]).ravel()
+        assert xk_next[m.state["lambda_f"].offset] == meas[8]
+
+
 def test_friction_compensation_matches_numpy(config, envelope):
     """The law with friction compensation on the paper arm's wall: h^ - Q^ in (12), -K^-1 Q^_sigma in
-    (47) and -Q^_sigma in the sigma torque, Q^ from the slip of the reference or of the measurement."""
+    (47) and -Q^_sigma in the sigma torque, Q^ from the slip of the reference or of the measurement
+    and from lambda through its low pass (backward Euler: lambda_f + h / (h + T) (lambda - lambda_f))."""
     m = SymbolicModel.of(Structure(robot=config.robot.name, sigma=(1,), n_xc=2, compensation=(True,)))
-    assert m.control.names()[-3:] == ("mu_hat", "v_smooth_hat", "slip_measured")
+    assert m.control.names()[-4:] == ("mu_hat", "v_smooth_hat", "slip_measured", "lambda_filter")
+    assert m.state.names()[-1] == "lambda_f"
     f = controller(m)
     for k in range(200):
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
         p_model = envelope.params()
         mu_hat, v_smooth, measured = envelope.rng.uniform(0, 1), envelope.rng.uniform(1e-3, 0.2), k % 2
-        p_ctrl = np.concatenate([envelope.p_ctrl(control_layout(2, 1, 2)), [mu_hat, v_smooth, measured]])
+        T = envelope.rng.choice([0.0, envelope.rng.uniform(1e-4, 0.1)])
+        p_ctrl = np.concatenate([envelope.p_ctrl(control_layout(2, 1, 2)), [mu_hat, v_smooth, measured, T]])
+        lambda_f = envelope.rng.uniform(0, 20)
         tau, xk_next, d, flags = (np.array(o).ravel() for o in f(
-            meas, r, envelope.controller_state(m.state, xc), p_model, p_ctrl))
-        Q = friction_by_hand(meas, r, p_model, mu_hat, v_smooth, measured)
+            meas, r, envelope.controller_state(m.state, xc, lambda_f=[lambda_f]), p_model, p_ctrl))
+        h = ref.gains(p_ctrl, m.control)["period"][0]
+        filtered = lambda_f + h / (h + T) * (meas[8] - lambda_f)
+        assert xk_next[m.state["lambda_f"].offset] == pytest.approx(filtered, rel=1e-12, abs=1e-12)
+        Q = friction_by_hand(meas, r, p_model, mu_hat, v_smooth, measured, filtered)
         want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, m.control), Q=Q)
         xc_next = xk_next[m.state["xc"].offset:m.state["xc"].stop]
         z_next = xk_next[m.state["z"].offset:m.state["z"].stop]
