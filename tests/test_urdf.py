@@ -319,6 +319,43 @@ def test_the_shipped_ur5_tasks_meet_their_targets(ur5_task, seed):
     assert m["lambda_min"] > 0.0
 
 
+@pytest.fixture(scope="module")
+def ur5_contact():
+    from codegen.config import load_config
+    from runtime.library import load
+    config = load_config(URDF.parent / "ur5_table_contact.toml")
+    return config, load(config.structure, say=lambda msg: None)
+
+
+def _ur5_contact_run(ur5_contact, seed):
+    import dataclasses
+
+    from runtime.loop import simulate
+    config, lib = ur5_contact
+    config = dataclasses.replace(config, seed=seed, sensors=dataclasses.replace(config.sensors, seed=seed))
+    result = simulate(config, lib, decimate=50)
+    m = result.metrics
+    assert result.ok and all(np.all(np.isfinite(v)) for v in result.signals.values())
+    assert max(m[f"position_error_max_q{j + 1}"] for j in config.alpha) <= 1e-2
+    assert m["force_error_rms_relative_1"] <= 0.05
+    assert m["lambda_min"] > 0.0
+    # It rubs: the pad slides at up to 0.15 m/s, and the friction is mu lambda there.
+    assert m["slip_max"] > 0.1 and m["friction_max"] > 0.25 * 20.0
+    return m
+
+
+def test_the_ur5_on_a_compliant_rubbing_table_meets_its_targets_on_its_worst_seed(ur5_contact):
+    """configs/ur5_table_contact.toml (1e6 N/m, mu = 0.3, the law compensating it) on seed 6, the
+    worst of 1-6 (8.5e-3 rad on the second wrist): the UR5 task's targets, written out."""
+    _ur5_contact_run(ur5_contact, 6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(1, 6))
+def test_the_ur5_on_a_compliant_rubbing_table_meets_its_targets(ur5_contact, seed):
+    _ur5_contact_run(ur5_contact, seed)
+
+
 def test_the_ur5_task_needs_the_feedforward(ur5_task):
     """Without it the e3 and e4 loops' lag drags the wrists: ten times the position target."""
     import dataclasses
