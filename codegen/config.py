@@ -323,6 +323,8 @@ class SurfaceContact:
     coefficient, ``v_stribeck`` (m/s) the slip speed of Stribeck's drop between them,
     ``viscous`` in N s/m, and ``v_smooth`` (m/s) the slip speed below which Coulomb's
     sign is smoothed. ``friction`` is whether the config gave any friction key.
+    ``mu_range`` and ``stiffness_range`` (lowest, highest) are what a campaign's draws
+    take ``mu`` and ``stiffness`` from (``sweep``); a single run, and ``tune``, use the values.
     """
 
     compliant: bool = False
@@ -335,6 +337,8 @@ class SurfaceContact:
     v_stribeck: float = 0.01
     viscous: float = 0.0
     v_smooth: float = 1e-3
+    mu_range: tuple[float, float] | None = None
+    stiffness_range: tuple[float, float] | None = None
 
     @property
     def ideal(self) -> bool:
@@ -342,6 +346,7 @@ class SurfaceContact:
 
 
 CONTACT_KEYS = ("contact", "stiffness", "damping", "damping_model", "mu", "mu_static", "v_stribeck",
+                "mu_range", "stiffness_range",
                 "viscous", "v_smooth")
 _FRICTION_KEYS = ("mu", "mu_static", "viscous")
 
@@ -824,10 +829,12 @@ def _contact(t: _Table, touches: bool) -> SurfaceContact:
                              "be neither compliant nor rub")
         return SurfaceContact()
     compliant = t.choice("contact", ContactKind, "rigid") is ContactKind.COMPLIANT
-    for key in ("stiffness", "damping", "damping_model"):
+    for key in ("stiffness", "damping", "damping_model", "stiffness_range"):
         if not compliant and t.has(key):
             t.fail(key, 'is for contact = "compliant" only (this surface is rigid)')
     friction = any(t.has(k) for k in _FRICTION_KEYS)
+    if t.has("mu_range") and not t.has("mu"):
+        t.fail("mu_range", "draws mu around a surface's mu: set mu too (the value a single run uses)")
     for key in ("v_stribeck", "v_smooth"):
         if not friction and t.has(key):
             t.fail(key, f"shapes friction, and none is given: set one of {list(_FRICTION_KEYS)}")
@@ -845,7 +852,18 @@ def _contact(t: _Table, touches: bool) -> SurfaceContact:
         friction=friction, mu=mu, mu_static=mu_static,
         v_stribeck=t.number("v_stribeck", 0.01, positive=True),
         viscous=t.number("viscous", 0.0, nonnegative=True),
-        v_smooth=t.number("v_smooth", 1e-3, positive=True))
+        v_smooth=t.number("v_smooth", 1e-3, positive=True),
+        mu_range=_range(t, "mu_range", mu, positive=False) if t.has("mu_range") else None,
+        stiffness_range=(_range(t, "stiffness_range", t.number("stiffness", positive=True), positive=True)
+                         if t.has("stiffness_range") else None))
+
+
+def _range(t: _Table, key: str, value: float, positive: bool) -> tuple[float, float]:
+    """[lowest, highest], ordered, around the key's own ``value``."""
+    lo, hi = t.vector(key, 2, positive=positive, nonnegative=not positive, broadcast=False)
+    if not lo <= value <= hi:
+        t.fail(key, f"must be [lowest, highest] around the value {value!r}, got {[lo, hi]!r}")
+    return lo, hi
 
 
 def _surfaces(t: _Table, rows: list, catalogue: dict,

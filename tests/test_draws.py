@@ -29,8 +29,7 @@ def test_unknown_sampler_is_refused():
 
 
 def test_a_crashing_draw_is_recorded_not_raised(monkeypatch):
-    import sys
-    simulate_module = sys.modules["runtime.loop"]
+    import runtime.loop as simulate_module
 
     def boom(*args, **kwargs):
         raise RuntimeError("kaboom")
@@ -59,3 +58,75 @@ def test_unmodelled_friction_changes_the_plant_only():
     base = draws.run_draw(str(PAPER), 0, np.zeros(16), "robust")
     assert row["status"] == base["status"] == "ok"
     assert row["position_error_max"] != base["position_error_max"]
+
+
+CONTACT_TASK = PAPER.parent / "paper_fig4_contact.toml"
+
+
+def _contact_task_with(tmp_path, lines: str):
+    """The contact task with its wall's ranges replaced by ``lines`` (written after its mu)."""
+    text = "".join(ln for ln in CONTACT_TASK.read_text().splitlines(keepends=True)
+                   if not ln.startswith(("mu_range", "stiffness_range")))
+    path = tmp_path / "ranges.toml"
+    path.write_text(text.replace("mu = 0.3\n", "mu = 0.3\n" + lines, 1))
+    return path
+
+
+def _with_ranges(tmp_path, **ranges):
+    return load_config(_contact_task_with(tmp_path, "".join(f"{k} = {list(v)}\n" for k, v in ranges.items())))
+
+
+def test_a_draw_takes_mu_and_the_stiffness_from_their_ranges(tmp_path):
+    """Factors at -box, 0 and +box give a range's ends and middle: mu linearly, the stiffness in
+    log (1e4 ... 1e6: the middle is 1e5); the damping keeps its ratio to critical (sqrt(k)) and
+    mu_static follows mu. The factor columns after the model's are the contact's."""
+    config = _with_ranges(tmp_path, mu_range=(0.0, 0.6), stiffness_range=(1e4, 1e6))
+    n = len(config.robot.uncertain)
+    assert draws.n_factors(config) == n + 2
+    assert draws.columns(config)[-3:] == ["mu_1", "stiffness_1", "detail"]
+    base = config.contact[0]
+    for f, mu, k in ((-0.1, 0.0, 1e4), (0.0, 0.3, 1e5), (0.1, 0.6, 1e6)):
+        drawn, values = draws.drawn_contact(config, np.array([f, f]), 0.1)
+        c = drawn.contact[0]
+        assert c.mu == pytest.approx(mu, abs=1e-12) and c.mu_static == pytest.approx(mu, abs=1e-12)
+        assert c.stiffness == pytest.approx(k, rel=1e-12)
+        assert c.damping == pytest.approx(base.damping * np.sqrt(k / base.stiffness), rel=1e-12)
+        assert values == {"mu_1": c.mu, "stiffness_1": c.stiffness}
+        assert drawn.structure == config.structure  # the same library serves every draw
+
+
+def test_a_draw_runs_on_its_drawn_wall_and_says_which(tmp_path):
+    config = _with_ranges(tmp_path, mu_range=(0.0, 0.6))
+    from runtime.library import load
+    lib = load(config.structure, say=lambda msg: None)
+    factors = np.zeros(draws.n_factors(config))
+    factors[-1] = -0.1  # mu = 0: a frictionless wall
+    row = draws.draw_row(config, lib, 0, factors)
+    assert row["mu_1"] == 0.0 and row["status"] == "ok"
+    assert row["friction_max"] == 0.0  # the run's own wall, not the config's mu = 0.3
+
+
+@pytest.mark.parametrize("key, value, message", [
+    ("mu_range", [0.4, 0.6], r"\[plant.wall.mu_range\] must be \[lowest, highest\] around the value 0.3"),
+    ("mu_range", 0.5, r"\[plant.wall.mu_range\] must be a list of 2"),
+    ("stiffness_range", [0.0, 1e6], r"\[plant.wall.stiffness_range\] must be > 0"),
+])
+def test_bad_contact_ranges_are_refused(tmp_path, key, value, message):
+    from codegen.config import ConfigError
+    import json
+    with pytest.raises(ConfigError, match=message):
+        load_config(_contact_task_with(tmp_path, f"{key} = {json.dumps(value)}\n"))
+
+
+def test_a_campaign_spreads_the_contact_over_its_range_and_keeps_the_model_draws(tmp_path):
+    """random-sign for the model (its corners), uniform over each contact range; the model's
+    factors are those of the same config without ranges."""
+    config = _with_ranges(tmp_path, mu_range=(0.0, 0.6))
+    plain = _with_ranges(tmp_path)
+    assert not draws.contact_ranges(plain)
+    f = draws.campaign_factors(config, 200, 0.1, "random-sign", 5)
+    n = len(config.robot.uncertain)
+    assert np.array_equal(f[:, :n], draws.campaign_factors(plain, 200, 0.1, "random-sign", 5))
+    assert np.allclose(np.abs(f[:, :n]), 0.1)
+    contact = f[:, n]
+    assert np.all(np.abs(contact) <= 0.1) and len(np.unique(contact)) == 200 and np.std(contact) > 0.05

@@ -35,10 +35,13 @@ METRICS = ("position_error_max", "position_error_rms", "force_error_max", "force
 
 
 def metric_keys(config: Config) -> list[str]:
-    """METRICS, then the per-joint and per-constraint figures the verdict checks."""
+    """METRICS, then the per-joint and per-constraint figures the verdict checks, then a contact
+    model's and an approach's (runtime.metrics)."""
+    contact = ("lambda_max", "penetration_max", "slip_max", "friction_max") if config.contact_model else ()
+    approach = ("contact_time", "impact_force_max", "contact_settle_time") if config.approach else ()
     return [*METRICS, *(f"position_error_max_q{j + 1}" for j in config.alpha),
             *(f"{k}_{i + 1}" for i in range(config.robot.m)
-              for k in ("force_error_rms_relative", "lambda_min"))]
+              for k in ("force_error_rms_relative", "lambda_min")), *contact, *approach]
 
 
 
@@ -54,6 +57,47 @@ def passes(row: dict, config: Config) -> bool:
 
 
 
+def contact_ranges(config: Config) -> list[tuple[int, str, float, float]]:
+    """(row, "mu" or "stiffness", lowest, highest) for each range a surface's contact gives."""
+    out = []
+    for row, c in enumerate(config.contact or ()):
+        for key, span in (("mu", c.mu_range), ("stiffness", c.stiffness_range)):
+            if span is not None:
+                out.append((row, key, *span))
+    return out
+
+
+def n_factors(config: Config) -> int:
+    """A draw's factors: one per uncertain model parameter, then one per contact range."""
+    return len(config.robot.uncertain) + len(contact_ranges(config))
+
+
+def drawn_contact(config: Config, factors: np.ndarray, box: float) -> tuple[Config, dict[str, float]]:
+    """``config`` with its true contact drawn: each range's factor in [-box, box] maps onto
+    [lowest, highest], linearly for mu and in log for the stiffness (a decade counts the same
+    anywhere). The damping follows the stiffness as sqrt(k / k0), keeping its ratio to critical,
+    and mu_static follows mu, keeping its ratio (or equal to it, from mu = 0). Also the drawn
+    values, by column name (``mu_<row>``, ``stiffness_<row>``, 1-based)."""
+    ranges = contact_ranges(config)
+    if not ranges or len(factors) == 0:  # no range, or a caller that draws the model only (tune)
+        return config, {}
+    contact = list(config.contact)
+    values = {}
+    for (row, key, lo, hi), f in zip(ranges, factors):
+        u = 0.5 * (1.0 + float(f) / box) if box > 0 else 0.5
+        c = contact[row]
+        if key == "mu":
+            mu = lo + u * (hi - lo)
+            static = c.mu_static * mu / c.mu if c.mu > 0 else mu
+            contact[row] = dataclasses.replace(c, mu=mu, mu_static=static)
+            values[f"mu_{row + 1}"] = mu
+        else:
+            k = float(np.exp(np.log(lo) + u * (np.log(hi) - np.log(lo))))
+            contact[row] = dataclasses.replace(c, stiffness=k, damping=c.damping * np.sqrt(k / c.stiffness))
+            values[f"stiffness_{row + 1}"] = k
+    return dataclasses.replace(config, contact=tuple(contact)), values
+
+
 def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: int) -> np.ndarray:
     """Relative perturbations in [-box, box], one row per draw."""
     if sampler not in SAMPLERS:
@@ -65,6 +109,22 @@ def draw_factors(n_draws: int, n_params: int, box: float, sampler: str, seed: in
         return rng.uniform(-box, box, size=(n_draws, n_params))
     return box * (2 * qmc.LatinHypercube(d=n_params, seed=rng).random(n_draws) - 1)
 
+
+
+def campaign_factors(config: Config, n_draws: int, box: float, sampler: str, seed: int) -> np.ndarray:
+    """Every draw's factors (:func:`n_factors`): the model's by ``sampler``, then the contact
+    ranges' spread over the range (uniformly where the model's are random-sign: a range is a
+    span to cover, not a box of corners), from a seed of their own."""
+    model = draw_factors(n_draws, len(config.robot.uncertain), box, sampler, seed)
+    n_contact = len(contact_ranges(config))
+    if not n_contact:
+        return model
+    spread = "uniform" if sampler == "random-sign" else sampler
+    return np.hstack([model, draw_factors(n_draws, n_contact, box, spread, seed + CONTACT_SEED)])
+
+
+# Offsets the contact ranges' seed from the model's, so that adding a range leaves the model draws as they were.
+CONTACT_SEED = 7919
 
 
 @lru_cache(maxsize=None)
@@ -118,28 +178,35 @@ BOUND_COLUMNS = tuple(f"{r}_{k}" for r in ("rho1", "rho2", "rho3")
 
 
 def run_draw(config_path: str, draw: int, factors: np.ndarray, variant: str, check_bounds: bool = False,
-             rho: np.ndarray | None = None, samples: bool = False, unmodelled_friction: float = 0.0) -> dict:
+             rho: np.ndarray | None = None, samples: bool = False, unmodelled_friction: float = 0.0,
+             box: float = 0.1) -> dict:
     """One closed-loop simulation of a mismatched model; failures become a row, not an exception.
 
     ``rho`` (3 x len(RHO_SIGNALS) coefficients) replaces the config's bounds;
     ``samples`` adds, under "samples", the points :func:`runtime.analyses.bounds.fit_bound` fits on.
     """
     config, lib = worker_state(config_path)
-    return draw_row(config, lib, draw, factors, variant, check_bounds, rho, samples, unmodelled_friction)
+    return draw_row(config, lib, draw, factors, variant, check_bounds, rho, samples, unmodelled_friction, box)
 
 
 
 def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str = "robust",
              check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False,
-             unmodelled_friction: float = 0.0) -> dict:
-    """:func:`run_draw` on a loaded ``config`` and its library: ``t_stop`` is t_end, or when the run stopped."""
+             unmodelled_friction: float = 0.0, box: float = 0.1) -> dict:
+    """:func:`run_draw` on a loaded ``config`` and its library: ``t_stop`` is t_end, or when the run
+    stopped. ``factors`` holds the model's (in [-box, box]), then the contact ranges' (:func:`n_factors`)."""
     from runtime.errors import ControllerFault
     from runtime.loop import simulate
 
     uncertain = config.robot.uncertain
-    row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, factors)}}
+    factors = np.asarray(factors, dtype=float)
+    model_factors = factors[:len(uncertain)]
+    drawn, contact_values = drawn_contact(config, factors[len(uncertain):], box)
+    row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, model_factors)},
+           **contact_values}
+    factors = model_factors
     try:
-        cfg = variant_config(config, variant)
+        cfg = variant_config(drawn, variant)
         if rho is not None:  # bounds under test (suggest-bounds)
             coeffs = np.asarray(rho, dtype=float).reshape(cfg.control.rho.shape)
             cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, rho=coeffs))
@@ -178,5 +245,6 @@ def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str =
 
 
 def columns(config: Config, check_bounds: bool = False) -> list[str]:
+    drawn = [f"{key}_{row + 1}" for row, key, _, _ in contact_ranges(config)]
     return ["draw", "variant", "status", "t_stop", *metric_keys(config), *(BOUND_COLUMNS if check_bounds else ()),
-            *[f"d_{k}" for k in config.robot.uncertain], "detail"]
+            *[f"d_{k}" for k in config.robot.uncertain], *drawn, "detail"]

@@ -20,7 +20,7 @@ from codegen.config import Config
 from codegen.selection import load_chosen
 from runtime import interrupts, verdict
 from runtime.analyses.cluster import dask_client
-from runtime.analyses.draws import VARIANTS, columns, draw_checks, draw_factors, metric_keys, run_draw
+from runtime.analyses.draws import VARIANTS, campaign_factors, columns, draw_checks, metric_keys, run_draw
 from runtime.errors import InputError
 
 def _done(path: Path) -> set[tuple[int, str]]:
@@ -82,7 +82,7 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     elif table.exists():
         raise InputError(f"{table} exists: pass --resume to continue it, or choose another --out")
     meta_path.write_text(json.dumps(meta, indent=2) + "\n")
-    factors = draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
+    factors = campaign_factors(config, draws, box, sampler, seed)
     done = _done(table)
     todo = [(k, v) for k in range(draws) for v in variants if (k, v) not in done]
     cols = columns(config, check_bounds)
@@ -97,7 +97,7 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
         try:
             path = str(Path(config_path).resolve())
             futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples,
-                                     unmodelled_friction, pure=False) for k, v in todo]
+                                     unmodelled_friction, box, pure=False) for k, v in todo]
             with open(table, "a", newline="") as f:
                 writer = csv.DictWriter(f, fieldnames=cols, restval="")
                 if fresh:
