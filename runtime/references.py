@@ -95,7 +95,7 @@ def _normal_motion(robot: Robot) -> ca.Function:
 def away_from_surface(robot: Robot, q: np.ndarray, p: np.ndarray) -> np.ndarray:
     """dq that moves the contact point straight out along the surfaces' normals, scaled so that
     every phi changes by -1: dq = J_p^+ N c with J^T J_p^+ N c = -1 (N the normals, d x m).
-    Along the normal, an approach meets the surface without sliding on it."""
+    Moving along it changes the tool's distance to the surfaces, not its place along them."""
     zero = np.zeros(robot.n)
     return np.array(_normal_motion(robot)(q, zero, zero, p)[0]).ravel()
 
