@@ -27,10 +27,16 @@ def _hidden(directory):
 def test_the_child_draws_the_bits_plot_run_draws(paper_result, tmp_path):
     """Same result, same PNG: the child got the whole result, not a part or a stale copy."""
     figure.plot_run(paper_result, tmp_path / "here.png")
-    with Painter(paper_result.config) as painter:
-        painter.start(paper_result, tmp_path)
-        os.kill(painter._proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the child too: it ignores it
-        painter.finish(tmp_path / "there.png")
+    # Forked with Python's own Ctrl-C handler, whatever this suite inherited (a background job
+    # starts with SIGINT ignored, and a child would inherit that): the child must ignore it itself.
+    inherited = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with Painter(paper_result.config) as painter:
+            painter.start(paper_result, tmp_path)
+            os.kill(painter._proc.pid, signal.SIGINT)  # a terminal's Ctrl-C reaches the child too: it ignores it
+            painter.finish(tmp_path / "there.png")
+    finally:
+        signal.signal(signal.SIGINT, inherited)
     assert (tmp_path / "there.png").read_bytes() == (tmp_path / "here.png").read_bytes()
     assert _hidden(tmp_path) == []
 
