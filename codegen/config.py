@@ -842,9 +842,10 @@ def _contact(t: _Table, touches: bool) -> SurfaceContact:
     mu_static = t.number("mu_static", mu, nonnegative=True)
     if mu_static < mu:
         t.fail("mu_static", f"must be >= mu = {mu!r} (static friction is at least the kinetic), got {mu_static!r}")
+    stiffness = t.number("stiffness", positive=True) if compliant else 0.0
     return SurfaceContact(
         compliant=compliant,
-        stiffness=t.number("stiffness", positive=True) if compliant else 0.0,
+        stiffness=stiffness,
         # No default: an undamped spring (damping = 0) is a choice, and one the force loop excites.
         damping=t.number("damping", nonnegative=True) if compliant else 0.0,
         hunt_crossley=compliant and t.choice("damping_model", DampingModel, "kelvin_voigt")
@@ -854,8 +855,7 @@ def _contact(t: _Table, touches: bool) -> SurfaceContact:
         viscous=t.number("viscous", 0.0, nonnegative=True),
         v_smooth=t.number("v_smooth", 1e-3, positive=True),
         mu_range=_range(t, "mu_range", mu, positive=False) if t.has("mu_range") else None,
-        stiffness_range=(_range(t, "stiffness_range", t.number("stiffness", positive=True), positive=True)
-                         if t.has("stiffness_range") else None))
+        stiffness_range=_range(t, "stiffness_range", stiffness, positive=True) if t.has("stiffness_range") else None)
 
 
 def _range(t: _Table, key: str, value: float, positive: bool) -> tuple[float, float]:

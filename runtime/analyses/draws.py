@@ -204,7 +204,6 @@ def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str =
     drawn, contact_values = drawn_contact(config, factors[len(uncertain):], box)
     row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, model_factors)},
            **contact_values}
-    factors = model_factors
     try:
         cfg = variant_config(drawn, variant)
         if rho is not None:  # bounds under test (suggest-bounds)
@@ -213,9 +212,9 @@ def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str =
         p_plant = p_plant_for(config, unmodelled_friction)
         if variant == "rigid":
             from runtime.analyses.baseline import simulate_rigid
-            result = simulate_rigid(cfg, lib, p_plant=p_plant, p_model=p_model_for(config, factors))
+            result = simulate_rigid(cfg, lib, p_plant=p_plant, p_model=p_model_for(config, model_factors))
         else:
-            result = simulate(cfg, lib, p_plant=p_plant, p_model=p_model_for(config, factors),
+            result = simulate(cfg, lib, p_plant=p_plant, p_model=p_model_for(config, model_factors),
                               sensor_seed=sensor_seed_for(config, draw))
         row.update(status="ok", detail="", t_stop=cfg.simulation.t_end,
                    **{k: result.metrics[k] for k in metric_keys(config)})
