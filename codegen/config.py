@@ -353,11 +353,15 @@ _FRICTION_KEYS = ("mu", "mu_static", "viscous")
 
 @dataclass(frozen=True)
 class Guards:
-    """Thresholds at which a control step is refused (see the README's failure modes)."""
+    """Thresholds at which a control step is refused (see the README's failure modes), by
+    the names of :data:`codegen.layout.GUARDS`: the scale-free ratios judge Assumptions 2
+    and 3; of the absolute determinants only J_sigma's has a floor by default."""
 
     det_J_sigma_min: float
     det_D_min: float
     phi_max: float  # 0 = off
+    J_sigma_ratio_min: float
+    D_ratio_min: float
 
 
 @dataclass(frozen=True)
@@ -572,9 +576,17 @@ def _baseline(t: _Table) -> RigidBaseline:
 
 
 def _guards(t: _Table) -> Guards:
-    g = Guards(det_J_sigma_min=t.number("det_J_sigma_min", 1e-3, nonnegative=True),
-               det_D_min=t.number("det_D_min", 1e-6, nonnegative=True),
-               phi_max=t.number("phi_max", 0.0, nonnegative=True))
+    # The J_sigma floor catches a constraint whose gradient vanishes altogether (an arm stretched
+    # along the normal), where the ratio is tiny over tiny; D has no scale to floor it by.
+    g = Guards(det_J_sigma_min=t.number("det_J_sigma_min", 1e-9, nonnegative=True),
+               det_D_min=t.number("det_D_min", 0.0, nonnegative=True),
+               phi_max=t.number("phi_max", 0.0, nonnegative=True),
+               J_sigma_ratio_min=t.number("J_sigma_ratio_min", 1e-3, nonnegative=True),
+               D_ratio_min=t.number("D_ratio_min", 1e-6, nonnegative=True))
+    for key in ("J_sigma_ratio_min", "D_ratio_min"):
+        if getattr(g, key) > 1:
+            t.fail(key, f"must be <= 1, got {getattr(g, key)!r}: the ratio it judges lies in [0, 1], "
+                   "so every step would be refused")
     t.done()
     return g
 

@@ -13,7 +13,7 @@ import casadi as ca
 
 from codegen import linalg
 from codegen.contact import tangent_projection
-from codegen.dynamics import D_and_g, Split, constraint_jacobian, motor_accelerations, split
+from codegen.dynamics import D_and_g, Split, constraint_jacobian, guard_values, motor_accelerations, split
 from codegen.layout import GUARDS, RHO_ALLOWED, RHO_SIGNALS, Layout
 from codegen.robot import Robot
 from codegen.status import Status
@@ -269,17 +269,19 @@ class Reference(NamedTuple):
     ddqf: ca.SX | None = None
 
 
-def guard_flags(J_sigma: ca.SX, D_hat: ca.SX, phi_hat: ca.SX, G: Gains) -> ca.SX:
-    """Bits for a near-singular J_sigma or D and a large model residual, from p_ctrl thresholds."""
-    det_J = ca.fabs(linalg.det(J_sigma))
-    det_D = ca.fabs(linalg.det(D_hat))
-    phi_off = ca.mmax(ca.fabs(phi_hat))
-    # Comparisons are 0/1; products rather than && or ?: keep the C free of
-    # float-to-bool conversions (clang -Wfloat-conversion).
+def guard_flags(values: ca.SX, G: Gains) -> ca.SX:
+    """Bits for a near-singular J_sigma or D and a large model residual: ``values``
+    (:func:`codegen.dynamics.guard_values`) against the p_ctrl thresholds of the same names."""
+    v = dict(zip(GUARDS, ca.vertsplit(values)))
     limit = dict(zip(GUARDS, ca.vertsplit(G.guard)))
-    return (Status.J_SIGMA_SINGULAR * (det_J < limit["det_J_sigma_min"])
-            + Status.D_SINGULAR * (det_D < limit["det_D_min"])
-            + Status.CONSTRAINT_RESIDUAL * (limit["phi_max"] > 0) * (phi_off > limit["phi_max"]))
+    # Comparisons are 0/1; products rather than && or ?: keep the C free of
+    # float-to-bool conversions (clang -Wfloat-conversion). A ratio fails unless it is at
+    # least its threshold, so that a NaN one (a zero row or diagonal) fails too.
+    low_J = ca.fmax(v["det_J_sigma_min"] < limit["det_J_sigma_min"],
+                    1 - (v["J_sigma_ratio_min"] >= limit["J_sigma_ratio_min"]))
+    low_D = ca.fmax(v["det_D_min"] < limit["det_D_min"], 1 - (v["D_ratio_min"] >= limit["D_ratio_min"]))
+    return (Status.J_SIGMA_SINGULAR * low_J + Status.D_SINGULAR * low_D
+            + Status.CONSTRAINT_RESIDUAL * (limit["phi_max"] > 0) * (v["phi_max"] > limit["phi_max"]))
 
 
 def saturate(tau: ca.SX, tau_max: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX]:
@@ -322,6 +324,7 @@ class ControlOutput:
     e6: ca.SX
     dq_used: ca.SX
     dtheta_used: ca.SX
+    guard: ca.SX  # the values the guards judged (codegen.dynamics.guard_values)
 
 
 def free_space_law(robot: Robot, q, dq, theta, dtheta, ref: Reference, x: State, first, p_model,
@@ -496,10 +499,10 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     theta_d = ca.SX(n, 1)
     theta_d[list(a)] = th_d_a
     theta_d[list(s)] = th_d_s
-    J_s = split(J_hat, s)
+    guard = guard_values(J_hat, sp, D_hat, robot.constraint(q, p_model))
     pulling = Status.CONTACT_LOST * (ca.mmin(lam) < 0)
     # The clip comes last in the law, so its bit is added last.
-    flags = (guard_flags(J_s, D_hat, robot.constraint(q, p_model), G) + pulling
+    flags = (guard_flags(guard, G) + pulling
              + Status.NONFINITE_OUTPUT * (n_nonfinite > 0) + Status.TAU_SATURATED * (n_clipped > 0))
     t_next = ca.fmin(x.t + G.period, G.start_time[0] + G.period)
     # The integral holds while any torque is clipped (conditional integration): no wind-up.
@@ -530,4 +533,4 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
         state = state._replace(lambda_f=lam_f)
     return ControlOutput(flags=flags, tau=tau_c, state=state, theta_d=theta_d,
                          rho=ca.vertcat(rho1, rho2, rho3), beta=beta_, e5=e5, e6=e6,
-                         dq_used=dq, dtheta_used=dtheta)
+                         dq_used=dq, dtheta_used=dtheta, guard=guard)

@@ -149,3 +149,26 @@ def D_and_g(robot: Robot, sp: Split, q, dq, theta_sigma, p) -> tuple[ca.SX, ca.S
     inner = -M_ss @ JsT_Jdq + split(h, s) + split(K, s) * (split(q, s) - theta_sigma)
     g = K_aa_inv @ (-M_as @ JsT_Jdq + split(h, a) - J_a @ linalg.solve(J_s, inner)) + split(q, a)
     return D, g
+
+
+def guard_values(J: ca.SX, sp: Split, D: ca.SX, phi: ca.SX) -> ca.SX:
+    """What the guards judge, in the order of :data:`codegen.layout.GUARDS` (Assumptions 2 and 3).
+
+    |det J_sigma|, |det D|, max |phi|, then the two determinants without their scale:
+    |det J_sigma| / prod_i |J_i| (J_i the i-th constraint's gradient over all n joints) and
+    |det D| / prod_i |D_ii|. Both ratios lie in [0, 1] by Hadamard's inequality (D is
+    K^-1 times a positive definite matrix), are 1 for decoupled rows, 0 at a loss of rank,
+    and do not change with the joints' stiffness, the links' masses or the units of phi:
+    one threshold serves a 2-link arm and a 7-DoF one, whose |det D| is some 1e-30. A
+    1 x 1 D has ratio 1: with J_sigma regular, D is never singular, and only the J ratio
+    can fire. The divisions run one factor at a time, so neither product under- nor
+    overflows; a zero norm or diagonal gives NaN, which the guard counts as failed.
+    """
+    J_s = split(J, sp.sigma)
+    det_J, det_D = ca.fabs(linalg.det(J_s)), ca.fabs(linalg.det(D))
+    ratio_J, ratio_D = det_J, det_D
+    for i in range(J.shape[1]):
+        ratio_J = ratio_J / ca.norm_2(J[:, i])
+    for i in range(D.shape[0]):
+        ratio_D = ratio_D / ca.fabs(D[i, i])
+    return ca.vertcat(det_J, det_D, ca.mmax(ca.fabs(phi)), ratio_J, ratio_D)

@@ -172,7 +172,7 @@ def _substitutions(model: SymbolicModel, digest: str, functions: tuple[ca.Functi
         "SZ_W_STEP": _sz_w(functions, "_controller", "_controller_steady"),
         "SZ_W_PLANT": _sz_w(functions, "_plant_rk4", "_plant_output"),
         "SZ_W_SAMPLE": _sz_w(functions, "_sample", "_sample_steady"),
-        "GUARD_OFFSET": str(model.control["guard"].offset),
+        "GUARD_OFFSET": str(model.control["guard"].offset), "NGUARD": str(len(L.GUARDS)),
         "STATUS": _status_macros(pu),
         "DIAG_OFFSETS": _offsets(pu, "DIAG", model.diagnostics, "diag"),
         "MEASUREMENT_FIELDS": _fields(model.measurement),

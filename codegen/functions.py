@@ -13,10 +13,9 @@ import casadi as ca
 
 from codegen import contact as C
 from codegen import layout as L
-from codegen import linalg
 from codegen.control import Gains, Measurement, Reference, State, control_law
 from codegen.dynamics import (D_and_g, Split, augmented_accelerations, constraint_jacobian,
-                              plant_rhs, rk4)
+                              guard_values, plant_rhs, rk4)
 from codegen.robot import Robot
 from codegen.robots import FAMILIES
 from codegen.spec import Structure
@@ -101,7 +100,7 @@ def _law(model: SymbolicModel, meas: ca.SX, ref: ca.SX, xk: ca.SX, p_model: ca.S
     out = control_law(model.robot, model.split, Measurement(*model.measurement.views(meas)),
                       Reference(*model.reference.views(ref)), state_in, p_model, G,
                       steady=steady, compensation=model.structure.compensation, approach=model.structure.approach)
-    diag = ca.vertcat(out.theta_d, out.rho, out.beta, out.e5, out.e6, out.dq_used, out.dtheta_used)
+    diag = ca.vertcat(*(getattr(out, name) for name in model.diagnostics.names()))
     state = [getattr(out.state, name) for name in model.state.names()]  # the blocks this structure has
     return {"tau": out.tau, "xk_next": ca.vertcat(*state), "diag": diag, "flags": out.flags}
 
@@ -170,8 +169,9 @@ def plant_rk4(model: SymbolicModel) -> ca.Function:
 def plant_output(model: SymbolicModel) -> ca.Function:
     """What the true plant shows at a state: (x, p_plant, p_sim) -> (lambda, phi, guard).
 
-    ``guard`` is (|det J_sigma|, |det D|) of the *true* plant, which the
-    simulation monitors for Assumptions 2 and 3 (the controller only sees its model's).
+    ``guard`` holds the *true* plant's values of the guards
+    (:func:`codegen.dynamics.guard_values`), which the simulation monitors for
+    Assumptions 2 and 3 (the controller only sees its model's).
     """
     r = model.robot
     x = ca.SX.sym("x", model.n_x)
@@ -179,12 +179,12 @@ def plant_output(model: SymbolicModel) -> ca.Function:
     p_sim = ca.SX.sym("p_sim", model.simulation.size)
     q, dq, theta, _ = model.plant_state.views(x)
     _, lam = model.plant_accelerations(q, dq, theta, p, p_sim)
-    J_s = constraint_jacobian(r, q, p)[list(model.split.sigma), :]
     D, _ = D_and_g(r, model.split, q, dq, theta[list(model.split.sigma)], p)
-    guard = ca.vertcat(ca.fabs(linalg.det(J_s)), ca.fabs(linalg.det(D)))  # the order of layout.GUARDS
+    phi = r.constraint(q, p)
+    guard = guard_values(constraint_jacobian(r, q, p), model.split, D, phi)
     return _function(f"{model.structure.name}_plant_output",
                      {"x": x, "p_plant": p, "p_sim": p_sim},
-                     {"lambda": lam, "phi": r.constraint(q, p), "guard": guard})
+                     {"lambda": lam, "phi": phi, "guard": guard})
 
 
 def constraint(model: SymbolicModel) -> ca.Function:

@@ -78,9 +78,31 @@ RHO_SIGNALS = ("const", "r1", "e3", "e4", "dq")
 RHO_ALLOWED = (("const", "r1", "dq"), ("const", "r1", "e3", "dq"), RHO_SIGNALS)
 
 
-# Guard thresholds in p_ctrl: |det J_sigma| and |det D| below which the step is
-# refused (Assumptions 2 and 3), and |phi_model(q)| above which it is refused (0: off).
-GUARDS = ("det_J_sigma_min", "det_D_min", "phi_max")
+# Guard thresholds in p_ctrl, in the order of the values they judge
+# (codegen.dynamics.guard_values): |det J_sigma| and |det D| below which the step is
+# refused (Assumptions 2 and 3, absolute: 0 is off), |phi_model(q)| above which it is
+# refused (0: off), and the two assumptions without their scale (J_sigma_ratio_min,
+# D_ratio_min: the ratios of Hadamard's inequality, in [0, 1]).
+GUARDS = ("det_J_sigma_min", "det_D_min", "phi_max", "J_sigma_ratio_min", "D_ratio_min")
+# What each judges, as messages name it.
+GUARD_LABELS = {"det_J_sigma_min": "|det J_sigma|", "det_D_min": "|det D|", "phi_max": "max |phi|",
+                "J_sigma_ratio_min": "|det J_sigma| / prod |J_i|", "D_ratio_min": "|det D| / prod |D_ii|"}
+
+
+def guard_fails(key: str, value: float, threshold: float) -> bool:
+    """The generated guards' test (codegen.control.guard_flags) on numbers: a ratio fails unless
+    it is at least its threshold (so a NaN one fails), a determinant below its own, phi above."""
+    if key == "phi_max":
+        return threshold > 0 and value > threshold
+    if key.endswith("_ratio_min"):
+        return not value >= threshold
+    return value < threshold
+
+
+def guard_text(key: str, value: float, threshold: float) -> str:
+    """``|det D| / prod |D_ii| = 3.2e-09 < [guards] D_ratio_min = 1e-06``."""
+    sign = ">" if key == "phi_max" else "<"
+    return f"{GUARD_LABELS[key]} = {value:.3g} {sign} [guards] {key} = {threshold:.3g}"
 
 
 def control_layout(n: int, m: int, n_xc: int, compensation: bool = False, approach: bool = False) -> Layout:
@@ -191,9 +213,11 @@ def reference_layout(n: int, m: int, approach: bool = False) -> Layout:
 
 def diagnostics_layout(n: int, m: int) -> Layout:
     """Controller internals logged per sample: theta^d (both parts), rho, beta, e5, e6,
-    and the velocities the law used (measured, or estimated from positions)."""
+    the velocities the law used (measured, or estimated from positions), and the values
+    its guards judged, one per threshold of :data:`GUARDS`."""
     return Layout.of(("theta_d", (n, 1)), ("rho", (3, 1)), ("beta", (n - m, 1)),
-                     ("e5", (m, 1)), ("e6", (m, 1)), ("dq_used", (n, 1)), ("dtheta_used", (n, 1)))
+                     ("e5", (m, 1)), ("e6", (m, 1)), ("dq_used", (n, 1)), ("dtheta_used", (n, 1)),
+                     ("guard", (len(GUARDS), 1)))
 
 
 def log_layout(n: int, m: int) -> Layout:

@@ -1,10 +1,12 @@
 """The paper's joint-selection algorithm: which joints can take force control (sigma).
 
 Along the configured desired motion (the joints the reference names on it, the
-others on the constraint; :mod:`codegen.motion`), every candidate sigma of size m is scored by the smallest
-singular values of J_sigma (Assumption 2) and of D (Assumption 3), for the
-true plant and for the controller's model. A candidate fails where either
-comes near singular; the best maximises the product of the two worst cases.
+others on the constraint; :mod:`codegen.motion`), every candidate sigma of size m
+is judged by the guards the generated law applies at every sample
+(:func:`codegen.dynamics.guard_values`, with the config's ``[guards]``
+thresholds), for the true plant and for the controller's model: a candidate
+fails where a guard would stop the run (Assumptions 2 and 3). The sound ones are
+ranked by the product of the worst smallest singular values of J_sigma and of D.
 
 It lives in codegen because ``sigma = "auto"`` makes its answer part of the
 structure to generate; it runs on the CasADi VM. :func:`choose_sigma` is the
@@ -21,22 +23,32 @@ import casadi as ca
 import numpy as np
 
 from codegen.config import Config, ConfigError, load_config, model_parameters
-from codegen.dynamics import D_and_g, Split, constraint_jacobian
+from codegen.dynamics import D_and_g, Split, constraint_jacobian, guard_values
+from codegen.layout import GUARDS, guard_fails, guard_text
 from codegen.motion import COARSE_DT, ConstraintFn, SurfaceError, desired_motion, map_columns
 
-ASSUMPTION_SV_MIN = 1e-3  # sigma_min below which an assumption counts as failed
+# The guards of Assumptions 2 and 3, with the assumption each judges (phi_max is the model's residual).
+ASSUMPTION = {"J_sigma_ratio_min": 2, "det_J_sigma_min": 2, "D_ratio_min": 3, "det_D_min": 3}
+
+
+@dataclass(frozen=True)
+class Worst:
+    """A guard's worst value along the motion: the value, whose it is ("plant" or "model"), when (s)."""
+
+    value: float
+    who: str
+    t: float
 
 
 @dataclass(frozen=True)
 class Candidate:
-    """One sigma (0-based) and its worst case along the motion."""
+    """One sigma (0-based), its worst case along the motion, and the config's guard thresholds."""
 
     sigma: tuple[int, ...]
     j_min: dict[str, float]     # min over the motion of sigma_min(J_sigma), "plant" and "model"
     d_min: dict[str, float]     # the same for D
-    d_rank: dict[str, float]    # the same for diag(D)^-1 D, D's distance to a loss of rank
-    j_when: float               # time of the plant's J_sigma minimum
-    d_when: float               # time of the plant's diag(D)^-1 D minimum
+    worst: dict[str, Worst]     # per guard of ASSUMPTION, its worst value, plant or model
+    limits: dict[str, float]    # the thresholds of [guards]
 
     @property
     def score(self) -> float:
@@ -45,13 +57,13 @@ class Candidate:
         return min(self.j_min.values()) * min(self.d_min.values())
 
     def failure(self) -> str | None:
-        for what, values, when, assumption in (("J_sigma", self.j_min, self.j_when, 2),
-                                               ("D", self.d_rank, self.d_when, 3)):
-            worst = min(values, key=values.get)
-            if values[worst] < ASSUMPTION_SV_MIN:
-                of = "sigma_min" if what == "J_sigma" else "sigma_min of diag(D)^-1 D"
-                return (f"{what} near singular (Assumption {assumption}) in the {worst}: "
-                        f"{of} {values[worst]:.2e} near t={when:.2f} s")
+        """What would stop a run with this sigma: the first guard that fails along the motion."""
+        for key, assumption in ASSUMPTION.items():
+            w = self.worst[key]
+            if guard_fails(key, w.value, self.limits[key]):
+                what = "J_sigma" if assumption == 2 else "D"
+                return (f"{what} near singular (Assumption {assumption}) in the {w.who}: "
+                        f"{guard_text(key, w.value, self.limits[key])} near t={w.t:.2f} s")
         return None
 
 
@@ -84,6 +96,7 @@ def evaluate(config: Config) -> list[Candidate]:
     robot = config.robot
     n, m = robot.n, robot.m
     params = {"plant": np.array(config.plant), "model": model_parameters(config)}
+    limits = {key: getattr(config.guards, key) for key in GUARDS}
     t, qs = coarse_motion(config)
     q = ca.SX.sym("q", n)
     p = ca.SX.sym("p", robot.n_p)
@@ -91,36 +104,40 @@ def evaluate(config: Config) -> list[Candidate]:
     out = []
     for sigma in combinations(range(n), m):
         sp = Split.from_sigma(n, sigma)
-        J_s = constraint_jacobian(robot, q, p)[list(sigma), :]
+        J = constraint_jacobian(robot, q, p)
         D, _ = D_and_g(robot, sp, q, zero, ca.DM.zeros(m), p)
-        f = ca.Function("f", [q, p], [ca.vec(J_s), ca.vec(D)])
-        j_min, d_min, d_rank, j_when, d_when = {}, {}, {}, 0.0, 0.0
+        f = ca.Function("f", [q, p], [ca.vec(J[list(sigma), :]), ca.vec(D),
+                                      guard_values(J, sp, D, robot.constraint(q, p))])
+        j_min, d_min, worst = {}, {}, {}
         for name, pv in params.items():
-            Jv, Dv = map_columns(f, [qs.T], pv)
+            Jv, Dv, Gv = map_columns(f, [qs.T], pv)
             # Each column holds one matrix (transposed by the C-order reshape: the same singular values).
             sj = np.linalg.svd(Jv.T.reshape(-1, m, m), compute_uv=False).min(axis=1)
             # Where J_sigma is singular D is not defined (inf or NaN entries): its sigma_min counts as 0.
             Ds = Dv.T.reshape(-1, n - m, n - m)
             defined = np.isfinite(Ds).all(axis=(1, 2))
-            sd, sr = np.zeros(len(Ds)), np.zeros(len(Ds))
+            sd = np.zeros(len(Ds))
             sd[defined] = np.linalg.svd(Ds[defined], compute_uv=False).min(axis=1)
-            rows = Ds[defined] / np.diagonal(Ds[defined], axis1=1, axis2=2)[:, :, None]
-            sr[defined] = np.linalg.svd(rows, compute_uv=False).min(axis=1)
-            j_min[name], d_min[name], d_rank[name] = float(sj.min()), float(sd.min()), float(sr.min())
-            if name == "plant":
-                j_when, d_when = float(t[sj.argmin()]), float(t[sr.argmin()])
-        out.append(Candidate(sigma=sigma, j_min=j_min, d_min=d_min, d_rank=d_rank, j_when=j_when, d_when=d_when))
+            j_min[name], d_min[name] = float(sj.min()), float(sd.min())
+            for key in ASSUMPTION:
+                # NaN (undefined D, a zero gradient) is the worst value a guard can see.
+                values = np.nan_to_num(Gv[GUARDS.index(key)], nan=-np.inf)
+                k = int(values.argmin())
+                if key not in worst or values[k] < worst[key].value:
+                    worst[key] = Worst(value=float(Gv[GUARDS.index(key)][k]), who=name, t=float(t[k]))
+        out.append(Candidate(sigma=sigma, j_min=j_min, d_min=d_min, worst=worst, limits=limits))
     return sorted(out, key=lambda c: -c.score)
 
 
 def report(config: Config, candidates: list[Candidate]) -> tuple[str, tuple[int, ...] | None]:
     """The table, a verdict per candidate, and the chosen sigma (0-based; None if none is sound)."""
     lines = [f"{'sigma':>8} {'min sv J_s plant':>17} {'model':>9} {'min sv D plant':>15} {'model':>9} "
-             f"{'diag(D)^-1 D':>13}  verdict"]
+             f"{'J_s ratio':>10} {'D ratio':>9}  verdict"]
     for c in candidates:
         why = c.failure()
         lines.append(f"{str([j + 1 for j in c.sigma]):>8} {c.j_min['plant']:>17.3g} {c.j_min['model']:>9.3g} "
-                     f"{c.d_min['plant']:>15.3g} {c.d_min['model']:>9.3g} {min(c.d_rank.values()):>13.3g}  "
+                     f"{c.d_min['plant']:>15.3g} {c.d_min['model']:>9.3g} "
+                     f"{c.worst['J_sigma_ratio_min'].value:>10.3g} {c.worst['D_ratio_min'].value:>9.3g}  "
                      f"{why or 'ok'}")
     good = [c for c in candidates if c.failure() is None]
     best = good[0].sigma if good else candidates[0].sigma

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: f3084a7b01286fdc
- * SX operations: controller 633, controller_steady 443, plant_rk4 627, plant_output 163, sample 1261, sample_steady 1072, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: d93ab35516335150
+ * SX operations: controller 651, controller_steady 461, plant_rk4 627, plant_output 172, sample 1286, sample_steady 1097, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 66
+#define SZ_W_STEP 67
 #define SZ_W_PLANT 69
-#define SZ_W_SAMPLE 99
+#define SZ_W_SAMPLE 101
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -45,13 +45,14 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_LOG_E6 18
 #define FJR_PAPER_TWO_LINK_S2_C2_LOG_DQ_USED 19
 #define FJR_PAPER_TWO_LINK_S2_C2_LOG_DTHETA_USED 21
-#define FJR_PAPER_TWO_LINK_S2_C2_LOG_PHI 23
-#define FJR_PAPER_TWO_LINK_S2_C2_LOG_TAU_APPLIED 24
-#define FJR_PAPER_TWO_LINK_S2_C2_LOG_Q_MEAS 26
-#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DQ_MEAS 28
-#define FJR_PAPER_TWO_LINK_S2_C2_LOG_THETA_MEAS 30
-#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DTHETA_MEAS 32
-#define FJR_PAPER_TWO_LINK_S2_C2_LOG_LAMBDA_MEAS 34
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_GUARD 23
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_PHI 28
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_TAU_APPLIED 29
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_Q_MEAS 31
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DQ_MEAS 33
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_THETA_MEAS 35
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_DTHETA_MEAS 37
+#define FJR_PAPER_TWO_LINK_S2_C2_LOG_LAMBDA_MEAS 39
 #define FJR_PAPER_TWO_LINK_S2_C2_SIM_H 0
 #define FJR_PAPER_TWO_LINK_S2_C2_SIM_BAUMGARTE 1
 #define FJR_PAPER_TWO_LINK_S2_C2_XK_XC 0
@@ -75,17 +76,19 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_CC 33
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_DC 35
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_GUARD 36
-#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_TAU_MAX 39
-#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_L_AW 41
-#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_XC_START 43
-#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_PERIOD 45
-#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_START_TIME 46
-#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_ESTIMATOR 47
-#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_KI 51
-#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_FEEDFORWARD 52
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_TAU_MAX 41
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_L_AW 43
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_XC_START 45
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_PERIOD 47
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_START_TIME 48
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_ESTIMATOR 49
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_KI 53
+#define FJR_PAPER_TWO_LINK_S2_C2_CTRL_FEEDFORWARD 54
 #define FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN 1
 #define FJR_PAPER_TWO_LINK_S2_C2_GUARD_PHI_MAX 2
+#define FJR_PAPER_TWO_LINK_S2_C2_GUARD_J_SIGMA_RATIO_MIN 3
+#define FJR_PAPER_TWO_LINK_S2_C2_GUARD_D_RATIO_MIN 4
 #define FJR_PAPER_TWO_LINK_S2_C2_EST_ON 0
 #define FJR_PAPER_TWO_LINK_S2_C2_EST_OMEGA 1
 #define FJR_PAPER_TWO_LINK_S2_C2_EST_ZETA 2
@@ -183,13 +186,14 @@ static int conclude(casadi_real flags, const casadi_real *out, fjr_paper_two_lin
                     casadi_real *diag) {
   int status = (int)flags;
   if (!all_finite(out, NOUT)) status |= FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_OUTPUT;
+  /* A finite diag is written even when the step is refused: its guard block says why. */
+  if (diag && !(status & FJR_PAPER_TWO_LINK_S2_C2_NONFINITE_OUTPUT)) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NDIAG);
   if (status & FJR_PAPER_TWO_LINK_S2_C2_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_N);
     return status;
   }
   memcpy(tau, out, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_N);
   memcpy(state->x, out + OUT_XK, sizeof state->x);
-  if (diag) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_NDIAG);
   return status;
 }
 
@@ -225,7 +229,7 @@ int fjr_paper_two_link_s2_c2_plant_measure(const fjr_paper_two_link_s2_c2_plant_
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_PLANT > 0 ? SZ_W_PLANT : 1];
-  casadi_real v[FJR_PAPER_TWO_LINK_S2_C2_NX], unused_guard[2];
+  casadi_real v[FJR_PAPER_TWO_LINK_S2_C2_NX], unused_guard[FJR_PAPER_TWO_LINK_S2_C2_NGUARD];
 
   pack_state(x, v);
   memcpy(meas->q, x->q, sizeof x->q);
@@ -339,6 +343,12 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
+/* Whether a guard fails: its absolute value below its threshold, or its scale-free ratio not at
+ * least its own (so that a NaN ratio fails too), as the law judges its model's. */
+static int guard_fails(const casadi_real *guard, const casadi_real *limits, int absolute, int ratio) {
+  return guard[absolute] < limits[absolute] || !(guard[ratio] >= limits[ratio]);
+}
+
 /* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
@@ -347,8 +357,10 @@ static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const
   for (i = 0; i < FJR_PAPER_TWO_LINK_S2_C2_M; ++i) {
     if (lambda[i] <= FJR_R(0.0)) bits |= FJR_PAPER_TWO_LINK_S2_C2_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
-  if (guard[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN]) bits |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR;
-  if (guard[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN] < limits[FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN]) bits |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR;
+  if (guard_fails(guard, limits, FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_J_SIGMA_MIN, FJR_PAPER_TWO_LINK_S2_C2_GUARD_J_SIGMA_RATIO_MIN)) {
+    bits |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_J_SIGMA_SINGULAR;
+  }
+  if (guard_fails(guard, limits, FJR_PAPER_TWO_LINK_S2_C2_GUARD_DET_D_MIN, FJR_PAPER_TWO_LINK_S2_C2_GUARD_D_RATIO_MIN)) bits |= FJR_PAPER_TWO_LINK_S2_C2_PLANT_D_SINGULAR;
   return bits;
 }
 
@@ -359,7 +371,7 @@ static int robot_read(const fjr_paper_two_link_s2_c2_plant_params *pp, const cas
                       casadi_real *hw, unsigned long long seed, long long k, const fjr_paper_two_link_s2_c2_plant_state *x,
                       fjr_paper_two_link_s2_c2_measurement *truth, fjr_paper_two_link_s2_c2_measurement *meas, casadi_real *phi, int *first,
                       int *plant_status) {
-  casadi_real guard[2];
+  casadi_real guard[FJR_PAPER_TWO_LINK_S2_C2_NGUARD];
   int status = fjr_paper_two_link_s2_c2_plant_measure(pp, x, truth, phi, guard);
 
   if (status) return status;
@@ -448,7 +460,7 @@ static int sample_fused(const fjr_paper_two_link_s2_c2_params *params, const fjr
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_SAMPLE > 0 ? SZ_W_SAMPLE : 1];
-  casadi_real *truth = row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q, out[NOUT], guard[2], flags = 0;
+  casadi_real *truth = row + FJR_PAPER_TWO_LINK_S2_C2_LOG_Q, out[NOUT], guard[FJR_PAPER_TWO_LINK_S2_C2_NGUARD], flags = 0;
   /* After a call's first sample, x and the controller state are ones this loop found finite. */
   int inputs_finite = all_finite(rk, FJR_PAPER_TWO_LINK_S2_C2_NREF) &&
                       (!first_call || (all_finite(x, FJR_PAPER_TWO_LINK_S2_C2_NX) && all_finite(state->x, FJR_PAPER_TWO_LINK_S2_C2_NXK)));

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 8e40f60ef18b26d4
- * SX operations: controller 1149, controller_steady 517, plant_rk4 641, plant_output 92, sample 1774, sample_steady 1143, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
+ * Model hash: d19275cfa3f32e65
+ * SX operations: controller 1167, controller_steady 535, plant_rk4 641, plant_output 101, sample 1801, sample_steady 1170, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 #include <stdint.h>
 #include <string.h>
@@ -45,13 +45,14 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_E6 18
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_DQ_USED 19
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_DTHETA_USED 21
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_PHI 23
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_TAU_APPLIED 24
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_Q_MEAS 26
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_DQ_MEAS 28
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_THETA_MEAS 30
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_DTHETA_MEAS 32
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_LAMBDA_MEAS 34
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_GUARD 23
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_PHI 28
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_TAU_APPLIED 29
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_Q_MEAS 31
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_DQ_MEAS 33
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_THETA_MEAS 35
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_DTHETA_MEAS 37
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_LAMBDA_MEAS 39
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_SIM_H 0
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_SIM_BAUMGARTE 1
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_SIM_STIFFNESS 3
@@ -89,31 +90,33 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_CC 33
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_DC 35
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_GUARD 36
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_TAU_MAX 39
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_L_AW 41
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_XC_START 43
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_PERIOD 45
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_START_TIME 46
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_ESTIMATOR 47
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_KI 51
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_FEEDFORWARD 52
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_MU_HAT 53
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_V_SMOOTH_HAT 54
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_SLIP_MEASURED 55
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_LAMBDA_FILTER 56
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K1F 57
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K2F 59
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K3F 61
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K4F 63
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_P1F 65
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_EPSF 81
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_RHOF 84
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_KIF 99
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_THRESHOLD 101
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_DEBOUNCE 102
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_TAU_MAX 41
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_L_AW 43
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_XC_START 45
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_PERIOD 47
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_START_TIME 48
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_ESTIMATOR 49
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_KI 53
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_FEEDFORWARD 54
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_MU_HAT 55
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_V_SMOOTH_HAT 56
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_SLIP_MEASURED 57
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_LAMBDA_FILTER 58
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K1F 59
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K2F 61
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K3F 63
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K4F 65
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_P1F 67
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_EPSF 83
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_RHOF 86
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_KIF 101
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_THRESHOLD 103
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_DEBOUNCE 104
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_DET_D_MIN 1
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_PHI_MAX 2
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_J_SIGMA_RATIO_MIN 3
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_D_RATIO_MIN 4
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_EST_ON 0
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_EST_OMEGA 1
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_EST_ZETA 2
@@ -217,13 +220,14 @@ static int conclude(casadi_real flags, const casadi_real *out, fjr_paper_two_lin
                     casadi_real *diag) {
   int status = (int)flags;
   if (!all_finite(out, NOUT)) status |= FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_OUTPUT;
+  /* A finite diag is written even when the step is refused: its guard block says why. */
+  if (diag && !(status & FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_OUTPUT)) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NDIAG);
   if (status & FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N);
     return status;
   }
   memcpy(tau, out, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N);
   memcpy(state->x, out + OUT_XK, sizeof state->x);
-  if (diag) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NDIAG);
   return status;
 }
 
@@ -259,7 +263,7 @@ int fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_measure(const fjr_paper_two_link_s2
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_PLANT > 0 ? SZ_W_PLANT : 1];
-  casadi_real v[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NX], unused_guard[2];
+  casadi_real v[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NX], unused_guard[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NGUARD];
 
   pack_state(x, v);
   memcpy(meas->q, x->q, sizeof x->q);
@@ -373,6 +377,12 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
+/* Whether a guard fails: its absolute value below its threshold, or its scale-free ratio not at
+ * least its own (so that a NaN ratio fails too), as the law judges its model's. */
+static int guard_fails(const casadi_real *guard, const casadi_real *limits, int absolute, int ratio) {
+  return guard[absolute] < limits[absolute] || !(guard[ratio] >= limits[ratio]);
+}
+
 /* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
@@ -381,8 +391,10 @@ static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const
   for (i = 0; i < FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_M; ++i) {
     if (lambda[i] <= FJR_R(0.0)) bits |= FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
-  if (guard[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_DET_J_SIGMA_MIN]) bits |= FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_J_SIGMA_SINGULAR;
-  if (guard[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_DET_D_MIN] < limits[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_DET_D_MIN]) bits |= FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_D_SINGULAR;
+  if (guard_fails(guard, limits, FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_DET_J_SIGMA_MIN, FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_J_SIGMA_RATIO_MIN)) {
+    bits |= FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_J_SIGMA_SINGULAR;
+  }
+  if (guard_fails(guard, limits, FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_DET_D_MIN, FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_D_RATIO_MIN)) bits |= FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_D_SINGULAR;
   return bits;
 }
 
@@ -393,7 +405,7 @@ static int robot_read(const fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_params *pp,
                       casadi_real *hw, unsigned long long seed, long long k, const fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_state *x,
                       fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement *truth, fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement *meas, casadi_real *phi, int *first,
                       int *plant_status) {
-  casadi_real guard[2];
+  casadi_real guard[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NGUARD];
   int status = fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_measure(pp, x, truth, phi, guard);
 
   if (status) return status;
@@ -482,7 +494,7 @@ static int sample_fused(const fjr_paper_two_link_s2_c2_kcf_fc_ap_params *params,
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_SAMPLE > 0 ? SZ_W_SAMPLE : 1];
-  casadi_real *truth = row + FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_Q, out[NOUT], guard[2], flags = 0;
+  casadi_real *truth = row + FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_LOG_Q, out[NOUT], guard[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NGUARD], flags = 0;
   /* After a call's first sample, x and the controller state are ones this loop found finite. */
   int inputs_finite = all_finite(rk, FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NREF) &&
                       (!first_call || (all_finite(x, FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NX) && all_finite(state->x, FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXK)));

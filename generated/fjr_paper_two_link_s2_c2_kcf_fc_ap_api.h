@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 8e40f60ef18b26d4
- * SX operations: controller 1149, controller_steady 517, plant_rk4 641, plant_output 92, sample 1774, sample_steady 1143, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
+ * Model hash: d19275cfa3f32e65
+ * SX operations: controller 1167, controller_steady 535, plant_rk4 641, plant_output 101, sample 1801, sample_steady 1170, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2_kcf_fc_ap.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "8e40f60ef18b26d4"
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "d19275cfa3f32e65"
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NA 1        /* position-controlled joints, n - m */
@@ -37,12 +37,12 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NHWS 156    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NP 18        /* robot parameters (plant and model alike) */
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NCTRL 103  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NCTRL 105  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NSIM 11    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NMEAS 9  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NDIAG 12  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NLOG 35    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used; guard] */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NLOG 40    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_SZ_W 43061    /* largest work array of any generated function */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_THETA_D 0  /* theta_d (2) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_RHO 2  /* rho (3) in diag */
@@ -51,6 +51,7 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_E6 7  /* e6 (1) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_DQ_USED 8  /* dq_used (2) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_DTHETA_USED 10  /* dtheta_used (2) in diag */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_DIAG_GUARD 12  /* guard (5) in diag */
 
 /* Status bits returned by fjr_paper_two_link_s2_c2_kcf_fc_ap_step (and fjr_paper_two_link_s2_c2_kcf_fc_ap_simulate); any FATAL bit stops the step. */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_OK 0
@@ -67,7 +68,8 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_FATAL (FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_INPUT | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_OUTPUT | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_J_SIGMA_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_D_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CONSTRAINT_RESIDUAL | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_EVAL_FAILED | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NONFINITE_STATE | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_J_SIGMA_SINGULAR | FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_PLANT_D_SINGULAR)
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_OFFSET 36  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_GUARD_OFFSET 36  /* p_ctrl offset of the guard thresholds, GUARD_* order */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NGUARD 5  /* guard thresholds, and the values they judge in diag's guard block */
 
 typedef struct {
   casadi_real p_model[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NP];    /* the controller's robot parameters */
@@ -108,14 +110,16 @@ const char *fjr_paper_two_link_s2_c2_kcf_fc_ap_source_digest(void);
 void fjr_paper_two_link_s2_c2_kcf_fc_ap_init(fjr_paper_two_link_s2_c2_kcf_fc_ap_state *state);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
- * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
- * and the state is not advanced. */
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not
+ * advanced. diag is written whenever the law's outputs are finite, also on a fatal
+ * guard bit: its guard block holds the values that were judged (GUARD_* order). */
 int fjr_paper_two_link_s2_c2_kcf_fc_ap_step(const fjr_paper_two_link_s2_c2_kcf_fc_ap_params *params, const fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement *meas,
               const fjr_paper_two_link_s2_c2_kcf_fc_ap_reference *ref, fjr_paper_two_link_s2_c2_kcf_fc_ap_state *state, casadi_real *tau,
               casadi_real *diag);
 
 /* What the plant's sensors report at a state: the measurement, the true phi (m)
- * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+ * and, if guard is not NULL, the true plant's values of the guards (NGUARD, in
+ * GUARD_* order: |det J_sigma|, |det D|, max |phi|, and their scale-free ratios). */
 int fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_measure(const fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_params *pp, const fjr_paper_two_link_s2_c2_kcf_fc_ap_plant_state *x,
                        fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement *meas, casadi_real *phi, casadi_real *guard);
 

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: bfa10a9909f07e41
- * SX operations: controller 1581, controller_steady 1024, plant_rk4 2624, plant_output 684, sample 4236, sample_steady 3680, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: d6038d1dd5df8a12
+ * SX operations: controller 1603, controller_steady 1046, plant_rk4 2624, plant_output 700, sample 4272, sample_steady 3716, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>
 #include <string.h>
@@ -16,7 +16,7 @@
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
 #define SZ_W_STEP 138
 #define SZ_W_PLANT 152
-#define SZ_W_SAMPLE 182
+#define SZ_W_SAMPLE 183
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -45,13 +45,14 @@
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_E6 26
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DQ_USED 28
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DTHETA_USED 31
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_PHI 34
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_TAU_APPLIED 36
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_Q_MEAS 39
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DQ_MEAS 42
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_THETA_MEAS 45
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DTHETA_MEAS 48
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_LAMBDA_MEAS 51
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_GUARD 34
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_PHI 39
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_TAU_APPLIED 41
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_Q_MEAS 44
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DQ_MEAS 47
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_THETA_MEAS 50
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_DTHETA_MEAS 53
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_LAMBDA_MEAS 56
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SIM_H 0
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SIM_BAUMGARTE 1
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_XK_XC 0
@@ -75,17 +76,19 @@
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_CC 52
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_DC 60
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_GUARD 64
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_TAU_MAX 67
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_L_AW 70
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_XC_START 78
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_PERIOD 86
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_START_TIME 87
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_ESTIMATOR 88
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_KI 92
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_FEEDFORWARD 93
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_TAU_MAX 69
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_L_AW 72
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_XC_START 80
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_PERIOD 88
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_START_TIME 89
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_ESTIMATOR 90
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_KI 94
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_FEEDFORWARD 95
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_D_MIN 1
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_PHI_MAX 2
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_J_SIGMA_RATIO_MIN 3
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_D_RATIO_MIN 4
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EST_ON 0
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EST_OMEGA 1
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EST_ZETA 2
@@ -183,13 +186,14 @@ static int conclude(casadi_real flags, const casadi_real *out, fjr_planar3_line_
                     casadi_real *diag) {
   int status = (int)flags;
   if (!all_finite(out, NOUT)) status |= FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_OUTPUT;
+  /* A finite diag is written even when the step is refused: its guard block says why. */
+  if (diag && !(status & FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_OUTPUT)) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG);
   if (status & FJR_PLANAR3_LINE_ORIENTATION_S23_C4_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N);
     return status;
   }
   memcpy(tau, out, sizeof(casadi_real) * FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N);
   memcpy(state->x, out + OUT_XK, sizeof state->x);
-  if (diag) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG);
   return status;
 }
 
@@ -225,7 +229,7 @@ int fjr_planar3_line_orientation_s23_c4_plant_measure(const fjr_planar3_line_ori
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_PLANT > 0 ? SZ_W_PLANT : 1];
-  casadi_real v[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NX], unused_guard[2];
+  casadi_real v[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NX], unused_guard[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NGUARD];
 
   pack_state(x, v);
   memcpy(meas->q, x->q, sizeof x->q);
@@ -339,6 +343,12 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
+/* Whether a guard fails: its absolute value below its threshold, or its scale-free ratio not at
+ * least its own (so that a NaN ratio fails too), as the law judges its model's. */
+static int guard_fails(const casadi_real *guard, const casadi_real *limits, int absolute, int ratio) {
+  return guard[absolute] < limits[absolute] || !(guard[ratio] >= limits[ratio]);
+}
+
 /* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
@@ -347,8 +357,10 @@ static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const
   for (i = 0; i < FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M; ++i) {
     if (lambda[i] <= FJR_R(0.0)) bits |= FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
-  if (guard[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_J_SIGMA_MIN]) bits |= FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR;
-  if (guard[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_D_MIN] < limits[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_D_MIN]) bits |= FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR;
+  if (guard_fails(guard, limits, FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_J_SIGMA_MIN, FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_J_SIGMA_RATIO_MIN)) {
+    bits |= FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR;
+  }
+  if (guard_fails(guard, limits, FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_DET_D_MIN, FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_D_RATIO_MIN)) bits |= FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR;
   return bits;
 }
 
@@ -359,7 +371,7 @@ static int robot_read(const fjr_planar3_line_orientation_s23_c4_plant_params *pp
                       casadi_real *hw, unsigned long long seed, long long k, const fjr_planar3_line_orientation_s23_c4_plant_state *x,
                       fjr_planar3_line_orientation_s23_c4_measurement *truth, fjr_planar3_line_orientation_s23_c4_measurement *meas, casadi_real *phi, int *first,
                       int *plant_status) {
-  casadi_real guard[2];
+  casadi_real guard[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NGUARD];
   int status = fjr_planar3_line_orientation_s23_c4_plant_measure(pp, x, truth, phi, guard);
 
   if (status) return status;
@@ -448,7 +460,7 @@ static int sample_fused(const fjr_planar3_line_orientation_s23_c4_params *params
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_SAMPLE > 0 ? SZ_W_SAMPLE : 1];
-  casadi_real *truth = row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_Q, out[NOUT], guard[2], flags = 0;
+  casadi_real *truth = row + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_LOG_Q, out[NOUT], guard[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NGUARD], flags = 0;
   /* After a call's first sample, x and the controller state are ones this loop found finite. */
   int inputs_finite = all_finite(rk, FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NREF) &&
                       (!first_call || (all_finite(x, FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NX) && all_finite(state->x, FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXK)));

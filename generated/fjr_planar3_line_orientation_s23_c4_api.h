@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: bfa10a9909f07e41
- * SX operations: controller 1581, controller_steady 1024, plant_rk4 2624, plant_output 684, sample 4236, sample_steady 3680, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: d6038d1dd5df8a12
+ * SX operations: controller 1603, controller_steady 1046, plant_rk4 2624, plant_output 700, sample 4272, sample_steady 3716, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "bfa10a9909f07e41"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "d6038d1dd5df8a12"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
@@ -37,13 +37,13 @@ extern "C" {
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NHWS 242    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NP 28        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 94  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NCTRL 96  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NMEAS 14  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NREF 5    /* reference [qd; dqd; ddqd; lambda_d] */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 53    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 182    /* largest work array of any generated function */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NDIAG 22  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used; guard] */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NLOG 58    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_SZ_W 183    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_THETA_D 0  /* theta_d (3) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_RHO 3  /* rho (3) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_BETA 6  /* beta (1) in diag */
@@ -51,6 +51,7 @@ extern "C" {
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_E6 9  /* e6 (2) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_DQ_USED 11  /* dq_used (3) in diag */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_DTHETA_USED 14  /* dtheta_used (3) in diag */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_DIAG_GUARD 17  /* guard (5) in diag */
 
 /* Status bits returned by fjr_planar3_line_orientation_s23_c4_step (and fjr_planar3_line_orientation_s23_c4_simulate); any FATAL bit stops the step. */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_OK 0
@@ -67,7 +68,8 @@ extern "C" {
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_FATAL (FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_INPUT | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_OUTPUT | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_D_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CONSTRAINT_RESIDUAL | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_EVAL_FAILED | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NONFINITE_STATE | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_ORIENTATION_S23_C4_PLANT_D_SINGULAR)
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_OFFSET 64  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_GUARD_OFFSET 64  /* p_ctrl offset of the guard thresholds, GUARD_* order */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NGUARD 5  /* guard thresholds, and the values they judge in diag's guard block */
 
 typedef struct {
   casadi_real p_model[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NP];    /* the controller's robot parameters */
@@ -108,14 +110,16 @@ const char *fjr_planar3_line_orientation_s23_c4_source_digest(void);
 void fjr_planar3_line_orientation_s23_c4_init(fjr_planar3_line_orientation_s23_c4_state *state);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
- * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
- * and the state is not advanced. */
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not
+ * advanced. diag is written whenever the law's outputs are finite, also on a fatal
+ * guard bit: its guard block holds the values that were judged (GUARD_* order). */
 int fjr_planar3_line_orientation_s23_c4_step(const fjr_planar3_line_orientation_s23_c4_params *params, const fjr_planar3_line_orientation_s23_c4_measurement *meas,
               const fjr_planar3_line_orientation_s23_c4_reference *ref, fjr_planar3_line_orientation_s23_c4_state *state, casadi_real *tau,
               casadi_real *diag);
 
 /* What the plant's sensors report at a state: the measurement, the true phi (m)
- * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+ * and, if guard is not NULL, the true plant's values of the guards (NGUARD, in
+ * GUARD_* order: |det J_sigma|, |det D|, max |phi|, and their scale-free ratios). */
 int fjr_planar3_line_orientation_s23_c4_plant_measure(const fjr_planar3_line_orientation_s23_c4_plant_params *pp, const fjr_planar3_line_orientation_s23_c4_plant_state *x,
                        fjr_planar3_line_orientation_s23_c4_measurement *meas, casadi_real *phi, casadi_real *guard);
 

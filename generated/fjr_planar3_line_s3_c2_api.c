@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: fee44897b43c780b
- * SX operations: controller 1592, controller_steady 1049, plant_rk4 2405, plant_output 642, sample 4032, sample_steady 3490, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: 0b56fa66ae0606d0
+ * SX operations: controller 1616, controller_steady 1073, plant_rk4 2405, plant_output 657, sample 4071, sample_steady 3529, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>
 #include <string.h>
@@ -45,13 +45,14 @@
 #define FJR_PLANAR3_LINE_S3_C2_LOG_E6 25
 #define FJR_PLANAR3_LINE_S3_C2_LOG_DQ_USED 26
 #define FJR_PLANAR3_LINE_S3_C2_LOG_DTHETA_USED 29
-#define FJR_PLANAR3_LINE_S3_C2_LOG_PHI 32
-#define FJR_PLANAR3_LINE_S3_C2_LOG_TAU_APPLIED 33
-#define FJR_PLANAR3_LINE_S3_C2_LOG_Q_MEAS 36
-#define FJR_PLANAR3_LINE_S3_C2_LOG_DQ_MEAS 39
-#define FJR_PLANAR3_LINE_S3_C2_LOG_THETA_MEAS 42
-#define FJR_PLANAR3_LINE_S3_C2_LOG_DTHETA_MEAS 45
-#define FJR_PLANAR3_LINE_S3_C2_LOG_LAMBDA_MEAS 48
+#define FJR_PLANAR3_LINE_S3_C2_LOG_GUARD 32
+#define FJR_PLANAR3_LINE_S3_C2_LOG_PHI 37
+#define FJR_PLANAR3_LINE_S3_C2_LOG_TAU_APPLIED 38
+#define FJR_PLANAR3_LINE_S3_C2_LOG_Q_MEAS 41
+#define FJR_PLANAR3_LINE_S3_C2_LOG_DQ_MEAS 44
+#define FJR_PLANAR3_LINE_S3_C2_LOG_THETA_MEAS 47
+#define FJR_PLANAR3_LINE_S3_C2_LOG_DTHETA_MEAS 50
+#define FJR_PLANAR3_LINE_S3_C2_LOG_LAMBDA_MEAS 53
 #define FJR_PLANAR3_LINE_S3_C2_SIM_H 0
 #define FJR_PLANAR3_LINE_S3_C2_SIM_BAUMGARTE 1
 #define FJR_PLANAR3_LINE_S3_C2_XK_XC 0
@@ -75,17 +76,19 @@
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_CC 49
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_DC 51
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_GUARD 52
-#define FJR_PLANAR3_LINE_S3_C2_CTRL_TAU_MAX 55
-#define FJR_PLANAR3_LINE_S3_C2_CTRL_L_AW 58
-#define FJR_PLANAR3_LINE_S3_C2_CTRL_XC_START 60
-#define FJR_PLANAR3_LINE_S3_C2_CTRL_PERIOD 62
-#define FJR_PLANAR3_LINE_S3_C2_CTRL_START_TIME 63
-#define FJR_PLANAR3_LINE_S3_C2_CTRL_ESTIMATOR 64
-#define FJR_PLANAR3_LINE_S3_C2_CTRL_KI 68
-#define FJR_PLANAR3_LINE_S3_C2_CTRL_FEEDFORWARD 70
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_TAU_MAX 57
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_L_AW 60
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_XC_START 62
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_PERIOD 64
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_START_TIME 65
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_ESTIMATOR 66
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_KI 70
+#define FJR_PLANAR3_LINE_S3_C2_CTRL_FEEDFORWARD 72
 #define FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN 1
 #define FJR_PLANAR3_LINE_S3_C2_GUARD_PHI_MAX 2
+#define FJR_PLANAR3_LINE_S3_C2_GUARD_J_SIGMA_RATIO_MIN 3
+#define FJR_PLANAR3_LINE_S3_C2_GUARD_D_RATIO_MIN 4
 #define FJR_PLANAR3_LINE_S3_C2_EST_ON 0
 #define FJR_PLANAR3_LINE_S3_C2_EST_OMEGA 1
 #define FJR_PLANAR3_LINE_S3_C2_EST_ZETA 2
@@ -183,13 +186,14 @@ static int conclude(casadi_real flags, const casadi_real *out, fjr_planar3_line_
                     casadi_real *diag) {
   int status = (int)flags;
   if (!all_finite(out, NOUT)) status |= FJR_PLANAR3_LINE_S3_C2_NONFINITE_OUTPUT;
+  /* A finite diag is written even when the step is refused: its guard block says why. */
+  if (diag && !(status & FJR_PLANAR3_LINE_S3_C2_NONFINITE_OUTPUT)) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NDIAG);
   if (status & FJR_PLANAR3_LINE_S3_C2_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_N);
     return status;
   }
   memcpy(tau, out, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_N);
   memcpy(state->x, out + OUT_XK, sizeof state->x);
-  if (diag) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PLANAR3_LINE_S3_C2_NDIAG);
   return status;
 }
 
@@ -225,7 +229,7 @@ int fjr_planar3_line_s3_c2_plant_measure(const fjr_planar3_line_s3_c2_plant_para
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_PLANT > 0 ? SZ_W_PLANT : 1];
-  casadi_real v[FJR_PLANAR3_LINE_S3_C2_NX], unused_guard[2];
+  casadi_real v[FJR_PLANAR3_LINE_S3_C2_NX], unused_guard[FJR_PLANAR3_LINE_S3_C2_NGUARD];
 
   pack_state(x, v);
   memcpy(meas->q, x->q, sizeof x->q);
@@ -339,6 +343,12 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
+/* Whether a guard fails: its absolute value below its threshold, or its scale-free ratio not at
+ * least its own (so that a NaN ratio fails too), as the law judges its model's. */
+static int guard_fails(const casadi_real *guard, const casadi_real *limits, int absolute, int ratio) {
+  return guard[absolute] < limits[absolute] || !(guard[ratio] >= limits[ratio]);
+}
+
 /* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
@@ -347,8 +357,10 @@ static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const
   for (i = 0; i < FJR_PLANAR3_LINE_S3_C2_M; ++i) {
     if (lambda[i] <= FJR_R(0.0)) bits |= FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
-  if (guard[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN]) bits |= FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR;
-  if (guard[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN] < limits[FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN]) bits |= FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR;
+  if (guard_fails(guard, limits, FJR_PLANAR3_LINE_S3_C2_GUARD_DET_J_SIGMA_MIN, FJR_PLANAR3_LINE_S3_C2_GUARD_J_SIGMA_RATIO_MIN)) {
+    bits |= FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR;
+  }
+  if (guard_fails(guard, limits, FJR_PLANAR3_LINE_S3_C2_GUARD_DET_D_MIN, FJR_PLANAR3_LINE_S3_C2_GUARD_D_RATIO_MIN)) bits |= FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR;
   return bits;
 }
 
@@ -359,7 +371,7 @@ static int robot_read(const fjr_planar3_line_s3_c2_plant_params *pp, const casad
                       casadi_real *hw, unsigned long long seed, long long k, const fjr_planar3_line_s3_c2_plant_state *x,
                       fjr_planar3_line_s3_c2_measurement *truth, fjr_planar3_line_s3_c2_measurement *meas, casadi_real *phi, int *first,
                       int *plant_status) {
-  casadi_real guard[2];
+  casadi_real guard[FJR_PLANAR3_LINE_S3_C2_NGUARD];
   int status = fjr_planar3_line_s3_c2_plant_measure(pp, x, truth, phi, guard);
 
   if (status) return status;
@@ -448,7 +460,7 @@ static int sample_fused(const fjr_planar3_line_s3_c2_params *params, const fjr_p
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_SAMPLE > 0 ? SZ_W_SAMPLE : 1];
-  casadi_real *truth = row + FJR_PLANAR3_LINE_S3_C2_LOG_Q, out[NOUT], guard[2], flags = 0;
+  casadi_real *truth = row + FJR_PLANAR3_LINE_S3_C2_LOG_Q, out[NOUT], guard[FJR_PLANAR3_LINE_S3_C2_NGUARD], flags = 0;
   /* After a call's first sample, x and the controller state are ones this loop found finite. */
   int inputs_finite = all_finite(rk, FJR_PLANAR3_LINE_S3_C2_NREF) &&
                       (!first_call || (all_finite(x, FJR_PLANAR3_LINE_S3_C2_NX) && all_finite(state->x, FJR_PLANAR3_LINE_S3_C2_NXK)));

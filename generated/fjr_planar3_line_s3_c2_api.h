@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: fee44897b43c780b
- * SX operations: controller 1592, controller_steady 1049, plant_rk4 2405, plant_output 642, sample 4032, sample_steady 3490, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: 0b56fa66ae0606d0
+ * SX operations: controller 1616, controller_steady 1073, plant_rk4 2405, plant_output 657, sample 4071, sample_steady 3529, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "fee44897b43c780b"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "0b56fa66ae0606d0"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
@@ -37,12 +37,12 @@ extern "C" {
 #define FJR_PLANAR3_LINE_S3_C2_NHWS 225    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR3_LINE_S3_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR3_LINE_S3_C2_NP 27        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR3_LINE_S3_C2_NCTRL 71  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR3_LINE_S3_C2_NCTRL 73  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR3_LINE_S3_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR3_LINE_S3_C2_NMEAS 13  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR3_LINE_S3_C2_NREF 7    /* reference [qd; dqd; ddqd; lambda_d] */
-#define FJR_PLANAR3_LINE_S3_C2_NDIAG 16  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
-#define FJR_PLANAR3_LINE_S3_C2_NLOG 49    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
+#define FJR_PLANAR3_LINE_S3_C2_NDIAG 21  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used; guard] */
+#define FJR_PLANAR3_LINE_S3_C2_NLOG 54    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
 #define FJR_PLANAR3_LINE_S3_C2_SZ_W 186    /* largest work array of any generated function */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_THETA_D 0  /* theta_d (3) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_RHO 3  /* rho (3) in diag */
@@ -51,6 +51,7 @@ extern "C" {
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_E6 9  /* e6 (1) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_DQ_USED 10  /* dq_used (3) in diag */
 #define FJR_PLANAR3_LINE_S3_C2_DIAG_DTHETA_USED 13  /* dtheta_used (3) in diag */
+#define FJR_PLANAR3_LINE_S3_C2_DIAG_GUARD 16  /* guard (5) in diag */
 
 /* Status bits returned by fjr_planar3_line_s3_c2_step (and fjr_planar3_line_s3_c2_simulate); any FATAL bit stops the step. */
 #define FJR_PLANAR3_LINE_S3_C2_OK 0
@@ -67,7 +68,8 @@ extern "C" {
 #define FJR_PLANAR3_LINE_S3_C2_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
 #define FJR_PLANAR3_LINE_S3_C2_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
 #define FJR_PLANAR3_LINE_S3_C2_FATAL (FJR_PLANAR3_LINE_S3_C2_NONFINITE_INPUT | FJR_PLANAR3_LINE_S3_C2_NONFINITE_OUTPUT | FJR_PLANAR3_LINE_S3_C2_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_S3_C2_D_SINGULAR | FJR_PLANAR3_LINE_S3_C2_CONSTRAINT_RESIDUAL | FJR_PLANAR3_LINE_S3_C2_EVAL_FAILED | FJR_PLANAR3_LINE_S3_C2_NONFINITE_STATE | FJR_PLANAR3_LINE_S3_C2_PLANT_J_SIGMA_SINGULAR | FJR_PLANAR3_LINE_S3_C2_PLANT_D_SINGULAR)
-#define FJR_PLANAR3_LINE_S3_C2_GUARD_OFFSET 52  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+#define FJR_PLANAR3_LINE_S3_C2_GUARD_OFFSET 52  /* p_ctrl offset of the guard thresholds, GUARD_* order */
+#define FJR_PLANAR3_LINE_S3_C2_NGUARD 5  /* guard thresholds, and the values they judge in diag's guard block */
 
 typedef struct {
   casadi_real p_model[FJR_PLANAR3_LINE_S3_C2_NP];    /* the controller's robot parameters */
@@ -108,14 +110,16 @@ const char *fjr_planar3_line_s3_c2_source_digest(void);
 void fjr_planar3_line_s3_c2_init(fjr_planar3_line_s3_c2_state *state);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
- * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
- * and the state is not advanced. */
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not
+ * advanced. diag is written whenever the law's outputs are finite, also on a fatal
+ * guard bit: its guard block holds the values that were judged (GUARD_* order). */
 int fjr_planar3_line_s3_c2_step(const fjr_planar3_line_s3_c2_params *params, const fjr_planar3_line_s3_c2_measurement *meas,
               const fjr_planar3_line_s3_c2_reference *ref, fjr_planar3_line_s3_c2_state *state, casadi_real *tau,
               casadi_real *diag);
 
 /* What the plant's sensors report at a state: the measurement, the true phi (m)
- * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+ * and, if guard is not NULL, the true plant's values of the guards (NGUARD, in
+ * GUARD_* order: |det J_sigma|, |det D|, max |phi|, and their scale-free ratios). */
 int fjr_planar3_line_s3_c2_plant_measure(const fjr_planar3_line_s3_c2_plant_params *pp, const fjr_planar3_line_s3_c2_plant_state *x,
                        fjr_planar3_line_s3_c2_measurement *meas, casadi_real *phi, casadi_real *guard);
 

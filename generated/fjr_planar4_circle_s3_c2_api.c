@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 9405e2ae87f1d5b3
- * SX operations: controller 2824, controller_steady 1890, plant_rk4 4534, plant_output 1233, sample 7459, sample_steady 6526, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 2c5ef8212a9bd923
+ * SX operations: controller 2852, controller_steady 1918, plant_rk4 4534, plant_output 1252, sample 7506, sample_steady 6573, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>
 #include <string.h>
@@ -45,13 +45,14 @@
 #define FJR_PLANAR4_CIRCLE_S3_C2_LOG_E6 32
 #define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DQ_USED 33
 #define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DTHETA_USED 37
-#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_PHI 41
-#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_TAU_APPLIED 42
-#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q_MEAS 46
-#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DQ_MEAS 50
-#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_THETA_MEAS 54
-#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DTHETA_MEAS 58
-#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_LAMBDA_MEAS 62
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_GUARD 41
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_PHI 46
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_TAU_APPLIED 47
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q_MEAS 51
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DQ_MEAS 55
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_THETA_MEAS 59
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_DTHETA_MEAS 63
+#define FJR_PLANAR4_CIRCLE_S3_C2_LOG_LAMBDA_MEAS 67
 #define FJR_PLANAR4_CIRCLE_S3_C2_SIM_H 0
 #define FJR_PLANAR4_CIRCLE_S3_C2_SIM_BAUMGARTE 1
 #define FJR_PLANAR4_CIRCLE_S3_C2_XK_XC 0
@@ -75,17 +76,19 @@
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_CC 73
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_DC 75
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_GUARD 76
-#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_TAU_MAX 79
-#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_L_AW 83
-#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_XC_START 85
-#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_PERIOD 87
-#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_START_TIME 88
-#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_ESTIMATOR 89
-#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_KI 93
-#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_FEEDFORWARD 96
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_TAU_MAX 81
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_L_AW 85
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_XC_START 87
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_PERIOD 89
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_START_TIME 90
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_ESTIMATOR 91
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_KI 95
+#define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_FEEDFORWARD 98
 #define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_J_SIGMA_MIN 0
 #define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_D_MIN 1
 #define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_PHI_MAX 2
+#define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_J_SIGMA_RATIO_MIN 3
+#define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_D_RATIO_MIN 4
 #define FJR_PLANAR4_CIRCLE_S3_C2_EST_ON 0
 #define FJR_PLANAR4_CIRCLE_S3_C2_EST_OMEGA 1
 #define FJR_PLANAR4_CIRCLE_S3_C2_EST_ZETA 2
@@ -183,13 +186,14 @@ static int conclude(casadi_real flags, const casadi_real *out, fjr_planar4_circl
                     casadi_real *diag) {
   int status = (int)flags;
   if (!all_finite(out, NOUT)) status |= FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_OUTPUT;
+  /* A finite diag is written even when the step is refused: its guard block says why. */
+  if (diag && !(status & FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_OUTPUT)) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PLANAR4_CIRCLE_S3_C2_NDIAG);
   if (status & FJR_PLANAR4_CIRCLE_S3_C2_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * FJR_PLANAR4_CIRCLE_S3_C2_N);
     return status;
   }
   memcpy(tau, out, sizeof(casadi_real) * FJR_PLANAR4_CIRCLE_S3_C2_N);
   memcpy(state->x, out + OUT_XK, sizeof state->x);
-  if (diag) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * FJR_PLANAR4_CIRCLE_S3_C2_NDIAG);
   return status;
 }
 
@@ -225,7 +229,7 @@ int fjr_planar4_circle_s3_c2_plant_measure(const fjr_planar4_circle_s3_c2_plant_
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_PLANT > 0 ? SZ_W_PLANT : 1];
-  casadi_real v[FJR_PLANAR4_CIRCLE_S3_C2_NX], unused_guard[2];
+  casadi_real v[FJR_PLANAR4_CIRCLE_S3_C2_NX], unused_guard[FJR_PLANAR4_CIRCLE_S3_C2_NGUARD];
 
   pack_state(x, v);
   memcpy(meas->q, x->q, sizeof x->q);
@@ -339,6 +343,12 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
+/* Whether a guard fails: its absolute value below its threshold, or its scale-free ratio not at
+ * least its own (so that a NaN ratio fails too), as the law judges its model's. */
+static int guard_fails(const casadi_real *guard, const casadi_real *limits, int absolute, int ratio) {
+  return guard[absolute] < limits[absolute] || !(guard[ratio] >= limits[ratio]);
+}
+
 /* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
@@ -347,8 +357,10 @@ static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const
   for (i = 0; i < FJR_PLANAR4_CIRCLE_S3_C2_M; ++i) {
     if (lambda[i] <= FJR_R(0.0)) bits |= FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
-  if (guard[FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_J_SIGMA_MIN] < limits[FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_J_SIGMA_MIN]) bits |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR;
-  if (guard[FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_D_MIN] < limits[FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_D_MIN]) bits |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR;
+  if (guard_fails(guard, limits, FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_J_SIGMA_MIN, FJR_PLANAR4_CIRCLE_S3_C2_GUARD_J_SIGMA_RATIO_MIN)) {
+    bits |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR;
+  }
+  if (guard_fails(guard, limits, FJR_PLANAR4_CIRCLE_S3_C2_GUARD_DET_D_MIN, FJR_PLANAR4_CIRCLE_S3_C2_GUARD_D_RATIO_MIN)) bits |= FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR;
   return bits;
 }
 
@@ -359,7 +371,7 @@ static int robot_read(const fjr_planar4_circle_s3_c2_plant_params *pp, const cas
                       casadi_real *hw, unsigned long long seed, long long k, const fjr_planar4_circle_s3_c2_plant_state *x,
                       fjr_planar4_circle_s3_c2_measurement *truth, fjr_planar4_circle_s3_c2_measurement *meas, casadi_real *phi, int *first,
                       int *plant_status) {
-  casadi_real guard[2];
+  casadi_real guard[FJR_PLANAR4_CIRCLE_S3_C2_NGUARD];
   int status = fjr_planar4_circle_s3_c2_plant_measure(pp, x, truth, phi, guard);
 
   if (status) return status;
@@ -448,7 +460,7 @@ static int sample_fused(const fjr_planar4_circle_s3_c2_params *params, const fjr
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_SAMPLE > 0 ? SZ_W_SAMPLE : 1];
-  casadi_real *truth = row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q, out[NOUT], guard[2], flags = 0;
+  casadi_real *truth = row + FJR_PLANAR4_CIRCLE_S3_C2_LOG_Q, out[NOUT], guard[FJR_PLANAR4_CIRCLE_S3_C2_NGUARD], flags = 0;
   /* After a call's first sample, x and the controller state are ones this loop found finite. */
   int inputs_finite = all_finite(rk, FJR_PLANAR4_CIRCLE_S3_C2_NREF) &&
                       (!first_call || (all_finite(x, FJR_PLANAR4_CIRCLE_S3_C2_NX) && all_finite(state->x, FJR_PLANAR4_CIRCLE_S3_C2_NXK)));

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 9405e2ae87f1d5b3
- * SX operations: controller 2824, controller_steady 1890, plant_rk4 4534, plant_output 1233, sample 7459, sample_steady 6526, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 2c5ef8212a9bd923
+ * SX operations: controller 2852, controller_steady 1918, plant_rk4 4534, plant_output 1252, sample 7506, sample_steady 6573, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "9405e2ae87f1d5b3"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "2c5ef8212a9bd923"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
@@ -37,12 +37,12 @@ extern "C" {
 #define FJR_PLANAR4_CIRCLE_S3_C2_NHWS 294    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR4_CIRCLE_S3_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NP 36        /* robot parameters (plant and model alike) */
-#define FJR_PLANAR4_CIRCLE_S3_C2_NCTRL 97  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NCTRL 99  /* p_ctrl: gains, eps, rho, P1, force controller, guards, tau limits */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NSIM 3    /* p_sim: plant substep h, Baumgarte a and b */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NMEAS 17  /* measurement [q; dq; theta; dtheta; lambda] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
-#define FJR_PLANAR4_CIRCLE_S3_C2_NDIAG 20  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
-#define FJR_PLANAR4_CIRCLE_S3_C2_NLOG 63    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NDIAG 25  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used; guard] */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NLOG 68    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
 #define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 282    /* largest work array of any generated function */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_THETA_D 0  /* theta_d (4) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_RHO 4  /* rho (3) in diag */
@@ -51,6 +51,7 @@ extern "C" {
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_E6 11  /* e6 (1) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_DQ_USED 12  /* dq_used (4) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_DTHETA_USED 16  /* dtheta_used (4) in diag */
+#define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_GUARD 20  /* guard (5) in diag */
 
 /* Status bits returned by fjr_planar4_circle_s3_c2_step (and fjr_planar4_circle_s3_c2_simulate); any FATAL bit stops the step. */
 #define FJR_PLANAR4_CIRCLE_S3_C2_OK 0
@@ -67,7 +68,8 @@ extern "C" {
 #define FJR_PLANAR4_CIRCLE_S3_C2_CONTACT_LOST 1024  /* warning: lambda < 0: a wall would let go (in simulation fatal if p_hw says so) */
 #define FJR_PLANAR4_CIRCLE_S3_C2_APPROACH 2048  /* warning: the step ran the free-space approach law: the tool is not in contact yet */
 #define FJR_PLANAR4_CIRCLE_S3_C2_FATAL (FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_INPUT | FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_OUTPUT | FJR_PLANAR4_CIRCLE_S3_C2_J_SIGMA_SINGULAR | FJR_PLANAR4_CIRCLE_S3_C2_D_SINGULAR | FJR_PLANAR4_CIRCLE_S3_C2_CONSTRAINT_RESIDUAL | FJR_PLANAR4_CIRCLE_S3_C2_EVAL_FAILED | FJR_PLANAR4_CIRCLE_S3_C2_NONFINITE_STATE | FJR_PLANAR4_CIRCLE_S3_C2_PLANT_J_SIGMA_SINGULAR | FJR_PLANAR4_CIRCLE_S3_C2_PLANT_D_SINGULAR)
-#define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_OFFSET 76  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_GUARD_OFFSET 76  /* p_ctrl offset of the guard thresholds, GUARD_* order */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NGUARD 5  /* guard thresholds, and the values they judge in diag's guard block */
 
 typedef struct {
   casadi_real p_model[FJR_PLANAR4_CIRCLE_S3_C2_NP];    /* the controller's robot parameters */
@@ -108,14 +110,16 @@ const char *fjr_planar4_circle_s3_c2_source_digest(void);
 void fjr_planar4_circle_s3_c2_init(fjr_planar4_circle_s3_c2_state *state);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
- * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
- * and the state is not advanced. */
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not
+ * advanced. diag is written whenever the law's outputs are finite, also on a fatal
+ * guard bit: its guard block holds the values that were judged (GUARD_* order). */
 int fjr_planar4_circle_s3_c2_step(const fjr_planar4_circle_s3_c2_params *params, const fjr_planar4_circle_s3_c2_measurement *meas,
               const fjr_planar4_circle_s3_c2_reference *ref, fjr_planar4_circle_s3_c2_state *state, casadi_real *tau,
               casadi_real *diag);
 
 /* What the plant's sensors report at a state: the measurement, the true phi (m)
- * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+ * and, if guard is not NULL, the true plant's values of the guards (NGUARD, in
+ * GUARD_* order: |det J_sigma|, |det D|, max |phi|, and their scale-free ratios). */
 int fjr_planar4_circle_s3_c2_plant_measure(const fjr_planar4_circle_s3_c2_plant_params *pp, const fjr_planar4_circle_s3_c2_plant_state *x,
                        fjr_planar4_circle_s3_c2_measurement *meas, casadi_real *phi, casadi_real *guard);
 

@@ -11,7 +11,8 @@ import ctypes
 
 import numpy as np
 
-from runtime.errors import FATAL, fault_for
+from codegen.status import Status
+from runtime.errors import FATAL, fault_for, guard_detail
 from runtime.library import Library
 
 
@@ -45,6 +46,9 @@ class Controller:
         self.tau = np.zeros(mf.n, lib.dtype)
         self.diag = np.zeros(lay["diagnostics"].size, lib.dtype)
         self.status = 0
+        guard = lay["control"]["guard"]
+        self._thresholds = self.params[len(mf.param_names) + guard.offset:len(mf.param_names) + guard.stop]
+        self._guard = slice(lay["diagnostics"]["guard"].offset, lay["diagnostics"]["guard"].stop)
         f = getattr(lib._lib, f"{lib.name}_step")
         f.restype = ctypes.c_int
         self._call = f
@@ -67,5 +71,8 @@ class Controller:
         self.ref[:] = ref
         self.status = self._call(*self._args)
         if self.status & FATAL:
-            raise fault_for(self.status, t, f"meas={np.round(self.meas, 6).tolist()}")
+            written = not self.status & (Status.NONFINITE_INPUT | Status.NONFINITE_OUTPUT | Status.EVAL_FAILED)
+            detail = guard_detail(self.status, self._thresholds, self.diag[self._guard] if written else None)
+            raise fault_for(self.status, t, (f"{detail}; " if detail else "")
+                            + f"meas={np.round(self.meas, 6).tolist()}")
         return self.tau

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from codegen.layout import GUARDS, guard_fails, guard_text
 from codegen.status import FATAL, Status
 
 
@@ -108,6 +109,34 @@ def status_name(bit: Status) -> str:
 def describe(status: int) -> str:
     """'ok', or the names of the bits set, joined by '+'."""
     return "+".join(status_name(bit) for bit in Status if status & bit) or "ok"
+
+
+# The bits each guard of codegen.layout.GUARDS sets in the controller and in the simulated
+# plant (the residual is the model's alone).
+GUARD_BITS = {
+    "det_J_sigma_min": (Status.J_SIGMA_SINGULAR, Status.PLANT_J_SIGMA_SINGULAR),
+    "det_D_min": (Status.D_SINGULAR, Status.PLANT_D_SINGULAR),
+    "phi_max": (Status.CONSTRAINT_RESIDUAL, Status(0)),
+    "J_sigma_ratio_min": (Status.J_SIGMA_SINGULAR, Status.PLANT_J_SIGMA_SINGULAR),
+    "D_ratio_min": (Status.D_SINGULAR, Status.PLANT_D_SINGULAR),
+}
+
+
+def guard_detail(status: int, thresholds, model=None, plant=None) -> str:
+    """Which guards fired, each with the value it saw, the threshold and the key that sets it:
+    ``|det D| / prod |D_ii| = 3.2e-09 < [guards] D_ratio_min = 1e-06``.
+
+    ``model`` and ``plant`` are the values the controller's model and the true plant showed,
+    in :data:`codegen.layout.GUARDS` order (None: not known); ``thresholds`` likewise.
+    """
+    parts = []
+    for values, who, column in ((model, "", 0), (plant, "the true plant's ", 1)):
+        if values is None:
+            continue
+        for key, value, threshold in zip(GUARDS, values, thresholds):
+            if status & GUARD_BITS[key][column] and guard_fails(key, float(value), float(threshold)):
+                parts.append(who + guard_text(key, float(value), float(threshold)))
+    return "; ".join(parts)
 
 
 def fault_for(status: int, t: float | None = None, values: str = "", result: Any = None,

@@ -12,7 +12,8 @@ import numpy as np
 
 from codegen.config import Config
 from runtime import contact, interrupts
-from runtime.errors import InputError, describe, fatal_mask, fault_for
+from codegen.status import Status
+from runtime.errors import InputError, describe, fatal_mask, fault_for, guard_detail
 from runtime.initial import consistent_initial_state
 from runtime.library import Library, load
 from runtime.metrics import Accumulator
@@ -250,7 +251,8 @@ def simulate(config: Config, lib: Library | None = None,
     if interrupt.requested:
         raise SimulationInterrupted(result)
     fault = fault_for(result.status, t=float(result.t[-1]) if len(t) else 0.0,
-                      values=_last_values(result), result=result, contact_fatal=contact_fatal)
+                      values=fault_values(lib, res, log[-1], int(row_status[-1])) if len(t) else "",
+                      result=result, contact_fatal=contact_fatal)
     if fault is not None:
         raise fault
     return result
@@ -263,8 +265,19 @@ def log_signals(layouts, log: np.ndarray, ref: np.ndarray) -> dict[str, np.ndarr
     return signals
 
 
-def _last_values(result: SimulationResult) -> str:
-    if not len(result.t):
-        return ""
-    return (f"q={np.round(result['q'][-1], 6).tolist()}, theta={np.round(result['theta'][-1], 6).tolist()}, "
-            f"lambda={np.round(result['lambda'][-1], 6).tolist()}")
+def fault_values(lib: Library, res: Resolved, row: np.ndarray, status: int) -> str:
+    """What a stopped sample's message shows, from its log ``row``: the guards that fired with
+    their values (the model's from the row's guard block, the true plant's from its output
+    at the row's state), then q, theta and lambda."""
+    lay = lib.manifest.layouts
+    n_x = lib.manifest.n_x
+    block, log = lay["control"]["guard"], lay["log"]
+    guard = res.p_ctrl[block.offset:block.stop]
+    written = not status & (Status.NONFINITE_OUTPUT | Status.NONFINITE_INPUT | Status.EVAL_FAILED)
+    model = row[log["guard"].offset:log["guard"].stop] if written else None
+    x = row[log["q"].offset:log["q"].offset + n_x]
+    plant = lib.plant_output(x, res.p_plant, res.p_sim)[2] if np.all(np.isfinite(x)) else None
+    detail = guard_detail(status, guard, model, plant)
+    return ((f"{detail}; " if detail else "")
+            + ", ".join(f"{name}={np.round(row[log[name].offset:log[name].stop], 6).tolist()}"
+                        for name in ("q", "theta", "lambda")))

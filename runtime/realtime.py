@@ -39,7 +39,7 @@ from runtime.controller import Controller
 from runtime.errors import ControllerFault, fatal_mask, fault_for
 from runtime.library import Library
 from runtime.resolve import Resolved
-from runtime.loop import SimulationResult, log_signals
+from runtime.loop import SimulationResult, fault_values, log_signals
 
 POLICIES = ("hold", "stop")
 CLOCK_MONOTONIC, TIMER_ABSTIME, PR_SET_TIMERSLACK = 1, 1, 29
@@ -288,14 +288,16 @@ class SimulatedRobot:
         self._write(self._substeps, self.first.value, tau.ctypes.data, *self._write_args)
         row = self.log[self.k]
         row[self._tau:self._tau + tau.size] = tau
-        if not c.status & self.fatal:
+        # P_step writes diag unless it could not evaluate the law or its outputs are not finite.
+        if not c.status & (Status.NONFINITE_INPUT | Status.NONFINITE_OUTPUT | Status.EVAL_FAILED):
             row[self._diag:self._diag + self._n_diag] = c.diag
         row[self._applied:self._applied + tau.size] = self.applied
         self.row_status[self.k] = status
         self.k += 1
         if status & self.fatal:
             t = (self.k - 1) * self.config.simulation.control_period
-            raise fault_for(status, t=t, contact_fatal=self.config.simulation.stops_on_contact_loss)
+            raise fault_for(status, t=t, values=fault_values(self.lib, self.res, row, status),
+                            contact_fatal=self.config.simulation.stops_on_contact_loss)
 
     def result(self) -> SimulationResult:
         """The cycles run so far, as a simulation result (metrics included)."""

@@ -74,6 +74,18 @@ def D_g(q, dq, theta_s, p, a, s, Q=None):
     return D, g
 
 
+def guards(q, p, a=(0,), s=(1,)):
+    """What the guards judge: |det J_sigma|, |det D|, max |phi|, and the two ratios of
+    Hadamard's inequality, |det J_sigma| over the product of J's column norms and |det D|
+    over the product of |D_ii| (1 for this arm's 1 x 1 D)."""
+    a, s = list(a), list(s)
+    D = D_g(q, np.zeros(2), np.zeros(len(s)), p, a, s)[0]
+    Jm = J(q, p)
+    det_J, det_D = abs(np.linalg.det(Jm[s, :])), abs(np.linalg.det(D))
+    return np.array([det_J, det_D, np.max(np.abs(phi(q, p))),
+                     det_J / np.prod(np.linalg.norm(Jm, axis=0)), det_D / np.prod(np.abs(np.diag(D)))])
+
+
 def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,), z=None, Q=None):
     """One sample of the law; ``gains`` is a dict of K1..K5, KI, eps, rho (3x5), P1, Ac, Bc, Cc, Dc, guard,
     tau_max, L_aw, period; ``z`` the integral of e1 (zeros by default). ``Q`` is the model's friction
@@ -128,9 +140,10 @@ def controller(meas, ref, xc, p_model, gains, a=(0,), s=(1,), z=None, Q=None):
     xc_next = xc_next + G["L_aw"] @ (tau[s] - tau_s)  # back-calculation anti-windup
     theta_d = np.zeros(n)
     theta_d[a], theta_d[s] = th_d_a, th_d_s
-    det_J_min, det_D_min, phi_max = G["guard"]
-    resid = np.max(np.abs(phi(q, p_model)))
-    flags = (4 * (abs(np.linalg.det(J(q, p_model)[s, :])) < det_J_min) + 8 * (abs(np.linalg.det(D)) < det_D_min)
+    det_J, det_D, resid, ratio_J, ratio_D = guards(q, p_model, a, s)
+    det_J_min, det_D_min, phi_max, ratio_J_min, ratio_D_min = G["guard"]
+    flags = (4 * (det_J < det_J_min or not ratio_J >= ratio_J_min)
+             + 8 * (det_D < det_D_min or not ratio_D >= ratio_D_min)
              + 16 * (phi_max > 0 and resid > phi_max) + 32 * saturated)
     z_next = z_next if not saturated else z  # the integral holds while clipped
     return tau, xc_next, theta_d, np.array([rho1, rho2, rho3]), beta, e5, e6, float(flags), z_next

@@ -138,6 +138,9 @@ def test_run_toward_the_assumption_2_singularity_stops_and_keeps_the_trajectory(
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in proc.stderr
     assert "J_sigma near singular (Assumption 2) at t=" in lines[0]
+    # The value the guard saw, the threshold and the key that sets it (the old absolute key still works).
+    seen = float(re.search(r"\|det J_sigma\| = ([0-9.e+-]+) < \[guards\] det_J_sigma_min = 0\.2", lines[0])[1])
+    assert 0.15 < seen < 0.2
     data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     assert 1000 < len(data) < 100001
     status = data["status"].astype(int)

@@ -101,6 +101,10 @@ BAD = [
     ([(("control", "friction_compensation"), True), (("control", "mu_hat"), 0.3), (("control", "lambda_filter"), -0.01)],
      r"\[control.lambda_filter\] must be >= 0"),
     ([(("control", "lambda_filter"), 0.02)], r"\[control.lambda_filter\] is for friction_compensation = true only"),
+    # the guards: a ratio of Hadamard's inequality cannot exceed 1
+    ([(("guards",), {"D_ratio_min": 1.5})], r"\[guards.D_ratio_min\] must be <= 1, got 1.5"),
+    ([(("guards",), {"J_sigma_ratio_min": -1e-3})], r"\[guards.J_sigma_ratio_min\] must be >= 0"),
+    ([(("guards",), {"det_D_mn": 1e-30})], r"did you mean 'det_D_min'"),
 ]
 
 
@@ -124,6 +128,13 @@ def test_shipped_config_loads():
                                      ([[2.0, 0.5], [0.5, 1.0]], [[2.0, 0.5], [0.5, 1.0]])])
 def test_Q1_is_a_matrix_its_diagonal_or_a_multiple_of_the_identity(Q1, want):
     np.testing.assert_array_equal(parse(_with([(("control", "Q1"), Q1)]), PAPER).control.Q1, want)
+
+
+def test_the_guards_judge_the_scale_free_ratios_and_only_a_floor_of_the_absolute_ones():
+    g = parse(_with([]), PAPER).guards
+    assert (g.det_J_sigma_min, g.det_D_min, g.J_sigma_ratio_min, g.D_ratio_min) == (1e-9, 0.0, 1e-3, 1e-6)
+    g = parse(_with([(("guards",), {"det_D_min": 1e-30, "D_ratio_min": 0.0})]), PAPER).guards
+    assert (g.det_D_min, g.D_ratio_min) == (1e-30, 0.0)
 
 
 def test_the_feedforward_is_off_unless_asked_for():

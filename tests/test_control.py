@@ -9,6 +9,7 @@ import paper_numpy as ref
 from codegen.functions import SymbolicModel, controller
 from codegen.layout import control_layout
 from codegen.spec import Structure
+from codegen.status import Status
 
 
 
@@ -25,6 +26,7 @@ def test_compiled_controller_matches_numpy(lib, model, envelope):
     """Joint 2 force-controlled (the shipped library), 500 random states, references and gains."""
     layout = model.control
     diag = model.diagnostics
+    refused = 0
     for _ in range(500):
         meas, r, xc = envelope.measurement(), envelope.reference(), envelope.rng.uniform(-1, 1, 2)
         z = envelope.rng.uniform(-0.1, 0.1, 1)
@@ -36,8 +38,11 @@ def test_compiled_controller_matches_numpy(lib, model, envelope):
         want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, layout), z=z)
         got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in diag.blocks[:5]) + (flags, z_next)
         _compare(got, want)
+        _compare([d[diag["guard"].offset:diag["guard"].stop]], [ref.guards(meas[:2], p_model)])
+        refused += bool(int(flags[0]) & Status.J_SIGMA_SINGULAR)
         # With the estimator off the law uses the measured velocities, and says so.
         np.testing.assert_array_equal(d[diag["dq_used"].offset:diag["dtheta_used"].stop], meas[2:4].tolist() + meas[6:8].tolist())
+    assert 0 < refused < 500  # the J_sigma guard both fired and held across the envelope
 
 
 def test_symbolic_controller_matches_numpy_for_the_other_split(config, envelope):
@@ -56,6 +61,8 @@ def test_symbolic_controller_matches_numpy_for_the_other_split(config, envelope)
         want = ref.controller(meas, r, xc, p_model, ref.gains(p_ctrl, m.control), a=(1,), s=(0,), z=z)
         got = (tau, xc_next) + tuple(d[b.offset:b.stop] for b in m.diagnostics.blocks[:5]) + (flags, z_next)
         _compare(got, want)
+        _compare([d[m.diagnostics["guard"].offset:m.diagnostics["guard"].stop]],
+                 [ref.guards(meas[:2], p_model, a=(1,), s=(0,))])
 
 
 def test_rho_ignores_signals_it_may_not_use(lib, model, envelope):

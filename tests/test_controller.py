@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import paper_numpy as ref
+from codegen.layout import GUARDS
 from codegen.status import Status
 from runtime import errors
 from runtime.controller import Controller
@@ -87,12 +88,14 @@ def test_state_is_not_advanced_on_a_fatal_step(lib, resolved, paper_result):
 
 def test_singularity_sweep_flags_before_the_output_degrades(lib, model, resolved, config):
     """|J_sigma| from 1e-2 to exactly 0: the Assumption 2 flag is up before the C output and an
-    independent NumPy evaluation disagree by 1e-12 relative (1.1e-13 achieved just before it)."""
+    independent NumPy evaluation disagree by 1e-12 relative (1.1e-13 achieved just before it),
+    and it rises where the scale-free ratio |J_sigma| / |J| crosses [guards] J_sigma_ratio_min."""
     p_model = resolved.p_model
     value = dict(zip(config.robot.param_names, p_model))
     l2 = value["l2"]
     gains = ref.gains(resolved.p_ctrl, model.control)
-    threshold = config.guards.det_J_sigma_min
+    threshold = config.guards.J_sigma_ratio_min
+    assert config.guards.det_J_sigma_min < 1e-6  # the absolute floor is far below: the ratio fires
     flagged_at = None
     for j_sigma in list(np.geomspace(1e-2, 1e-15, 60)) + [0.0]:
         s = np.arccos(-j_sigma / l2)  # q1 + q2 with l2 cos(q1 + q2) = -j_sigma
@@ -103,14 +106,40 @@ def test_singularity_sweep_flags_before_the_output_degrades(lib, model, resolved
         try:
             tau = ctrl.step(meas, r).copy()
         except errors.JSigmaSingular as exc:
-            assert "Assumption 2" in str(exc)
+            assert "Assumption 2" in str(exc) and "[guards] J_sigma_ratio_min = 0.001" in str(exc)
             assert np.all(np.isfinite(ctrl.tau)) and not np.any(ctrl.tau)
-            flagged_at = flagged_at or j_sigma
+            flagged_at = flagged_at or ref.guards(q, p_model)[3]
             continue
         assert flagged_at is None, "flag dropped again closer to the singularity"
         want = ref.controller(meas, r, np.zeros(2), p_model, gains)[0]
         assert np.max(np.abs(tau - want)) <= 1e-12 * np.max(np.abs(want)), j_sigma
-    assert flagged_at is not None and flagged_at <= threshold * 1.0001
+    assert flagged_at is not None and 0.55 * threshold <= flagged_at < threshold  # the sweep steps by 0.6
+
+
+def test_an_arm_stretched_along_the_normal_is_refused_by_the_floor_of_J_sigma(lib, resolved):
+    """At q = (pi/2, 0) the arm is stretched along the wall's normal and J vanishes: |J_sigma| is
+    6e-17, but so is |J|, so their ratio (0.37) cannot see it. The absolute floor refuses it."""
+    ctrl = Controller(lib, resolved.p_model, resolved.p_ctrl)
+    meas = np.array([np.pi / 2, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 6.0])
+    with pytest.raises(errors.JSigmaSingular, match=r"\|det J_sigma\| = [0-9.e-]+ < \[guards\] det_J_sigma_min = 1e-09"):
+        ctrl.step(meas, np.array([np.pi / 2, 0.0, 0.0, 6.0]))
+    assert ref.guards(meas[:2], resolved.p_model)[3] > 0.1
+    assert not np.any(ctrl.tau)
+
+
+def test_a_model_without_a_constraint_gradient_is_assumption_2_not_a_nan(lib, resolved, config):
+    """Links of zero length in the model: J = 0 exactly and the ratio is 0/0. With the floor off the
+    guard counts the NaN ratio as failed and names Assumption 2, not the NaN output that follows."""
+    from runtime.resolve import pack
+    p_model = resolved.p_model.copy()
+    names = list(config.robot.param_names)
+    p_model[[names.index("l1"), names.index("l2")]] = 0.0
+    layout = lib.manifest.layouts["control"]
+    p_ctrl = pack(layout, **dict(ref.gains(resolved.p_ctrl, layout), guard=np.array([0.0, 0.0, 0.0, 1e-3, 1e-6])))
+    ctrl = Controller(lib, p_model, p_ctrl)
+    with pytest.raises(errors.JSigmaSingular):
+        ctrl.step(np.array([0.3, 1.2, 0.0, 0.0, 0.3, 1.2, 0.0, 0.0, 6.0]), np.array([0.3, 0.0, 0.0, 6.0]))
+    assert not np.any(ctrl.tau)
 
 
 def test_D_guard_and_saturation_flags(lib, resolved, model, paper_result):
@@ -118,9 +147,13 @@ def test_D_guard_and_saturation_flags(lib, resolved, model, paper_result):
     g = ref.gains(resolved.p_ctrl, model.control)
     meas = np.concatenate([paper_result[k][50000] for k in ("q", "dq", "theta", "dtheta", "lambda")])
     r = np.concatenate([paper_result[k][50000] for k in ("qd", "dqd", "ddqd", "lambda_d")])
-    strict = dict(g, guard=np.array([1e-3, 1e6, 0.0]))
-    with pytest.raises(errors.DSingular, match="Assumption 3"):
+    strict = dict(g, guard=np.array([0.0, 1e6, 0.0, 1e-3, 1e-6]))
+    with pytest.raises(errors.DSingular, match=r"Assumption 3.*\|det D\| = [0-9.e-]+ < \[guards\] det_D_min = 1e\+06"):
         Controller(lib, resolved.p_model, pack(model.control, **strict)).step(meas, r)
+    # A ratio above 1 cannot hold (Hadamard): the scale-free D guard fires, and says so.
+    above = dict(g, guard=np.array([0.0, 0.0, 0.0, 1e-3, 1.0 + 1e-9]))
+    with pytest.raises(errors.DSingular, match=r"\|det D\| / prod \|D_ii\| = 1 < \[guards\] D_ratio_min = 1"):
+        Controller(lib, resolved.p_model, pack(model.control, **above)).step(meas, r)
     limited = dict(g, tau_max=np.array([1.0, np.inf]))
     ctrl = Controller(lib, resolved.p_model, pack(model.control, **limited))
     tau = ctrl.step(meas, r)
@@ -153,12 +186,18 @@ def test_each_fatal_bit_from_the_c_gives_zero_torque_and_an_untouched_state(lib,
     assert np.any(ctrl.state != 0)
     before, diag = ctrl.state.copy(), ctrl.diag.copy()
     ctrl.params[len(lib.manifest.param_names) + model.control[block].offset + index] = value
-    with pytest.raises(exc):
+    with pytest.raises(exc) as ctrl_error:
         ctrl.step(meas, r)
     assert ctrl.status & bit
     np.testing.assert_array_equal(ctrl.tau, 0.0)
     np.testing.assert_array_equal(ctrl.state, before)  # the force state and the rest: not advanced
-    np.testing.assert_array_equal(ctrl.diag, diag)
+    g = model.diagnostics["guard"]
+    if block == "guard":  # a refused step's diag says why: the values its guards judged
+        np.testing.assert_allclose(ctrl.diag[g.offset:g.stop], ref.guards(meas[:2], resolved.p_model),
+                                   rtol=1e-12, atol=1e-15)  # phi there is rounding, 7e-16
+        assert f"< [guards] {GUARDS[index]} = 1e+09" in str(ctrl_error.value)
+    else:
+        np.testing.assert_array_equal(ctrl.diag, diag)
 
 
 def test_a_nonfinite_torque_is_not_clipped_into_a_finite_one(lib, model, resolved, paper_result):
@@ -189,16 +228,19 @@ def test_the_plant_guard_bits_come_from_the_true_plant_alone(lib, model, resolve
     def plant_bits(guard):
         p_ctrl = resolved.p_ctrl.copy()
         g = model.control["guard"]
-        p_ctrl[g.offset:g.offset + 2] = guard
+        p_ctrl[g.offset:g.stop] = guard
         res = dataclasses.replace(resolved, p_ctrl=p_ctrl)
         ctrl = Controller(lib, res.p_model, p_ctrl)
         robot = realtime.SimulatedRobot(config, lib, res, ctrl, paper_result.x0, ref_rows, 0)
         robot.read()
         return robot.plant_status
 
-    assert plant_bits([1e-3, 1e-6]) == 0
-    assert plant_bits([1e9, 1e-6]) == Status.PLANT_J_SIGMA_SINGULAR
-    assert plant_bits([1e-3, 1e9]) == Status.PLANT_D_SINGULAR
+    # In GUARDS order: the absolute determinants, phi_max (the model's only), the two ratios.
+    assert plant_bits([1e-3, 1e-6, 0.0, 1e-3, 1e-6]) == 0
+    assert plant_bits([1e9, 1e-6, 0.0, 1e-3, 1e-6]) == Status.PLANT_J_SIGMA_SINGULAR
+    assert plant_bits([1e-3, 1e9, 0.0, 1e-3, 1e-6]) == Status.PLANT_D_SINGULAR
+    assert plant_bits([0.0, 0.0, 1e-30, 0.99, 1e-6]) == Status.PLANT_J_SIGMA_SINGULAR  # the ratio alone
+    assert plant_bits([0.0, 0.0, 0.0, 1e-3, 1.0 + 1e-9]) == Status.PLANT_D_SINGULAR
     assert errors.fault_for(Status.PLANT_D_SINGULAR).__class__ is errors.PlantDSingular
 
 

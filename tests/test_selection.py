@@ -7,18 +7,24 @@ import subprocess
 import sys
 
 from codegen.config import load_config
-from codegen.selection import Candidate, report
+from codegen.selection import Candidate, Worst, report
 from conftest import PAPER, ROOT
 
 
+LIMITS = {"det_J_sigma_min": 0.0, "det_D_min": 0.0, "phi_max": 0.0, "J_sigma_ratio_min": 1e-3, "D_ratio_min": 1e-6}
+
+
 def _candidate(sigma, j, d):
+    """A candidate whose J_sigma and D guards see the ratios j and d (and the same singular values)."""
+    worst = {"J_sigma_ratio_min": Worst(j, "plant", 1.0), "det_J_sigma_min": Worst(j, "plant", 1.0),
+             "D_ratio_min": Worst(d, "model", 2.0), "det_D_min": Worst(d, "model", 2.0)}
     return Candidate(sigma=sigma, j_min={"plant": j, "model": j}, d_min={"plant": d, "model": d},
-                     d_rank={"plant": d, "model": d}, j_when=1.0, d_when=2.0)
+                     worst=worst, limits=LIMITS)
 
 
 def test_auto_with_no_sound_candidate_says_loading_fails(config):
     auto = dataclasses.replace(config, sigma_auto=True)
-    text, best = report(auto, [_candidate((1,), 1e-5, 0.2), _candidate((0,), 0.3, 1e-6)])
+    text, best = report(auto, [_candidate((1,), 1e-5, 0.2), _candidate((0,), 0.3, 1e-7)])
     assert best is None
     assert "no candidate keeps Assumptions 2 and 3" in text and "so loading it fails" in text
     assert "J_sigma near singular (Assumption 2)" in text and "D near singular (Assumption 3)" in text
@@ -65,4 +71,4 @@ def test_auto_is_sound_when_any_candidate_is(config):
     from codegen.selection import sound
     auto = dataclasses.replace(config, sigma_auto=True)
     assert sound(auto, [_candidate((1,), 1e-5, 0.2), _candidate((0,), 0.3, 0.2)])
-    assert not sound(auto, [_candidate((1,), 1e-5, 0.2), _candidate((0,), 0.3, 1e-6)])
+    assert not sound(auto, [_candidate((1,), 1e-5, 0.2), _candidate((0,), 0.3, 1e-7)])

@@ -435,3 +435,33 @@ def test_a_vendor_urdf_is_read_without_a_word_on_stderr(capfd, caplog, name, joi
     assert capfd.readouterr().err == ""
     if name == "panda.urdf":
         assert any("the URDF parser ignored" in r.getMessage() for r in caplog.records)
+
+
+def test_the_default_guards_let_a_7_dof_arm_run_where_its_det_D_is_1e_30():
+    """The vendor Panda on a table through its flange, pressing with the shoulder, harmonic-drive
+    joints: |det D| is far below any absolute threshold one could fix for all arms (the old
+    default 1e-6 stopped it at t = 0), while the scale-free ratios the guards now judge are
+    those of a sound configuration; and the ratios are what NumPy computes from M and J."""
+    from codegen.dynamics import D_and_g, Split, guard_values
+    from codegen.layout import GUARDS
+
+    joints = tuple(f"panda_joint{i}" for i in range(1, 8))
+    robot = urdf_arm(vendor_urdf("panda.urdf"), joints, "panda_link8", ("plane",),
+                     locked={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0})
+    q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])  # the tool over the table, pointing down
+    x0 = np.array(_pose(robot)(q0))[:3, 3]
+    values = dict.fromkeys(robot.param_names, 0.0)
+    values.update(g=G, s1_pz=float(x0[2]), s1_nz=-1.0, **{f"k{j}": 1e4 for j in range(1, 8)},
+                  **{f"t{j}": 0.1 for j in range(1, 8)})
+    p = np.array([values[k] for k in robot.param_names])
+    sp = Split.from_sigma(7, (1,))
+    q = ca.SX.sym("q", 7)
+    J = constraint_jacobian(robot, q, p)
+    D, _ = D_and_g(robot, sp, q, ca.DM.zeros(7), ca.DM.zeros(1), p)
+    got = dict(zip(GUARDS, np.array(ca.Function("g", [q], [guard_values(J, sp, D, robot.constraint(q, p))])(q0)).ravel()))
+    Dv = np.array(ca.Function("D", [q], [D])(q0))
+    Jv = np.array(ca.Function("J", [q], [J])(q0)).ravel()
+    assert got["det_D_min"] < 1e-25  # what the old absolute default judged
+    assert got["D_ratio_min"] == pytest.approx(np.linalg.det(Dv) / np.prod(np.diag(Dv)), rel=1e-9)
+    assert got["J_sigma_ratio_min"] == pytest.approx(abs(Jv[1]) / np.linalg.norm(Jv), rel=1e-12)
+    assert got["D_ratio_min"] > 1e-3 and got["J_sigma_ratio_min"] > 0.1  # far from both default thresholds

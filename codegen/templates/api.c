@@ -73,13 +73,14 @@ static int conclude(casadi_real flags, const casadi_real *out, ${P}_state *state
                     casadi_real *diag) {
   int status = (int)flags;
   if (!all_finite(out, NOUT)) status |= ${PU}_NONFINITE_OUTPUT;
+  /* A finite diag is written even when the step is refused: its guard block says why. */
+  if (diag && !(status & ${PU}_NONFINITE_OUTPUT)) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * ${PU}_NDIAG);
   if (status & ${PU}_FATAL) {
     memset(tau, 0, sizeof(casadi_real) * ${PU}_N);
     return status;
   }
   memcpy(tau, out, sizeof(casadi_real) * ${PU}_N);
   memcpy(state->x, out + OUT_XK, sizeof state->x);
-  if (diag) memcpy(diag, out + OUT_DIAG, sizeof(casadi_real) * ${PU}_NDIAG);
   return status;
 }
 
@@ -115,7 +116,7 @@ int ${P}_plant_measure(const ${P}_plant_params *pp, const ${P}_plant_state *x,
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_PLANT > 0 ? SZ_W_PLANT : 1];
-  casadi_real v[${PU}_NX], unused_guard[2];
+  casadi_real v[${PU}_NX], unused_guard[${PU}_NGUARD];
 
   pack_state(x, v);
   memcpy(meas->q, x->q, sizeof x->q);
@@ -229,6 +230,12 @@ static void actuate(const casadi_real *p_hw, casadi_real *hw, casadi_real dt, in
   }
 }
 
+/* Whether a guard fails: its absolute value below its threshold, or its scale-free ratio not at
+ * least its own (so that a NaN ratio fails too), as the law judges its model's. */
+static int guard_fails(const casadi_real *guard, const casadi_real *limits, int absolute, int ratio) {
+  return guard[absolute] < limits[absolute] || !(guard[ratio] >= limits[ratio]);
+}
+
 /* The plant's own status bits: contact lost by the true lambda (a pull, or no force), and the true
  * J_sigma and D against the controller's guard thresholds (limits). */
 static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const casadi_real *limits) {
@@ -237,8 +244,10 @@ static int plant_bits(const casadi_real *lambda, const casadi_real *guard, const
   for (i = 0; i < ${PU}_M; ++i) {
     if (lambda[i] <= FJR_R(0.0)) bits |= ${PU}_CONTACT_LOST;  /* a compliant surface's force is 0 off it */
   }
-  if (guard[${PU}_GUARD_DET_J_SIGMA_MIN] < limits[${PU}_GUARD_DET_J_SIGMA_MIN]) bits |= ${PU}_PLANT_J_SIGMA_SINGULAR;
-  if (guard[${PU}_GUARD_DET_D_MIN] < limits[${PU}_GUARD_DET_D_MIN]) bits |= ${PU}_PLANT_D_SINGULAR;
+  if (guard_fails(guard, limits, ${PU}_GUARD_DET_J_SIGMA_MIN, ${PU}_GUARD_J_SIGMA_RATIO_MIN)) {
+    bits |= ${PU}_PLANT_J_SIGMA_SINGULAR;
+  }
+  if (guard_fails(guard, limits, ${PU}_GUARD_DET_D_MIN, ${PU}_GUARD_D_RATIO_MIN)) bits |= ${PU}_PLANT_D_SINGULAR;
   return bits;
 }
 
@@ -249,7 +258,7 @@ static int robot_read(const ${P}_plant_params *pp, const casadi_real *p_hw, cons
                       casadi_real *hw, unsigned long long seed, long long k, const ${P}_plant_state *x,
                       ${P}_measurement *truth, ${P}_measurement *meas, casadi_real *phi, int *first,
                       int *plant_status) {
-  casadi_real guard[2];
+  casadi_real guard[${PU}_NGUARD];
   int status = ${P}_plant_measure(pp, x, truth, phi, guard);
 
   if (status) return status;
@@ -338,7 +347,7 @@ static int sample_fused(const ${P}_params *params, const ${P}_plant_params *pp, 
   casadi_real *res[SZ_RES];
   casadi_int iw[SZ_IW > 0 ? SZ_IW : 1];
   casadi_real w[SZ_W_SAMPLE > 0 ? SZ_W_SAMPLE : 1];
-  casadi_real *truth = row + ${PU}_LOG_Q, out[NOUT], guard[2], flags = 0;
+  casadi_real *truth = row + ${PU}_LOG_Q, out[NOUT], guard[${PU}_NGUARD], flags = 0;
   /* After a call's first sample, x and the controller state are ones this loop found finite. */
   int inputs_finite = all_finite(rk, ${PU}_NREF) &&
                       (!first_call || (all_finite(x, ${PU}_NX) && all_finite(state->x, ${PU}_NXK)));

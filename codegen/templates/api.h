@@ -34,14 +34,15 @@ extern "C" {
 #define ${PU}_NSIM ${NSIM}    /* p_sim: plant substep h, Baumgarte a and b */
 #define ${PU}_NMEAS ${NMEAS}  /* measurement [q; dq; theta; dtheta; lambda] */
 #define ${PU}_NREF ${NREF}    /* reference [qd; dqd; ddqd; lambda_d] */
-#define ${PU}_NDIAG ${NDIAG}  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used] */
+#define ${PU}_NDIAG ${NDIAG}  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used; guard] */
 #define ${PU}_NLOG ${NLOG}    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
 #define ${PU}_SZ_W ${SZ_W}    /* largest work array of any generated function */
 ${DIAG_OFFSETS}
 
 /* Status bits returned by ${P}_step (and ${P}_simulate); any FATAL bit stops the step. */
 ${STATUS}
-#define ${PU}_GUARD_OFFSET ${GUARD_OFFSET}  /* p_ctrl offset of (det_J_sigma_min, det_D_min, phi_max) */
+#define ${PU}_GUARD_OFFSET ${GUARD_OFFSET}  /* p_ctrl offset of the guard thresholds, GUARD_* order */
+#define ${PU}_NGUARD ${NGUARD}  /* guard thresholds, and the values they judge in diag's guard block */
 
 typedef struct {
   casadi_real p_model[${PU}_NP];    /* the controller's robot parameters */
@@ -82,14 +83,16 @@ const char *${P}_source_digest(void);
 void ${P}_init(${P}_state *state);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
- * (NDIAG). Returns status bits; on any fatal bit tau is zero, diag is untouched
- * and the state is not advanced. */
+ * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not
+ * advanced. diag is written whenever the law's outputs are finite, also on a fatal
+ * guard bit: its guard block holds the values that were judged (GUARD_* order). */
 int ${P}_step(const ${P}_params *params, const ${P}_measurement *meas,
               const ${P}_reference *ref, ${P}_state *state, casadi_real *tau,
               casadi_real *diag);
 
 /* What the plant's sensors report at a state: the measurement, the true phi (m)
- * and, if guard is not NULL, the true (|det J_sigma|, |det D|). */
+ * and, if guard is not NULL, the true plant's values of the guards (NGUARD, in
+ * GUARD_* order: |det J_sigma|, |det D|, max |phi|, and their scale-free ratios). */
 int ${P}_plant_measure(const ${P}_plant_params *pp, const ${P}_plant_state *x,
                        ${P}_measurement *meas, casadi_real *phi, casadi_real *guard);
 
