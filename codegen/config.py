@@ -15,9 +15,10 @@ import difflib
 import enum
 import math
 import tomllib
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -27,7 +28,7 @@ from codegen.robots import FAMILIES, Family
 from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES
 from codegen.robots.urdf import JOINT_PARAMS as URDF_JOINT_PARAMS
 from codegen.robots.urdf import SURFACES as URDF_SURFACES
-from codegen.robots.urdf import Arm, ToolBody
+from codegen.robots.urdf import Arm, JointLimits, ToolBody, dynamics_only, joint_limits, movable
 from codegen.contact import Contact
 from codegen.spec import Structure
 
@@ -391,6 +392,8 @@ class Config:
     arm: Arm | None = None  # robot = "urdf" only
     contact: tuple[SurfaceContact, ...] = ()  # per constraint row; () is rigid and frictionless everywhere
     approach: Approach | None = None  # None: the task starts on the surface, as the paper's
+    joint_limits: tuple[JointLimits, ...] = ()  # a URDF arm's, per joint used
+    notes: tuple[str, ...] = ()  # defaults taken from the URDF, for the run's summary
 
     @property
     def contact_model(self) -> Contact | None:
@@ -681,12 +684,13 @@ def _sensors(t: _Table, period: float) -> Sensors:
     return sensors
 
 
-def _actuators(t: _Table, n: int) -> Actuators:
-    def limits(key: str) -> tuple[float, ...]:
-        return tuple(v if v > 0 else math.inf for v in t.vector(key, n, 0.0, nonnegative=True))
+def _actuators(t: _Table, n: int, efforts: tuple[float | None, ...] = ()) -> Actuators:
+    """[actuators]; without ``tau_max``, a URDF's ``efforts`` limit the torques (None or 0: no limit)."""
+    def limits(key: str, default: Any = 0.0) -> tuple[float, ...]:
+        return tuple(v if v > 0 else math.inf for v in t.vector(key, n, default, nonnegative=True))
 
-    a = Actuators(tau_max=limits("tau_max"), rate_max=limits("rate_max"),
-                  lag=t.vector("lag", n, 0.0, nonnegative=True))
+    a = Actuators(tau_max=limits("tau_max", [e or 0.0 for e in efforts] if efforts else 0.0),
+                  rate_max=limits("rate_max"), lag=t.vector("lag", n, 0.0, nonnegative=True))
     t.done()
     return a
 
@@ -896,8 +900,7 @@ def _surfaces(t: _Table, rows: list, catalogue: dict,
     return kinds, contacts
 
 
-def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None,
-                                                      tuple[SurfaceContact, ...]]:
+def _shaped_plant(t: _Table, family: Family) -> _Plant:
     """[plant] of a chain built from its links (planar): g, and lists of links, joints and surfaces."""
     links, joints, surfaces = (t.raw(k) for k in ("links", "joints", "surfaces"))
     for key, v in (("links", links), ("joints", joints), ("surfaces", surfaces)):
@@ -921,7 +924,7 @@ def _shaped_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tu
         t.fail("surfaces", f"need fewer constraints than joints (m < n = {n}), got {len(kinds)}")
     t.done()
     robot = family.build(n, tuple(kinds), None)
-    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names), None, tuple(contacts)
+    return _Plant(robot, tuple(kinds), tuple(values[k] for k in robot.param_names), None, tuple(contacts))
 
 
 def _text(t: _Table, key: str) -> str:
@@ -942,16 +945,20 @@ def _tool_body(t: _Table) -> ToolBody:
     return body
 
 
-def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], Arm,
-                                                   tuple[SurfaceContact, ...]]:
+def _urdf_plant(t: _Table, family: Family) -> _Plant:
     """[plant] of a URDF arm: the file (relative to the config), the tool frame, a table per joint
     (its URDF name, and c, k, t, f), the locked joints' values, g, the payload, the surfaces, and
-    the tool mounted on the tool frame: its contact point ``tcp`` and its body ``tool_body``."""
+    the tool mounted on the tool frame: its contact point ``tcp`` and its body ``tool_body``.
+    A joint's link friction ``c`` defaults to its URDF ``<dynamics damping>``."""
     rel = _text(t, "urdf")
     try:
         urdf = (t.path.parent / rel).read_text()
     except OSError as exc:
         t.fail("urdf", f"cannot read {rel!r} (relative to the config): {exc.strerror}")
+    try:
+        moving = movable(ET.fromstring(urdf))
+    except ET.ParseError as exc:
+        t.fail("urdf", f"{rel}: not valid XML: {exc}")
     tool = _text(t, "tool")
     tcp = t.vector("tcp", 3, [0.0, 0.0, 0.0], broadcast=False)
     tool_body = _tool_body(t.table("tool_body")) if t.has("tool_body") else None
@@ -960,11 +967,20 @@ def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tupl
         t.fail("joints", "must be a non-empty list of tables")
     values: dict[str, float] = {"g": t.number("g", nonnegative=True),
                                 "payload": t.number("payload", 0.0, nonnegative=True)}
-    names = []
+    names, notes = [], []
     for j, row in enumerate(joints, 1):
         r = _Table(row, t.path, f"plant.joints[{j - 1}]")
         names.append(_text(r, "name"))
+        if names[-1] not in moving:
+            close = did_you_mean(names[-1], moving)
+            r.fail("name", f"{names[-1]!r} is not among the movable joints of {rel}"
+                   + (f" (did you mean {close!r}?)" if close else "") + f"; its movable joints: {moving}")
+        damping = joint_limits(urdf, (names[-1],))[0].damping
         for p in URDF_JOINT_PARAMS:
+            if p == "c" and not r.has("c") and damping is not None:
+                values[f"c{j}"] = damping
+                notes.append(f"c{j} = {damping:g} N m s/rad from the URDF's <dynamics damping>")
+                continue
             values[f"{p}{j}"] = r.number(p, positive=p != "c", nonnegative=True)
         r.done()
     locked_t = t.table("locked", {})
@@ -975,17 +991,26 @@ def _urdf_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tupl
         t.fail("surfaces", "must be a non-empty list of tables")
     kinds, contacts = _surfaces(t, surfaces, URDF_SURFACES, values)
     t.done()
-    arm = Arm(name=Path(rel).stem, urdf=urdf, joints=tuple(names), tool=tool, locked=locked,
+    # The model hash reads only what the dynamics read: a limit or a damping edited rebuilds nothing.
+    arm = Arm(name=Path(rel).stem, urdf=dynamics_only(urdf), joints=tuple(names), tool=tool, locked=locked,
               tool_body=tool_body, tcp=tcp)  # type: ignore[arg-type]
     try:
         robot = family.build(0, tuple(kinds), arm)
+        limits = joint_limits(urdf, tuple(names))
+        for (name, value), lim in zip(locked, joint_limits(urdf, tuple(k for k, _ in locked))):
+            if not _within(value, lim):
+                t.fail("locked", f"{name} = {value!r} is beyond the URDF's limits [{lim.lower}, {lim.upper}]")
     except (ValueError, KeyError, RuntimeError) as exc:  # adam's and ours: a frame or joint the URDF lacks
         t.fail("urdf", f"{rel}: {exc}")
-    return robot, tuple(kinds), tuple(values[k] for k in robot.param_names), arm, tuple(contacts)
+    return _Plant(robot, tuple(kinds), tuple(values[k] for k in robot.param_names), arm, tuple(contacts),
+                  limits, tuple(notes))
 
 
-def _fixed_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tuple[float, ...], None,
-                                                     tuple[SurfaceContact, ...]]:
+def _within(value: float, lim: JointLimits) -> bool:
+    return (lim.lower is None or value >= lim.lower) and (lim.upper is None or value <= lim.upper)
+
+
+def _fixed_plant(t: _Table, family: Family) -> _Plant:
     """[plant] of a fixed robot: one number per parameter (link friction may be zero), and its
     surface's contact in an optional [plant.wall] table."""
     robot = family.build(0, (), None)
@@ -1000,7 +1025,20 @@ def _fixed_plant(t: _Table, family: Family) -> tuple[Robot, tuple[str, ...], tup
         contacts = (_contact(w, True),) * robot.m
         w.done()
     t.done()
-    return robot, (), plant, None, contacts
+    return _Plant(robot, (), plant, None, contacts)
+
+
+class _Plant(NamedTuple):
+    """What a [plant] reader returns: the robot, its surfaces, the plant's parameter values, the
+    URDF arm, the contact per row, and a URDF's joint limits and what was taken from it (notes)."""
+
+    robot: Robot
+    surfaces: tuple[str, ...]
+    plant: tuple[float, ...]
+    arm: Arm | None
+    contact: tuple[SurfaceContact, ...]
+    limits: tuple[JointLimits, ...] = ()
+    notes: tuple[str, ...] = ()
 
 
 def _touching_rows(family: Family, surfaces: tuple[str, ...], m: int) -> tuple[bool, ...]:
@@ -1019,7 +1057,7 @@ def parse(data: dict, path: Path) -> Config:
     if family is None:
         top.fail("robot", f"must be one of {sorted(FAMILIES)}, got {name!r}")
     reader = _urdf_plant if family.name == "urdf" else _shaped_plant if family.shaped else _fixed_plant
-    robot, surfaces, plant, arm, contact = reader(top.table("plant"), family)
+    robot, surfaces, plant, arm, contact, limits, notes = reader(top.table("plant"), family)
     n, m = robot.n, robot.m
 
     model_t = top.table("model")
@@ -1060,14 +1098,21 @@ def parse(data: dict, path: Path) -> Config:
     if estimator is None and (sensors.dq is None or sensors.dtheta is None):
         top.fail("sensors", "has no velocity sensor (dq or dtheta = \"none\"): add an [estimator] "
                  "table (bandwidth = ... rad/s) so the controller estimates velocities")
-    actuators = _actuators(top.table("actuators"), n) if top.has("actuators") else None
+    actuators = None
+    if top.has("actuators"):
+        act_t = top.table("actuators")
+        efforts = tuple(lim.effort for lim in limits)
+        if any(efforts) and not act_t.has("tau_max"):
+            notes = notes + (f"[actuators] tau_max = {[e or 'none' for e in efforts]} N m from the URDF's "
+                             "effort limits",)
+        actuators = _actuators(act_t, n, efforts)
     targets = _targets(top.table("targets", {}), approach is not None)
     top.done()
     return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
                   mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
                   lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
                   sensors=sensors, actuators=actuators, targets=targets, arm=arm, contact=contact,
-                  approach=approach)
+                  approach=approach, joint_limits=limits, notes=notes)
 
 
 def load_config(path: str | Path) -> Config:

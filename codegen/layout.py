@@ -100,9 +100,11 @@ def guard_fails(key: str, value: float, threshold: float) -> bool:
 
 
 def guard_text(key: str, value: float, threshold: float) -> str:
-    """``|det D| / prod |D_ii| = 3.2e-09 < [guards] D_ratio_min = 1e-06``."""
+    """``|det D| / prod |D_ii| = 3.2e-09 < [guards] D_ratio_min = 1e-06``, the value with as many
+    digits as it takes to tell it from the threshold (0.19996 < 0.2, not 0.2 < 0.2)."""
     sign = ">" if key == "phi_max" else "<"
-    return f"{GUARD_LABELS[key]} = {value:.3g} {sign} [guards] {key} = {threshold:.3g}"
+    digits = next((d for d in range(3, 17) if f"{value:.{d}g}" != f"{threshold:.{d}g}"), 17)
+    return f"{GUARD_LABELS[key]} = {value:.{digits}g} {sign} [guards] {key} = {threshold:.3g}"
 
 
 def control_layout(n: int, m: int, n_xc: int, compensation: bool = False, approach: bool = False) -> Layout:

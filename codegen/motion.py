@@ -168,3 +168,22 @@ def desired_motion(robot: Robot, p: np.ndarray, drivers: Sequence[int], driver_m
         raise SurfaceError(f"the desired motion leaves the contact surface near t={t[worst]:.3f} s "
                            f"(|phi| = {residual.ravel()[worst]:.2e})")
     return qf.T, dq.T, ddq.T
+
+
+def beyond_limits(limits: Sequence, t: np.ndarray, q: np.ndarray, dq: np.ndarray) -> str | None:
+    """The first joint whose desired motion leaves its URDF limits (``limits`` per joint, a
+    :class:`codegen.robots.urdf.JointLimits` each; None bounds nothing), naming the joint, the
+    limit and the time; None if the motion keeps within them all."""
+    for j, lim in enumerate(limits):
+        for what, signal, low, high, unit in (("position", q[:, j], lim.lower, lim.upper, "rad"),
+                                              ("speed", np.abs(dq[:, j]), None, lim.velocity, "rad/s")):
+            over = np.flatnonzero(((signal < low) if low is not None else False)
+                                  | ((signal > high) if high is not None else False))
+            if over.size:
+                k = int(over[0])
+                bound = (f"[{-np.inf if low is None else low:g}, {np.inf if high is None else high:g}]"
+                         if what == "position" else f"{high:g}")
+                return (f"joint {j + 1} ({lim.name}) leaves its URDF {what} limit {bound} {unit} at "
+                        f"t={t[k]:.2f} s ({signal[k]:.4g} {unit})")
+    return None
+

@@ -67,8 +67,8 @@ class Candidate:
         return None
 
 
-def coarse_motion(config: Config, constraint: ConstraintFn | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The plant's desired motion every COARSE_DT s: the times and q, one row per time.
+def coarse_motion(config: Config, constraint: ConstraintFn | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The plant's desired motion every COARSE_DT s: the times, q and q', one row per time.
 
     It is also the check that the motion is reachable at all, before anything
     is simulated: ``runtime simulate`` calls it first, with the compiled
@@ -80,9 +80,9 @@ def coarse_motion(config: Config, constraint: ConstraintFn | None = None) -> tup
         If the desired motion leaves the plant's contact surface, naming the time.
     """
     t = np.arange(0.0, config.simulation.t_end + COARSE_DT / 2, COARSE_DT)
-    q = desired_motion(config.robot, np.array(config.plant), config.drivers, config.driver_motion,
-                       config.q_sigma_guess, t, constraint=constraint)[0]
-    return t, q
+    q, dq, _ = desired_motion(config.robot, np.array(config.plant), config.drivers, config.driver_motion,
+                              config.q_sigma_guess, t, constraint=constraint)
+    return t, q, dq
 
 
 def evaluate(config: Config) -> list[Candidate]:
@@ -97,7 +97,7 @@ def evaluate(config: Config) -> list[Candidate]:
     n, m = robot.n, robot.m
     params = {"plant": np.array(config.plant), "model": model_parameters(config)}
     limits = {key: getattr(config.guards, key) for key in GUARDS}
-    t, qs = coarse_motion(config)
+    t, qs, _ = coarse_motion(config)
     q = ca.SX.sym("q", n)
     p = ca.SX.sym("p", robot.n_p)
     zero = ca.DM.zeros(n)

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: d93ab35516335150
+ * Model hash: f2fbbdbc22eb8908
  * SX operations: controller 651, controller_steady 461, plant_rk4 627, plant_output 172, sample 1286, sample_steady 1097, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include "fjr_real.h"

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: d6038d1dd5df8a12
+ * Model hash: 30ac85b03a74af89
  * SX operations: controller 1603, controller_steady 1046, plant_rk4 2624, plant_output 700, sample 4272, sample_steady 3716, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>

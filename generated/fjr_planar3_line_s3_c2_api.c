@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 0b56fa66ae0606d0
+ * Model hash: 398b7c7d71016815
  * SX operations: controller 1616, controller_steady 1073, plant_rk4 2405, plant_output 657, sample 4071, sample_steady 3529, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 2c5ef8212a9bd923
+ * Model hash: d3be8e53e2e7ee27
  * SX operations: controller 2852, controller_steady 1918, plant_rk4 4534, plant_output 1252, sample 7506, sample_steady 6573, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include "fjr_real.h"

@@ -85,7 +85,7 @@ def _check_reachable(config, lib) -> None:
     import dataclasses
 
     from codegen.config import ConfigError
-    from codegen.motion import SurfaceError
+    from codegen.motion import SurfaceError, beyond_limits
     from codegen.selection import coarse_motion
 
     sim = config.simulation
@@ -94,10 +94,24 @@ def _check_reachable(config, lib) -> None:
               file=sys.stderr)
         config = dataclasses.replace(config, simulation=dataclasses.replace(sim, t_end=REACH_HORIZON))
     try:
-        coarse_motion(config, lib.phi_J)
+        t, q, dq = coarse_motion(config, lib.phi_J)
     except SurfaceError as exc:
         raise ConfigError(f"{config.path.name}: [reference] {exc}; nothing was simulated "
                           f"(`python -m runtime select-joints` shows the motion's reach)") from None
+    beyond = beyond_limits(config.joint_limits, t, q, dq)
+    if beyond:
+        raise ConfigError(f"{config.path.name}: [reference] the desired motion's {beyond}; nothing was simulated")
+    if config.arm is not None:
+        import numpy as np
+
+        from codegen.robots.urdf import flange_side
+        for k, phi in flange_side(config.robot, config.arm, config.surfaces, q[0], np.array(config.plant)).items():
+            if phi > 0:
+                raise ConfigError(
+                    f"{config.path.name}: [plant.surfaces[{k}]] its normal points out of the surface: at the start "
+                    f"the TCP is on it and the flange ({config.arm.tool}) {phi:.3g} m inside it; a surface's normal "
+                    "points into it, the way the tool pushes (down, nz = -1, for a table below the tool); "
+                    "nothing was simulated")
 
 
 def _progress(done: int, total: int) -> None:
@@ -128,6 +142,8 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     sim = config.simulation
     print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
           f"{lib.path.name} ...", flush=True)
+    for note in config.notes:
+        print(f"  from the URDF: {note}")
     loop_start = time.perf_counter()
     stopped = interrupted = None
     try:
@@ -151,7 +167,7 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
 
     def write_record(path: Path, written) -> None:
         record = run_record(result, lib.path, lib.manifest.model_hash)
-        record.update(stopped=str(stopped) if stopped else None, interrupted=interrupted is not None or written.interrupted,
+        record.update(from_urdf=list(config.notes), stopped=str(stopped) if stopped else None, interrupted=interrupted is not None or written.interrupted,
                       samples_computed=computed, samples_kept=len(result.t), decimate=args.decimate,
                       verdict="PASS" if verdict.passed(checks) else "FAIL", files=list(written.files),
                       loop_time_s=loop_time, wall_time_s=time.perf_counter() - STARTED)

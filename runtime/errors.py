@@ -76,7 +76,8 @@ class NonFiniteState(ControllerFault):
 class ContactLost(ControllerFault):
     condition = ("contact lost: the true lambda went negative or to zero, so a real wall would have let go "
                  "(or a compliant one was left)")
-    fix = ("lower the gains rho^2/eps or raise lambda^d; or set [simulation] contact_lost = \"warn\" "
+    fix = ("lower the gains rho^2/eps or raise lambda^d; lost at once, check that the surface's normal points "
+           "into it, the way the tool pushes; or set [simulation] contact_lost = \"warn\" "
            "to study the run as if the wall could pull")
 
 

@@ -54,3 +54,20 @@ def test_the_header_defines_each_bit_once_and_fatal_as_the_api_documents(config)
 def test_every_fatal_bit_names_exactly_one_exception():
     named = [bit for bit, _ in errors.FAULTS]
     assert sorted(named) == sorted(bit for bit in Status if bit & errors.FATAL)
+
+
+def test_a_guard_detail_names_the_guard_that_fired_with_its_value_threshold_and_key():
+    # GUARDS order: det_J_sigma_min, det_D_min, phi_max, J_sigma_ratio_min, D_ratio_min.
+    thresholds = [0.2, 0.0, 1e-3, 1e-3, 1e-6]
+    model = [0.19996, 1e-30, 5e-4, 0.7, 0.02]
+    plant = [0.5, 1e-30, 0.0, 0.6, 3e-9]
+    status = Status.J_SIGMA_SINGULAR | Status.PLANT_D_SINGULAR
+    detail = errors.guard_detail(status, thresholds, model, plant)
+    # Enough digits to tell the value from its threshold; only the guards that fail, by whose they are.
+    assert detail == ("|det J_sigma| = 0.19996 < [guards] det_J_sigma_min = 0.2; "
+                      "the true plant's |det D| / prod |D_ii| = 3e-09 < [guards] D_ratio_min = 1e-06")
+    assert errors.guard_detail(Status.CONSTRAINT_RESIDUAL, thresholds, [0, 0, 2e-3, 1, 1]) == \
+        "max |phi| = 0.002 > [guards] phi_max = 0.001"
+    nan = float("nan")  # a NaN ratio fails: a zero gradient
+    assert "J_sigma| / prod |J_i| = nan < [guards] J_sigma_ratio_min" in errors.guard_detail(
+        Status.J_SIGMA_SINGULAR, thresholds, [1, 1, 0, nan, 1])

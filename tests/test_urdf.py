@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import casadi as ca
@@ -239,7 +240,12 @@ def test_the_generated_c_matches_pinocchio(arm_library):
 
 @pytest.mark.parametrize("edit,message", [
     (lambda d: d["plant"].update(urdf="urdf/nowhere.urdf"), r"\[plant.urdf\] cannot read 'urdf/nowhere.urdf'"),
-    (lambda d: d["plant"]["joints"][5].update(name="wrist9"), r"\[plant.urdf\] .*ur5.urdf: .*joint6"),
+    (lambda d: d["plant"]["joints"][5].update(name="wrist9"),
+     r"\[plant.joints\[5\].name\] 'wrist9' is not among the movable joints of urdf/ur5.urdf; its movable joints: "
+     r"\['joint1', .*'joint6'\]"),
+    (lambda d: d["plant"]["joints"][5].update(name="jiont6"), r"'jiont6' .* \(did you mean 'joint6'\?\)"),
+    (lambda d: d["plant"].update(locked={"joint6": 7.0}) or d["plant"]["joints"].pop(),
+     r"\[plant.locked\] joint6 = 7.0 is beyond the URDF's limits \[-6.2832, 6.2832\]"),
     (lambda d: d["plant"].update(tool="flange"), r"\[plant.urdf\] .*ur5.urdf: .*flange"),
     (lambda d: d["plant"]["surfaces"][0].update(type="line"), r"\[plant.surfaces\[0\].type\] must be one of"),
     (lambda d: d["plant"]["joints"][0].update(k=-1.0), r"\[plant.joints\[0\].k\] must be > 0"),
@@ -284,6 +290,15 @@ def test_select_joints_scores_a_spatial_arm_whose_base_joint_cannot_press():
     shoulder = candidates[(1,)]
     assert shoulder.j_min["plant"] > 0.1 and shoulder.d_min["plant"] < 1e-6 and shoulder.failure() is None
     assert choose(config) == config.sigma == (1,)
+
+
+@pytest.fixture(scope="module")
+def ur5_library():
+    """The shipped UR5 table task's library (built on demand, once)."""
+    from codegen.config import load_config
+    from runtime.library import load
+
+    return load(load_config(URDF.parent / "ur5_table.toml").structure, say=lambda msg: None)
 
 
 @pytest.fixture(scope="module", params=["ur5_table", "ur5_table_hardware"])
@@ -465,3 +480,121 @@ def test_the_default_guards_let_a_7_dof_arm_run_where_its_det_D_is_1e_30():
     assert got["D_ratio_min"] == pytest.approx(np.linalg.det(Dv) / np.prod(np.diag(Dv)), rel=1e-9)
     assert got["J_sigma_ratio_min"] == pytest.approx(abs(Jv[1]) / np.linalg.norm(Jv), rel=1e-12)
     assert got["D_ratio_min"] > 1e-3 and got["J_sigma_ratio_min"] > 0.1  # far from both default thresholds
+
+
+def test_joint_limits_are_what_pinocchio_reads_from_the_vendor_urdf():
+    """Position, speed and effort limits and the damping of each joint, against Pinocchio's own URDF reader."""
+    from codegen.robots.urdf import joint_limits
+
+    text = vendor_urdf("kinova.urdf")
+    model = pin.buildModelFromXML(text)
+    names = [model.names[i] for i in range(1, model.njoints) if model.joints[i].nv == 1]
+    limits = joint_limits(text, tuple(names))
+    assert len(limits) >= 6
+    for lim in limits:
+        i = model.getJointId(lim.name)
+        idx_q, idx_v = model.joints[i].idx_q, model.joints[i].idx_v
+        assert lim.effort == pytest.approx(model.effortLimit[idx_v])
+        assert lim.velocity == pytest.approx(model.velocityLimit[idx_v])
+        assert lim.damping == pytest.approx(model.damping[idx_v])
+        if model.joints[i].nq == 1:  # a continuous joint (nq = 2) has no position limits
+            assert (lim.lower, lim.upper) == pytest.approx((model.lowerPositionLimit[idx_q],
+                                                            model.upperPositionLimit[idx_q]))
+
+
+def _ur5_task_with(tmp_path, urdf_edit=lambda u: u, config_edit=lambda c: c):
+    """configs/ur5_table.toml and its URDF copied to tmp_path, each edited as a text."""
+    (tmp_path / "urdf").mkdir(parents=True, exist_ok=True)
+    (tmp_path / "urdf" / "ur5.urdf").write_text(urdf_edit(UR5))
+    path = tmp_path / "ur5_table.toml"
+    path.write_text(config_edit((URDF.parent / "ur5_table.toml").read_text()))
+    return path
+
+
+def test_a_limit_or_a_damping_edit_leaves_the_model_hash_and_a_mass_edit_does_not(tmp_path):
+    """The hash reads only what the dynamics read: new limits, dampings or comments rebuild nothing."""
+    from codegen.config import load_config
+    from codegen.spec import model_hash
+
+    shipped = model_hash(load_config(URDF.parent / "ur5_table.toml").structure)
+    edits = [lambda u: u.replace('effort="150"', 'effort="90"').replace('velocity="3.15"', 'velocity="2.0"'),
+             lambda u: u.replace('<limit lower="-6.2832"', '<dynamics damping="0.3"/><limit lower="-6.0"'),
+             lambda u: u.replace("<robot", "<!-- a vendor's comment -->\n<robot", 1)]
+    for k, edit in enumerate(edits):
+        assert edit(UR5) != UR5
+        assert model_hash(load_config(_ur5_task_with(tmp_path / str(k), edit)).structure) == shipped
+    heavier = _ur5_task_with(tmp_path / "m", lambda u: u.replace('<mass value="3.7"/>', '<mass value="3.8"/>', 1))
+    assert model_hash(load_config(heavier).structure) != shipped
+
+
+def test_the_urdf_gives_the_link_damping_and_the_actuators_effort_limits_where_the_config_is_silent(tmp_path):
+    from codegen.config import load_config
+
+    damped = lambda u: u.replace('<limit lower="-6.2832"', '<dynamics damping="0.7"/><limit lower="-6.2832"', 1)
+    silent = lambda c: c.replace('{ name = "joint1", k = 3.0e4, t = 0.13, f = 2.0, c = 0.02 }',
+                                 '{ name = "joint1", k = 3.0e4, t = 0.13, f = 2.0 }') + "\n[actuators]\nlag = 1e-4\n"
+    config = load_config(_ur5_task_with(tmp_path, damped, silent))
+    values = dict(zip(config.robot.param_names, config.plant))
+    assert values["c1"] == 0.7 and values["c2"] == 0.02
+    assert config.actuators.tau_max == (150.0,) * 6  # the effort="150" of each of the file's joints
+    assert any("c1 = 0.7" in n for n in config.notes) and any("effort limits" in n for n in config.notes)
+    # Given in the config, the config's values hold, and nothing is noted.
+    config = load_config(_ur5_task_with(tmp_path, damped, lambda c: c + "\n[actuators]\ntau_max = 30.0\n"))
+    assert dict(zip(config.robot.param_names, config.plant))["c1"] == 0.02
+    assert config.actuators.tau_max == (30.0,) * 6 and config.notes == ()
+
+
+def test_a_link_damping_the_urdf_does_not_give_is_still_asked_for(tmp_path):
+    from codegen.config import ConfigError, load_config
+
+    silent = lambda c: c.replace('{ name = "joint1", k = 3.0e4, t = 0.13, f = 2.0, c = 0.02 }',
+                                 '{ name = "joint1", k = 3.0e4, t = 0.13, f = 2.0 }')
+    with pytest.raises(ConfigError, match=r"\[plant.joints\[0\].c\] is missing"):
+        load_config(_ur5_task_with(tmp_path, config_edit=silent))
+
+
+@pytest.mark.parametrize("edit,message", [
+    (lambda u: u.replace('<limit lower="-6.2832" upper="6.2832"', '<limit lower="-0.1" upper="0.1"', 1),
+     r"joint 1 \(joint1\) leaves its URDF position limit \[-0.1, 0.1\] rad at t=0\.5[23] s \(0\.10"),
+    (lambda u: u.replace('velocity="3.15"', 'velocity="0.15"', 1),
+     r"joint 1 \(joint1\) leaves its URDF speed limit 0.15 rad/s at t=0\.00 s \(0\.2 rad/s\)"),
+])
+def test_a_motion_beyond_a_joint_limit_is_refused_before_it_is_simulated(tmp_path, ur5_library, edit, message):
+    """The base sweeps 0.2 sin(t) rad: a limit of 0.1 rad is crossed at asin(1/2) = 0.52 s, and one of
+    0.15 rad/s at the start, and simulate says which joint, which limit and when, in one line, with exit 2. The
+    limit is not in the model hash, so the shipped arm's library serves."""
+    import subprocess
+    import sys
+
+    path = _ur5_task_with(tmp_path, edit)
+    proc = subprocess.run([sys.executable, "-m", "runtime", "simulate", str(path), "--out", str(tmp_path / "o"),
+                           "--no-figure"], capture_output=True, text=True, cwd=URDF.parent.parent, timeout=600)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and re.search(message, lines[0]) and "nothing was simulated" in lines[0], lines
+    assert not (tmp_path / "o" / "trajectory.csv").exists()
+
+
+
+def test_a_table_normal_of_the_wrong_sign_is_named_before_the_run(tmp_path, ur5_library):
+    """With nz = +1 the table's normal points up, out of it: the model's push would pull. The start
+    still puts the pad on the plane, but the flange, 10 cm up the tool, is then inside the
+    'surface'. simulate names the surface and the normal, in one line, with exit 2."""
+    import subprocess
+    import sys
+
+    from codegen.config import load_config
+    from codegen.robots.urdf import flange_side
+    from codegen.selection import coarse_motion
+
+    config = load_config(URDF.parent / "ur5_table.toml")
+    q0 = coarse_motion(config)[1][0]
+    side = flange_side(config.robot, config.arm, config.surfaces, q0, np.array(config.plant))
+    assert side == {0: pytest.approx(-0.10, abs=1e-3)}  # the right sign: the flange 10 cm above, outside
+    flipped = _ur5_task_with(tmp_path, config_edit=lambda c: c.replace("nz = -1.0", "nz = 1.0"))
+    proc = subprocess.run([sys.executable, "-m", "runtime", "simulate", str(flipped), "--out", str(tmp_path / "o"),
+                           "--no-figure"], capture_output=True, text=True, cwd=URDF.parent.parent, timeout=600)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "[plant.surfaces[0]] its normal points out of the surface" in lines[0], lines
+    assert re.search(r"the flange \(tool0\) 0\.(09[5-9]|10)\d* m inside it", lines[0]), lines[0]

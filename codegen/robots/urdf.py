@@ -117,6 +117,68 @@ def movable(root: ET.Element) -> list[str]:
     return [j.get("name") for j in root.findall("joint") if j.get("type") != "fixed"]
 
 
+# What a URDF says that the rigid-body dynamics do not read: a joint's limits, its damping and
+# friction, its safety and calibration data, and the vendor's ROS and Gazebo blocks.
+_NOT_DYNAMICS = ("limit", "dynamics", "safety_controller", "calibration")
+_NOT_ROBOT = ("transmission", "gazebo")
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """What a joint's ``<limit>`` and ``<dynamics>`` say (None where the URDF is silent): the
+    position range (rad, or m), the speed (rad/s) and effort (N m) limits, and the viscous
+    damping (N m s/rad) and Coulomb friction (N m) of the joint."""
+
+    name: str
+    lower: float | None = None
+    upper: float | None = None
+    velocity: float | None = None
+    effort: float | None = None
+    damping: float | None = None
+    friction: float | None = None
+
+
+def joint_limits(urdf: str, joints: tuple[str, ...]) -> tuple[JointLimits, ...]:
+    """Each of ``joints``' limits and dynamics as the URDF gives them. A continuous joint has no
+    position range, whatever its ``<limit>`` says (the URDF specification)."""
+    root = ET.fromstring(urdf)
+    by_name = {j.get("name"): j for j in root.findall("joint")}
+    out = []
+    for name in joints:
+        joint = by_name.get(name)
+        if joint is None:
+            raise ValueError(f"joint {name!r} is not in the URDF: {_named([name], movable(root))}")
+        values: dict[str, float | None] = {}
+        for tag, keys in (("limit", ("lower", "upper", "velocity", "effort")), ("dynamics", ("damping", "friction"))):
+            el = joint.find(tag)
+            for key in keys:
+                raw = el.get(key) if el is not None else None
+                try:
+                    values[key] = None if raw is None else float(raw)
+                except ValueError:
+                    raise ValueError(f"joint {name!r}: <{tag} {key}={raw!r}> is not a number") from None
+        if joint.get("type") == "continuous":
+            values["lower"] = values["upper"] = None
+        out.append(JointLimits(name=name, **values))
+    return tuple(out)
+
+
+def dynamics_only(urdf: str) -> str:
+    """The URDF without what its rigid-body dynamics do not read (:data:`_NOT_DYNAMICS` of each
+    joint, the vendor's :data:`_NOT_ROBOT` blocks, comments and layout): the text whose bytes
+    enter the model hash, so that a limit, a damping or a comment edited rebuilds nothing."""
+    root = ET.fromstring(urdf)
+    for tag in _NOT_ROBOT:
+        for el in root.findall(tag):
+            root.remove(el)
+    for joint in root.findall("joint"):
+        for tag in _NOT_DYNAMICS:
+            for el in joint.findall(tag):
+                joint.remove(el)
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
 def _closest(name: str, candidates: list[str]) -> str:
     match = difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)
     return f" (did you mean {match[0]!r}?)" if match else ""
@@ -337,3 +399,27 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
         contact_point=lambda qq, pp: f_x(qq),
         surface_normals=lambda qq, pp: f_normals(qq, pp),
     )
+
+
+def flange_side(robot: Robot, arm: Arm, surfaces: tuple[str, ...], q: np.ndarray, p: np.ndarray) -> dict[int, float]:
+    """Each point surface's phi at the tool frame's origin (the flange), at ``q``, by its index
+    in ``surfaces``, for a TCP offset from the flange (none without one). The tool reaches the surface from outside it, so the flange
+    lies on its free side, phi < 0, when the TCP is on it: phi > 0 there says the surface's
+    normal points the wrong way (out of it, not the way the tool pushes)."""
+    if not any(arm.tcp):
+        return {}
+    T = np.array(_tool_pose(robot)(q))
+    R, x = T[:3, :3], T[:3, 3]
+    flange = x - R @ np.array(arm.tcp)
+    values = dict(zip(robot.param_names, p))
+    out = {}
+    for k, s in enumerate(surfaces):
+        if SURFACES[s].touches:
+            sp = {name: values[f"s{k + 1}_{name}"] for name in SURFACES[s].params}
+            out[k] = float(SURFACES[s].phi(ca.DM(flange), ca.DM(R), sp)[0])
+    return out
+
+
+def _tool_pose(robot: Robot) -> ca.Function:
+    q = ca.SX.sym("q", robot.n)
+    return ca.Function("tool", [q], [robot.tool_pose(q)])
