@@ -450,6 +450,15 @@ def _sweep(args: argparse.Namespace) -> int:
     return EXIT_PASS if summary["pass"] else EXIT_MISSED
 
 
+def _worst_and_failed(v: dict) -> str:
+    """The verify's worst errors over the draws that ran to the end, and the others by their cause."""
+    pos, force = v["worst_position_error_max"], v["worst_force_error_rms_relative"]
+    errors = (f"worst position error {pos:.3g} rad, worst force RMS {force:.2%}" if math.isfinite(pos)
+              and math.isfinite(force) else "no error to report: no fresh draw ran to the end")
+    failed = ", ".join(f"{why} on {count}" for why, count in sorted(v["failed"].items()))
+    return errors + (f"; stopped early: {failed} of {v['draws']} draws" if failed else "")
+
+
 def _tune(args: argparse.Namespace) -> int:
     from runtime.analyses import autotune
 
@@ -458,6 +467,7 @@ def _tune(args: argparse.Namespace) -> int:
     options = dict(draws=args.draws, budget=args.budget, seed=args.seed, workers=args.workers,
                    scheduler=args.scheduler, resume=args.resume, verify=args.verify, box=args.box,
                    sampler=args.sampler, integral=not args.no_integral, progress=sys.stderr.isatty())
+    say = (lambda line: print(f"  {line}", flush=True))
     try:
         if frontier:
             def say(r: dict) -> None:
@@ -468,7 +478,7 @@ def _tune(args: argparse.Namespace) -> int:
             autotune.tune_frontier(args.config, *frontier, out, report=say, **options)
             print(f"wrote {out}/frontier.csv and frontier.png")
             return EXIT_PASS
-        result = autotune.tune(args.config, out=out, **options)
+        result = autotune.tune(args.config, out=out, report=say, **options)
     except autotune.TuneInterrupted as stop:
         print(f"interrupted: {stop.evaluated} of {stop.budget} candidates are saved in {stop.out}; continue with the "
               f"same command and --resume", file=sys.stderr)
@@ -479,7 +489,8 @@ def _tune(args: argparse.Namespace) -> int:
           f"{rr['draws']} draws, the best of {len(rr['finalists'])} finalists (tuning cost {s['tuning_cost']:.4g} on "
           f"{s['draws']}; the start's {s['start_cost']:.4g}; <= 1 meets every target)")
     print("  " + ", ".join(f"{k} = {v:.4g}" for k, v in s["best"].items()))
-    print(f"wrote tuned.toml, summary.json, history.csv and convergence.png in {out}/ in {s['wall_time_s']:.0f} s")
+    print(f"wrote tuned.toml, summary.json, history.csv and convergence.png in {out}/; the command took "
+          f"{time.perf_counter() - STARTED:.0f} s (the search {s['search_time_s']:.0f} s)")
     v = s["verify"]
     if v is None:
         met = s["cost"] <= 1.0
@@ -489,8 +500,7 @@ def _tune(args: argparse.Namespace) -> int:
     word = "PASS" if v["pass"] else "FAIL"
     print(f"verdict: {word}, {v['pass_rate']:.1%} of {v['draws']} fresh draws met every target "
           f"({'at least' if v['pass'] else 'below'} the required {v['pass_rate_required']:.1%}, [targets] pass_rate); "
-          f"worst position error {v['worst_position_error_max']:.3g} rad, worst force RMS "
-          f"{v['worst_force_error_rms_relative']:.2%}")
+          + _worst_and_failed(v))
     return EXIT_PASS if v["pass"] else EXIT_MISSED
 
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import re
 import subprocess
 import sys
+import time
 
 import numpy as np
 import pytest
@@ -114,6 +116,30 @@ def test_a_tuned_urdf_config_still_finds_its_urdf_from_where_it_is_written(tmp_p
     assert back.arm == arm.arm and back.plant == arm.plant
 
 
+def test_an_absolute_urdf_path_is_kept_as_the_user_wrote_it(tmp_path):
+    config_text = (ROOT / "configs" / "ur5_table.toml").read_text()
+    absolute = (ROOT / "configs" / "urdf" / "ur5.urdf").resolve()
+    path = tmp_path / "mine.toml"
+    path.write_text(config_text.replace('urdf = "urdf/ur5.urdf"', f'urdf = "{absolute}"'))
+    arm = load_config(path)
+    where = tmp_path / "out"
+    where.mkdir()
+    text = tuned_toml(arm, {d.key: d.start for d in space(arm)}, "", where)
+    assert f'urdf = "{absolute}"' in text
+
+
+def test_a_failed_verify_is_named_by_its_cause_not_as_a_nan_error():
+    from runtime.cli import _worst_and_failed
+
+    v = {"draws": 3, "worst_position_error_max": math.nan, "worst_force_error_rms_relative": math.nan,
+         "failed": {"ContactLost": 2, "NonFiniteState": 1}}
+    line = _worst_and_failed(v)
+    assert "nan" not in line and "ContactLost on 2, NonFiniteState on 1 of 3 draws" in line
+    v.update(worst_position_error_max=2e-3, worst_force_error_rms_relative=0.02, failed={"ContactLost": 1})
+    assert _worst_and_failed(v) == ("worst position error 0.002 rad, worst force RMS 2.00%; "
+                                    "stopped early: ContactLost on 1 of 3 draws")
+
+
 def _row(status="ok", t_stop=10.0, pos=1e-3, force=0.01, lam=2.0):
     return {"status": status, "t_stop": t_stop, "position_error_max_q1": pos, "position_error_max": pos,
             "force_error_rms_relative_1": force, "force_error_rms_relative": force,
@@ -146,8 +172,29 @@ def _history(path):
 @pytest.fixture(scope="module")
 def searched(short, tmp_path_factory):
     out = tmp_path_factory.mktemp("search")
-    result = autotune.tune(short, draws=2, budget=14, out=out, workers=2, verify=3, progress=False)
+    lines: list[str] = []
+    started = time.perf_counter()
+    result = autotune.tune(short, draws=2, budget=14, out=out, workers=2, verify=3, progress=False,
+                           report=lines.append)
+    result.summary["measured_here_s"] = time.perf_counter() - started
+    (out / "report.txt").write_text("\n".join(lines))
     return out, result
+
+
+def test_a_search_reports_each_generation_and_the_time_of_the_whole_command(searched):
+    """A line per generation (without a terminal there is no progress bar), then one per stage
+    after the search; the summary's time is the whole call's, search, re-rank and verify."""
+    out, result = searched
+    lines = (out / "report.txt").read_text().splitlines()
+    generations = [ln for ln in lines if ln.startswith("generation ")]
+    assert generations and re.fullmatch(r"generation 0: \d+/14 candidates, best cost [0-9.e+-]+ \(candidate \d+, "
+                                        r"\d of 2 draws passed(, [A-Za-z,]+)?\), \d+ s", generations[0]), generations
+    assert [int(ln.split("/")[0].split()[-1]) for ln in generations] == sorted(
+        int(ln.split("/")[0].split()[-1]) for ln in generations)
+    assert any(ln.startswith("searched 14 candidates") for ln in lines)
+    assert lines[-1].startswith("verifying candidate")
+    s = result.summary
+    assert s["search_time_s"] < s["wall_time_s"] <= s["measured_here_s"]
 
 
 def test_a_search_starts_at_the_config_and_keeps_its_best(searched, short):

@@ -245,7 +245,8 @@ def _check(draws: int, budget: int, verify: int, box: float) -> None:
 def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int = 0, workers: int | None = None,
          scheduler: str | None = None, resume: bool = False, verify: int = 50, box: float = 0.10,
          sampler: str = "random-sign", integral: bool = True, progress: bool = True,
-         cost: Callable[[Sequence[Mapping], Config], float] = worst_case) -> TuneResult:
+         cost: Callable[[Sequence[Mapping], Config], float] = worst_case,
+         report: Callable[[str], None] | None = None) -> TuneResult:
     """Search the gains of ``config_path`` with CMA-ES; write tuned.toml, summary.json,
     history.csv and convergence.png into ``out``.
 
@@ -264,6 +265,9 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     progress : a progress bar with the best cost so far, on stderr.
     cost : ``cost(rows, config) -> float`` over one candidate's draw rows (``sweep`` columns plus
         ``t_stop``); lower is better. The default is :func:`worst_case`.
+    report : called with one line per generation (its best cost, how many of the best's draws
+        passed, the candidates done and the time so far) and per stage after the search, so a
+        log shows where a long search is without a terminal's progress bar.
 
     Returns
     -------
@@ -273,6 +277,8 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     from dask.distributed import as_completed
     from tqdm import tqdm
 
+    entered = time.perf_counter()
+    say = report or (lambda line: None)
     _check(draws, budget, verify, box)
     # A start near a bound is moved by cma's boundary repair, after which cma no longer knows it
     # as injected and warns at the tell; the candidate is evaluated as asked all the same.
@@ -379,11 +385,17 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
                 generation.sort(key=lambda r: r["candidate"])
                 state.es.tell(state.pending, [r["cost"] for r in generation])
                 best = best_so_far()
+                say(f"generation {state.generation}: {len(history)}/{budget} candidates, best cost {best['cost']:.3g} "
+                    f"(candidate {best['candidate']}, {best['draws_passed']} of {draws} draws passed"
+                    + (f", {best['status']}" if best["status"] != "ok" else "")
+                    + f"), {time.perf_counter() - started:.0f} s")
                 if best["stage"] == "full":
                     state.probe = int(best["worst_draw"])
                 state.pending, state.generation = None, state.generation + 1
                 _save(state, state_path)
             bar.close()
+            say(f"searched {len(history)} candidates in {time.perf_counter() - started:.0f} s; re-ranking the "
+                f"{RERANK_TOP} best on {(1 + RERANK_FACTOR) * draws} draws")
             extra = draw_factors(RERANK_FACTOR * draws, len(config.robot.uncertain), box, sampler, seed + 2)
             finalists = rerank(client, config_path, config, dims, history, np.vstack([factors, extra]), cost,
                                progress)
@@ -391,7 +403,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
         bar.close()
         raise TuneInterrupted(out, len(history), budget) from None
     return _finish(config, config_path, dims, history, finalists, out, seed, verify, box, sampler, workers,
-                   scheduler, progress, meta)
+                   scheduler, progress, meta, say, entered)
 
 
 def rerank(client, config_path: Path, config: Config, dims: Sequence[Dimension], history: Sequence[Mapping],
@@ -430,12 +442,12 @@ def rerank(client, config_path: Path, config: Config, dims: Sequence[Dimension],
 def tuned_toml(config: Config, values: Mapping[str, float], header: str, where: Path) -> str:
     """``config``'s own TOML with the searched numbers replaced, its comments kept (tomlkit):
     a config ``simulate`` runs as it is from directory ``where``, to which a URDF arm's
-    ``[plant] urdf``, relative to its config, is made relative."""
+    ``[plant] urdf``, relative to its config, is made relative (an absolute one is kept)."""
     import tomlkit
 
     data = tomlkit.parse(config.path.read_text())
     plant = data.get("plant")
-    if plant is not None and "urdf" in plant:
+    if plant is not None and "urdf" in plant and not Path(str(plant["urdf"])).is_absolute():
         urdf = (config.path.parent / str(plant["urdf"])).resolve()
         plant["urdf"] = Path(os.path.relpath(urdf, where.resolve())).as_posix()
 
@@ -469,7 +481,7 @@ def tuned_toml(config: Config, values: Mapping[str, float], header: str, where: 
 
 
 def _finish(config, config_path, dims, history, finalists, out, seed, verify, box, sampler, workers, scheduler,
-            progress, meta) -> TuneResult:
+            progress, meta, say, entered) -> TuneResult:
     chosen = finalists[0]
     best = next(r for r in history if r["candidate"] == chosen["candidate"])
     values = {d.key: best[d.key] for d in dims}
@@ -484,6 +496,7 @@ def _finish(config, config_path, dims, history, finalists, out, seed, verify, bo
         tmp.write_text(tuned_toml(config, values, header, out))
     fresh = None
     if verify:
+        say(f"verifying candidate {best['candidate']} on {verify} fresh draws")
         where = out / "verify"
         table = sweep.run_sweep(str(tuned), verify, box, sampler, seed + 1, where, workers=workers,
                                 scheduler=scheduler, resume=(where / "sweep.json").exists(), progress=progress)
@@ -500,7 +513,7 @@ def _finish(config, config_path, dims, history, finalists, out, seed, verify, bo
                    "worst_position_error_max": fresh["variants"]["robust"]["worst_position_error_max"],
                    "worst_force_error_rms_relative": fresh["variants"]["robust"]["worst_force_error_rms_relative"],
                    "failed": fresh["variants"]["robust"]["failed"]},
-               "wall_time_s": history[-1]["wall_s"]}
+               "search_time_s": history[-1]["wall_s"], "wall_time_s": time.perf_counter() - entered}
     write_json(summary, out / "summary.json")
     plot_convergence(history, out / "convergence.png", config_path.name, chosen=best["candidate"])
     return TuneResult(values=values, cost=chosen["cost"], evaluated=len(history), config_path=tuned, summary=summary)
