@@ -80,8 +80,9 @@ def _load(path):
     return load_chosen(path)
 
 
-def _check_reachable(config, lib) -> None:
-    """The desired motion on the plant's surface, before anything is simulated (by the library's compiled phi, J)."""
+def _check_reachable(config, lib=None) -> None:
+    """The desired motion on the plant's surface, inside the URDF's limits and on the free side of
+    the surface, before anything is simulated (by the library's compiled phi, J, or the VM's)."""
     import dataclasses
 
     from codegen.config import ConfigError
@@ -94,7 +95,7 @@ def _check_reachable(config, lib) -> None:
               file=sys.stderr)
         config = dataclasses.replace(config, simulation=dataclasses.replace(sim, t_end=REACH_HORIZON))
     try:
-        t, q, dq = coarse_motion(config, lib.phi_J)
+        t, q, dq = coarse_motion(config, lib.phi_J if lib is not None else None)
     except SurfaceError as exc:
         raise ConfigError(f"{config.path.name}: [reference] {exc}; nothing was simulated "
                           f"(`python -m runtime select-joints` shows the motion's reach)") from None
@@ -300,6 +301,34 @@ def _select_joints(args: argparse.Namespace) -> int:
     print(table)
     print(selection.verdict(config, candidates))
     return EXIT_PASS if selection.sound(config, candidates) else EXIT_MISSED
+
+
+def _pose(args: argparse.Namespace) -> int:
+    from codegen.config import ConfigError, load_config
+    from runtime.analyses import pose
+
+    config = load_config(args.config)
+    near = None
+    if args.near is not None:
+        try:
+            near = [float(v) for v in args.near.split(",")]
+        except ValueError:
+            raise _input_error(f"--near must be joint angles in rad separated by commas, got {args.near!r}") from None
+    found = pose.solve(config, near, seed=args.seed)
+    print(f"{config.path.name}: the TCP on its surface with the tool along the normal, sigma = "
+          f"{[j + 1 for j in found.sigma]}: |det J_sigma| / prod |J_i| = {found.J_sigma_ratio:.3g}, "
+          f"|det D| / prod |D_ii| = {found.D_ratio:.3g}")
+    print("\n".join(pose.margins_text(config, found)))
+    out = Path(args.out)
+    pose.write(config, found, out)
+    try:
+        _check_reachable(load_config(out))
+    except ConfigError as exc:
+        print(f"wrote {out}, but its motion about the pose is not one to run: {exc}", file=sys.stderr)
+        return EXIT_MISSED
+    print(f"wrote {out}: the drivers' offsets and [initial] q_sigma_guess; its motion stays on the surface "
+          "and inside the limits")
+    return EXIT_PASS
 
 
 def _bounds(args: argparse.Namespace) -> int:
@@ -707,6 +736,12 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, default=None)
     p.add_argument("--out", required=True)
     _verb(sub, "select-joints", _select_joints, "score every choice of force-controlled joints")
+    p = _verb(sub, "pose", _pose, "joint angles that put a URDF arm's tool on its surface, away from limits "
+              "and singularities, written into a copy of the config")
+    p.add_argument("--out", required=True, help="the posed config to write (TOML)")
+    p.add_argument("--near", default=None, help="a hint: n joint angles in rad, comma-separated "
+                   "(default: the config's own drivers' offsets and q_sigma_guess)")
+    p.add_argument("--seed", type=int, default=0, help="seeds the spread starts")
     p = sub.add_parser("compare", help="runs of several configs side by side: torque, lambda and the errors")
     p.add_argument("configs", nargs="+")
     p.add_argument("--out", required=True, help="PNG file to write")
