@@ -331,6 +331,28 @@ def _pose(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+def _modes(args: argparse.Namespace) -> int:
+    from runtime.analyses import modes
+    from runtime.library import load
+
+    config = _load(args.config)
+    lib = load(config.structure)
+    print(f"{config.path.name}: the closed loop linearised at rest in contact after {args.settle:g} s, "
+          f"over one control period of {lib.path.name}", flush=True)
+    found = modes.modes(config, lib, settle=args.settle)
+    print("\n".join(modes.table(found, args.count)))
+    growing = [md for md in found if md.grows]
+    if growing:
+        worst = growing[0]
+        print(f"verdict: FAIL, {len(growing)} mode(s) grow, the fastest at {worst.rate:.4g} 1/s "
+              f"({worst.frequency:.4g} Hz) in joints {[j for j, _ in worst.joints]}")
+        return EXIT_MISSED
+    slow = found[0]
+    print(f"verdict: PASS, every mode decays; the slowest at {slow.rate:.4g} 1/s (time constant "
+          f"{-1 / slow.rate:.3g} s) in joints {[j for j, _ in slow.joints]}")
+    return EXIT_PASS
+
+
 def _bounds(args: argparse.Namespace) -> int:
     from runtime.analyses import bounds
     from runtime.errors import ControllerFault
@@ -736,6 +758,11 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--workers", type=_positive_int, default=None)
     p.add_argument("--out", required=True)
     _verb(sub, "select-joints", _select_joints, "score every choice of force-controlled joints")
+    p = _verb(sub, "modes", _modes, "the closed loop's modes at rest in contact: growth rates, frequencies "
+              "and the joints that carry them (exit 3 if one grows)")
+    p.add_argument("--count", type=_positive_int, default=10, help="decaying modes to list, slowest first (default 10)")
+    p.add_argument("--settle", type=_positive_float, default=2.0,
+                   help="seconds held at the start's reference before the linearisation (default 2)")
     p = _verb(sub, "pose", _pose, "joint angles that put a URDF arm's tool on its surface, away from limits "
               "and singularities, written into a copy of the config")
     p.add_argument("--out", required=True, help="the posed config to write (TOML)")
