@@ -337,9 +337,10 @@ def _modes(args: argparse.Namespace) -> int:
 
     config = _load(args.config)
     lib = load(config.structure)
-    print(f"{config.path.name}: the closed loop linearised at rest in contact after {args.settle:g} s, "
-          f"over one control period of {lib.path.name}", flush=True)
-    found = modes.modes(config, lib, settle=args.settle)
+    lin = modes.linearise(config, lib, settle=args.settle)
+    print(f"{config.path.name}: the closed loop linearised at rest in contact after {lin.settled:g} s, "
+          f"over one control period of {lib.path.name}" + (f" ({lin.note})" if lin.note else ""))
+    found = modes.modes(lin, config.robot.n)
     print("\n".join(modes.table(found, args.count)))
     growing = [md for md in found if md.grows]
     if growing:

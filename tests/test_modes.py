@@ -42,7 +42,7 @@ def test_the_finite_differences_through_the_c_are_the_loops_exact_jacobian(lib):
     fd = lin.A[np.ix_(lin.keep, lin.keep)]
     assert fd.shape[0] >= 6
     np.testing.assert_allclose(fd, exact, rtol=0, atol=1e-6 * np.abs(exact).max())
-    found = modes.modes(config, lib)
+    found = modes.modes(lin, config.robot.n)
     rates = sorted(np.log(np.linalg.eigvals(exact)).real / lin.period, reverse=True)
     assert found[0].rate == pytest.approx(rates[0], rel=1e-6)
 
@@ -72,9 +72,9 @@ def test_the_ur5_task_has_no_growing_mode_and_without_the_feedforward_a_slow_wri
     it the wrist's motor lag holds a mode near 0 rad/s (the README's finding), in the last wrist."""
     config = load_chosen(ROOT / "configs" / "ur5_table.toml")
     lib = load(config.structure, say=lambda msg: None)
-    on = modes.modes(config, lib, settle=0.5)
-    off = modes.modes(dataclasses.replace(config, control=dataclasses.replace(config.control, feedforward=False)),
-                      lib, settle=0.5)
+    on = modes.modes(modes.linearise(config, lib, settle=0.5), 6)
+    no_feedforward = dataclasses.replace(config, control=dataclasses.replace(config.control, feedforward=False))
+    off = modes.modes(modes.linearise(no_feedforward, lib, settle=0.5), 6)
     assert not any(md.grows for md in on + off)
     assert -8.0 < on[0].rate < -3.0
     assert -0.5 < off[0].rate < 0.0 and off[0].joints[0][0] == 6

@@ -18,9 +18,11 @@ from test_urdf import URDF, vendor_urdf
 ROOT = URDF.parent.parent
 
 
-def _vendor_task(tmp_path: Path, urdf: str, joints: list[str], tool: str, sigma: int, table_z: float) -> Path:
+def _vendor_task(tmp_path: Path, urdf: str, joints: list[str], tool: str, sigma: int, table_z: float,
+                 locked: dict[str, float] | None = None) -> Path:
     """A table task for a vendor arm as a new user writes it: the UR5 task's sections, this arm's
-    joint names, its flange with a 10 cm pad, a table top table_z above the base, every driver at 0."""
+    joint names (and its ``locked`` ones), its flange with a 10 cm pad, a table top table_z above
+    the base, every driver at 0."""
     (tmp_path / "arm.urdf").write_text(vendor_urdf(urdf))
     n = len(joints)
     rows = ",\n".join(f'  {{ name = "{j}", k = 1.0e4, t = 0.1, f = 1.0, c = 0.01 }}' for j in joints)
@@ -31,6 +33,8 @@ def _vendor_task(tmp_path: Path, urdf: str, joints: list[str], tool: str, sigma:
     head, rest = text.split("[model]", 1)
     plant = (f'robot = "urdf"\n\n[plant]\nurdf = "arm.urdf"\ntool = "{tool}"\ntcp = [0.0, 0.0, 0.10]\n'
              f"g = 9.80665\npayload = 0.0\njoints = [\n{rows},\n]\n"
+             + (f"locked = {{ {', '.join(f'{k} = {v}' for k, v in locked.items())} }}\n" if locked else "")
+             + 
              f"surfaces = [{{ type = \"plane\", px = 0.0, py = 0.0, pz = {table_z}, nx = 0.0, ny = 0.0, nz = -1.0 }}]\n\n")
     rest = "[model]" + rest
     rest = rest.replace("sigma = [2]", f"sigma = [{sigma}]")
@@ -42,28 +46,53 @@ def _vendor_task(tmp_path: Path, urdf: str, joints: list[str], tool: str, sigma:
     return path
 
 
-def _tcp(urdf: str, tool: str, q: np.ndarray, tcp=(0.0, 0.0, 0.10)) -> tuple[np.ndarray, np.ndarray]:
-    """The pad's position and the tool frame's rotation, by Pinocchio from the vendor's file."""
+def _tcp(urdf: str, tool: str, q: np.ndarray, locked: dict[str, float] | None = None,
+         tcp=(0.0, 0.0, 0.10)) -> tuple[np.ndarray, np.ndarray]:
+    """The pad's position and the tool frame's rotation, by Pinocchio from the vendor's file (a
+    continuous joint's q as its cos and sin; ``locked`` joints at their values)."""
     model = pin.buildModelFromXML(urdf)
     data = model.createData()
-    pin.framesForwardKinematics(model, data, q)
+    values = dict(locked or {})
+    config, k = [], 0
+    for i in range(1, model.njoints):
+        name = model.names[i]
+        if name in values:
+            config.append([values[name]])
+        elif model.joints[i].nq == 2:
+            config.append([np.cos(q[k]), np.sin(q[k])])
+            k += 1
+        else:
+            config.append([q[k]])
+            k += 1
+    pin.framesForwardKinematics(model, data, np.concatenate(config))
     oMf = data.oMf[model.getFrameId(tool)]
     return oMf.translation + oMf.rotation @ np.array(tcp), oMf.rotation
 
 
-@pytest.mark.parametrize("urdf, joints, tool, sigma, table_z", [
+FINGERS = {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+
+
+@pytest.mark.parametrize("urdf, joints, tool, sigma, table_z, locked", [
     ("ur5_robot.urdf", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
-                        "wrist_2_joint", "wrist_3_joint"], "tool0", 2, 0.1),
-    ("xarm7.urdf", [f"joint{i}" for i in range(1, 8)], "link_eef", 2, 0.1),
-], ids=["ur5", "xarm7"])
+                        "wrist_2_joint", "wrist_3_joint"], "tool0", 2, 0.1, None),
+    ("ur10_robot.urdf", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+                         "wrist_2_joint", "wrist_3_joint"], "tool0", 2, 0.1, None),
+    ("xarm7.urdf", [f"joint{i}" for i in range(1, 8)], "link_eef", 2, 0.1, None),
+    ("panda.urdf", [f"panda_joint{i}" for i in range(1, 8)], "panda_link8", 2, 0.2, FINGERS),
+    # three continuous joints, which have no position limits
+    ("kinova.urdf", [f"j2s6s200_joint_{i}" for i in range(1, 7)], "j2s6s200_end_effector", 2, 0.1, None),
+], ids=["ur5", "ur10", "xarm7", "panda", "kinova"])
 def test_a_pose_puts_the_pad_on_the_table_along_its_normal_inside_every_limit(tmp_path, urdf, joints, tool,
-                                                                             sigma, table_z):
-    config = load_config(_vendor_task(tmp_path, urdf, joints, tool, sigma, table_z))
+                                                                             sigma, table_z, locked):
+    config = load_config(_vendor_task(tmp_path, urdf, joints, tool, sigma, table_z, locked))
     found = pose.solve(config)
-    x, R = _tcp(vendor_urdf(urdf), tool, found.q)
+    x, R = _tcp(vendor_urdf(urdf), tool, found.q, locked)
     assert abs(x[2] - table_z) < 1e-9                              # on the table top
     np.testing.assert_allclose(R[:, 2], [0.0, 0.0, -1.0], atol=1e-6)  # the tool's z axis down, the way it pushes
     for q, lim, margin in zip(found.q, config.joint_limits, found.margins):
+        if lim.lower is None:  # a continuous joint
+            assert margin == np.inf
+            continue
         assert lim.lower + pose.LIMIT_MARGIN * 0.99 <= q <= lim.upper - pose.LIMIT_MARGIN * 0.99, lim
         assert margin == pytest.approx(min(q - lim.lower, lim.upper - q))
     # Far from both assumptions' guards, by the config's own thresholds.

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import null_space
 
-from codegen.config import Config
-from runtime.errors import InputError, fault_for
+from codegen.config import Config, ContactLost
+from runtime.errors import FATAL, InputError, describe, fault_for
 from runtime.library import Library
 from runtime.loop import run_start
 from runtime.resolve import resolve
@@ -41,7 +41,7 @@ class Linearisation:
     """The one-period map's Jacobian ``A`` in reduced coordinates, the basis ``B`` that maps them
     to the full state y = [x; controller state; hardware state], the settled ``y0`` it was taken
     at, the control ``period`` (s), the plant state's size ``n_x``, and the reduced coordinates
-    ``keep`` that act on the loop (:func:`_influential`)."""
+    ``keep`` that act on the loop (:func:`_influential`), and when it was taken."""
 
     A: np.ndarray
     B: np.ndarray
@@ -49,6 +49,8 @@ class Linearisation:
     period: float
     n_x: int
     keep: np.ndarray
+    settled: float  # s held before the linearisation
+    note: str = ""  # why it was taken earlier than asked (the loop stopped), or nothing
 
 
 @dataclass(frozen=True)
@@ -66,23 +68,28 @@ class Mode:
 
 
 def _held(config: Config) -> Config:
-    """``config`` with noise, bias and quantisation off, every sensor's delay kept."""
+    """``config`` with noise, bias and quantisation off, every sensor's delay kept, and a pulling
+    wall only noted: the linearisation holds the constraint as the model does, two-sided."""
     sensors = config.sensors
     quiet = {f.name: (None if getattr(sensors, f.name) is None else
                       dataclasses.replace(getattr(sensors, f.name), noise=0.0, bias=0.0, quantum=0.0))
              for f in dataclasses.fields(sensors) if f.name != "seed"}
-    return dataclasses.replace(config, sensors=dataclasses.replace(sensors, **quiet))
+    sim = dataclasses.replace(config.simulation, contact_lost=ContactLost.WARN)
+    return dataclasses.replace(config, sensors=dataclasses.replace(sensors, **quiet), simulation=sim)
 
 
 def linearise(config: Config, lib: Library, settle: float = SETTLE) -> Linearisation:
     """The Jacobian of the one-period map at the loop settled for ``settle`` s (:class:`Linearisation`).
+
+    A loop that stops while it settles (it diverges) is linearised a tenth of the way to the
+    stop instead, and ``note`` says so.
 
     Raises
     ------
     runtime.errors.InputError
         For a task that starts in free space (there is no static contact to linearise at).
     runtime.errors.ControllerFault
-        If the loop stops while it settles.
+        If the loop stops even within that tenth.
     """
     if config.approach is not None:
         raise InputError(f"{config.path.name}: modes linearises a task at rest in contact; this one starts "
@@ -95,13 +102,24 @@ def linearise(config: Config, lib: Library, settle: float = SETTLE) -> Linearisa
     _, ref_rows, x0 = run_start(config, lib, p_plant, np.zeros(1))
     res = resolve(config, lib, x0[:config.robot.n])
     samples = max(1, int(round(settle / period)))
-    held = np.repeat(ref_rows[:1], samples, axis=0)
     n_xk, n_hw = lay["state"].size, lay["hardware_state"].size
-    status, _, _, x, xk, hw = lib.simulate(samples, sim.substeps, x0, np.zeros(n_xk), np.zeros(n_hw), held,
-                                           res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw)
-    fault = fault_for(status, t=settle, contact_fatal=sim.stops_on_contact_loss)
-    if fault is not None:
-        raise fault
+
+    def held(k: int):
+        return lib.simulate(k, sim.substeps, x0, np.zeros(n_xk), np.zeros(n_hw), np.repeat(ref_rows[:1], k, axis=0),
+                            res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw)
+
+    status, log, _, x, xk, hw = held(samples)
+    note = ""
+    if status & FATAL:
+        # A loop that diverges has no rest to settle at: linearise where it still was near its
+        # start, a tenth of the way to the stop, whose modes say why it left.
+        stopped, why = len(log) * period, describe(int(status) & FATAL)
+        samples = max(1, len(log) // 10)
+        status, _, _, x, xk, hw = held(samples)
+        fault = fault_for(status, t=samples * period)
+        if fault is not None:
+            raise fault
+        note = f"the loop stopped at t={stopped:.4g} s ({why}); linearised at t={samples * period:.4g} s, before it"
     n, n_x = config.robot.n, lib.manifest.n_x
     y0 = np.concatenate([x, xk, hw])
 
@@ -134,7 +152,8 @@ def linearise(config: Config, lib: Library, settle: float = SETTLE) -> Linearisa
     scale = np.maximum(1.0, np.abs(B.T @ y0))
     A = np.column_stack([np.linalg.lstsq(B, (F(y0 + STEP * s * b) - F(y0 - STEP * s * b)) / (2 * STEP * s),
                                          rcond=None)[0] for b, s in zip(B.T, scale)])
-    return Linearisation(A=A, B=B, y0=y0, period=period, n_x=n_x, keep=_influential(A))
+    return Linearisation(A=A, B=B, y0=y0, period=period, n_x=n_x, keep=_influential(A), settled=samples * period,
+                         note=note)
 
 
 def _influential(A: np.ndarray, tol: float = 1e-9) -> np.ndarray:
@@ -151,13 +170,11 @@ def _influential(A: np.ndarray, tol: float = 1e-9) -> np.ndarray:
         keep = keep[acts]
 
 
-def modes(config: Config, lib: Library, settle: float = SETTLE) -> list[Mode]:
-    """The loop's modes, slowest (largest rate) first; eigenvalues at 0 (no dynamics, such as a
-    delay line's unused slots) are left out."""
-    lin = linearise(config, lib, settle)
+def modes(lin: Linearisation, n: int) -> list[Mode]:
+    """The modes of ``lin`` (an ``n``-joint arm's), slowest (largest rate) first; eigenvalues at 0
+    (no dynamics, such as a delay line's unused slots) are left out."""
     A, B, period = lin.A[np.ix_(lin.keep, lin.keep)], lin.B[:, lin.keep], lin.period
     z, V = np.linalg.eig(A)
-    n = config.robot.n
     out = []
     for zi, vi in zip(z, V.T):
         if abs(zi) < 1e-9:
