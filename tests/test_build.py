@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -61,6 +62,25 @@ def test_cache_is_the_environments_then_the_checkouts(monkeypatch, tmp_path):
     monkeypatch.delenv("FJR_CACHE")
     assert paths.CHECKOUT == ROOT and paths.cache_dir() == ROOT / "build" / "cache"
     assert paths.GENERATED == ROOT / "generated"  # runtime/_generated is a symlink to it
+
+
+def test_an_editable_install_run_elsewhere_builds_into_the_checkout_as_the_readme_says(tmp_path):
+    """Run from another directory, the editable install is still the checkout: its cache is the
+    checkout's build/cache, not the user cache, and the README says so."""
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k != "FJR_CACHE"}
+    proc = subprocess.run([sys.executable, "-c", "from runtime import paths; print(paths.cache_dir())"],
+                          capture_output=True, text=True, cwd=tmp_path, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    where = Path(proc.stdout.strip())
+    if where.parent.parent == ROOT:  # this checkout is the one installed (make's venv)
+        assert where == ROOT / "build" / "cache"
+    else:  # another checkout, the one the venv was installed from, is the editable install
+        assert where.name == "cache" and where.parent.name == "build"
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    assert "An editable install (`pip install -e .`) is the checkout itself: wherever it runs, its builds go " \
+           "into the checkout's `build/cache/`" in readme
 
 
 def test_version_and_cache_options(tmp_path):

@@ -134,3 +134,28 @@ def test_pose_refuses_an_arm_that_is_not_a_urdf(tmp_path):
 
     with pytest.raises(InputError, match="pose solves for a URDF arm"):
         pose.solve(load_config(ROOT / "configs" / "paper_fig4.toml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("urdf, joints, tool, table_z, locked", [
+    ("ur5_robot.urdf", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+                        "wrist_2_joint", "wrist_3_joint"], "tool0", 0.1, None),
+    ("panda.urdf", [f"panda_joint{i}" for i in range(1, 8)], "panda_link8", 0.2, FINGERS),
+], ids=["ur5", "panda"])
+def test_a_vendor_arm_goes_from_its_unchanged_urdf_to_a_passing_table_task(tmp_path, urdf, joints, tool, table_z,
+                                                                           locked):
+    """The vendor file as published, a 1 kg tool on its flange, the UR5 task's gains, and a force
+    of 30 to 40 N (at 10 N the start's transient lets the table go within 10 ms): pose, then
+    simulate, meets every target. The arm is built on first use (30 to 100 s)."""
+    path = _vendor_task(tmp_path, urdf, joints, tool, 2, table_z, locked)
+    path.write_text(path.read_text()
+                    .replace("tcp = [0.0, 0.0, 0.10]\n", "tcp = [0.0, 0.0, 0.10]\ntool_body = { mass = 1.0, "
+                             "com = [0.0, 0.0, 0.05], inertia = [3e-3, 3e-3, 2e-3] }\n")
+                    .replace("value = [10.0, 10.0, 20.0, 20.0]", "value = [30.0, 30.0, 40.0, 40.0]"))
+    posed = tmp_path / "posed.toml"
+    for args in (["pose", str(path), "--out", str(posed)], ["simulate", str(posed), "--no-figure", "--out",
+                                                            str(tmp_path / "run")]):
+        proc = subprocess.run([sys.executable, "-m", "runtime", *args], capture_output=True, text=True, cwd=ROOT,
+                              timeout=900)
+        assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "verdict: PASS" in proc.stdout
