@@ -65,6 +65,24 @@ def test_the_box_widens_to_a_start_outside_it_and_the_start_is_the_config_itself
     assert apply(arm, start).control.K4 == pytest.approx(arm.control.K4, rel=1e-12)
 
 
+def test_a_hand_set_force_pid_is_searched_by_magnitude_with_its_sign_kept(tmp_path):
+    """The UR5 task's PID (kp = 0, ki = -1110, kd = -0.1, by hand): its nonzero gains are searched
+    within a decade, the zero one is left at zero, and a tuned value keeps the config's sign, in
+    the law's PID and in tuned.toml."""
+    arm = load_config(ROOT / "configs" / "ur5_table.toml")
+    dims = {d.key: d for d in space(arm)}
+    assert "kp[0]" not in dims and "settling_time" not in dims
+    assert (dims["ki[0]"].lower, dims["ki[0]"].start, dims["ki[0]"].upper) == pytest.approx((111.0, 1110.0, 11100.0))
+    assert (dims["kd[0]"].lower, dims["kd[0]"].start, dims["kd[0]"].upper) == pytest.approx((0.01, 0.1, 1.0))
+    values = {**{k: d.start for k, d in dims.items()}, "ki[0]": 2000.0, "kd[0]": 0.3}
+    tuned = apply(arm, values).force
+    assert (tuned.kp, tuned.ki, tuned.kd, tuned.tf) == ((0.0,), (-2000.0,), (-0.3,), arm.force.tf)
+    (tmp_path / "tuned.toml").write_text(tuned_toml(arm, values, "", tmp_path))
+    back = load_config(tmp_path / "tuned.toml")
+    assert back.force == tuned
+    assert "tuned; was -1110.0" in (tmp_path / "tuned.toml").read_text()
+
+
 def test_each_value_lands_where_the_law_reads_it(lib, hardware):
     values = {"K1[0]": 3.0, "K2[0]": 4.0, "K3[0]": 5.0, "K4[0]": 6.0, "K5[0]": 7.0, "KI[0]": 0.5,
               "eps[0]": 0.1, "eps[1]": 0.2, "eps[2]": 0.3, "rho1": 11.0, "rho2": 12.0, "rho3": 13.0,

@@ -61,6 +61,7 @@ INFEASIBLE = 10.0  # a feasible draw's cost is capped here; infeasible ones cost
 SHORT_HORIZON = 0.25  # the early cut runs to metrics_from + this share of the rest
 RERANK_TOP, RERANK_FACTOR = 8, 4  # finalists, run again on (1 + RERANK_FACTOR) x the draws
 KI_START = 1.0  # 1/s, where the integral starts when the config has none
+PID_GAINS = ("kp", "ki", "kd")  # a hand-set force PID's, searched within a decade of the config's
 # Torque headroom: a peak above this share of [targets] tau_max adds TORQUE_WEIGHT per unit of share.
 TORQUE_HEADROOM, TORQUE_WEIGHT = 0.8, 5.0
 
@@ -85,7 +86,9 @@ class Dimension:
 def space(config: Config, integral: bool = True) -> tuple[Dimension, ...]:
     """What :func:`tune` searches for ``config``: K1-K4 per alpha joint, K5 per constraint,
     KI per alpha joint (with ``integral``), eps1-3, the constant rho1-3, the force loop's
-    settling time and pole ratio (if it is tuned for one) and the estimator's bandwidth (if any)."""
+    settling time and pole ratio (if it is tuned for one) or else the magnitudes of its PID's
+    nonzero kp, ki and kd (each within a decade of the config's, its sign kept), and the
+    estimator's bandwidth (if any)."""
     c = config.control
 
     def dim(key: str, bounds: str, start: float) -> Dimension:
@@ -106,6 +109,13 @@ def space(config: Config, integral: bool = True) -> tuple[Dimension, ...]:
     if isinstance(config.force, PID) and config.force.settling_time is not None:
         dims.append(dim("settling_time", "settling_time", config.force.settling_time))
         dims.append(dim("pole_ratio", "pole_ratio", config.force.pole_ratio))
+    elif isinstance(config.force, PID):
+        # A PID set by hand: the force loop's gains are the config's to search too, or a loop whose
+        # growing mode is the force loop's (a UR10's shoulder) has nothing to change.
+        for gain in PID_GAINS:
+            for i, v in enumerate(getattr(config.force, gain)):
+                if v != 0:
+                    dims.append(Dimension(f"{gain}[{i}]", abs(v) / 10, abs(v) * 10, start=abs(v)))
     if config.estimator is not None:
         dims.append(dim("bandwidth", "bandwidth", config.estimator.omega))
     return tuple(dims)
@@ -130,6 +140,11 @@ def apply(config: Config, values: Mapping[str, float]) -> Config:
         out = dataclasses.replace(out, force=dataclasses.replace(
             config.force, settling_time=values.get("settling_time", config.force.settling_time),
             pole_ratio=values.get("pole_ratio", config.force.pole_ratio)))
+    pid = {gain: tuple(math.copysign(values[f"{gain}[{i}]"], v) if f"{gain}[{i}]" in values else v
+                       for i, v in enumerate(getattr(config.force, gain)))
+           for gain in PID_GAINS if isinstance(config.force, PID) and getattr(config.force, gain) is not None}
+    if any(_vector(values, gain) is not None for gain in pid):
+        out = dataclasses.replace(out, force=dataclasses.replace(config.force, **pid))
     if "bandwidth" in values:
         out = dataclasses.replace(out, estimator=dataclasses.replace(config.estimator, omega=values["bandwidth"]))
     return out
@@ -475,6 +490,11 @@ def tuned_toml(config: Config, values: Mapping[str, float], header: str, where: 
     for key in ("settling_time", "pole_ratio"):
         if key in values:
             put(data["force"], key, values[key])
+    tuned = apply(config, values).force
+    for gain in PID_GAINS:
+        if _vector(values, gain) is not None:
+            v = getattr(tuned, gain)
+            put(data["force"], gain, v[0] if len(v) == 1 and not isinstance(data["force"].get(gain), list) else list(v))
     if "bandwidth" in values:
         put(data["estimator"], "bandwidth", values["bandwidth"])
     return header + tomlkit.dumps(data)
