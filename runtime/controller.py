@@ -11,8 +11,7 @@ import ctypes
 
 import numpy as np
 
-from codegen.status import Status
-from runtime.errors import FATAL, fault_for, guard_detail
+from runtime.errors import DIAG_UNWRITTEN, FATAL, fault_for, guard_detail
 from runtime.library import Library
 
 
@@ -71,7 +70,7 @@ class Controller:
         self.ref[:] = ref
         self.status = self._call(*self._args)
         if self.status & FATAL:
-            written = not self.status & (Status.NONFINITE_INPUT | Status.NONFINITE_OUTPUT | Status.EVAL_FAILED)
+            written = not self.status & DIAG_UNWRITTEN
             detail = guard_detail(self.status, self._thresholds, self.diag[self._guard] if written else None)
             raise fault_for(self.status, t, (f"{detail}; " if detail else "")
                             + f"meas={np.round(self.meas, 6).tolist()}")

@@ -112,6 +112,10 @@ def describe(status: int) -> str:
     return "+".join(status_name(bit) for bit in Status if status & bit) or "ok"
 
 
+# The steps after which P_step leaves diag as it was: the law was not evaluated, or its outputs
+# are not finite. After any other step, also a refused one, diag holds what the law computed.
+DIAG_UNWRITTEN = Status.NONFINITE_INPUT | Status.NONFINITE_OUTPUT | Status.EVAL_FAILED
+
 # The bits each guard of codegen.layout.GUARDS sets in the controller and in the simulated
 # plant (the residual is the model's alone).
 GUARD_BITS = {

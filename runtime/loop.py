@@ -12,8 +12,7 @@ import numpy as np
 
 from codegen.config import Config
 from runtime import contact, interrupts
-from codegen.status import Status
-from runtime.errors import InputError, describe, fatal_mask, fault_for, guard_detail
+from runtime.errors import DIAG_UNWRITTEN, InputError, describe, fatal_mask, fault_for, guard_detail
 from runtime.initial import consistent_initial_state
 from runtime.library import Library, load
 from runtime.metrics import Accumulator
@@ -273,7 +272,7 @@ def fault_values(lib: Library, res: Resolved, row: np.ndarray, status: int) -> s
     n_x = lib.manifest.n_x
     block, log = lay["control"]["guard"], lay["log"]
     guard = res.p_ctrl[block.offset:block.stop]
-    written = not status & (Status.NONFINITE_OUTPUT | Status.NONFINITE_INPUT | Status.EVAL_FAILED)
+    written = not status & DIAG_UNWRITTEN
     model = row[log["guard"].offset:log["guard"].stop] if written else None
     x = row[log["q"].offset:log["q"].offset + n_x]
     plant = lib.plant_output(x, res.p_plant, res.p_sim)[2] if np.all(np.isfinite(x)) else None

@@ -36,7 +36,7 @@ from codegen.config import Config
 from codegen.status import Status
 from runtime import contact
 from runtime.controller import Controller
-from runtime.errors import ControllerFault, fatal_mask, fault_for
+from runtime.errors import DIAG_UNWRITTEN, ControllerFault, fatal_mask, fault_for
 from runtime.library import Library
 from runtime.resolve import Resolved
 from runtime.loop import SimulationResult, fault_values, log_signals
@@ -288,8 +288,7 @@ class SimulatedRobot:
         self._write(self._substeps, self.first.value, tau.ctypes.data, *self._write_args)
         row = self.log[self.k]
         row[self._tau:self._tau + tau.size] = tau
-        # P_step writes diag unless it could not evaluate the law or its outputs are not finite.
-        if not c.status & (Status.NONFINITE_INPUT | Status.NONFINITE_OUTPUT | Status.EVAL_FAILED):
+        if not c.status & DIAG_UNWRITTEN:
             row[self._diag:self._diag + self._n_diag] = c.diag
         row[self._applied:self._applied + tau.size] = self.applied
         self.row_status[self.k] = status
