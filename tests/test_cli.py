@@ -437,14 +437,18 @@ def test_ctrl_c_while_starting_is_one_line(tmp_path, delay):
     import time
 
     ready = "import runpy, sys; print('ready', file=sys.stderr); runpy.run_module('runtime', run_name='__main__')"
-    proc = start_runtime(["simulate", str(PAPER), "--out", str(tmp_path / "o"), "--no-figure"], launch=("-c", ready))
+    # A run of 60 s (decimated) outlasts the latest delay: a signal after the run has ended meets
+    # the interpreter's finalisation, which has given SIGINT back to the system (exit -2, no line).
+    longer = tmp_path / "longer.toml"
+    longer.write_text(PAPER.read_text().replace("t_end = 10.0", "t_end = 60.0"))
+    assert longer.read_text() != PAPER.read_text()
+    proc = start_runtime(["simulate", str(longer), "--out", str(tmp_path / "o"), "--no-figure", "--decimate", "100"],
+                         launch=("-c", ready))
     assert proc.stderr.readline() == "ready\n"
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=120)
     assert "Traceback" not in err
-    if proc.returncode == 0:
-        return  # the whole run beat the signal
     assert proc.returncode == 130, err
     assert err.strip().splitlines()[-1].startswith("interrupted"), err
 
