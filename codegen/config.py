@@ -959,6 +959,10 @@ def _urdf_plant(t: _Table, family: Family) -> _Plant:
         moving = movable(ET.fromstring(urdf))
     except ET.ParseError as exc:
         t.fail("urdf", f"{rel}: not valid XML: {exc}")
+    try:
+        limits_of = {lim.name: lim for lim in joint_limits(urdf, tuple(moving))}
+    except ValueError as exc:  # a <limit> or <dynamics> value that is no number
+        t.fail("urdf", f"{rel}: {exc}")
     tool = _text(t, "tool")
     tcp = t.vector("tcp", 3, [0.0, 0.0, 0.0], broadcast=False)
     tool_body = _tool_body(t.table("tool_body")) if t.has("tool_body") else None
@@ -975,7 +979,7 @@ def _urdf_plant(t: _Table, family: Family) -> _Plant:
             close = did_you_mean(names[-1], moving)
             r.fail("name", f"{names[-1]!r} is not among the movable joints of {rel}"
                    + (f" (did you mean {close!r}?)" if close else "") + f"; its movable joints: {moving}")
-        damping = joint_limits(urdf, (names[-1],))[0].damping
+        damping = limits_of[names[-1]].damping
         for p in URDF_JOINT_PARAMS:
             if p == "c" and not r.has("c") and damping is not None:
                 values[f"c{j}"] = damping
@@ -996,12 +1000,14 @@ def _urdf_plant(t: _Table, family: Family) -> _Plant:
               tool_body=tool_body, tcp=tcp)  # type: ignore[arg-type]
     try:
         robot = family.build(0, tuple(kinds), arm)
-        limits = joint_limits(urdf, tuple(names))
-        for (name, value), lim in zip(locked, joint_limits(urdf, tuple(k for k, _ in locked))):
-            if not _within(value, lim):
-                t.fail("locked", f"{name} = {value!r} is beyond the URDF's limits [{lim.lower}, {lim.upper}]")
     except (ValueError, KeyError, RuntimeError) as exc:  # adam's and ours: a frame or joint the URDF lacks
         t.fail("urdf", f"{rel}: {exc}")
+    # The build has checked that every locked joint is one of the URDF's movable joints.
+    for name, value in locked:
+        lim = limits_of[name]
+        if not _within(value, lim):
+            t.fail("locked", f"{name} = {value!r} is beyond the URDF's limits [{lim.lower}, {lim.upper}]")
+    limits = tuple(limits_of[name] for name in names)
     return _Plant(robot, tuple(kinds), tuple(values[k] for k in robot.param_names), arm, tuple(contacts),
                   limits, tuple(notes))
 
