@@ -1047,7 +1047,7 @@ class _Plant(NamedTuple):
     notes: tuple[str, ...] = ()
 
 
-def _touching_rows(family: Family, surfaces: tuple[str, ...], m: int) -> tuple[bool, ...]:
+def touching_rows(family: Family, surfaces: tuple[str, ...], m: int) -> tuple[bool, ...]:
     """Per constraint row, whether it puts the tool on a surface (not an orientation)."""
     if not family.shaped:
         return (True,) * m  # a fixed robot's one surface, the paper arm's wall
@@ -1078,7 +1078,7 @@ def parse(data: dict, path: Path) -> Config:
     if isinstance(ctrl_t.raw("sigma"), str) and not sigma_auto:
         ctrl_t.fail("sigma", f"must be a list of {m} joint indices (1-based) or \"auto\", got {ctrl_t.raw('sigma')!r}")
     sigma = None if sigma_auto else _joints(ctrl_t, "sigma", n, m)
-    touching = _touching_rows(family, surfaces, m)
+    touching = touching_rows(family, surfaces, m)
     control = _control(ctrl_t, n - m, m, touching)
 
     free_t = ctrl_t.table("free", {})  # read with [reference.approach] below

@@ -30,9 +30,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from codegen.config import Config
+from codegen.config import Config, touching_rows
 from codegen.dynamics import D_and_g, Split, constraint_jacobian, guard_values
 from codegen.layout import GUARDS
+from codegen.robots import FAMILIES
 from codegen.robots.urdf import SURFACES
 from runtime.errors import InputError
 
@@ -73,21 +74,15 @@ def _problem(config: Config, sigma: tuple[int, ...], hint: np.ndarray, lower: np
     J = constraint_jacobian(robot, q, p)
     sp = Split.from_sigma(n, sigma)
     D, _ = D_and_g(robot, sp, q, ca.DM.zeros(n), ca.DM.zeros(m), p)
-    values = dict(zip(GUARDS, ca.vertsplit(guard_values(J, sp, D, robot.constraint(q, p)))))
+    phi = robot.constraint(q, p)
+    values = dict(zip(GUARDS, ca.vertsplit(guard_values(J, sp, D, phi))))
     ratios = ca.vertcat(values["J_sigma_ratio_min"], values["D_ratio_min"])
     half, middle = (upper - lower) / 2, (upper + lower) / 2
     cost = (-ca.sum1(ca.log(ratios)) + LIMIT_WEIGHT * ca.sumsqr((q - middle) / half)
             + HINT_WEIGHT * ca.sumsqr(q - hint))
-    phi = robot.constraint(q, p)
-    rows = []
-    touching, oriented = [], False
-    for s in config.surfaces:
-        spec = SURFACES[s]
-        touching += [spec.touches] * spec.rows
-        oriented |= not spec.touches
-    for i in range(m):
-        if touching[i]:
-            rows.append(phi[i])
+    touching = touching_rows(FAMILIES["urdf"], config.surfaces, m)
+    oriented = not all(touching)  # a `normal` surface holds the tool's axis itself
+    rows = [phi[i] for i in range(m) if touching[i]]
     R = robot.tool_pose(q)[:3, :3]
     normals = robot.surface_normals(q, p)
     first = touching.index(True)
