@@ -151,6 +151,15 @@ class SlipSource(enum.Enum):
     DESIRED = "desired"    # the reference's, made tangent to the model's surface: free of noise
 
 
+class StartTorque(enum.Enum):
+    """The torque the bumpless start takes over at: the model's holding torque, (2) with
+    theta'' = 0 and K^ for K, or the one the drives hold (``P_init_held``; in simulation the
+    plant's at t = 0)."""
+
+    MODEL = "model"
+    HELD = "held"
+
+
 @dataclass(frozen=True)
 class FrictionCompensation:
     """The law's model of friction (:func:`codegen.control.friction_torque`), per constraint row:
@@ -182,6 +191,7 @@ class Control:
     KI: tuple[float, ...] = ()  # 1/s: the reference shifts by -KI * integral of e1 (0: the paper's law)
     feedforward: bool = False  # the stiff-joint feedforward in (22) and (24) (codegen.control.beta)
     friction: FrictionCompensation | None = None  # None: the paper's law, which has no friction term
+    start_torque: StartTorque = StartTorque.MODEL  # what the start takes over at (StartTorque)
 
 
 @dataclass(frozen=True)
@@ -645,7 +655,15 @@ def _control(t: _Table, na: int, m: int, touching: tuple[bool, ...]) -> Control:
         KI=t.vector("KI", na, 0.0, nonnegative=True),
         feedforward=t.boolean("feedforward", False),
         friction=_friction_compensation(t, touching),
+        start_torque=_start_torque(t),
     )
+
+
+def _start_torque(t: _Table) -> StartTorque:
+    start = t.choice("start_torque", StartTorque, "model")
+    if start is StartTorque.HELD and t.number("start_time", 0.5, nonnegative=True) == 0:
+        t.fail("start_torque", "= \"held\" needs start_time > 0: the held torque fades into the law over it")
+    return start
 
 
 def _estimator(t: _Table) -> Estimator:

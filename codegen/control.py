@@ -302,6 +302,8 @@ class State(NamedTuple):
     vel_hat: ca.SX
     tau_prev: ca.SX
     z: ca.SX
+    held: ca.SX
+    tau_offset: ca.SX
     phase: ca.SX | None = None
     count: ca.SX | None = None
     t_free: ca.SX | None = None
@@ -480,13 +482,18 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
                         (robot.motor_inertia, robot.motor_friction, robot.stiffness))
     tau_a = tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G, rho3,
                       ddq_alpha_model(B1_, theta_a, g_hat))
+    # A start from the torque the drives hold (x.held, set by P_init_held): the model's
+    # holding torque, which the faded errors leave tau_alpha at, fades into the held one.
+    o_tau = law_first * x.held * (tau_a - split(x.tau_prev, a)) + law_started * x.tau_offset
+    tau_a = tau_a - blend * o_tau
 
     e5 = lam - ref.lambda_d                             # (45)
     th_d_s = theta_d_sigma(e5, q_s, G) + friction_s
     e6, o6 = faded(theta_s - th_d_s, 4 * na, m)         # (46)
-    # A bumpless start takes over at the torque that holds the sigma motors still, (2) with theta'' = 0.
+    # A bumpless start takes over at the torque that holds the sigma motors still: the drives' own
+    # (P_init_held), or else the model's, (2) with theta'' = 0, off by the model's error in K.
     F_ss, K_ss = (split(d(p_model), s) for d in (robot.motor_friction, robot.stiffness))
-    tau_hold = F_ss * dtheta_s - K_ss * (q_s - theta_s)
+    tau_hold = x.held * split(x.tau_prev, s) + (1 - x.held) * (F_ss * dtheta_s - K_ss * (q_s - theta_s))
     xc = x.xc + law_first * starting * (G.xc_start @ (tau_hold - tau_friction_s - G.Dc @ (-e6)) - x.xc)
     tau_s, xc_next = force_controller(xc, -e6, G)
     tau_s = tau_s + tau_friction_s
@@ -508,7 +515,7 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
     # The integral holds while any torque is clipped (conditional integration): no wind-up.
     z_next = x.z + (z_next - x.z) * (n_clipped == 0)
     state = State(xc=xc_next, started=ca.SX(1), t=t_next, offset=ca.vertcat(o1, o2, o3, o4, o6),
-                  pos_hat=pos_next, vel_hat=vel_est, tau_prev=tau_c, z=z_next)
+                  pos_hat=pos_next, vel_hat=vel_est, tau_prev=tau_c, z=z_next, held=x.held, tau_offset=o_tau)
     if approach:
         phase, count = (ca.SX(2), x.count) if steady else contact_phase(x, lam, G)
         if not steady:
@@ -519,8 +526,8 @@ def control_law(robot: Robot, sp: Split, meas: Measurement, ref: Reference,
             tau_f, f_clipped, f_nonfinite = saturate(tau_f, G.tau_max)
             free = x.phase == 0
             held = State(xc=x.xc, started=ca.SX(1), t=x.t, offset=x.offset, pos_hat=pos_next, vel_hat=vel_est,
-                         tau_prev=tau_f, z=x.z)
-            state = State(*(_select(free, h, c) for h, c in zip(held[:8], state[:8])))
+                         tau_prev=tau_f, z=x.z, held=x.held, tau_offset=x.tau_offset)
+            state = State(*(_select(free, h, c) for h, c in zip(held[:10], state[:10])))
             tau_c = _select(free, tau_f, tau_c)
             theta_d = _select(free, th_d_f, theta_d)
             flags = _select(free, Status.APPROACH + Status.NONFINITE_OUTPUT * (f_nonfinite > 0)

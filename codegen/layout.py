@@ -146,7 +146,10 @@ def state_layout(n: int, m: int, n_xc: int, approach: bool = False, compensation
     errors (e1, e2, e3, e4, e6) captured at the first sample for the bumpless
     start; ``pos_hat`` and ``vel_hat`` the velocity estimator's [q; theta] and
     [q'; theta']; ``tau_prev`` the last torque commanded, which drives the
-    model-based estimator; ``z`` the integral of e1 (the KI extension of (18)). A task that
+    model-based estimator; ``z`` the integral of e1 (the KI extension of (18)); ``held`` is 1 when
+    ``tau_prev`` at init holds the torque the drives apply (``P_init_held``): the start then takes
+    over at that torque, and ``tau_offset`` is the alpha torques' captured difference from the
+    model's holding torque, faded out over the start. A task that
     starts in free space adds ``phase`` (0 approach, 1 the first sample in contact, 2 in contact)
     and ``count``, the samples in a row the contact detector has fired; ``t`` then counts from contact,
     and ``t_free``, ``offset_free`` and ``z_free`` are the free-space law's clock, first errors (its
@@ -156,7 +159,7 @@ def state_layout(n: int, m: int, n_xc: int, approach: bool = False, compensation
     na = n - m
     return Layout.of(("xc", (n_xc, 1)), ("started", (1, 1)), ("t", (1, 1)),
                      ("offset", (4 * na + m, 1)), ("pos_hat", (2 * n, 1)), ("vel_hat", (2 * n, 1)),
-                     ("tau_prev", (n, 1)), ("z", (na, 1)),
+                     ("tau_prev", (n, 1)), ("z", (na, 1)), ("held", (1, 1)), ("tau_offset", (na, 1)),
                      *((("phase", (1, 1)), ("count", (1, 1)), ("t_free", (1, 1)), ("offset_free", (4 * n, 1)),
                         ("z_free", (n, 1))) if approach else ()),
                      *((("lambda_f", (m, 1)),) if compensation else ()))

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: f2fbbdbc22eb8908
- * SX operations: controller 651, controller_steady 461, plant_rk4 627, plant_output 172, sample 1286, sample_steady 1097, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 3b4bfc2252dbf6f8
+ * SX operations: controller 666, controller_steady 465, plant_rk4 627, plant_output 172, sample 1301, sample_steady 1101, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 67
+#define SZ_W_STEP 68
 #define SZ_W_PLANT 69
-#define SZ_W_SAMPLE 101
+#define SZ_W_SAMPLE 102
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -63,6 +63,8 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_XK_VEL_HAT 13
 #define FJR_PAPER_TWO_LINK_S2_C2_XK_TAU_PREV 17
 #define FJR_PAPER_TWO_LINK_S2_C2_XK_Z 19
+#define FJR_PAPER_TWO_LINK_S2_C2_XK_HELD 20
+#define FJR_PAPER_TWO_LINK_S2_C2_XK_TAU_OFFSET 21
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_K1 0
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_K2 1
 #define FJR_PAPER_TWO_LINK_S2_C2_CTRL_K3 2
@@ -166,6 +168,12 @@ static void unpack_state(const casadi_real *v, fjr_paper_two_link_s2_c2_plant_st
 
 void fjr_paper_two_link_s2_c2_init(fjr_paper_two_link_s2_c2_state *state) {
   memset(state, 0, sizeof *state);
+}
+
+void fjr_paper_two_link_s2_c2_init_held(fjr_paper_two_link_s2_c2_state *state, const casadi_real *tau_held) {
+  memset(state, 0, sizeof *state);
+  memcpy(state->x + FJR_PAPER_TWO_LINK_S2_C2_XK_TAU_PREV, tau_held, FJR_PAPER_TWO_LINK_S2_C2_N * sizeof *tau_held);
+  state->x[FJR_PAPER_TWO_LINK_S2_C2_XK_HELD] = FJR_R(1.0);
 }
 
 /* Whether the steady law applies: once started, past the start, and without the

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: f2fbbdbc22eb8908
- * SX operations: controller 651, controller_steady 461, plant_rk4 627, plant_output 172, sample 1286, sample_steady 1097, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: 3b4bfc2252dbf6f8
+ * SX operations: controller 666, controller_steady 465, plant_rk4 627, plant_output 172, sample 1301, sample_steady 1101, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
  *
@@ -26,13 +26,13 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "f2fbbdbc22eb8908"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "3b4bfc2252dbf6f8"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
 #define FJR_PAPER_TWO_LINK_S2_C2_NX 8        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NXC 2      /* force-controller state */
-#define FJR_PAPER_TWO_LINK_S2_C2_NXK 20      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2.json) */
+#define FJR_PAPER_TWO_LINK_S2_C2_NXK 22      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2.json) */
 #define FJR_PAPER_TWO_LINK_S2_C2_NHW 43      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PAPER_TWO_LINK_S2_C2_NHWS 156    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PAPER_TWO_LINK_S2_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_NREF 4    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used; guard] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NLOG 40    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 101    /* largest work array of any generated function */
+#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 102    /* largest work array of any generated function */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0  /* theta_d (2) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2  /* rho (3) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_BETA 5  /* beta (1) in diag */
@@ -108,6 +108,11 @@ const char *fjr_paper_two_link_s2_c2_source_digest(void);
 
 /* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
 void fjr_paper_two_link_s2_c2_init(fjr_paper_two_link_s2_c2_state *state);
+
+/* Reset the controller to take over from the torque the drives hold now, tau_held (n, N m):
+ * with start_time > 0, the first step's tau is tau_held, and the model's holding torque, off by its
+ * error in the joints' stiffness, fades in over start_time (bumpless transfer). */
+void fjr_paper_two_link_s2_c2_init_held(fjr_paper_two_link_s2_c2_state *state, const casadi_real *tau_held);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
  * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not

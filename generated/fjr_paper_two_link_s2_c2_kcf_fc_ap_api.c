@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: ecda618a7a7d228f
- * SX operations: controller 1167, controller_steady 535, plant_rk4 641, plant_output 101, sample 1801, sample_steady 1170, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
+ * Model hash: 1ebfe07c8ad93720
+ * SX operations: controller 1188, controller_steady 539, plant_rk4 641, plant_output 101, sample 1822, sample_steady 1174, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 12
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 114
+#define SZ_W_STEP 116
 #define SZ_W_PLANT 73
-#define SZ_W_SAMPLE 141
+#define SZ_W_SAMPLE 143
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",
@@ -71,12 +71,14 @@
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_VEL_HAT 13
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_TAU_PREV 17
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_Z 19
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_PHASE 20
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_COUNT 21
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_T_FREE 22
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_OFFSET_FREE 23
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_Z_FREE 31
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_LAMBDA_F 33
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_HELD 20
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_TAU_OFFSET 21
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_PHASE 22
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_COUNT 23
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_T_FREE 24
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_OFFSET_FREE 25
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_Z_FREE 33
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_LAMBDA_F 35
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K1 0
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K2 1
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_CTRL_K3 2
@@ -200,6 +202,12 @@ static void unpack_state(const casadi_real *v, fjr_paper_two_link_s2_c2_kcf_fc_a
 
 void fjr_paper_two_link_s2_c2_kcf_fc_ap_init(fjr_paper_two_link_s2_c2_kcf_fc_ap_state *state) {
   memset(state, 0, sizeof *state);
+}
+
+void fjr_paper_two_link_s2_c2_kcf_fc_ap_init_held(fjr_paper_two_link_s2_c2_kcf_fc_ap_state *state, const casadi_real *tau_held) {
+  memset(state, 0, sizeof *state);
+  memcpy(state->x + FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_TAU_PREV, tau_held, FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N * sizeof *tau_held);
+  state->x[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_XK_HELD] = FJR_R(1.0);
 }
 
 /* Whether the steady law applies: once started, past the start, and without the

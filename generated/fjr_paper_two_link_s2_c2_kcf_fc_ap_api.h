@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: ecda618a7a7d228f
- * SX operations: controller 1167, controller_steady 535, plant_rk4 641, plant_output 101, sample 1801, sample_steady 1170, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
+ * Model hash: 1ebfe07c8ad93720
+ * SX operations: controller 1188, controller_steady 539, plant_rk4 641, plant_output 101, sample 1822, sample_steady 1174, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2_kcf_fc_ap.
  *
@@ -26,13 +26,13 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "ecda618a7a7d228f"
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "1ebfe07c8ad93720"
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NA 1        /* position-controlled joints, n - m */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NX 8        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXC 2      /* force-controller state */
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXK 34      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2_kcf_fc_ap.json) */
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NXK 36      /* whole controller state (layout "state" in fjr_paper_two_link_s2_c2_kcf_fc_ap.json) */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NHW 43      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NHWS 156    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
@@ -108,6 +108,11 @@ const char *fjr_paper_two_link_s2_c2_kcf_fc_ap_source_digest(void);
 
 /* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
 void fjr_paper_two_link_s2_c2_kcf_fc_ap_init(fjr_paper_two_link_s2_c2_kcf_fc_ap_state *state);
+
+/* Reset the controller to take over from the torque the drives hold now, tau_held (n, N m):
+ * with start_time > 0, the first step's tau is tau_held, and the model's holding torque, off by its
+ * error in the joints' stiffness, fades in over start_time (bumpless transfer). */
+void fjr_paper_two_link_s2_c2_kcf_fc_ap_init_held(fjr_paper_two_link_s2_c2_kcf_fc_ap_state *state, const casadi_real *tau_held);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
  * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not

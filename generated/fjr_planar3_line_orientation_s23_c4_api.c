@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 30ac85b03a74af89
- * SX operations: controller 1603, controller_steady 1046, plant_rk4 2624, plant_output 700, sample 4272, sample_steady 3716, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: 11b2222e6338cc00
+ * SX operations: controller 1621, controller_steady 1050, plant_rk4 2624, plant_output 700, sample 4290, sample_steady 3720, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>
 #include <string.h>
@@ -63,6 +63,8 @@
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_XK_VEL_HAT 18
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_XK_TAU_PREV 24
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_XK_Z 27
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_XK_HELD 28
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_XK_TAU_OFFSET 29
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_K1 0
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_K2 1
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_CTRL_K3 2
@@ -166,6 +168,12 @@ static void unpack_state(const casadi_real *v, fjr_planar3_line_orientation_s23_
 
 void fjr_planar3_line_orientation_s23_c4_init(fjr_planar3_line_orientation_s23_c4_state *state) {
   memset(state, 0, sizeof *state);
+}
+
+void fjr_planar3_line_orientation_s23_c4_init_held(fjr_planar3_line_orientation_s23_c4_state *state, const casadi_real *tau_held) {
+  memset(state, 0, sizeof *state);
+  memcpy(state->x + FJR_PLANAR3_LINE_ORIENTATION_S23_C4_XK_TAU_PREV, tau_held, FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N * sizeof *tau_held);
+  state->x[FJR_PLANAR3_LINE_ORIENTATION_S23_C4_XK_HELD] = FJR_R(1.0);
 }
 
 /* Whether the steady law applies: once started, past the start, and without the

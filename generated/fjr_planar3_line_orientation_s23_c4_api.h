@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 30ac85b03a74af89
- * SX operations: controller 1603, controller_steady 1046, plant_rk4 2624, plant_output 700, sample 4272, sample_steady 3716, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: 11b2222e6338cc00
+ * SX operations: controller 1621, controller_steady 1050, plant_rk4 2624, plant_output 700, sample 4290, sample_steady 3720, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
  *
@@ -26,13 +26,13 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "30ac85b03a74af89"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "11b2222e6338cc00"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NX 12        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXC 4      /* force-controller state */
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXK 28      /* whole controller state (layout "state" in fjr_planar3_line_orientation_s23_c4.json) */
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NXK 30      /* whole controller state (layout "state" in fjr_planar3_line_orientation_s23_c4.json) */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NHW 66      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NHWS 242    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
@@ -108,6 +108,11 @@ const char *fjr_planar3_line_orientation_s23_c4_source_digest(void);
 
 /* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
 void fjr_planar3_line_orientation_s23_c4_init(fjr_planar3_line_orientation_s23_c4_state *state);
+
+/* Reset the controller to take over from the torque the drives hold now, tau_held (n, N m):
+ * with start_time > 0, the first step's tau is tau_held, and the model's holding torque, off by its
+ * error in the joints' stiffness, fades in over start_time (bumpless transfer). */
+void fjr_planar3_line_orientation_s23_c4_init_held(fjr_planar3_line_orientation_s23_c4_state *state, const casadi_real *tau_held);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
  * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not

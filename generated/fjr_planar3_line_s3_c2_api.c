@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 398b7c7d71016815
- * SX operations: controller 1616, controller_steady 1073, plant_rk4 2405, plant_output 657, sample 4071, sample_steady 3529, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: fd84cd26ce87f7fc
+ * SX operations: controller 1639, controller_steady 1079, plant_rk4 2405, plant_output 657, sample 4094, sample_steady 3535, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>
 #include <string.h>
@@ -63,6 +63,8 @@
 #define FJR_PLANAR3_LINE_S3_C2_XK_VEL_HAT 19
 #define FJR_PLANAR3_LINE_S3_C2_XK_TAU_PREV 25
 #define FJR_PLANAR3_LINE_S3_C2_XK_Z 28
+#define FJR_PLANAR3_LINE_S3_C2_XK_HELD 30
+#define FJR_PLANAR3_LINE_S3_C2_XK_TAU_OFFSET 31
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_K1 0
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_K2 2
 #define FJR_PLANAR3_LINE_S3_C2_CTRL_K3 4
@@ -166,6 +168,12 @@ static void unpack_state(const casadi_real *v, fjr_planar3_line_s3_c2_plant_stat
 
 void fjr_planar3_line_s3_c2_init(fjr_planar3_line_s3_c2_state *state) {
   memset(state, 0, sizeof *state);
+}
+
+void fjr_planar3_line_s3_c2_init_held(fjr_planar3_line_s3_c2_state *state, const casadi_real *tau_held) {
+  memset(state, 0, sizeof *state);
+  memcpy(state->x + FJR_PLANAR3_LINE_S3_C2_XK_TAU_PREV, tau_held, FJR_PLANAR3_LINE_S3_C2_N * sizeof *tau_held);
+  state->x[FJR_PLANAR3_LINE_S3_C2_XK_HELD] = FJR_R(1.0);
 }
 
 /* Whether the steady law applies: once started, past the start, and without the

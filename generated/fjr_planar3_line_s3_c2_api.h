@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 398b7c7d71016815
- * SX operations: controller 1616, controller_steady 1073, plant_rk4 2405, plant_output 657, sample 4071, sample_steady 3529, constraint 53, static_theta 397, joint_diagonals 18
+ * Model hash: fd84cd26ce87f7fc
+ * SX operations: controller 1639, controller_steady 1079, plant_rk4 2405, plant_output 657, sample 4094, sample_steady 3535, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
  *
@@ -26,13 +26,13 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "398b7c7d71016815"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "fd84cd26ce87f7fc"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
 #define FJR_PLANAR3_LINE_S3_C2_NX 12        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PLANAR3_LINE_S3_C2_NXC 2      /* force-controller state */
-#define FJR_PLANAR3_LINE_S3_C2_NXK 30      /* whole controller state (layout "state" in fjr_planar3_line_s3_c2.json) */
+#define FJR_PLANAR3_LINE_S3_C2_NXK 33      /* whole controller state (layout "state" in fjr_planar3_line_s3_c2.json) */
 #define FJR_PLANAR3_LINE_S3_C2_NHW 62      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PLANAR3_LINE_S3_C2_NHWS 225    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR3_LINE_S3_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
@@ -108,6 +108,11 @@ const char *fjr_planar3_line_s3_c2_source_digest(void);
 
 /* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
 void fjr_planar3_line_s3_c2_init(fjr_planar3_line_s3_c2_state *state);
+
+/* Reset the controller to take over from the torque the drives hold now, tau_held (n, N m):
+ * with start_time > 0, the first step's tau is tau_held, and the model's holding torque, off by its
+ * error in the joints' stiffness, fades in over start_time (bumpless transfer). */
+void fjr_planar3_line_s3_c2_init_held(fjr_planar3_line_s3_c2_state *state, const casadi_real *tau_held);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
  * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: d3be8e53e2e7ee27
- * SX operations: controller 2852, controller_steady 1918, plant_rk4 4534, plant_output 1252, sample 7506, sample_steady 6573, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: c4a7257f1a3852cd
+ * SX operations: controller 2883, controller_steady 1926, plant_rk4 4534, plant_output 1252, sample 7537, sample_steady 6581, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>
 #include <string.h>
@@ -63,6 +63,8 @@
 #define FJR_PLANAR4_CIRCLE_S3_C2_XK_VEL_HAT 25
 #define FJR_PLANAR4_CIRCLE_S3_C2_XK_TAU_PREV 33
 #define FJR_PLANAR4_CIRCLE_S3_C2_XK_Z 37
+#define FJR_PLANAR4_CIRCLE_S3_C2_XK_HELD 40
+#define FJR_PLANAR4_CIRCLE_S3_C2_XK_TAU_OFFSET 41
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_K1 0
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_K2 3
 #define FJR_PLANAR4_CIRCLE_S3_C2_CTRL_K3 6
@@ -166,6 +168,12 @@ static void unpack_state(const casadi_real *v, fjr_planar4_circle_s3_c2_plant_st
 
 void fjr_planar4_circle_s3_c2_init(fjr_planar4_circle_s3_c2_state *state) {
   memset(state, 0, sizeof *state);
+}
+
+void fjr_planar4_circle_s3_c2_init_held(fjr_planar4_circle_s3_c2_state *state, const casadi_real *tau_held) {
+  memset(state, 0, sizeof *state);
+  memcpy(state->x + FJR_PLANAR4_CIRCLE_S3_C2_XK_TAU_PREV, tau_held, FJR_PLANAR4_CIRCLE_S3_C2_N * sizeof *tau_held);
+  state->x[FJR_PLANAR4_CIRCLE_S3_C2_XK_HELD] = FJR_R(1.0);
 }
 
 /* Whether the steady law applies: once started, past the start, and without the

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: d3be8e53e2e7ee27
- * SX operations: controller 2852, controller_steady 1918, plant_rk4 4534, plant_output 1252, sample 7506, sample_steady 6573, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: c4a7257f1a3852cd
+ * SX operations: controller 2883, controller_steady 1926, plant_rk4 4534, plant_output 1252, sample 7537, sample_steady 6581, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
  *
@@ -26,13 +26,13 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "d3be8e53e2e7ee27"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "c4a7257f1a3852cd"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NX 16        /* plant state [q; dq; theta; dtheta] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NXC 2      /* force-controller state */
-#define FJR_PLANAR4_CIRCLE_S3_C2_NXK 40      /* whole controller state (layout "state" in fjr_planar4_circle_s3_c2.json) */
+#define FJR_PLANAR4_CIRCLE_S3_C2_NXK 44      /* whole controller state (layout "state" in fjr_planar4_circle_s3_c2.json) */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NHW 81      /* p_hw: simulated actuators and sensors (layout "hardware") */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NHWS 294    /* simulated hardware state: applied torque, sensor history */
 #define FJR_PLANAR4_CIRCLE_S3_C2_MAX_DELAY 16  /* deepest simulated sensor delay, samples */
@@ -108,6 +108,11 @@ const char *fjr_planar4_circle_s3_c2_source_digest(void);
 
 /* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
 void fjr_planar4_circle_s3_c2_init(fjr_planar4_circle_s3_c2_state *state);
+
+/* Reset the controller to take over from the torque the drives hold now, tau_held (n, N m):
+ * with start_time > 0, the first step's tau is tau_held, and the model's holding torque, off by its
+ * error in the joints' stiffness, fades in over start_time (bumpless transfer). */
+void fjr_planar4_circle_s3_c2_init_held(fjr_planar4_circle_s3_c2_state *state, const casadi_real *tau_held);
 
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
  * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not

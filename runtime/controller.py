@@ -51,12 +51,28 @@ class Controller:
         f = getattr(lib._lib, f"{lib.name}_step")
         f.restype = ctypes.c_int
         self._call = f
+        self._init, self._init_held = (getattr(lib._lib, f"{lib.name}_{f}") for f in ("init", "init_held"))
+        self._init.restype = self._init_held.restype = None
         self._args = [a.ctypes.data_as(ctypes.c_void_p)
                       for a in (self.params, self.meas, self.ref, self.state, self.tau, self.diag)]
 
-    def reset(self) -> None:
-        """Zero the controller state (``P_init``): the next step is a first sample."""
-        self.state[:] = 0
+    def reset(self, tau_held: np.ndarray | None = None) -> None:
+        """Reset the controller state: the next step is a first sample.
+
+        Parameters
+        ----------
+        tau_held : array_like, optional
+            The torque (n, N m) the drives hold now (``P_init_held``): the start takes over at
+            it, bumplessly. By default (``P_init``) the start takes over at the model's holding
+            torque.
+        """
+        if tau_held is None:
+            self._init(self._args[3])
+            return
+        held = np.asarray(tau_held, dtype=self._lib.dtype)
+        if held.shape != (self._lib.manifest.n,) or not np.all(np.isfinite(held)):
+            raise ValueError(f"tau_held must be {self._lib.manifest.n} finite torques (N m), got {tau_held!r}")
+        self._init_held(self._args[3], held.ctypes.data_as(ctypes.c_void_p))
 
     def step(self, meas: np.ndarray, ref: np.ndarray, t: float | None = None) -> np.ndarray:
         """tau for one sample; a view of an internal buffer, valid until the next call.

@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 
-from codegen.config import Config
+from codegen.config import Config, StartTorque
 from runtime import contact, interrupts
 from runtime.errors import DIAG_UNWRITTEN, InputError, describe, fatal_mask, fault_for, guard_detail
 from runtime.initial import consistent_initial_state
@@ -90,6 +90,21 @@ def run_start(config: Config, lib: Library, p_plant: np.ndarray,
         dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop], q_sigma_guess=q_sigma_guess,
         lambda0=lambda0, penetration=contact.static_penetration(config, lambda0))
     return t, ref, x0
+
+
+def initial_controller_state(config: Config, lib: Library, x0: np.ndarray, p_plant: np.ndarray) -> np.ndarray:
+    """The controller state at the first sample: zero (``P_init``), or with ``[control]
+    start_torque = "held"`` what ``P_init_held`` writes for the torque the true plant's drives
+    hold at x0, (2) with theta'' = 0 (whatever held the robot before the law took over)."""
+    lay = lib.manifest.layouts["state"]
+    xk = np.zeros(lay.size)
+    if config.control.start_torque is StartTorque.HELD:
+        n = config.robot.n
+        q, theta, dtheta = x0[:n], x0[2 * n:3 * n], x0[3 * n:4 * n]
+        K, _, F = lib.joint_diagonals(p_plant)
+        xk[lay["tau_prev"].offset:lay["tau_prev"].stop] = F * dtheta - K * (q - theta)
+        xk[lay["held"].offset] = 1.0
+    return xk
 
 
 def controller_at_start(config: Config, lib: Library) -> tuple[np.ndarray, Resolved]:
@@ -214,7 +229,7 @@ def simulate(config: Config, lib: Library | None = None,
     kept: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray]]] = []
     acc = Accumulator(config)
     status, any_status = 0, 0
-    x, xk, hw = x0, np.zeros(layouts["state"].size), np.zeros(layouts["hardware_state"].size)
+    x, xk, hw = x0, initial_controller_state(config, lib, x0, p_plant), np.zeros(layouts["hardware_state"].size)
     seed = config.sensors.seed if sensor_seed is None else sensor_seed
     contact_fatal = config.simulation.stops_on_contact_loss
     fatal = fatal_mask(contact_fatal)

@@ -99,13 +99,15 @@ class Envelope:
         r = self.rng
         return pack(layout, xc=xc, started=1.0, t=10.0, offset=r.uniform(-1, 1, layout["offset"].size),
                     pos_hat=r.uniform(-1, 1, 4), vel_hat=r.uniform(-1, 1, 4), tau_prev=r.uniform(-5, 5, 2),
-                    z=np.zeros(layout["z"].size) if z is None else z, **extra)
+                    z=np.zeros(layout["z"].size) if z is None else z, held=r.choice([0.0, 1.0]),
+                    tau_offset=r.uniform(-5, 5, layout["tau_offset"].size), **extra)
 
     def any_controller_state(self, layout) -> np.ndarray:
         """Any controller state at all, first sample or not, for parity between builds."""
         v = self.rng.uniform(-1, 1, layout.size)
         v[layout["started"].offset] = self.rng.choice([0.0, 1.0])
         v[layout["t"].offset] = self.rng.uniform(0, 1)
+        v[layout["held"].offset] = self.rng.choice([0.0, 1.0])
         return v
 
     def p_sim(self) -> np.ndarray:

@@ -125,6 +125,31 @@ def test_bumpless_start_gives_the_holding_torque_then_the_papers_law(paper_resul
     np.testing.assert_array_equal(a, b)
 
 
+def test_a_held_start_takes_over_at_the_drives_torque_and_fades_into_the_law(paper_result, lib, model):
+    """With held = 1 (P_init_held) the first tau is tau_prev on every joint, not the model's
+    holding torque; the alpha joints' difference then fades with the start's blend, s(T/2) = 1/2."""
+    res, cfg = paper_result.resolved, paper_result.config
+    meas = np.concatenate([paper_result[s][0] for s in ("q", "dq", "theta", "dtheta", "lambda")])
+    r = np.concatenate([paper_result[s][0] for s in ("qd", "dqd", "ddqd", "lambda_d")])
+    lay = model.state
+    tau_model, xk_model, _, _ = _first_sample(lib, model, meas, r, res.p_model, res.p_ctrl)
+    tau_held = tau_model + np.array([1.5, -2.0])  # what a model 10 to 30 % off in K leaves undone
+    x0 = np.zeros(lay.size)
+    x0[lay["tau_prev"].offset:lay["tau_prev"].stop] = tau_held
+    x0[lay["held"].offset] = 1.0
+    tau, xk_held, _, _ = (o.copy() for o in lib.controller(meas, r, x0, res.p_model, res.p_ctrl))
+    np.testing.assert_allclose(tau, tau_held, rtol=0, atol=1e-12)
+    assert np.abs(tau - tau_model).min() > 1.0
+    # Halfway through the start, with every other state alike, alpha's torque is half way back.
+    a = [j for j in range(2) if j not in cfg.sigma]
+    for xk in (xk_model, xk_held):
+        xk[lay["t"].offset] = cfg.control.start_time / 2
+    xk_held[lay["tau_prev"].offset:lay["tau_prev"].stop] = xk_model[lay["tau_prev"].offset:lay["tau_prev"].stop]
+    half_model = lib.controller(meas, r, xk_model, res.p_model, res.p_ctrl)[0][a].copy()
+    half_held = lib.controller(meas, r, xk_held, res.p_model, res.p_ctrl)[0][a].copy()
+    np.testing.assert_allclose(half_held - half_model, 0.5 * (tau_held - tau_model)[a], rtol=1e-9, atol=1e-12)
+
+
 def test_rho_come_in_inner_loop_first(paper_result):
     """During the start, rho3 is full at T/3, rho2 at 2T/3, rho1 at T, each on a quintic smoothstep."""
     cfg = paper_result.config

@@ -253,3 +253,25 @@ def test_a_non_finite_controller_state_is_a_non_finite_input(lib, resolved, pape
     assert ctrl.status == Status.NONFINITE_INPUT
     np.testing.assert_array_equal(ctrl.tau, 0.0)
     np.testing.assert_array_equal(ctrl.state, before)
+
+
+def test_reset_with_a_held_torque_is_p_init_held(paper_result, lib, model):
+    """reset(tau_held) calls the C P_init_held: the state is zero but for tau_prev and held, and
+    the first step gives tau_held; reset() is P_init again, and a bad torque is refused."""
+    res = paper_result.resolved
+    meas = np.concatenate([paper_result[s][0] for s in ("q", "dq", "theta", "dtheta", "lambda")])
+    r = np.concatenate([paper_result[s][0] for s in ("qd", "dqd", "ddqd", "lambda_d")])
+    ctrl = Controller(lib, res.p_model, res.p_ctrl)
+    held = np.array([-6.0, -9.0])
+    ctrl.state[:] = 7.0
+    ctrl.reset(held)
+    lay = model.state
+    want = np.zeros(lay.size)
+    want[lay["tau_prev"].offset:lay["tau_prev"].stop] = held
+    want[lay["held"].offset] = 1.0
+    np.testing.assert_array_equal(ctrl.state, want)
+    np.testing.assert_allclose(ctrl.step(meas, r), held, rtol=0, atol=1e-12)
+    ctrl.reset()
+    assert not ctrl.state.any()
+    with pytest.raises(ValueError, match="tau_held must be 2 finite torques"):
+        ctrl.reset([1.0, np.nan])

@@ -7,6 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+from codegen.config import StartTorque
 from runtime.loop import simulate
 
 SEEDS = [0, 2, 3, 4, 5, 6]
@@ -295,3 +296,24 @@ def test_a_non_finite_controller_state_is_a_non_finite_input(config, lib, fuse):
     assert lib.fuses(res.p_hw)
     assert status & errors.Status.NONFINITE_INPUT and len(log) == 1 and row_status[0] == errors.Status.NONFINITE_INPUT
     np.testing.assert_array_equal(log[0, lay["log"]["tau"].offset:lay["log"]["tau"].stop], 0.0)
+
+
+def test_a_held_start_takes_over_at_the_plants_own_holding_torque(config, lib):
+    """start_torque = "held": the simulation's P_init_held torque is the true plant's, (2) at
+    rest with the config's own k and f (not the model's), so the first torque applied is it."""
+    from runtime.loop import initial_controller_state, run_start
+
+    held = dataclasses.replace(config, control=dataclasses.replace(config.control, start_torque=StartTorque.HELD))
+    p_plant = np.array(config.plant)
+    x0 = run_start(held, lib, p_plant, np.zeros(1))[2]
+    xk = initial_controller_state(held, lib, x0, p_plant)
+    lay = lib.manifest.layouts["state"]
+    value = dict(zip(config.robot.param_names, config.plant))
+    K, F = (np.array([value[f"{p}{j}"] for j in (1, 2)]) for p in ("k", "f"))
+    q, theta, dtheta = x0[0:2], x0[4:6], x0[6:8]
+    want = F * dtheta - K * (q - theta)
+    np.testing.assert_allclose(xk[lay["tau_prev"].offset:lay["tau_prev"].stop], want, rtol=1e-14)
+    assert xk[lay["held"].offset] == 1.0
+    assert not initial_controller_state(config, lib, x0, p_plant).any()  # "model": P_init's zeros
+    result = simulate(dataclasses.replace(held, simulation=dataclasses.replace(held.simulation, t_end=0.01)), lib)
+    np.testing.assert_allclose(result["tau"][0], want, rtol=1e-12)

@@ -55,6 +55,12 @@ void ${P}_init(${P}_state *state) {
   memset(state, 0, sizeof *state);
 }
 
+void ${P}_init_held(${P}_state *state, const casadi_real *tau_held) {
+  memset(state, 0, sizeof *state);
+  memcpy(state->x + ${PU}_XK_TAU_PREV, tau_held, ${PU}_N * sizeof *tau_held);
+  state->x[${PU}_XK_HELD] = FJR_R(1.0);
+}
+
 /* Whether the steady law applies: once started, past the start, and without the
  * model-driven observer. There ${P}_controller_steady gives the full law's bits
  * in some 40 % fewer operations (codegen.functions.controller). */

@@ -82,6 +82,11 @@ const char *${P}_source_digest(void);
 /* Reset the controller: the next step is a first sample (bumpless start, estimator at rest). */
 void ${P}_init(${P}_state *state);
 
+/* Reset the controller to take over from the torque the drives hold now, tau_held (n, N m):
+ * with start_time > 0, the first step's tau is tau_held, and the model's holding torque, off by its
+ * error in the joints' stiffness, fades in over start_time (bumpless transfer). */
+void ${P}_init_held(${P}_state *state, const casadi_real *tau_held);
+
 /* One control sample. Writes tau (n) and, if diag is not NULL, the diagnostics
  * (NDIAG). Returns status bits; on any fatal bit tau is zero and the state is not
  * advanced. diag is written whenever the law's outputs are finite, also on a fatal

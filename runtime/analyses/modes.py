@@ -27,13 +27,13 @@ from scipy.linalg import null_space
 from codegen.config import Config, ContactLost
 from runtime.errors import FATAL, InputError, describe, fault_for
 from runtime.library import Library
-from runtime.loop import run_start
+from runtime.loop import initial_controller_state, run_start
 from runtime.resolve import resolve
 
 SETTLE = 2.0          # s held at the start's reference before the linearisation
 STEP = 1e-7           # the central differences' step, in each state's own unit
 # Controller states that are no dynamics of the loop: flags, clocks and the start's captured errors.
-INERT = ("started", "t", "offset", "phase", "count", "t_free", "offset_free", "z_free")
+INERT = ("started", "t", "offset", "held", "tau_offset", "phase", "count", "t_free", "offset_free", "z_free")
 
 
 @dataclass(frozen=True)
@@ -105,7 +105,8 @@ def linearise(config: Config, lib: Library, settle: float = SETTLE) -> Linearisa
     n_xk, n_hw = lay["state"].size, lay["hardware_state"].size
 
     def held(k: int):
-        return lib.simulate(k, sim.substeps, x0, np.zeros(n_xk), np.zeros(n_hw), np.repeat(ref_rows[:1], k, axis=0),
+        return lib.simulate(k, sim.substeps, x0, initial_controller_state(config, lib, x0, p_plant), np.zeros(n_hw),
+                            np.repeat(ref_rows[:1], k, axis=0),
                             res.p_plant, res.p_model, res.p_ctrl, res.p_sim, res.p_hw)
 
     status, log, _, x, xk, hw = held(samples)
