@@ -22,6 +22,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from codegen.gains import FILTER_PERIODS, rate_gains
 from codegen.layout import MAX_DELAY, RHO_ALLOWED, RHO_SIGNALS
 from codegen.robot import Robot
 from codegen.robots import FAMILIES, Family
@@ -403,7 +404,9 @@ class Config:
     contact: tuple[SurfaceContact, ...] = ()  # per constraint row; () is rigid and frictionless everywhere
     approach: Approach | None = None  # None: the task starts on the surface, as the paper's
     joint_limits: tuple[JointLimits, ...] = ()  # a URDF arm's, per joint used
-    notes: tuple[str, ...] = ()  # defaults taken from the URDF, for the run's summary
+    notes: tuple[str, ...] = ()  # defaults taken from the URDF, and the designed gains, for the run's summary
+    # gains = "design": K5 and the force PID wait for runtime.design.designed (they need the model)
+    gains_design: bool = False
 
     @property
     def contact_model(self) -> Contact | None:
@@ -640,20 +643,44 @@ def _friction_compensation(t: _Table, touching: tuple[bool, ...]) -> FrictionCom
         lambda_filter=t.number("lambda_filter", 0.0, nonnegative=True))
 
 
-def _control(t: _Table, na: int, m: int, touching: tuple[bool, ...]) -> Control:
+DESIGNED = ("K1", "K2", "K3", "K4", "K5", "KI")  # the [control] gains the design rule sets
+
+
+def _gains_design(t: _Table) -> bool:
+    """``gains = "design"``: the design rule's gains (:mod:`codegen.gains`) instead of given ones."""
+    if not t.has("gains"):
+        return False
+    if t.raw("gains") != "design":
+        t.fail("gains", f"must be \"design\" (or left out, to give K1 ... K5 and KI), got {t.raw('gains')!r}")
+    given = [k for k in DESIGNED if t.has(k)]
+    if given:
+        t.fail(given[0], "cannot be combined with gains = \"design\", which sets it")
+    return True
+
+
+def _control(t: _Table, na: int, m: int, touching: tuple[bool, ...], design_period: float | None = None) -> Control:
+    """[control]; with ``design_period`` (gains = "design") K1 ... K4 and KI by the design rule for
+    that control period, the feedforward on unless the file says otherwise, and K5 left to the
+    model (empty until :func:`runtime.design.designed`)."""
     Q1 = _Q1(t, 2 * na)
     if not np.allclose(Q1, Q1.T, rtol=0, atol=1e-14) or np.linalg.eigvalsh(Q1).min() <= 0:
         t.fail("Q1", "must be symmetric positive definite")
+    if design_period is not None:
+        rule = rate_gains(design_period)
+        K = {k: (getattr(rule, k),) * na for k in ("K1", "K2", "K3", "K4", "KI")}
+        K5: tuple[float, ...] = ()
+    else:
+        K = {k: t.vector(k, na, positive=True) for k in ("K1", "K2", "K3", "K4")}
+        K["KI"] = t.vector("KI", na, 0.0, nonnegative=True)
+        K5 = t.vector("K5", m, positive=True)
     return Control(
-        K1=t.vector("K1", na, positive=True), K2=t.vector("K2", na, positive=True),
-        K3=t.vector("K3", na, positive=True), K4=t.vector("K4", na, positive=True),
-        K5=t.vector("K5", m, positive=True),
+        K1=K["K1"], K2=K["K2"], K3=K["K3"], K4=K["K4"], K5=K5,
         eps=t.vector("eps", 3, positive=True),  # type: ignore[arg-type]
         Q1=Q1, rho=np.vstack([_rho(t, i) for i in range(3)]),
         tau_max=t.vector("tau_max", na + m, 0.0, nonnegative=True),
         start_time=t.number("start_time", 0.5, nonnegative=True),
-        KI=t.vector("KI", na, 0.0, nonnegative=True),
-        feedforward=t.boolean("feedforward", False),
+        KI=K["KI"],
+        feedforward=t.boolean("feedforward", design_period is not None),
         friction=_friction_compensation(t, touching),
         start_torque=_start_torque(t),
     )
@@ -733,7 +760,22 @@ def _targets(t: _Table, approach: bool) -> Targets:
     return tg
 
 
-def _force(t: _Table, m: int) -> PID | StateSpace:
+def _force(t: _Table, m: int, design_period: float | None = None) -> PID | StateSpace:
+    """[force]; with ``design_period`` (gains = "design") a PID whose kp, ki and kd the design rule
+    sets from the model (:func:`runtime.design.designed`): the table may then be left out, or give
+    only ``tf`` and ``discretization``."""
+    if design_period is not None:
+        if t.raw("type", "pid") != "pid":
+            t.fail("type", f"must be 'pid' with gains = \"design\", got {t.raw('type')!r}")
+        given = [k for k in ("kp", "ki", "kd", "settling_time") if t.has(k)]
+        if given:
+            t.fail(given[0], "cannot be combined with [control] gains = \"design\", which sets the force PID")
+        pid = PID(kp=None, ki=None, kd=None,
+                  tf=t.vector("tf", m, float(f"{FILTER_PERIODS * design_period:.12g}"), positive=True),
+                  settling_time=None, pole_ratio=5.0,
+                  discretization=t.choice("discretization", Discretization, "tustin"))
+        t.done()
+        return pid
     kind = t.raw("type")
     if kind == "pid":
         gains = {k: t.vector(k, m, None) if t.has(k) else None for k in ("kp", "ki", "kd")}
@@ -1097,19 +1139,24 @@ def parse(data: dict, path: Path) -> Config:
         ctrl_t.fail("sigma", f"must be a list of {m} joint indices (1-based) or \"auto\", got {ctrl_t.raw('sigma')!r}")
     sigma = None if sigma_auto else _joints(ctrl_t, "sigma", n, m)
     touching = touching_rows(family, surfaces, m)
-    control = _control(ctrl_t, n - m, m, touching)
+    sim = _simulation(top.table("simulation"))
+    design = _gains_design(ctrl_t)
+    control = _control(ctrl_t, n - m, m, touching, sim.control_period if design else None)
 
     free_t = ctrl_t.table("free", {})  # read with [reference.approach] below
     ctrl_t.done()
     guards = _guards(top.table("guards", {}))
     baseline = _baseline(top.table("baseline", {}))
-    force = _force(top.table("force"), m)
-    sim = _simulation(top.table("simulation"))
+    force = _force(top.table("force", {}) if design else top.table("force"), m,
+                   sim.control_period if design else None)
     alpha = None if sigma is None else tuple(j for j in range(n) if j not in sigma)
     ref_t = top.table("reference")
     q_d, lam_d = _reference(ref_t, alpha, n, m)
     approach = (_approach(ref_t.table("approach"), free_t, control, n, lam_d, touching, contact)
                 if ref_t.has("approach") else None)
+    if design and approach is not None:
+        ctrl_t.fail("gains", "= \"design\" designs at a start in contact; a task with [reference.approach] "
+                    "starts in free space: give its gains")
     if approach is None and free_t.data:
         ctrl_t.fail("free", "sets the free-space law's gains, for a task with [reference.approach] only")
     ref_t.done()
@@ -1136,7 +1183,7 @@ def parse(data: dict, path: Path) -> Config:
                   mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
                   lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
                   sensors=sensors, actuators=actuators, targets=targets, arm=arm, contact=contact,
-                  approach=approach, joint_limits=limits, notes=notes)
+                  approach=approach, joint_limits=limits, notes=notes, gains_design=design)
 
 
 def load_config(path: str | Path) -> Config:

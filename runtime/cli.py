@@ -75,9 +75,10 @@ REACH_HORIZON = 100.0
 
 
 def _load(path):
-    """Read a config and choose its sigma: every verb but select-joints works on a chosen one."""
-    from codegen.selection import load_chosen
-    return load_chosen(path)
+    """Read a config, choose its sigma and design its gains if it asks: every verb but
+    select-joints and pose works on a config ready to run."""
+    from runtime.design import load_designed
+    return load_designed(path)
 
 
 def _check_reachable(config, lib=None) -> None:
@@ -144,7 +145,7 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
           f"{lib.path.name} ...", flush=True)
     for note in config.notes:
-        print(f"  from the URDF: {note}")
+        print(f"  note: {note}")
     loop_start = time.perf_counter()
     stopped = interrupted = None
     try:

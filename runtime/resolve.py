@@ -144,6 +144,9 @@ def resolve(config: Config, lib: Library, q0: np.ndarray, p_model: np.ndarray | 
 
     ``p_model`` replaces the config's own mismatch draw (a robustness campaign's draw).
     """
+    if config.gains_design:
+        raise ValueError(f"{config.path.name}: [control] gains = \"design\" is not designed yet: pass the config "
+                         "through runtime.design.designed (or read it with runtime.design.load_designed)")
     c, sim = config.control, config.simulation
     p_plant = np.array(config.plant)
     p_model = model_parameters(config) if p_model is None else np.asarray(p_model, dtype=float)

@@ -123,6 +123,28 @@ def test_tuned_toml_is_the_config_with_the_values_and_its_comments(hardware, tmp
     assert text.startswith("# header\n") and "# (hw) 20x paper_fig4" in text and "tuned; was 2.0" in text
 
 
+def test_a_designed_config_tunes_into_one_that_gives_every_gain(tmp_path):
+    """gains = "design": the search starts at the design, and tuned.toml drops the key and gives
+    what was searched and what was not (the integral left out, kp = 0, tf) by number."""
+    from runtime.design import load_designed
+
+    designed = load_designed(ROOT / "configs" / "urdf_table.toml")
+    dims = space(designed, integral=False)
+    assert {d.key: d.start for d in dims}["ki[0]"] == pytest.approx(abs(designed.force.ki[0]))
+    values = {d.key: d.start * 1.2 for d in dims}
+    text = tuned_toml(designed, values, "", tmp_path)
+    (tmp_path / "tuned.toml").write_text(text)
+    back = load_config(tmp_path / "tuned.toml")
+    want = apply(designed, values)
+    assert not back.gains_design and '\ngains = "design"' not in text
+    for name in ("K1", "K2", "K3", "K4", "K5", "KI"):
+        np.testing.assert_allclose(getattr(back.control, name), getattr(want.control, name), rtol=1e-15,
+                                   err_msg=name)
+    assert back.control.KI == designed.control.KI and back.control.feedforward
+    assert back.force.kp == (0.0,) and back.force.ki == want.force.ki and back.force.tf == designed.force.tf
+    assert "KI = [5.0, 5.0, 5.0, 5.0, 5.0] # designed" in text
+
+
 def test_a_tuned_urdf_config_still_finds_its_urdf_from_where_it_is_written(tmp_path):
     """[plant] urdf is relative to the config: tuned.toml, written elsewhere, points at the same file."""
     arm = load_config(ROOT / "configs" / "ur5_table.toml")

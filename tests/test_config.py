@@ -52,6 +52,10 @@ BAD = [
     ([(("control", "Q1"), 0.0)], r"\[control.Q1\] must be > 0"),
     ([(("control", "Q1"), "identity")], r"\[control.Q1\] must be a number"),
     ([(("control", "feedforward"), 1)], r"\[control.feedforward\] must be true or false, got 1"),
+    ([(("control", "gains"), "auto")], r"\[control.gains\] must be \"design\" \(or left out"),
+    ([(("control", "gains"), "design")], r"\[control.K1\] cannot be combined with gains = \"design\", which sets it"),
+    ([(("control", "gains"), "design")] + [(("control", k), None) for k in ("K1", "K2", "K3", "K4", "K5")],
+     r"\[force.settling_time\] cannot be combined with \[control\] gains = \"design\", which sets the force PID"),
     ([(("control", "start_torque"), "drives")], r"\[control.start_torque\] must be one of \['model', 'held'\]"),
     ([(("control", "start_torque"), "held"), (("control", "start_time"), 0.0)],
      r"\[control.start_torque\] = \"held\" needs start_time > 0"),
@@ -220,3 +224,27 @@ def test_friction_compensation_covers_the_rows_that_touch():
     assert f.slip.value == "desired" and f.lambda_filter == 0.0
     assert cfg.structure.compensation == (True, False) and cfg.structure.name.endswith("_fc")
     assert parse(tomllib.loads(path.read_text()), path).structure.compensation == ()
+
+
+def test_designed_gains_need_only_the_period_and_leave_the_model_s_to_later():
+    """gains = "design": K1 ... K4 and KI from the control period, the feedforward on, K5 and the
+    force PID's gains empty until runtime.design fills them; [force] may be left out."""
+    data = _with([(("control", "gains"), "design"), (("force",), None)]
+                 + [(("control", k), None) for k in ("K1", "K2", "K3", "K4", "K5")])
+    data["simulation"]["control_period"] = 1e-4
+    config = parse(data, PAPER)
+    assert config.gains_design and config.control.K5 == () and config.control.feedforward
+    np.testing.assert_allclose([config.control.K1[0], config.control.K4[0]], [400.0, 3000.0], rtol=1e-12)
+    assert config.force.kp is None and config.force.tf == pytest.approx((3e-4,), rel=1e-12)
+    assert not parse(_with([]), PAPER).gains_design
+
+
+def test_designed_gains_are_refused_for_a_task_that_starts_in_free_space():
+    path = PAPER.parent / "paper_fig4_contact.toml"
+    data = tomllib.loads(path.read_text())
+    for k in ("K1", "K2", "K3", "K4", "K5", "KI"):
+        data["control"].pop(k, None)
+    data["control"]["gains"] = "design"
+    data.pop("force")
+    with pytest.raises(ConfigError, match=r"\[control.gains\] = \"design\" designs at a start in contact"):
+        parse(data, path)

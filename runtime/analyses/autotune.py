@@ -45,6 +45,7 @@ from runtime import interrupts, verdict
 from runtime.analyses import sweep
 from runtime.analyses.cluster import dask_client
 from runtime.analyses.draws import draw_factors, draw_row, passes, worker_state
+from runtime.design import load_designed
 from runtime.errors import InputError
 from runtime.outputs import atomic_path, label_axes, save_figure, write_json
 
@@ -299,7 +300,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     # as injected and warns at the tell; the candidate is evaluated as asked all the same.
     warnings.filterwarnings("ignore", category=cma.evolution_strategy.InjectionWarning)
     config_path = Path(config_path).resolve()
-    config = load_chosen(config_path)
+    config = load_designed(config_path)  # gains = "design": the search starts from the rule's
     dims = space(config, integral)
     out.mkdir(parents=True, exist_ok=True)
     meta = {"config": str(config_path), "draws": draws, "budget": budget, "seed": seed, "box": box,
@@ -466,20 +467,28 @@ def tuned_toml(config: Config, values: Mapping[str, float], header: str, where: 
         urdf = (config.path.parent / str(plant["urdf"])).resolve()
         plant["urdf"] = Path(os.path.relpath(urdf, where.resolve())).as_posix()
 
-    def put(table, key: str, value) -> None:
+    def put(table, key: str, value, why: str = "tuned") -> None:
         """``value`` at ``key``, commented with what it replaced (the old comment may no longer hold)."""
         was = table.get(key)
         item = tomlkit.item(value)
-        item.comment(f"tuned; was {tomlkit.dumps({key: was}).split('=', 1)[1].strip()}" if was is not None
-                     else "tuned")
+        item.comment(f"{why}; was {tomlkit.dumps({key: was}).split('=', 1)[1].strip()}" if was is not None
+                     else why)
         table[key] = item
 
     control = data.setdefault("control", tomlkit.table())
+    # A designed config's numbers become the tuned file's own: it gives every gain.
+    design = "gains" in control
+    if design:
+        del control["gains"]
+        if "feedforward" not in control:
+            control["feedforward"] = config.control.feedforward
     for name in ("K1", "K2", "K3", "K4", "K5", "KI", "eps"):
-        v = _vector(values, name)
+        v, why = _vector(values, name), "tuned"
+        if v is None and design and name != "eps":
+            v, why = getattr(config.control, name), "designed"
         if v is not None:
             scalar = len(v) == 1 and name != "eps" and not isinstance(control.get(name), list)
-            put(control, name, v[0] if scalar else list(v))
+            put(control, name, v[0] if scalar else list(v), why)
     for i in range(3):
         key = f"rho{i + 1}"
         if key in values:
@@ -491,10 +500,17 @@ def tuned_toml(config: Config, values: Mapping[str, float], header: str, where: 
         if key in values:
             put(data["force"], key, values[key])
     tuned = apply(config, values).force
+    if design:
+        force = data.setdefault("force", tomlkit.table())
+        force["type"] = "pid"
+        if "tf" not in force:
+            put(force, "tf", list(tuned.tf), "designed")
     for gain in PID_GAINS:
-        if _vector(values, gain) is not None:
+        searched = _vector(values, gain) is not None
+        if searched or design:
             v = getattr(tuned, gain)
-            put(data["force"], gain, v[0] if len(v) == 1 and not isinstance(data["force"].get(gain), list) else list(v))
+            put(data["force"], gain, v[0] if len(v) == 1 and not isinstance(data["force"].get(gain), list) else list(v),
+                "tuned" if searched else "designed")
     if "bandwidth" in values:
         put(data["estimator"], "bandwidth", values["bandwidth"])
     return header + tomlkit.dumps(data)

@@ -19,8 +19,8 @@ import numpy as np
 from scipy.stats import qmc
 
 from codegen.config import Config
-from codegen.selection import load_chosen
 from runtime import verdict
+from runtime.design import load_designed
 from runtime.errors import InputError
 
 SAMPLERS = ("random-sign", "uniform", "lhs")
@@ -133,7 +133,7 @@ def worker_state(config_path: str):
     from runtime.library import load
     # A draw cancelled by Ctrl-C is the user's wish; the worker need not warn of it.
     logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
-    config = load_chosen(config_path)
+    config = load_designed(config_path, say=lambda msg: None)
     return config, load(config.structure, say=lambda msg: None)
 
 

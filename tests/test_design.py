@@ -1,0 +1,103 @@
+"""``gains = "design"``: the model's numbers the rule is fed, taken independently, and the design in use."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from codegen import gains
+from codegen.config import load_config, model_parameters
+from codegen.dynamics import constraint_jacobian
+from runtime.design import designed, load_designed
+from runtime.library import load
+from runtime.loop import run_start
+from runtime.resolve import resolve
+
+ROOT = Path(__file__).resolve().parent.parent
+TEMPLATE = ROOT / "configs" / "urdf_table.toml"
+
+
+@pytest.fixture(scope="module")
+def template():
+    config = load_config(TEMPLATE)
+    return config, load(config.structure)
+
+
+def _static_deflection(config, q, lam, p) -> np.ndarray:
+    """theta - q at rest from (1) with q'' = q' = 0: K (theta - q) = h(q, 0) + J lambda, by the VM."""
+    robot = config.robot
+    x = ca.SX.sym("q", robot.n)
+    torque = ca.Function("t", [x], [robot.bias(x, ca.DM.zeros(robot.n), p) + constraint_jacobian(robot, x, p) @ lam])
+    return np.array(torque(q)).ravel() / np.array(robot.stiffness(p)).ravel()
+
+
+def test_the_design_takes_K5_and_the_pid_from_the_models_pressing_spring_at_the_largest_force(template):
+    config, lib = template
+    assert config.gains_design and config.control.K5 == ()
+    d = designed(config, lib)
+    assert not d.gains_design
+    p = model_parameters(config)  # the controller's model, not the plant
+    q0 = run_start(config, lib, np.array(config.plant), np.zeros(1))[2][:config.robot.n]
+    s = config.chosen_sigma[0]
+    lam_max = 20.0  # the task's lambda^d ramps from 10 to 20 N
+    deflection = _static_deflection(config, q0, ca.DM([lam_max]), p)[s]
+    J = np.array(ca.Function("J", [x := ca.SX.sym("q", config.robot.n)],
+                             [constraint_jacobian(config.robot, x, p)])(q0))
+    k = dict(zip(config.robot.param_names, p))[f"k{s + 1}"]
+    assert d.control.K5[0] == pytest.approx(max(abs(deflection) / (0.01 * lam_max), 10 / (abs(1 / J[s, 0]) * k)),
+                                            rel=1e-9)
+    gamma = 1 - d.control.K5[0] * k / J[s, 0]
+    want = gains.force_pid(dict(zip(config.robot.param_names, p))[f"t{s + 1}"],
+                           dict(zip(config.robot.param_names, p))[f"f{s + 1}"], k, gamma, omega1=20.0)
+    np.testing.assert_allclose([d.force.kp[0], d.force.ki[0], d.force.kd[0]], want, rtol=1e-9)
+    assert d.force.tf == pytest.approx((3e-4,), rel=1e-12)
+    # K1, K2, K4 and KI from the period; K3 at least a decade below K4 on every joint.
+    np.testing.assert_allclose([d.control.K1, d.control.K2, d.control.K4, d.control.KI],
+                               [[400.0] * 5, [40.0] * 5, [3000.0] * 5, [5.0] * 5], rtol=1e-12)
+    # K3 from D^-1 of (12): D = K_alpha^-1 N^T M N, N the motions along the surface, [I; -J_s^-T J_a^T].
+    M = np.array(ca.Function("M", [x], [config.robot.mass_matrix(x, p)])(q0))
+    a = list(config.alpha)
+    N = np.vstack([np.eye(len(a)), -np.linalg.solve(J[[s], :].T, J[a, :].T)])
+    order = a + [s]
+    D = (N.T @ M[np.ix_(order, order)] @ N) / np.array([dict(zip(config.robot.param_names, p))[f"k{j + 1}"]
+                                                        for j in a])[:, None]
+    mu = config.mismatch
+    want_K3 = np.clip(2 * (2 * mu + mu**2) * np.diag(np.linalg.inv(D)) / 3000.0, 300.0, 1000.0)
+    np.testing.assert_allclose(d.control.K3, want_K3, rtol=1e-9)
+    assert d.control.feedforward and "gains by the design rule" in d.notes[-1]
+
+
+def test_a_config_with_its_own_gains_is_left_as_it_is(template):
+    _, lib = template
+    given = load_designed(ROOT / "configs" / "ur5_table.toml")
+    assert designed(given, lib) is given and not given.gains_design
+
+
+def test_an_undesigned_config_is_refused_where_its_gains_would_be_used(template):
+    config, lib = template
+    with pytest.raises(ValueError, match=r"gains = \"design\" is not designed yet: pass the config through"):
+        resolve(config, lib, np.zeros(config.robot.n))
+
+
+def test_the_design_follows_the_model_draw(template):
+    """Another seed's model has other springs: another K5 and PID, the same rate gains."""
+    config, lib = template
+    a, b = designed(config, lib), designed(dataclasses.replace(config, seed=2), lib)  # k2 10 % low, not high
+    assert a.control.K1 == b.control.K1 and a.control.K5 != b.control.K5 and a.force.ki != b.force.ki
+
+
+def test_simulate_runs_the_template_with_designed_gains_and_says_which(tmp_path):
+    proc = subprocess.run([sys.executable, "-m", "runtime", "simulate", str(TEMPLATE), "--no-figure", "--out",
+                           str(tmp_path)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
+    assert "note: gains by the design rule: K1 = 400" in proc.stdout and "verdict: PASS" in proc.stdout
+    run = json.loads((tmp_path / "run.json").read_text())
+    text = json.dumps(run)
+    assert "K5" in text and "design" in text
