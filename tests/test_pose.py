@@ -19,17 +19,17 @@ ROOT = URDF.parent.parent
 
 
 def _vendor_task(tmp_path: Path, urdf: str, joints: list[str], tool: str, sigma: int, table_z: float,
-                 locked: dict[str, float] | None = None) -> Path:
-    """A table task for a vendor arm as a new user writes it: the UR5 task's sections, this arm's
-    joint names (and its ``locked`` ones), its flange with a 10 cm pad, a table top table_z above
-    the base, every driver at 0."""
+                 locked: dict[str, float] | None = None, template: str = "ur5_table.toml") -> Path:
+    """A table task for a vendor arm as a new user writes it: a shipped UR5 task's sections, this
+    arm's joint names (and its ``locked`` ones), its flange with a 10 cm pad, a table top table_z
+    above the base, every driver at 0."""
     (tmp_path / "arm.urdf").write_text(vendor_urdf(urdf))
     n = len(joints)
     rows = ",\n".join(f'  {{ name = "{j}", k = 1.0e4, t = 0.1, f = 1.0, c = 0.01 }}' for j in joints)
     drivers = [j for j in range(1, n + 1) if j != sigma]
     q = ",\n".join(f"  {{ joint = {j}, offset = 0.0, amplitude = {0.1 if j == drivers[0] else 0.0}, omega = 1.0, "
                    f"phase = 0.0 }}" for j in drivers)
-    text = (ROOT / "configs" / "ur5_table.toml").read_text()
+    text = (ROOT / "configs" / template).read_text()
     head, rest = text.split("[model]", 1)
     plant = (f'robot = "urdf"\n\n[plant]\nurdf = "arm.urdf"\ntool = "{tool}"\ntcp = [0.0, 0.0, 0.10]\n'
              f"g = 9.80665\npayload = 0.0\njoints = [\n{rows},\n]\n"
@@ -136,26 +136,33 @@ def test_pose_refuses_an_arm_that_is_not_a_urdf(tmp_path):
         pose.solve(load_config(ROOT / "configs" / "paper_fig4.toml"))
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("urdf, joints, tool, table_z, locked", [
+VENDOR_ARMS = [
     ("ur5_robot.urdf", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
                         "wrist_2_joint", "wrist_3_joint"], "tool0", 0.1, None),
+    ("ur10_robot.urdf", ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+                         "wrist_2_joint", "wrist_3_joint"], "tool0", 0.1, None),
+    ("xarm7.urdf", [f"joint{i}" for i in range(1, 8)], "link_eef", 0.1, None),
     ("panda.urdf", [f"panda_joint{i}" for i in range(1, 8)], "panda_link8", 0.2, FINGERS),
-], ids=["ur5", "panda"])
+    ("kinova.urdf", [f"j2s6s200_joint_{i}" for i in range(1, 7)], "j2s6s200_end_effector", 0.1, None),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("urdf, joints, tool, table_z, locked", VENDOR_ARMS,
+                         ids=["ur5", "ur10", "xarm7", "panda", "kinova"])
 def test_a_vendor_arm_goes_from_its_unchanged_urdf_to_a_passing_table_task(tmp_path, urdf, joints, tool, table_z,
                                                                            locked):
-    """The vendor file as published, a 1 kg tool on its flange, the UR5 task's gains, and a force
-    of 30 to 40 N (at 10 N the start's transient lets the table go within 10 ms): pose, then
-    simulate, meets every target. The arm is built on first use (30 to 100 s)."""
-    path = _vendor_task(tmp_path, urdf, joints, tool, 2, table_z, locked)
-    path.write_text(path.read_text()
-                    .replace("tcp = [0.0, 0.0, 0.10]\n", "tcp = [0.0, 0.0, 0.10]\ntool_body = { mass = 1.0, "
-                             "com = [0.0, 0.0, 0.05], inertia = [3e-3, 3e-3, 2e-3] }\n")
-                    .replace("value = [10.0, 10.0, 20.0, 20.0]", "value = [30.0, 30.0, 40.0, 40.0]"))
+    """The vendor file as published, the template's designed gains and held start, a 1 kg tool on
+    its flange: pose, modes, then simulate, with no other edit. Every mode decays and every target
+    is met. The arm is built on first use (30 to 100 s)."""
+    path = _vendor_task(tmp_path, urdf, joints, tool, 2, table_z, locked, template="urdf_table.toml")
+    path.write_text(path.read_text().replace(
+        "tcp = [0.0, 0.0, 0.10]\n",
+        "tcp = [0.0, 0.0, 0.10]\ntool_body = { mass = 1.0, com = [0.0, 0.0, 0.05], inertia = [3e-3, 3e-3, 2e-3] }\n"))
     posed = tmp_path / "posed.toml"
-    for args in (["pose", str(path), "--out", str(posed)], ["simulate", str(posed), "--no-figure", "--out",
-                                                            str(tmp_path / "run")]):
+    for args in (["pose", str(path), "--out", str(posed)], ["modes", str(posed)],
+                 ["simulate", str(posed), "--no-figure", "--out", str(tmp_path / "run")]):
         proc = subprocess.run([sys.executable, "-m", "runtime", *args], capture_output=True, text=True, cwd=ROOT,
                               timeout=900)
         assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
-    assert "verdict: PASS" in proc.stdout
+    assert "note: gains by the design rule" in proc.stdout and "verdict: PASS" in proc.stdout
