@@ -29,7 +29,7 @@ from codegen.robots import FAMILIES, Family
 from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES
 from codegen.robots.urdf import JOINT_PARAMS as URDF_JOINT_PARAMS
 from codegen.robots.urdf import SURFACES as URDF_SURFACES
-from codegen.robots.urdf import Arm, JointLimits, ToolBody, dynamics_only, joint_limits, movable
+from codegen.robots.urdf import Arm, JointLimits, ToolBody, dynamics_only, joint_limits, mimics, movable
 from codegen.contact import Contact
 from codegen.spec import Structure
 
@@ -1016,9 +1016,10 @@ def _urdf_plant(t: _Table, family: Family) -> _Plant:
     except OSError as exc:
         t.fail("urdf", f"cannot read {rel!r} (relative to the config): {exc.strerror}")
     try:
-        moving = movable(ET.fromstring(urdf))
+        root = ET.fromstring(urdf)
     except ET.ParseError as exc:
         t.fail("urdf", f"{rel}: not valid XML: {exc}")
+    moving, mimicking = movable(root), mimics(root)
     try:
         limits_of = {lim.name: lim for lim in joint_limits(urdf, tuple(moving))}
     except ValueError as exc:  # a <limit> or <dynamics> value that is no number
@@ -1039,6 +1040,9 @@ def _urdf_plant(t: _Table, family: Family) -> _Plant:
             close = did_you_mean(names[-1], moving)
             r.fail("name", f"{names[-1]!r} is not among the movable joints of {rel}"
                    + (f" (did you mean {close!r}?)" if close else "") + f"; its movable joints: {moving}")
+        if names[-1] in mimicking:
+            r.fail("name", f"{names[-1]!r} mimics {mimicking[names[-1]]!r} in {rel}, and the law drives each joint "
+                   f"on its own: lock it instead ([plant] locked = {{ {names[-1]} = 0.0 }})")
         damping = limits_of[names[-1]].damping
         for p in URDF_JOINT_PARAMS:
             if p == "c" and not r.has("c") and damping is not None:

@@ -166,3 +166,15 @@ def test_a_vendor_arm_goes_from_its_unchanged_urdf_to_a_passing_table_task(tmp_p
                               timeout=900)
         assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "note: gains by the design rule" in proc.stdout and "verdict: PASS" in proc.stdout
+
+
+def test_a_mimic_joint_listed_as_a_joint_is_refused_with_the_joint_it_follows(tmp_path):
+    """The Panda's second finger mimics its first: the law cannot drive it on its own."""
+    from codegen.config import ConfigError
+
+    joints = [f"panda_joint{i}" for i in range(1, 8)] + ["panda_finger_joint2"]
+    path = _vendor_task(tmp_path, "panda.urdf", joints, "panda_link8", 2, 0.2, {"panda_finger_joint1": 0.0})
+    with pytest.raises(ConfigError, match=r"\[plant.joints\[7\].name\] 'panda_finger_joint2' mimics "
+                                          r"'panda_finger_joint1' in arm.urdf, and the law drives each joint on its "
+                                          r"own: lock it instead \(\[plant\] locked = \{ panda_finger_joint2 = 0.0 \}\)"):
+        load_config(path)

@@ -117,6 +117,11 @@ def movable(root: ET.Element) -> list[str]:
     return [j.get("name") for j in root.findall("joint") if j.get("type") != "fixed"]
 
 
+def mimics(root: ET.Element) -> dict[str, str]:
+    """Each ``<mimic>`` joint of the URDF and the joint it follows (a gripper's second finger)."""
+    return {j.get("name"): m.get("joint") for j in root.findall("joint") if (m := j.find("mimic")) is not None}
+
+
 # What a URDF says that the rigid-body dynamics do not read: a joint's limits, its damping and
 # friction, its safety and calibration data, and the vendor's ROS and Gazebo blocks.
 _NOT_DYNAMICS = ("limit", "dynamics", "safety_controller", "calibration")
