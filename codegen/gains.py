@@ -18,8 +18,10 @@ The rule places each loop of the law by what limits it, inner loop first:
   The stiff-joint feedforward is on: without it the motors lag theta^d by
   1/K3 and the links' loop sees that lag (its slow mode).
 - **K5** (47): the force error at rest is the sigma spring's deflection / K5.
-  K5 makes it 1 % of the largest lambda^d, and at least so large that the
-  force term carries e6: |K5 K / J_sigma| >= 10.
+  K5 makes it 1 % of the largest lambda^d at the deflection's largest over
+  lambda^d's range (the contact force may carry the link's weight, so the
+  smallest force can deflect the most), and at least so large that the force
+  term carries e6: |K5 K / J_sigma| >= 10.
 - **The force PID** on -e6, per sigma joint, from the model's linear sigma
   loop gamma / (T s^2 + F s + K) (:mod:`runtime.tuning`): an integral that
   crosses over at omega_f = omega1 / 2, ki = omega_f K / gamma; a derivative
@@ -86,8 +88,8 @@ def K3(K4: float, D_inv_ii: float, mismatch: float) -> tuple[float, bool]:
 
 
 def K5(deflection: float, lambda_max: float, K: float, J_sigma_inv: float) -> float:
-    """K5 (47) for one sigma joint: its spring's ``deflection`` (rad) at the largest lambda^d
-    ``lambda_max`` (N), its stiffness ``K`` and the diagonal entry of J_sigma^-1 (1/m)."""
+    """K5 (47) for one sigma joint: its spring's largest ``deflection`` (rad) over lambda^d, the
+    largest lambda^d ``lambda_max`` (N), its stiffness ``K`` and the diagonal entry of J_sigma^-1 (1/m)."""
     return max(abs(deflection) / (FORCE_ERROR * abs(lambda_max)), FORCE_SHARE / (abs(J_sigma_inv) * K))
 
 

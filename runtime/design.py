@@ -45,11 +45,13 @@ def designed(config: Config, lib: Library) -> Config:
     x0 = run_start(config, lib, np.array(config.plant), np.zeros(1))[2]
     n, sigma = config.robot.n, config.chosen_sigma
     q0 = x0[:n]
-    lambda_max = np.array([max(abs(v) for v in p.value) for p in config.lambda_d])
-    theta = lib.static_theta(q0, np.zeros(n), lambda_max, p_model)[0]
+    # The deflection is affine in lambda: its largest over lambda^d's range is at one of its ends.
+    lambda_min, lambda_max = (np.array([f(p.value) for p in config.lambda_d]) for f in (min, max))
+    theta, theta_low = (lib.static_theta(q0, np.zeros(n), lam, p_model)[0].copy() for lam in (lambda_max, lambda_min))
+    deflection = np.maximum(np.abs(theta - q0), np.abs(theta_low - q0))
     J_s_inv = np.linalg.inv(lib.phi_J(q0, p_model)[1][list(sigma), :])
     K = lib.joint_diagonals(p_model)[0]
-    K5 = tuple(gains.K5(theta[j] - q0[j], lambda_max[i], K[j], J_s_inv[i, i]) for i, j in enumerate(sigma))
+    K5 = tuple(gains.K5(deflection[j], lambda_max[i], K[j], J_s_inv[i, i]) for i, j in enumerate(sigma))
     D_inv = np.diag(np.linalg.inv(_D(config, q0, theta, p_model)))
     K3, capped = zip(*(gains.K3(K4, d, config.mismatch) for K4, d in zip(config.control.K4, D_inv)))
     with_K5 = dataclasses.replace(config, control=dataclasses.replace(config.control, K3=K3, K5=K5))

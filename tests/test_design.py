@@ -38,7 +38,7 @@ def _static_deflection(config, q, lam, p) -> np.ndarray:
     return np.array(torque(q)).ravel() / np.array(robot.stiffness(p)).ravel()
 
 
-def test_the_design_takes_K5_and_the_pid_from_the_models_pressing_spring_at_the_largest_force(template):
+def test_the_design_takes_K5_and_the_pid_from_the_models_pressing_spring_over_the_force_range(template):
     config, lib = template
     assert config.gains_design and config.control.K5 == ()
     d = designed(config, lib)
@@ -47,7 +47,7 @@ def test_the_design_takes_K5_and_the_pid_from_the_models_pressing_spring_at_the_
     q0 = run_start(config, lib, np.array(config.plant), np.zeros(1))[2][:config.robot.n]
     s = config.chosen_sigma[0]
     lam_max = 20.0  # the task's lambda^d ramps from 10 to 20 N
-    deflection = _static_deflection(config, q0, ca.DM([lam_max]), p)[s]
+    deflection = max(abs(_static_deflection(config, q0, ca.DM([lam]), p)[s]) for lam in (10.0, lam_max))
     J = np.array(ca.Function("J", [x := ca.SX.sym("q", config.robot.n)],
                              [constraint_jacobian(config.robot, x, p)])(q0))
     k = dict(zip(config.robot.param_names, p))[f"k{s + 1}"]
