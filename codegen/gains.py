@@ -32,8 +32,13 @@ The rule places each loop of the law by what limits it, inner loop first:
   gain gamma's sign: a copied PID with the other sign is positive feedback.
 
 At 10 kHz this gives K4 = 3000, K3 = 300, K1 = 400, K2 = 40 and KI = 5 1/s,
-the UR5 task's hand-set gains. The rule does not look at the links' own
-modes: ``fjr modes`` does, and ``fjr tune`` starts from the rule.
+the UR5 task's hand-set gains. The rule assumes joints stiffer than its loops.
+It is refused where the slowest link mode, the square root of D^-1's smallest
+eigenvalue, lies below omega1 / 4: the five vendor arms it was checked on have
+28 to 104 rad/s there against omega1 = 20, and the planar paper-scale chains
+(k = 10 N m/rad), on which it fails, 0.2 to 1.4 rad/s. Within that, it does
+not place the links' own modes: ``fjr modes`` checks them, and ``fjr tune``
+starts from the rule.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ ZETA = 0.15            # the damping of a sigma motor on its spring
 FILTER_PERIODS = 3.0   # the derivative filter's time constant, in control periods
 
 
+LINK_RATIO_MIN = 4.0   # omega1 / the slowest link mode, at most
 HOLD_MARGIN = 2.0      # T^ K3 K4 over the feedforward's excess stiffness
 K3_CEILING = 3.0       # K4 / K3 at least
 

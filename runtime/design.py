@@ -17,6 +17,7 @@ from codegen import gains
 from codegen.config import PID, Config, model_parameters
 from codegen.dynamics import D_and_g, Split
 from codegen.selection import load_chosen
+from runtime.errors import InputError
 from runtime.library import Library, load
 from runtime.loop import run_start
 from runtime.resolve import sigma_loops
@@ -35,9 +36,15 @@ def load_designed(path, say=None) -> Config:
 
 
 def designed(config: Config, lib: Library) -> Config:
-    """``config`` with K5 and the force PID set by the rule; a config with given gains, unchanged.
+    """``config`` with K3, K5 and the force PID set by the rule; a config with given gains, unchanged.
 
     The model is the config's own (its mismatch draw), at the start the run would take.
+
+    Raises
+    ------
+    runtime.errors.InputError
+        For joints too soft for the rule: the slowest link mode, sqrt of D^-1's smallest
+        eigenvalue, below omega1 / LINK_RATIO_MIN.
     """
     if not config.gains_design:
         return config
@@ -52,10 +59,16 @@ def designed(config: Config, lib: Library) -> Config:
     J_s_inv = np.linalg.inv(lib.phi_J(q0, p_model)[1][list(sigma), :])
     K = lib.joint_diagonals(p_model)[0]
     K5 = tuple(gains.K5(deflection[j], lambda_max[i], K[j], J_s_inv[i, i]) for i, j in enumerate(sigma))
-    D_inv = np.diag(np.linalg.inv(_D(config, q0, theta, p_model)))
-    K3, capped = zip(*(gains.K3(K4, d, config.mismatch) for K4, d in zip(config.control.K4, D_inv)))
-    with_K5 = dataclasses.replace(config, control=dataclasses.replace(config.control, K3=K3, K5=K5))
+    D_inv = np.linalg.inv(_D(config, q0, theta, p_model))
     omega1 = float(np.sqrt(config.control.K1[0]))
+    link = float(np.sqrt(np.abs(np.linalg.eigvals(D_inv)).min()))
+    if link < omega1 / gains.LINK_RATIO_MIN:
+        raise InputError(f"{config.path.name}: [control] gains = \"design\" assumes joints stiffer than its loops, "
+                         f"but the slowest link mode at the start, sqrt(min eig D^-1) = {link:.3g} rad/s, is below "
+                         f"omega1 / {gains.LINK_RATIO_MIN:g} = {omega1 / gains.LINK_RATIO_MIN:.3g} rad/s: give K1 ... "
+                         "K5, KI and the [force] PID by hand")
+    K3, capped = zip(*(gains.K3(K4, d, config.mismatch) for K4, d in zip(config.control.K4, np.diag(D_inv))))
+    with_K5 = dataclasses.replace(config, control=dataclasses.replace(config.control, K3=K3, K5=K5))
     pids = [gains.force_pid(lp.T, lp.F, lp.K, lp.gamma, omega1) for lp in sigma_loops(with_K5, lib, p_model, q0)]
     force: PID = config.force  # gains = "design" reads [force] as a PID
     pid = dataclasses.replace(force, kp=tuple(p.kp for p in pids), ki=tuple(p.ki for p in pids),

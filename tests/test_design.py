@@ -101,3 +101,26 @@ def test_simulate_runs_the_template_with_designed_gains_and_says_which(tmp_path)
     run = json.loads((tmp_path / "run.json").read_text())
     text = json.dumps(run)
     assert "K5" in text and "design" in text
+
+
+def test_joints_softer_than_the_loops_are_refused_in_one_line(tmp_path):
+    """The planar chains' k = 10 N m/rad joints put their slowest link mode near 0.2 rad/s, a
+    hundred times below omega1 = 20: the rule's gains would lose the wall (measured), so it
+    refuses, naming the mode and the bound, and exits 2."""
+    import tomlkit
+
+    data = tomlkit.parse((ROOT / "configs" / "three_link_wall.toml").read_text())
+    for k in ("K1", "K2", "K3", "K4", "K5", "KI", "feedforward"):
+        data["control"].pop(k, None)
+    data["control"]["gains"] = "design"
+    del data["force"]
+    path = tmp_path / "soft.toml"
+    path.write_text(tomlkit.dumps(data))
+    proc = subprocess.run([sys.executable, "-m", "runtime", "simulate", str(path), "--no-figure", "--out",
+                           str(tmp_path / "run")], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode == 2, proc.stderr
+    line = proc.stderr.strip()
+    assert "\n" not in line and line.startswith("error: soft.toml: [control] gains = \"design\" assumes joints "
+                                                "stiffer than its loops, but the slowest link mode at the start, "
+                                                "sqrt(min eig D^-1) = 0.")
+    assert "is below omega1 / 4 = 5 rad/s: give K1 ... K5, KI and the [force] PID by hand" in line
