@@ -334,6 +334,9 @@ MUTANTS = (
            "_D(config, q0, theta, p_model)", "_D(config, q0, theta, np.array(config.plant))", ("tests/test_design.py",)),
     Mutant("a tuned design keeps gains = design", "runtime/analyses/autotune.py",
            '        del control["gains"]\n', "", ("tests/test_autotune.py::test_a_designed_config_tunes_into_one_that_gives_every_gain",)),
+    Mutant("joints softer than the loops get designed gains", "runtime/design.py",
+           "    if link < omega1 / gains.LINK_RATIO_MIN:", "    if False:",
+           ("tests/test_design.py::test_joints_softer_than_the_loops_are_refused_in_one_line",)),
     Mutant("a mimic joint is driven as a joint", "codegen/config.py", "        if names[-1] in mimicking:",
            "        if False:", ("tests/test_pose.py::test_a_mimic_joint_listed_as_a_joint_is_refused_with_the_joint_it_follows",)),
 )
