@@ -405,7 +405,7 @@ class Config:
     approach: Approach | None = None  # None: the task starts on the surface, as the paper's
     joint_limits: tuple[JointLimits, ...] = ()  # a URDF arm's, per joint used
     notes: tuple[str, ...] = ()  # defaults taken from the URDF, and the designed gains, for the run's summary
-    # gains = "design": K5 and the force PID wait for runtime.design.designed (they need the model)
+    # gains = "design": K3's floor, K5 and the force PID wait for runtime.design.designed (they need the model)
     gains_design: bool = False
 
     @property
@@ -660,8 +660,8 @@ def _gains_design(t: _Table) -> bool:
 
 def _control(t: _Table, na: int, m: int, touching: tuple[bool, ...], design_period: float | None = None) -> Control:
     """[control]; with ``design_period`` (gains = "design") K1 ... K4 and KI by the design rule for
-    that control period, the feedforward on unless the file says otherwise, and K5 left to the
-    model (empty until :func:`runtime.design.designed`)."""
+    that control period, the feedforward on unless the file says otherwise, and K3's floor and
+    K5 left to the model (K5 empty until :func:`runtime.design.designed`)."""
     Q1 = _Q1(t, 2 * na)
     if not np.allclose(Q1, Q1.T, rtol=0, atol=1e-14) or np.linalg.eigvalsh(Q1).min() <= 0:
         t.fail("Q1", "must be symmetric positive definite")
@@ -673,22 +673,23 @@ def _control(t: _Table, na: int, m: int, touching: tuple[bool, ...], design_peri
         K = {k: t.vector(k, na, positive=True) for k in ("K1", "K2", "K3", "K4")}
         K["KI"] = t.vector("KI", na, 0.0, nonnegative=True)
         K5 = t.vector("K5", m, positive=True)
+    start_time = t.number("start_time", 0.5, nonnegative=True)
     return Control(
         K1=K["K1"], K2=K["K2"], K3=K["K3"], K4=K["K4"], K5=K5,
         eps=t.vector("eps", 3, positive=True),  # type: ignore[arg-type]
         Q1=Q1, rho=np.vstack([_rho(t, i) for i in range(3)]),
         tau_max=t.vector("tau_max", na + m, 0.0, nonnegative=True),
-        start_time=t.number("start_time", 0.5, nonnegative=True),
+        start_time=start_time,
         KI=K["KI"],
         feedforward=t.boolean("feedforward", design_period is not None),
         friction=_friction_compensation(t, touching),
-        start_torque=_start_torque(t),
+        start_torque=_start_torque(t, start_time),
     )
 
 
-def _start_torque(t: _Table) -> StartTorque:
+def _start_torque(t: _Table, start_time: float) -> StartTorque:
     start = t.choice("start_torque", StartTorque, "model")
-    if start is StartTorque.HELD and t.number("start_time", 0.5, nonnegative=True) == 0:
+    if start is StartTorque.HELD and start_time == 0:
         t.fail("start_torque", "= \"held\" needs start_time > 0: the held torque fades into the law over it")
     return start
 

@@ -1,9 +1,10 @@
-"""``gains = "design"``: the design rule's K5 and force PID, from the model at the task's start.
+"""``gains = "design"``: the design rule's K3, K5 and force PID, from the model at the task's start.
 
 The rule itself is :mod:`codegen.gains`; the config reader sets the gains that
 need only the control period (K1 ... K4, KI). The rest needs the controller's
-model at the start's pose: each sigma spring's deflection at the largest
-lambda^d (for K5), and each sigma loop's T, F, K and gamma (for the PID).
+model at the start's pose: D^-1 (for K3's floor, and the slowest link mode the
+rule refuses below), each sigma spring's largest deflection over lambda^d's
+range (for K5), and each sigma loop's T, F, K and gamma (for the PID).
 """
 
 from __future__ import annotations
