@@ -50,12 +50,12 @@ def test_the_design_takes_K5_and_the_pid_from_the_models_pressing_spring_over_th
     deflection = max(abs(_static_deflection(config, q0, ca.DM([lam]), p)[s]) for lam in (10.0, lam_max))
     J = np.array(ca.Function("J", [x := ca.SX.sym("q", config.robot.n)],
                              [constraint_jacobian(config.robot, x, p)])(q0))
-    k = dict(zip(config.robot.param_names, p))[f"k{s + 1}"]
+    value = dict(zip(config.robot.param_names, p))
+    k = value[f"k{s + 1}"]
     assert d.control.K5[0] == pytest.approx(max(abs(deflection) / (0.01 * lam_max), 10 / (abs(1 / J[s, 0]) * k)),
                                             rel=1e-9)
     gamma = 1 - d.control.K5[0] * k / J[s, 0]
-    want = gains.force_pid(dict(zip(config.robot.param_names, p))[f"t{s + 1}"],
-                           dict(zip(config.robot.param_names, p))[f"f{s + 1}"], k, gamma, omega1=20.0)
+    want = gains.force_pid(value[f"t{s + 1}"], value[f"f{s + 1}"], k, gamma, omega1=20.0)
     np.testing.assert_allclose([d.force.kp[0], d.force.ki[0], d.force.kd[0]], want, rtol=1e-9)
     assert d.force.tf == pytest.approx((3e-4,), rel=1e-12)
     # K1, K2, K4 and KI from the period; K3 at least a decade below K4 on every joint.
@@ -66,8 +66,7 @@ def test_the_design_takes_K5_and_the_pid_from_the_models_pressing_spring_over_th
     a = list(config.alpha)
     N = np.vstack([np.eye(len(a)), -np.linalg.solve(J[[s], :].T, J[a, :].T)])
     order = a + [s]
-    D = (N.T @ M[np.ix_(order, order)] @ N) / np.array([dict(zip(config.robot.param_names, p))[f"k{j + 1}"]
-                                                        for j in a])[:, None]
+    D = (N.T @ M[np.ix_(order, order)] @ N) / np.array([value[f"k{j + 1}"] for j in a])[:, None]
     mu = config.mismatch
     want_K3 = np.clip(2 * (2 * mu + mu**2) * np.diag(np.linalg.inv(D)) / 3000.0, 300.0, 1000.0)
     np.testing.assert_allclose(d.control.K3, want_K3, rtol=1e-9)
