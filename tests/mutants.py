@@ -353,7 +353,14 @@ def _regenerate(scratch: Path) -> subprocess.CompletedProcess:
     gen = _run([sys.executable, "-m", "codegen", "--out", "generated", *configs], scratch)
     if gen.returncode:
         return gen
-    return _run(["make", "-s", "build"], scratch)
+    return _build(scratch)
+
+
+def _build(scratch: Path) -> subprocess.CompletedProcess:
+    # The gate judges the law, not the optimiser: -O0 compiles the libraries three times
+    # faster than the shipped -O3, with the same IEEE arithmetic (no -ffast-math, no
+    # contraction under the strict flags). `make test` runs the -O3 build.
+    return _run(["make", "-s", "build", "CFLAGS=-O0"], scratch)
 
 
 def _tests(scratch: Path, tests: tuple[str, ...]) -> subprocess.CompletedProcess:
@@ -366,7 +373,7 @@ def _scratch(tmp: Path, k: int) -> Path:
     scratch = tmp / f"tree{k}"
     subprocess.run(["git", "clone", "-q", "--local", str(ROOT), str(scratch)], check=True)
     (scratch / ".venv").symlink_to(ROOT / ".venv")
-    built = _run(["make", "-s", "build"], scratch)
+    built = _build(scratch)
     if built.returncode:
         raise RuntimeError(f"the unmutated clone does not build:\n{built.stderr[-2000:]}")
     # The unmutated libraries, put back after each codegen/ mutant instead of compiled again.
@@ -422,10 +429,15 @@ def main(names: list[str]) -> int:
         except RuntimeError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1
-        every = sorted({t for m in chosen for t in m.tests})
-        clean = _tests(clones[0], tuple(every))
-        if clean.returncode:
-            print(f"error: the tests fail without any mutant:\n{clean.stdout[-3000:]}", file=sys.stderr)
+        selected = {t for m in chosen for t in m.tests}
+        every = sorted(t for t in selected if t.split("::")[0] == t or t.split("::")[0] not in selected)
+        # The unmutated run, once per test (a node inside a whole module runs with the module),
+        # dealt out over the clones.
+        with ThreadPoolExecutor(jobs) as pool:
+            cleans = list(pool.map(lambda k: _tests(clones[k], tuple(every[k::jobs])), range(jobs)))
+        failing = [c for c in cleans if c.returncode]
+        if failing:
+            print(f"error: the tests fail without any mutant:\n{failing[0].stdout[-3000:]}", file=sys.stderr)
             return 1
         print(f"{len(chosen)} mutants on {jobs} worker(s); the {len(every)} test selections pass unmutated "
               f"({time.perf_counter() - start:.0f} s)", flush=True)
