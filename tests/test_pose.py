@@ -117,6 +117,17 @@ def test_the_posed_config_keeps_its_comments_and_its_motion_stays_on_the_table(t
     assert len(t) > 100 and np.all(np.isfinite(qs))
 
 
+def test_a_posed_copy_written_elsewhere_still_finds_its_urdf(tmp_path):
+    """The template names its URDF relative to itself: a copy posed into another directory must
+    name the same file from there, or it cannot be loaded."""
+    config = load_config(ROOT / "configs" / "urdf_table.toml")
+    elsewhere = tmp_path / "a" / "b"
+    elsewhere.mkdir(parents=True)
+    pose.write(config, pose.solve(config), elsewhere / "posed.toml")
+    again = load_config(elsewhere / "posed.toml")
+    assert again.structure.arm == config.structure.arm  # the same URDF, read from the same file
+
+
 def test_pose_on_the_command_line_writes_the_config_and_prints_each_margin(tmp_path):
     path = _vendor_task(tmp_path, "xarm7.urdf", [f"joint{i}" for i in range(1, 8)], "link_eef", 2, 0.1)
     out = tmp_path / "posed.toml"

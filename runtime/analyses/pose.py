@@ -157,12 +157,21 @@ def _current(config: Config) -> np.ndarray:
     return q
 
 
-def posed_toml(config: Config, pose: Pose) -> str:
+def posed_toml(config: Config, pose: Pose, where: Path) -> str:
     """``config``'s own TOML with each driver's ``offset`` and ``[initial] q_sigma_guess`` set to
-    ``pose`` (comments kept)."""
+    ``pose`` (comments kept), for a file in the directory ``where``: a relative ``[plant] urdf``
+    is rewritten relative to it, so that the posed copy finds the same URDF."""
+    import os
+
     import tomlkit
 
     data = tomlkit.parse(config.path.read_text())
+    urdf = data["plant"]["urdf"]
+    if not Path(str(urdf)).is_absolute():
+        moved = tomlkit.item(os.path.relpath(config.path.parent.resolve() / str(urdf), where.resolve()))
+        if urdf.trivia.comment:
+            moved.comment(urdf.trivia.comment.lstrip("# "))
+        data["plant"]["urdf"] = moved
     for row in data["reference"]["q"]:
         row["offset"] = round(float(pose.q[int(row["joint"]) - 1]), 6)
     drivers = config.drivers
@@ -190,4 +199,4 @@ def write(config: Config, pose: Pose, out: Path) -> None:
     from runtime.outputs import atomic_path
 
     with atomic_path(out) as tmp:
-        tmp.write_text(posed_toml(config, pose))
+        tmp.write_text(posed_toml(config, pose, out.parent))
