@@ -29,7 +29,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow clean firmware firmware-arm precision harness bench realtime-c realtime mutants tolerances tune tune-frontier
+.PHONY: all venv generate build demo test test-slow docs docs-figures clean firmware firmware-arm precision harness bench realtime-c realtime mutants tolerances tune tune-frontier
 
 all: build
 
@@ -87,6 +87,26 @@ demo: $(VENV)/.installed
 test: $(VENV)/.installed
 	$(MAKE) build
 	$(PY) -m pytest -m "not slow" -q
+
+# The documentation site, from docs/ into site/: every warning (a broken link or anchor, a page
+# not in the navigation, a docstring mkdocstrings cannot read) is an error.
+$(VENV)/.docs: pyproject.toml $(VENV)/.installed
+	$(PY) -m pip install --quiet -e '.[docs]'
+	touch $@
+
+docs: $(VENV)/.docs
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+
+# The figures the tutorial shows, drawn again from the shipped configs.
+docs-figures: $(VENV)/.installed
+	$(MAKE) build
+	$(PY) -m runtime simulate configs/paper_fig4.toml --out out/docs/paper_fig4
+	cp out/docs/paper_fig4/figure.png docs/paper_fig4.png
+	$(PY) -m runtime compare configs/paper_fig4.toml configs/paper_fig4_hardware.toml --out docs/hardware.png
+	$(PY) -m runtime simulate configs/ur5_table_hardware.toml --out out/docs/ur5_table
+	cp out/docs/ur5_table/figure.png docs/ur5_table.png
+	$(PY) -m runtime simulate configs/paper_fig4_contact.toml --out out/docs/contact
+	cp out/docs/contact/figure.png docs/contact.png
 
 # The mutation gate: every curated bug of tests/mutants.py must make its tests fail.
 mutants: $(VENV)/.installed
@@ -165,7 +185,7 @@ build/arm/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/arm
 	$(ARM_LINUX_CC) $(STRICT) -O2 -static -DFJR_FLOAT -Igenerated -I$(FW) $(FW_SRC) -o $@ -lm
 
-# Benchmarks: not part of `make test` (see bench/run.py and the README's Performance section).
+# Benchmarks: not part of `make test` (see bench/run.py and docs/explanation/performance.md).
 bench: $(VENV)/.installed
 	$(MAKE) build
 	$(PY) -m bench.run
@@ -194,4 +214,4 @@ build/harness/eval_failed: tests/c/eval_failed.c $(PAPER_SRC) generated/*.h $(FW
 	$(CC) $(STRICT) -O1 -g -Igenerated -I$(FW) tests/c/eval_failed.c $(PAPER_SRC) $(WRAPPED) -o $@ -lm
 
 clean:
-	rm -rf build out
+	rm -rf build out site

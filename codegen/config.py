@@ -365,7 +365,7 @@ _FRICTION_KEYS = ("mu", "mu_static", "viscous")
 
 @dataclass(frozen=True)
 class Guards:
-    """Thresholds at which a control step is refused (see the README's failure modes), by
+    """Thresholds at which a control step is refused (docs/how-to/status-bits.md), by
     the names of :data:`codegen.layout.GUARDS`: the scale-free ratios judge Assumptions 2
     and 3; of the absolute determinants only J_sigma's has a floor by default."""
 
@@ -634,12 +634,12 @@ def _friction_compensation(t: _Table, touching: tuple[bool, ...]) -> FrictionCom
     return FrictionCompensation(
         rows=touching, mu_hat=tuple(v if on else 0.0 for v, on in zip(mu, touching)),
         # 0.05 m/s: on the paper arm at mu = 0.3, 0.01 left 11 % force error and 0.1 7 %, with
-        # the position error rising from 8e-4 to 1.7e-3 rad (README, friction in the law).
+        # the position error rising from 8e-4 to 1.7e-3 rad (docs/how-to/contact.md, friction in the law).
         v_smooth_hat=t.vector("v_smooth_hat", m, 0.05, positive=True),
         slip=t.choice("friction_slip", SlipSource, "measured"),
         # 0: the sensor's lambda as it comes. 20 ms cuts the paper arm's sensor noise (0.05 N at
         # 10 kHz) to 2.5e-3 N in the compensation, and tau_1's spread from 12 to 5 N m, but the
-        # contact task's gains, searched without it, then lose three seeds of six (README).
+        # contact task's gains, searched without it, then lose three seeds of six (docs/how-to/contact.md).
         lambda_filter=t.number("lambda_filter", 0.0, nonnegative=True))
 
 

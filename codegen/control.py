@@ -337,7 +337,7 @@ def free_space_law(robot: Robot, q, dq, theta, dtheta, ref: Reference, x: State,
     g = K^-1 h + q, and B1 = [0; D^-1] = [0; M^-1 K]. Its gains are its own (``K1f`` ... ``K4f``,
     ``P1f``, ``epsf``, ``rhof``, ``KIf``): B1 is that of the free arm's lightest link, not of
     the constrained motion's D, so the constrained law's rho1^2/eps1 drives it unstable at the
-    control period (README). A collocated PD on the motors cannot stand in for it on a joint
+    control period (docs/how-to/contact.md). A collocated PD on the motors cannot stand in for it on a joint
     whose spring is softer than gravity's gradient (the paper arm's k = 10 N m/rad against
     about 15). It starts bumplessly as the constrained law does, on its own clock.
     """

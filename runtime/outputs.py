@@ -65,7 +65,7 @@ def csv_columns(result: SimulationResult) -> list[tuple[str, np.ndarray]]:
     cols += [(f"rho{i + 1}", result["rho"][:, i]) for i in range(3)]
     cols += [(f"phi{i + 1}", result["phi"][:, i]) for i in range(m)]
     # Beyond the public columns: the desired motor angles of (18) and (47), and
-    # each sample's status bits (0 = ok; see the README's failure modes).
+    # each sample's status bits (0 = ok; see docs/how-to/status-bits.md).
     cols += [(f"thetad{i + 1}", result["theta_d"][:, i]) for i in range(n)]
     # A robot with actuators and sensors of its own: what the motors applied, what the
     # sensors reported (those it has), and the velocities the controller estimated.

@@ -337,6 +337,17 @@ MUTANTS = (
     Mutant("joints softer than the loops get designed gains", "runtime/design.py",
            "    if link < omega1 / gains.LINK_RATIO_MIN:", "    if False:",
            ("tests/test_design.py::test_joints_softer_than_the_loops_are_refused_in_one_line",)),
+    # The documentation against the code
+    Mutant("a config key missing from its reference page", "docs/reference/config.md",
+           "| `v_stribeck` | number | 0.01 | m/s: the Stribeck velocity |\n", "",
+           ("tests/test_docs.py::test_every_key_the_reader_reads_is_on_the_config_reference_page",)),
+    Mutant("the CLI page without the flags that take no value", "docs/hooks.py",
+           "if isinstance(a, (argparse._HelpAction, argparse._SubParsersAction)):",
+           "if isinstance(a, (argparse._HelpAction, argparse._SubParsersAction, argparse._StoreTrueAction)):",
+           ("tests/test_docs.py::test_the_cli_page_has_every_verb_and_every_flag_of_the_parser",)),
+    Mutant("a posed copy keeps its URDF path as written", "runtime/analyses/pose.py",
+           "    if not Path(str(urdf)).is_absolute():", "    if False:",
+           ("tests/test_pose.py::test_a_posed_copy_written_elsewhere_still_finds_its_urdf",)),
     Mutant("a mimic joint is driven as a joint", "codegen/config.py", "        if names[-1] in mimicking:",
            "        if False:", ("tests/test_pose.py::test_a_mimic_joint_listed_as_a_joint_is_refused_with_the_joint_it_follows",)),
 )

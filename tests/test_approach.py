@@ -276,7 +276,7 @@ def test_without_an_approach_the_structure_is_the_plain_one(tmp_path):
 
 
 def test_the_example_of_a_rubbing_wall_reaches_it_and_keeps_it():
-    """examples/contact/approach_friction.toml, which the README draws: compliant, mu = 0.3, the
+    """examples/contact/approach_friction.toml, which docs/how-to/contact.md draws: compliant, mu = 0.3, the
     law compensating it; the tip starts off the wall, reaches it, never leaves it again, and
     meets the paper's position target 3 s after contact."""
     from codegen.config import load_config

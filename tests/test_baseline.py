@@ -57,7 +57,7 @@ def test_on_nearly_rigid_joints_the_baseline_tracks(config):
 
 def test_on_the_paper_joints_the_baseline_loses_the_task(config):
     """k = 10 with light motor damping: link-side PD through an elastic joint has no s^3 damping
-    term to speak of (see the README), so the arm leaves its motion for any gain set tried."""
+    term to speak of (docs/how-to/campaigns.md), so the arm leaves its motion for any gain set tried."""
     for b in (RigidBaseline(), RigidBaseline(omega=0.5, kpf=0.0, kif=0.0)):
         try:
             m = simulate_rigid(dataclasses.replace(config, baseline=b)).metrics

@@ -64,9 +64,9 @@ def test_cache_is_the_environments_then_the_checkouts(monkeypatch, tmp_path):
     assert paths.GENERATED == ROOT / "generated"  # runtime/_generated is a symlink to it
 
 
-def test_an_editable_install_run_elsewhere_builds_into_the_checkout_as_the_readme_says(tmp_path):
+def test_an_editable_install_run_elsewhere_builds_into_the_checkout_as_the_docs_say(tmp_path):
     """Run from another directory, the editable install is still the checkout: its cache is the
-    checkout's build/cache, not the user cache, and the README says so."""
+    checkout's build/cache, not the user cache, and the install guide says so."""
     import os
 
     env = {k: v for k, v in os.environ.items() if k != "FJR_CACHE"}
@@ -78,9 +78,9 @@ def test_an_editable_install_run_elsewhere_builds_into_the_checkout_as_the_readm
         assert where == ROOT / "build" / "cache"
     else:  # another checkout, the one the venv was installed from, is the editable install
         assert where.name == "cache" and where.parent.name == "build"
-    readme = " ".join((ROOT / "README.md").read_text().split())
+    guide = " ".join((ROOT / "docs" / "how-to" / "install.md").read_text().split())
     assert "An editable install (`pip install -e .`) is the checkout itself: wherever it runs, its builds go " \
-           "into the checkout's `build/cache/`" in readme
+           "into the checkout's `build/cache/`" in guide
 
 
 def test_version_and_cache_options(tmp_path):

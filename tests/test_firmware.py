@@ -20,7 +20,7 @@ from runtime.paths import GENERATED
 
 STRICT = strict_flags()  # the Makefile's, from codegen/templates/cflags.txt
 # Closed-loop float against double (or float on two machines): the trajectories, not
-# tau, whose float rounding the robust gains amplify (see the README's precision section).
+# tau, whose float rounding the robust gains amplify (docs/tutorial/firmware.md, float against double).
 # Achieved: 8.9e-6, 3.1e-5 and 3.6e-3.
 FLOAT_TOL = {"q1": 3e-5, "q2": 1e-4, "lambda1": 1e-2}
 
@@ -179,8 +179,8 @@ def test_arm_linux_build_under_qemu_matches_x86(host_runs, tmp_path, name):
 
 
 @pytest.mark.parametrize("precision", ["double", "float"])
-def test_readme_integration_example_compiles(tmp_path, precision):
-    text = (ROOT / "README.md").read_text()
+def test_the_firmware_tutorials_example_compiles(tmp_path, precision):
+    text = (ROOT / "docs" / "tutorial" / "firmware.md").read_text()
     block = text.split("```c\n", 1)[1].split("```", 1)[0]
     src = tmp_path / "tick.c"
     src.write_text(block)

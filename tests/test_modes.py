@@ -70,7 +70,7 @@ def test_modes_exits_3_and_names_the_joints_when_a_mode_grows(tmp_path):
 @pytest.mark.slow  # two linearisations of a 6-DoF arm, about 30 s
 def test_the_ur5_task_has_no_growing_mode_and_without_the_feedforward_a_slow_wrist():
     """With the stiff-joint feedforward the slowest mode is the integral's, near -KI = -5 1/s; without
-    it the wrist's motor lag holds a mode near 0 rad/s (the README's finding), in the last wrist."""
+    it the wrist's motor lag holds a mode near 0 rad/s (docs/how-to/modes.md), in the last wrist."""
     config = load_chosen(ROOT / "configs" / "ur5_table.toml")
     lib = load(config.structure, say=lambda msg: None)
     on = modes.modes(modes.linearise(config, lib, settle=0.5), 6)

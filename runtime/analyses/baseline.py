@@ -113,6 +113,6 @@ def simulate_rigid(config: Config, lib: Library | None = None, *, p_plant: np.nd
         stop = float(t[max(done - 1, 0)])
         # Not the robust law's advice (rho^2/eps): this controller ignores the elastic joints.
         raise NonFiniteState(f"{NonFiniteState.condition} under the rigid-joint baseline at t={stop:.6g} s; "
-                             "its link-side feedback destabilises the elastic joints (see the README)",
+                             "its link-side feedback destabilises the elastic joints (see docs/how-to/campaigns.md)",
                              status, stop, result)
     return result
