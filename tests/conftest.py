@@ -133,17 +133,33 @@ def start_runtime(args, launch=("-m", "runtime"), **popen) -> subprocess.Popen:
                             stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint, **popen)
 
 
-def interrupt_after_rows(args, table: Path, rows: int, timeout: float = 120) -> subprocess.CompletedProcess:
-    """``python -m runtime ARGS`` in its own session, Ctrl-C'd as a terminal does (the whole
-    process group, Dask workers too) once ``table`` has ``rows`` rows under its header."""
+def stored_rows(table: Path) -> int:
+    """Rows committed so far: a campaign store's (``*.sqlite``) or a CSV's under its header."""
+    import sqlite3
+
+    if not table.exists():
+        return 0
+    if table.suffix == ".sqlite":
+        try:
+            with sqlite3.connect(f"file:{table}?mode=ro", uri=True) as db:
+                return db.execute("SELECT COUNT(*) FROM draws").fetchone()[0]
+        except sqlite3.OperationalError:  # created, its tables not yet
+            return 0
+    return max(0, len(table.read_text().splitlines()) - 1)
+
+
+def interrupt_after_rows(args, table: Path, rows: int, timeout: float = 120,
+                         sig: int | None = None) -> subprocess.CompletedProcess:
+    """``python -m runtime ARGS`` in its own session, signalled as a terminal does (the whole
+    process group, Dask workers too: SIGINT unless ``sig``) once ``table`` has ``rows`` rows."""
     import os
     import signal
     import time
 
     proc = start_runtime(args, start_new_session=True)
     end = time.time() + timeout
-    while not (table.exists() and len(table.read_text().splitlines()) > rows) and time.time() < end:
+    while stored_rows(table) < rows and time.time() < end:
         time.sleep(0.02)
-    os.killpg(proc.pid, signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT if sig is None else sig)
     out, err = proc.communicate(timeout=timeout)
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)

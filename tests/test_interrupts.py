@@ -57,15 +57,15 @@ def test_atomic_finishes_the_block_then_raises():
 
 def test_a_ctrl_c_while_a_row_is_written_stops_the_sweep_after_that_row(tmp_path, monkeypatch):
     """The window the row's own deferral opens: a Ctrl-C there used to be swallowed, and the sweep ran on."""
-    from runtime.analyses import sweep
+    from runtime.analyses import store, sweep
 
-    real_fsync = os.fsync
+    real_add = store.Store.add
 
-    def fsync_then_ctrl_c(fd):
-        real_fsync(fd)
+    def add_then_ctrl_c(self, row):
+        real_add(self, row)
         _ctrl_c()
 
-    monkeypatch.setattr(sweep.os, "fsync", fsync_then_ctrl_c)
+    monkeypatch.setattr(store.Store, "add", add_then_ctrl_c)
     with pytest.raises(sweep.SweepInterrupted) as stop:
         sweep.run_sweep(str(PAPER), 3, 0.1, "uniform", 0, tmp_path, ["robust"], workers=1, progress=False)
     assert stop.value.saved == 1 and stop.value.total == 3

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import sqlite3
 from pathlib import Path
 
 import numpy as np
@@ -48,15 +49,16 @@ def test_two_local_clusters_at_once_take_no_fixed_port():
 def test_resume_completes_without_recomputing_or_duplicating(tmp_path, serial):
     out = tmp_path / "s"
     table = sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, progress=False)
-    lines = table.read_text().splitlines()
-    table.write_text("\n".join(lines[:3]) + "\n")  # as if killed after two draws
+    with sqlite3.connect(out / "draws.sqlite") as db:  # as if killed after two draws
+        db.execute("DELETE FROM draws WHERE draw >= 2")
+    db.close()
     with pytest.raises(ValueError, match="--resume"):
         sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, progress=False)
     sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, resume=True, progress=False)
     rows = _rows(table)
     assert len(rows) == 4 and len({r[0] for r in rows}) == 4
     assert {int(r[0]): float(r[3]) for r in rows} == {r["draw"]: r["position_error_max"] for r in serial}
-    with pytest.raises(ValueError, match=r"holds a sweep with draws = 4, this one has draws = 5"):
+    with pytest.raises(ValueError, match=r"holds another campaign: settings.draws was 4, is 5"):
         sweep.run_sweep(str(PAPER), 5, 0.1, "uniform", 11, out, ["robust"], workers=1, resume=True, progress=False)
 
 

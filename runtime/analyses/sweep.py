@@ -1,16 +1,16 @@
-"""Robustness campaigns: many draws (:mod:`runtime.analyses.draws`), one CSV table, one summary.
+"""Robustness campaigns: many draws (:mod:`runtime.analyses.draws`), one table, one summary.
 
 Draws run on Dask (:mod:`runtime.analyses.cluster`: a local cluster by
 default, or ``--scheduler tcp://host:port``); each worker loads the library
-once. Every finished draw is appended to ``draws.csv`` and flushed to disk, so
-an interrupted sweep resumes where it stopped.
+once. Every finished draw is committed to the campaign's store
+(:mod:`runtime.analyses.store`), so an interrupted or killed sweep resumes where
+it stopped; ``draws.csv`` is its export, written at the end and on an interrupt.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import os
 from pathlib import Path
 from typing import Iterable
 
@@ -19,16 +19,11 @@ import numpy as np
 from codegen.config import Config
 from codegen.selection import load_chosen
 from runtime import interrupts, verdict
+from runtime.analyses import store
 from runtime.analyses.cluster import dask_client
 from runtime.analyses.draws import VARIANTS, campaign_factors, columns, draw_checks, metric_keys, run_draw
 from runtime.errors import InputError
-
-def _done(path: Path) -> set[tuple[int, str]]:
-    if not path.exists():
-        return set()
-    with open(path, newline="") as f:
-        return {(int(r["draw"]), r["variant"]) for r in csv.DictReader(f)}
-
+from runtime.paths import package_version
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -45,7 +40,8 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
               scheduler: str | None = None, resume: bool = False, progress: bool = True,
               check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False,
               unmodelled_friction: float = 0.0) -> Path:
-    """Simulate every (draw, variant) not yet in ``out/draws.csv``, appending each as it finishes.
+    """Simulate every (draw, variant) not yet in the campaign's store, committing each as it
+    finishes; ``out/draws.csv`` is exported from the store at the end and on an interrupt.
 
     With ``samples`` (and ``check_bounds``), each draw's fitting samples go to
     ``out/samples/<draw>.npz``, written before its row, so a resumed sweep has them.
@@ -67,58 +63,43 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
             raise InputError(f"--compare: unknown variant {v!r}; known: {list(VARIANTS[1:])}")
     out.mkdir(parents=True, exist_ok=True)
     table = out / "draws.csv"
-    meta = {"config": str(config_path), "draws": draws, "box": box, "sampler": sampler, "seed": seed,
-            "variants": variants, "bounds": check_bounds,
-            "rho": None if rho is None else np.asarray(rho, dtype=float).tolist(),
-            "unmodelled_friction": unmodelled_friction}
-    meta_path = out / "sweep.json"
-    if resume and meta_path.exists():
-        before = json.loads(meta_path.read_text())
-        differ = [k for k in meta if before.get(k) != meta[k]]
-        if differ:
-            k = differ[0]
-            raise InputError(f"--resume: {out} holds a sweep with {k} = {before.get(k)!r}, this one has "
-                             f"{k} = {meta[k]!r}; pass the same settings, or use a new --out")
-    elif table.exists():
-        raise InputError(f"{table} exists: pass --resume to continue it, or choose another --out")
-    meta_path.write_text(json.dumps(meta, indent=2) + "\n")
+    settings = {"draws": draws, "box": box, "sampler": sampler, "seed": seed, "variants": variants,
+                "bounds": check_bounds, "rho": None if rho is None else np.asarray(rho, dtype=float).tolist(),
+                "unmodelled_friction": unmodelled_friction}
+    identity = {"config": store.config_content(config_path), "settings": settings, "version": package_version()}
+    records = store.Store(out, identity, [(k, v) for k in range(draws) for v in variants], resume)
+    (out / "sweep.json").write_text(json.dumps({"config": str(config_path), **settings}, indent=2) + "\n")
     factors = campaign_factors(config, draws, box, sampler, seed)
-    done = _done(table)
+    done = records.done()
     todo = [(k, v) for k in range(draws) for v in variants if (k, v) not in done]
     cols = columns(config, check_bounds)
-    fresh = not table.exists()
-    if not fresh:
-        with open(table, newline="") as f:
-            header = next(csv.reader(f), None)
-        if header is not None and header != cols:  # e.g. a --bounds table from before the whole-run columns
-            raise InputError(f"--resume: {table} has other columns than this version writes; use a new --out")
     saved = len(done)
-    with dask_client(workers, scheduler) as client:
-        try:
+    try:
+        with dask_client(workers, scheduler) as client:
             path = str(Path(config_path).resolve())
             futures = [client.submit(run_draw, path, k, factors[k], v, check_bounds, rho, samples,
                                      unmodelled_friction, box, pure=False) for k, v in todo]
-            with open(table, "a", newline="") as f:
-                writer = csv.DictWriter(f, fieldnames=cols, restval="")
-                if fresh:
-                    writer.writeheader()
-                bar = tqdm(total=len(todo), disable=not progress, unit="draw", desc="sweep")
-                for future in as_completed(futures):
-                    row = future.result()
-                    if "samples" in row:
-                        (out / "samples").mkdir(exist_ok=True)
-                        np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
-                    with interrupts.deferred() as stop:  # a row is in the table whole, or not at all
-                        writer.writerow(row)
-                        f.flush()
-                        os.fsync(f.fileno())
-                    saved += 1
-                    bar.update(1)
-                    if stop.requested:  # it came while the row was written: it stops the sweep all the same
-                        raise KeyboardInterrupt
-                bar.close()
-        except KeyboardInterrupt:
-            raise SweepInterrupted(table, saved, draws * len(variants)) from None
+            bar = tqdm(total=len(todo), disable=not progress, unit="draw", desc="sweep")
+            for future in as_completed(futures):
+                row = future.result()
+                if "samples" in row:
+                    (out / "samples").mkdir(exist_ok=True)
+                    np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
+                with interrupts.deferred() as stop:  # a row is in the store whole, or not at all
+                    records.add(row)
+                saved += 1
+                bar.update(1)
+                if stop.requested:  # it came while the row was written: it stops the sweep all the same
+                    raise KeyboardInterrupt
+            bar.close()
+    except KeyboardInterrupt:
+        with interrupts.atomic():  # the export is written whole even if Ctrl-C comes again
+            records.export_csv(table, cols)
+        raise SweepInterrupted(table, saved, draws * len(variants)) from None
+    else:
+        records.export_csv(table, cols)
+    finally:
+        records.close()
     return table
 
 
@@ -144,13 +125,16 @@ def summarize(rows: list[dict], config: Config) -> dict:
     out: dict = {"targets": limits, "pass_rate_required": config.targets.pass_rate, "variants": {}}
     for variant in sorted({r["variant"] for r in rows}):
         rs = [r for r in rows if r["variant"] == variant]
-        ok = [r for r in rs if r["status"] == "ok"]
+        # A draw that ran to the end with a metric that is not a number measured nothing: it failed.
+        status = {id(r): r["status"] if r["status"] != "ok" or all(np.isfinite(float(r[k])) for k in metric_keys(config))
+                  else "nonfinite metric" for r in rs}
+        ok = [r for r in rs if status[id(r)] == "ok"]
         each = [draw_checks(r, config) for r in rs]
         worst = sorted(ok, key=lambda r: -r["position_error_max"])[:5]
         out["variants"][variant] = {
             "draws": len(rs),
             "completed": len(ok),
-            "failed": {s: sum(1 for r in rs if r["status"] == s) for s in {r["status"] for r in rs} - {"ok"}},
+            "failed": {s: sum(1 for r in rs if status[id(r)] == s) for s in set(status.values()) - {"ok"}},
             "pass_rate": sum(verdict.passed(c) for c in each) / len(rs) if rs else float("nan"),
             "pass_rate_each": {key: sum(next(c for c in cs if c.key == key).passed for cs in each) / len(rs)
                                for key in limits} if rs else {},

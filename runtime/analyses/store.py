@@ -1,0 +1,147 @@
+"""A campaign's records in SQLite: one row per draw, committed as it finishes, under the campaign's identity.
+
+SQLite (standard library, WAL journal, synchronous FULL) rather than an appended text file:
+a kill at any instant leaves every committed row whole and nothing of the row being written
+(there is no torn last line to repair), (draw, variant) is a primary key (no row twice), and
+the file says what it is a campaign of. A campaign's identity is the config's resolved content
+(its TOML as parsed, so comments and layout do not count, with the URDF it names read as a
+digest), the campaign's settings and the package version: not the config's path, so
+``./x.toml`` and its absolute path are the same campaign and an edited file is another.
+
+``draws.csv`` is an export of the store (:meth:`Store.export_csv`), written whole at the end
+and on an interrupt, for scripts that read it.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import sqlite3
+import tomllib
+from pathlib import Path
+from typing import Any, Iterable
+
+from runtime.errors import InputError
+
+NAME = "draws.sqlite"
+SCHEMA = 1
+
+
+def config_content(config_path: str | Path) -> dict:
+    """The config as its reader sees it: the parsed TOML, with a URDF it names replaced by the
+    SHA-256 of that file's bytes (the arm's dynamics live there, not in the TOML)."""
+    path = Path(config_path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"{path}: cannot be read as a TOML config ({exc})") from None
+    plant = data.get("plant")
+    if isinstance(plant, dict) and isinstance(plant.get("urdf"), str):
+        urdf = (path.parent / plant["urdf"]).resolve()
+        try:
+            plant["urdf"] = {"sha256": hashlib.sha256(urdf.read_bytes()).hexdigest()}
+        except OSError as exc:
+            raise InputError(f"{path}: [plant.urdf] cannot be read ({exc})") from None
+    return data
+
+
+def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
+    """Dotted keys to leaves: the identity's differences are named by these."""
+    if isinstance(value, dict):
+        out: dict[str, Any] = {}
+        for k in sorted(value):
+            out.update(_flat(value[k], f"{prefix}.{k}" if prefix else str(k)))
+        return out
+    return {prefix: value}
+
+
+def _first_difference(before: dict, now: dict) -> str:
+    a, b = _flat(before), _flat(now)
+    for key in sorted(a.keys() | b.keys()):
+        if a.get(key, "absent") != b.get(key, "absent"):
+            return f"{key} was {a.get(key, 'absent')!r}, is {b.get(key, 'absent')!r}"
+    return "nothing"  # equal identities are not compared
+
+
+class Store:
+    """The rows of one campaign directory (``out/draws.sqlite``).
+
+    Parameters
+    ----------
+    out : Path
+        The campaign's directory.
+    identity : dict
+        ``{"config": config_content(...), "settings": {...}, "version": ...}``: what the rows are
+        a campaign of. A resumed store must hold the same, or it is refused naming what changed.
+    expected : iterable of (draw, variant)
+        Every row the campaign can hold: a stored row outside it is refused.
+    resume : bool
+        Continue the store in ``out``; without it an existing store is refused.
+    """
+
+    def __init__(self, out: Path, identity: dict, expected: Iterable[tuple[int, str]], resume: bool):
+        self.path = out / NAME
+        self.expected = set(expected)
+        existed = self.path.exists()
+        if existed and not resume:
+            raise InputError(f"{out} holds a campaign ({NAME}): pass --resume to continue it, or choose another --out")
+        if not existed and not resume and (out / "draws.csv").exists():
+            raise InputError(f"{out / 'draws.csv'} exists: pass --resume to continue it, or choose another --out")
+        if not existed and resume and (out / "draws.csv").exists():
+            raise InputError(f"--resume: {out} holds a draws.csv without its {NAME} (an older version's, or a "
+                             "copy): it cannot be told whole from torn; use a new --out")
+        try:
+            self._db = sqlite3.connect(self.path, isolation_level=None)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.execute("PRAGMA synchronous=FULL")
+            self._db.execute("CREATE TABLE IF NOT EXISTS campaign (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
+            self._db.execute("CREATE TABLE IF NOT EXISTS draws (draw INTEGER NOT NULL, variant TEXT NOT NULL, "
+                             "row TEXT NOT NULL, PRIMARY KEY (draw, variant))")
+            stored = dict(self._db.execute("SELECT key, value FROM campaign").fetchall())
+        except sqlite3.DatabaseError as exc:
+            raise InputError(f"{self.path} is damaged ({exc}): use a new --out") from None
+        payload = json.dumps({"schema": SCHEMA, **identity}, sort_keys=True)
+        if "identity" not in stored:  # a new store, or one killed before its identity was committed
+            if self._count() and existed:
+                raise InputError(f"{self.path} holds rows but no identity: use a new --out")
+            self._db.execute("INSERT OR REPLACE INTO campaign VALUES ('identity', ?)", (payload,))
+        elif stored["identity"] != payload:
+            before = json.loads(stored["identity"])
+            raise InputError(f"--resume: {out} holds another campaign: "
+                             f"{_first_difference(before, json.loads(payload))}; pass the same config and "
+                             "settings, or use a new --out")
+        strays = sorted(k for k in self.done() if k not in self.expected)
+        if strays:
+            raise InputError(f"--resume: {self.path} holds draws this campaign cannot have: "
+                             f"{', '.join(f'{d}/{v}' for d, v in strays[:5])}; use a new --out")
+
+    def _count(self) -> int:
+        return self._db.execute("SELECT COUNT(*) FROM draws").fetchone()[0]
+
+    def done(self) -> set[tuple[int, str]]:
+        return {(d, v) for d, v in self._db.execute("SELECT draw, variant FROM draws")}
+
+    def add(self, row: dict) -> None:
+        """Commit one draw's row (durable when this returns). A second row of one draw is an error."""
+        key = (int(row["draw"]), str(row["variant"]))
+        if key not in self.expected:
+            raise ValueError(f"draw {key} is not one of this campaign's")
+        self._db.execute("INSERT INTO draws VALUES (?, ?, ?)", (*key, json.dumps(row)))
+
+    def rows(self) -> list[dict]:
+        """Every stored row, by draw then variant, with its values as they were added."""
+        return [json.loads(r) for (r,) in self._db.execute("SELECT row FROM draws ORDER BY draw, variant")]
+
+    def export_csv(self, path: Path, columns: list[str]) -> Path:
+        """``draws.csv``: every row, by draw then variant, written whole or not at all."""
+        from runtime.outputs import atomic_path  # the store alone stays light to import (a killed writer's test)
+
+        with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=columns, restval="", extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(self.rows())
+        return path
+
+    def close(self) -> None:
+        self._db.close()
