@@ -18,6 +18,7 @@ import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 EXIT_PASS, EXIT_STOPPED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
+EXIT_TERMINATED = 143  # interrupted by SIGTERM: as by Ctrl-C, with the shell's own code for it
 SAMPLERS = ("random-sign", "uniform", "lhs")  # runtime.analyses.draws.SAMPLERS, without importing it for --help
 
 
@@ -181,6 +182,11 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
         painter.start(result, out)
         steps.append(("figure.png", painter.finish))
     written = write_run(out, steps, ("run.json", write_record))
+    if written.leftovers:
+        print(f"note: removed what killed runs left in {out}/: {', '.join(written.leftovers)}", file=sys.stderr)
+    if written.removed:
+        print(f"note: removed the earlier run's {', '.join(written.removed)} from {out}/, which this run did not "
+              "write", file=sys.stderr)
     if written.abandoned_at:
         print(f"interrupted again while writing {written.abandoned_at}: abandoned this run's files; "
               f"{out}/ is as it was before it", file=sys.stderr)
@@ -868,8 +874,12 @@ def main(argv: list[str] | None = None) -> int:
 
 def cli() -> None:
     """The ``fjr`` console script, and ``python -m runtime``."""
+    from runtime import interrupts
+
+    interrupts.route_sigterm()
     try:
-        sys.exit(main())
+        code = main()
     except KeyboardInterrupt:  # before main's own handler is in place
         print("interrupted while starting; nothing was written", file=sys.stderr)
-        sys.exit(EXIT_INTERRUPTED)
+        code = EXIT_INTERRUPTED
+    sys.exit(EXIT_TERMINATED if code == EXIT_INTERRUPTED and interrupts.terminated else code)

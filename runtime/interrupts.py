@@ -4,7 +4,9 @@ Inside :func:`deferred`, SIGINT sets ``requested``; the code checks it where
 stopping loses nothing (between C calls, between files). With ``second``, a
 second Ctrl-C raises KeyboardInterrupt at once, for a user who will not wait.
 Off the main thread signals cannot be caught; there the flag stays down and
-Ctrl-C reaches the main thread as usual.
+Ctrl-C reaches the main thread as usual. After :func:`route_sigterm`, a SIGTERM
+(a scheduler's or a service manager's stop) is answered as a Ctrl-C is, and
+:data:`terminated` remembers it, for the exit status.
 """
 
 from __future__ import annotations
@@ -13,6 +15,24 @@ import signal
 import sys
 from contextlib import contextmanager
 from typing import Iterator
+
+
+terminated = False  # a SIGTERM came (route_sigterm): the command exits 143, not 130
+
+
+def route_sigterm() -> None:
+    """SIGTERM answered by whatever answers SIGINT at that moment (a deferred block's handler, or
+    Python's KeyboardInterrupt), so that a stopped job saves what a Ctrl-C would save."""
+    def handler(signum, frame):  # noqa: ARG001 - the signal module's signature
+        global terminated
+        terminated = True
+        current = signal.getsignal(signal.SIGINT)
+        if callable(current):
+            current(signal.SIGINT, frame)
+        elif current != signal.SIG_IGN:
+            raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, handler)
 
 
 class Request:

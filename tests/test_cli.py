@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from conftest import PAPER, ROOT, interrupt_after_rows, start_runtime
+from conftest import PAPER, ROOT, interrupt_after_rows, start_runtime, stored_rows
 
 
 def _run(*args):
@@ -150,7 +150,9 @@ def test_run_toward_the_assumption_2_singularity_stops_and_keeps_the_trajectory(
     assert "Assumption 2" in run["stopped"] and run["samples"] == len(data)
 
 
-def test_ctrl_c_saves_the_partial_run(tmp_path):
+@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_ctrl_c_or_sigterm_saves_the_partial_run(tmp_path, sig, code):
+    """A scheduler's or a service manager's SIGTERM saves what a Ctrl-C saves, with exit 143."""
     import signal
     import time
 
@@ -159,9 +161,9 @@ def test_ctrl_c_saves_the_partial_run(tmp_path):
     proc = start_runtime(["simulate", str(cfg), "--out", str(out), "--no-figure"])
     assert proc.stdout.readline().startswith("simulating")
     time.sleep(3.0)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(getattr(signal, sig))
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    assert proc.returncode == code, err
     assert re.fullmatch(r"interrupted at t=[0-9.]+ s: saved the \d+ samples computed of 100001: "
                         r"trajectory.csv, metrics.json, run.json in .*/\n", err), err
     data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
@@ -190,9 +192,11 @@ def _diverging(tmp_path):
 
 
 def _existing_sweep(tmp_path):
+    """A finished sweep of one draw."""
     out = tmp_path / "s"
-    out.mkdir(exist_ok=True)
-    (out / "sweep.json").write_text(json.dumps({"config": str(PAPER), "draws": 4}))
+    proc = subprocess.run([sys.executable, "-m", "runtime", "sweep", str(PAPER), "--draws", "1", "--workers", "1",
+                           "--out", str(out)], capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert proc.returncode in (0, 3) and (out / "draws.sqlite").exists(), proc.stderr
     return out
 
 
@@ -228,7 +232,7 @@ CLI_CASES = [
      2, "[plant.k1] is missing (is 'kl' a typo for it?)"),
     ("--resume with other settings", lambda p: ["sweep", str(PAPER), "--draws", "5", "--resume",
                                                 "--out", str(_existing_sweep(p))], 2,
-     "holds a sweep with draws = 4, this one has draws = 5"),
+     "holds another campaign: settings.draws was 1, is 5"),
     ("motion leaving the wall mid-run", lambda p: ["simulate", str(_config(
         p, [("offset = 0.4, amplitude = 0.1, omega = 1.0", "offset = 0.33, amplitude = 0.14, omega = 1.0")])),
         "--out", str(p / "o")], 2,
@@ -416,13 +420,18 @@ def test_ctrl_c_while_drawing_the_figure_finishes_it(tmp_path):
     assert json.loads((out / "metrics.json").read_text())["verdict"]["pass"] is True
 
 
-def test_ctrl_c_during_a_sweep_counts_the_saved_draws(tmp_path):
+@pytest.mark.parametrize("sig, code", [("SIGINT", 130), ("SIGTERM", 143)])
+def test_ctrl_c_or_sigterm_during_a_sweep_counts_the_saved_draws(tmp_path, sig, code):
+    import signal
+
     out = tmp_path / "s"
     table = out / "draws.csv"
-    proc = interrupt_after_rows(["sweep", str(PAPER), "--draws", "60", "--workers", "1", "--out", str(out)], table, 2)
+    proc = interrupt_after_rows(["sweep", str(PAPER), "--draws", "60", "--workers", "1", "--out", str(out)],
+                                out / "draws.sqlite", 2, sig=getattr(signal, sig))
     err = proc.stderr
-    assert proc.returncode == 130 and "Traceback" not in err
-    saved = len(table.read_text().splitlines()) - 1
+    assert proc.returncode == code and "Traceback" not in err, err
+    saved = len(table.read_text().splitlines()) - 1  # the export written on the interrupt holds them all
+    assert saved == stored_rows(out / "draws.sqlite")
     assert 2 <= saved < 60
     assert err.strip() == (f"interrupted: {saved} of 60 draws are saved in {table}; "
                            "continue with the same command and --resume")
