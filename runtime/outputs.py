@@ -127,6 +127,42 @@ class Written:
     files: tuple[str, ...]    # the names now in place, in the order written
     interrupted: bool         # Ctrl-C came while writing (the files were finished all the same)
     abandoned_at: str | None  # a second Ctrl-C came while writing this file: nothing was replaced
+    removed: tuple[str, ...] = ()  # an earlier run's files this one did not write, removed with the renames
+    leftovers: tuple[str, ...] = ()  # killed runs' private directories, removed first
+
+
+# Every file a run may write into its directory: a run's own set replaces the whole set.
+RUN_FILES = ("trajectory.csv", "trajectory.npz", "metrics.json", "figure.png", "run.json")
+# The private directories of a run being written (write_run) and of its figure (runtime.painter).
+PRIVATE = (".staging-", ".figure-")
+
+
+def private_dir(out: Path, prefix: str) -> Path:
+    """A run's private directory in ``out``, named with its process id, so that a later run can tell
+    a killed run's leftovers (:func:`remove_leftovers`) from a live one's."""
+    return Path(tempfile.mkdtemp(dir=out, prefix=f"{prefix}{os.getpid()}-"))
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's: alive
+        return True
+    return True
+
+
+def remove_leftovers(out: Path) -> tuple[str, ...]:
+    """Remove the private directories that killed runs left in ``out``: those whose process is gone
+    (and those of an older version, which named no process)."""
+    removed = []
+    for d in sorted(p for prefix in PRIVATE for p in out.glob(f"{prefix}*") if p.is_dir()):
+        pid = d.name.split("-")[1]
+        if not (pid.isdigit() and _alive(int(pid))):
+            shutil.rmtree(d, ignore_errors=True)
+            removed.append(d.name)
+    return tuple(removed)
 
 
 def write_run(out: Path, steps: list[tuple[str, Callable[[Path], None]]],
@@ -139,7 +175,8 @@ def write_run(out: Path, steps: list[tuple[str, Callable[[Path], None]]],
     so); a second abandons them all and leaves ``out`` as it was. Then every file
     is renamed into place together.
     """
-    stage = Path(tempfile.mkdtemp(dir=out, prefix=".staging-"))
+    leftovers = remove_leftovers(out)
+    stage = private_dir(out, ".staging-")
     names: list[str] = []
     current = None
     try:
@@ -155,9 +192,13 @@ def write_run(out: Path, steps: list[tuple[str, Callable[[Path], None]]],
         with interrupts.deferred() as late:  # the renames are quick: let them all happen
             for name in written.files:
                 os.replace(stage / name, out / name)
-        return dataclasses.replace(written, interrupted=written.interrupted or late.requested)
+            removed = tuple(name for name in RUN_FILES if name not in written.files and (out / name).exists())
+            for name in removed:  # an earlier run's, which this one did not write: they would read as its own
+                (out / name).unlink()
+        return dataclasses.replace(written, interrupted=written.interrupted or late.requested, removed=removed,
+                                   leftovers=leftovers)
     except KeyboardInterrupt:
-        return Written(files=(), interrupted=True, abandoned_at=current)
+        return Written(files=(), interrupted=True, abandoned_at=current, leftovers=leftovers)
     finally:
         shutil.rmtree(stage, ignore_errors=True)
 

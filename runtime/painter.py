@@ -12,19 +12,20 @@ Where ``fork`` is not available the figure is drawn in the parent, as before.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import multiprocessing
 import os
 import pickle
 import shutil
 import signal
-import tempfile
 import threading
 import traceback
 from pathlib import Path
 
 from codegen.config import Config
 from runtime.loop import SimulationResult
+from runtime.outputs import private_dir
 
 # The signals runtime.figure.plot_run reads: the child gets these only, a third of the log.
 FIGURE_SIGNALS = ("q", "qd", "theta", "theta_d", "tau", "lambda", "lambda_d", "phi", "rho")
@@ -36,7 +37,22 @@ class FigureError(RuntimeError):
     """The child failed to draw the figure (its traceback is the message)."""
 
 
-def _serve(conn, config: Config) -> None:
+def _die_with(parent: int) -> None:
+    """End this process when ``parent`` dies, even by kill -9: on Linux the kernel sends it SIGKILL
+    (PR_SET_PDEATHSIG). The fork gave the child the parent's end of the pipe too, so it would
+    otherwise wait on it for good. Elsewhere the parent's close() is the only stop."""
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):  # not Linux
+        return
+    PR_SET_PDEATHSIG = 1
+    prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the parent died before the call took effect
+        os._exit(0)
+
+
+def _serve(conn, config: Config, parent: int) -> None:
+    _die_with(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     from runtime import figure
@@ -71,7 +87,8 @@ class Painter:
         # SIGINT stays blocked from the fork until the child has chosen to ignore it.
         old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
-            self._proc = ctx.Process(target=_serve, args=(child, config), name="fjr-figure", daemon=True)
+            self._proc = ctx.Process(target=_serve, args=(child, config, os.getpid()), name="fjr-figure",
+                                     daemon=True)
             self._proc.start()
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, old)
@@ -88,7 +105,7 @@ class Painter:
         if self._proc is None:
             self._result = result
             return
-        self._scratch = Path(tempfile.mkdtemp(dir=directory, prefix=".figure-"))
+        self._scratch = private_dir(directory, ".figure-")
         # The child has the config already (from the fork; a planar robot's does not pickle).
         keep = [k for k in FIGURE_SIGNALS + CONTACT_SIGNALS if k in result.signals]
         slim = dataclasses.replace(result, config=None, signals={k: result.signals[k] for k in keep})

@@ -43,3 +43,38 @@ def test_a_non_finite_value_falls_back_to_17_digits_and_stays_lossless(paper_res
     assert header == [n for n, _ in csv_columns(result)]
     np.testing.assert_array_equal(data, expected)  # NaN where NaN, every other value exact
     assert np.isnan(data[3, header.index("lambda1")])
+
+
+def _write(out, names):
+    """write_run with a step per name that writes the name into its file."""
+    from runtime.outputs import write_run
+
+    steps = [(n, lambda p, n=n: p.write_text(n)) for n in names]
+    return write_run(out, steps, ("run.json", lambda p, written: p.write_text(",".join(written.files))))
+
+
+def test_a_run_that_writes_fewer_files_leaves_only_its_own(tmp_path):
+    """--no-figure or --format npz after a full run: the earlier figure and CSV would read as this run's."""
+    _write(tmp_path, ["trajectory.csv", "metrics.json", "figure.png"])
+    mine = tmp_path / "my_notes.txt"
+    mine.write_text("the user's own")
+    written = _write(tmp_path, ["trajectory.npz", "metrics.json"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.json", "my_notes.txt", "run.json", "trajectory.npz"]
+    assert written.removed == ("trajectory.csv", "figure.png")
+    assert mine.read_text() == "the user's own"  # only a run's own file names are replaced
+
+
+def test_what_killed_runs_left_is_removed_and_a_live_runs_is_kept(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True)
+    gone = int(dead.stdout)  # a process id that has ended (and, on a busy machine, is unlikely to be reused yet)
+    for name in (f".staging-{gone}-a1b2", f".figure-{gone}-c3d4", ".staging-x9y8z7", f".figure-{os.getpid()}-e5f6"):
+        (tmp_path / name).mkdir()
+        (tmp_path / name / "partial.csv").write_text("1,2,3\n")
+    written = _write(tmp_path, ["metrics.json"])
+    assert written.leftovers == tuple(sorted((f".figure-{gone}-c3d4", f".staging-{gone}-a1b2", ".staging-x9y8z7")))
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == [f".figure-{os.getpid()}-e5f6"]

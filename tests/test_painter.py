@@ -78,3 +78,48 @@ def test_a_planar_chain_whose_robot_does_not_pickle(tmp_path):
         painter.start(result, tmp_path)
         painter.finish(tmp_path / "there.png")
     assert (tmp_path / "there.png").read_bytes() == (tmp_path / "here.png").read_bytes()
+
+
+def _children(pid: int) -> list[int]:
+    """The live (not zombie) processes whose parent is ``pid``, from /proc."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:  # it ended while we looked
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads the process table from /proc (Linux)")
+def test_the_figure_process_dies_with_a_parent_killed_by_sigkill(tmp_path):
+    """kill -9 on the CLI gives it no chance to stop its child: the kernel must (PR_SET_PDEATHSIG),
+    or the child waits on its pipe for good."""
+    import subprocess
+    import sys
+    import time
+
+    longer = tmp_path / "longer.toml"
+    longer.write_text((ROOT / "configs" / "paper_fig4.toml").read_text().replace("t_end = 10.0", "t_end = 600.0"))
+    proc = subprocess.Popen([sys.executable, "-m", "runtime", "simulate", str(longer), "--out", str(tmp_path / "o")],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().startswith("simulating")  # the figure's child is forked before the loop
+    end = time.time() + 60
+    while not (children := _children(proc.pid)) and time.time() < end:
+        time.sleep(0.05)
+    assert len(children) == 1, children
+    proc.kill()
+    proc.communicate(timeout=60)
+    end = time.time() + 30
+    while _alive(children[0]) and time.time() < end:
+        time.sleep(0.05)
+    assert not _alive(children[0]), "the figure's process outlived its parent"
