@@ -14,6 +14,7 @@ from __future__ import annotations
 import difflib
 import enum
 import math
+import sys
 import tomllib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -455,6 +456,10 @@ def model_parameters(config: Config) -> np.ndarray:
     return np.array([v * factor.get(k, 1.0) for k, v in zip(names, config.plant)])
 
 
+C_INT_MAX = 2**31 - 1  # the generated C's int, and its loop's counts
+MIN_MEASURED_SAMPLES = 10  # a verdict on fewer samples after metrics_from would judge nothing
+SEED_MAX = 2**63 - 1   # a seed: NumPy's and the sensors' counter-based generator (unsigned 64-bit) both take it
+
 # Characters a typist confuses: "kl" for "k1", "tO" for "t0".
 _LOOKALIKE = str.maketrans({"l": "1", "i": "1", "I": "1", "o": "0", "O": "0"})
 
@@ -502,6 +507,9 @@ class _Table:
         v = self.raw(key, default) if value is ... else value
         if isinstance(v, bool) or not isinstance(v, (int, float)):
             self.fail(key, f"must be a number, got {v!r}")
+        if isinstance(v, int) and abs(v) > sys.float_info.max:
+            self.fail(key, f"must fit a double (at most {sys.float_info.max:.4g} in size), got an integer of "
+                           f"{len(str(abs(v)))} digits")
         if not math.isfinite(v):
             self.fail(key, f"must be finite, got {v!r}")
         if positive and v <= 0:
@@ -510,12 +518,17 @@ class _Table:
             self.fail(key, f"must be >= 0, got {v!r}")
         return float(v)
 
-    def integer(self, key: str, default: Any = ..., *, minimum: int | None = None) -> int:
+    def integer(self, key: str, default: Any = ..., *, minimum: int | None = None,
+                maximum: int = C_INT_MAX) -> int:
+        """An integer, at most ``maximum``: by default what a C ``int`` holds, since every integer
+        key crosses into the generated C or its loop (a seed may be given up to 2^63 - 1)."""
         v = self.raw(key, default)
         if isinstance(v, bool) or not isinstance(v, int):
             self.fail(key, f"must be an integer, got {v!r}")
         if minimum is not None and v < minimum:
             self.fail(key, f"must be >= {minimum}, got {v!r}")
+        if v > maximum:
+            self.fail(key, f"must be <= {maximum}, got {v!r}")
         return v
 
     def vector(self, key: str, size: int, default: Any = ..., *, positive: bool = False,
@@ -709,7 +722,7 @@ def _sensor(t: _Table, key: str, angle: bool, period: float) -> Sensor | None:
         return None
     s = t.table(key, {})
     if angle:
-        counts = s.integer("counts_per_rev", 0, minimum=0)
+        counts = s.integer("counts_per_rev", 0, minimum=0, maximum=2**53)
         quantum = 2 * math.pi / counts if counts else 0.0
     else:
         quantum = s.number("resolution", 0.0, nonnegative=True)
@@ -722,7 +735,7 @@ def _sensor(t: _Table, key: str, angle: bool, period: float) -> Sensor | None:
 
 
 def _sensors(t: _Table, period: float) -> Sensors:
-    sensors = Sensors(seed=t.integer("seed", 0, minimum=0),
+    sensors = Sensors(seed=t.integer("seed", 0, minimum=0, maximum=SEED_MAX),
                       q=_sensor(t, "q", True, period), dq=_sensor(t, "dq", False, period),
                       theta=_sensor(t, "theta", True, period), dtheta=_sensor(t, "dtheta", False, period),
                       lam=_sensor(t, "lambda", False, period))
@@ -887,6 +900,9 @@ def _simulation(t: _Table) -> Simulation:
         t.fail("t_end", f"must be a whole number of control periods ({sim.control_period!r}), got {sim.t_end!r}")
     if sim.metrics_from >= sim.t_end:
         t.fail("metrics_from", f"must be before t_end={sim.t_end!r}, got {sim.metrics_from!r}")
+    if (sim.t_end - sim.metrics_from) / sim.control_period < MIN_MEASURED_SAMPLES:
+        t.fail("t_end", f"= {sim.t_end!r} leaves fewer than {MIN_MEASURED_SAMPLES} samples after metrics_from = "
+                        f"{sim.metrics_from!r}: the targets would measure nothing")
     t.done()
     return sim
 
@@ -1135,7 +1151,7 @@ def parse(data: dict, path: Path) -> Config:
     mismatch = model_t.number("mismatch", nonnegative=True)
     if mismatch >= 1:
         model_t.fail("mismatch", f"must be < 1 (a fraction), got {mismatch!r}")
-    seed = model_t.integer("seed", minimum=0)
+    seed = model_t.integer("seed", minimum=0, maximum=SEED_MAX)
     model_t.done()
 
     ctrl_t = top.table("control")
@@ -1204,9 +1220,14 @@ def load_config(path: str | Path) -> Config:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))  # TOML is UTF-8; an editor's BOM is accepted
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such config file") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a config file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path.name}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
+                          f"{exc.start}); save it as UTF-8") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{path.name}: not valid TOML: {exc}") from None
     return parse(data, path)

@@ -44,6 +44,17 @@ def _integer_from(lowest: int):
 _positive_int, _non_negative_int = _integer_from(1), _integer_from(0)
 
 
+def _share(text: str) -> float:
+    """An argparse type: a share of a whole, 0 to 1 (a budget of 500 % or -1 % judges nothing)."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a share in [0, 1], got {text!r}") from None
+    if not 0 <= v <= 1:
+        raise argparse.ArgumentTypeError(f"must be a share in [0, 1], got {text!r}")
+    return v
+
+
 def _open_fraction(text: str) -> float:
     try:
         v = float(text)
@@ -798,7 +809,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--lock-memory", action="store_true", help="mlockall before the loop")
     p.add_argument("--spin", type=float, default=0.0, metavar="US",
                    help="busy-wait the last US microseconds before each deadline (default 0)")
-    p.add_argument("--miss-budget", type=float, default=0.01, metavar="F",
+    p.add_argument("--miss-budget", type=_share, default=0.01, metavar="F",
                    help="the share of missed deadlines that still passes (default 0.01)")
     p.add_argument("--compare", nargs="*", default=(), metavar="JSON",
                    help="other loops' realtime.json to draw beside this one (e.g. the C-only loop's)")

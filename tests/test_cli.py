@@ -11,6 +11,7 @@ import sys
 import numpy as np
 import pytest
 
+from codegen.config import load_config
 from conftest import PAPER, ROOT, interrupt_after_rows, start_runtime, stored_rows
 
 
@@ -101,6 +102,13 @@ BAD_CONFIGS = [
     ([("seed = 1", "seed = 1\nsed = 2")], "[model.sed] is not a known key (did you mean 'seed'?)"),
     ([("t_end = 10.0", "t_end = \"ten\"")], "[simulation.t_end] must be a number, got 'ten'"),
     ([("offset = 0.4", "offset = -0.6")], "[reference] the desired motion leaves the contact surface at t=0.00 s"),
+    # Past the type checks: values no double or C int holds, and a run too short to measure.
+    ([("m1 = 1.0 ", "m1 = " + "9" * 400 + " ")], "[plant.m1] must fit a double (at most 1.798e+308 in size), "
+                                                  "got an integer of 400 digits"),
+    ([("substeps = 1", "substeps = 4294967297")], "[simulation.substeps] must be <= 2147483647, got 4294967297"),
+    ([("seed = 1", "seed = 18446744073709551616")], "[model.seed] must be <= 9223372036854775807"),
+    ([("t_end = 10.0", "t_end = 3.0005")], "[simulation.t_end] = 3.0005 leaves fewer than 10 samples after "
+                                           "metrics_from = 3.0: the targets would measure nothing"),
 ]
 
 
@@ -118,6 +126,28 @@ def test_bad_configs_through_the_cli(tmp_path, changes, message):
 def test_missing_config_file(tmp_path):
     proc = _run("simulate", str(tmp_path / "none.toml"), "--out", str(tmp_path / "o"))
     assert proc.returncode == 2 and "no such config file" in proc.stderr
+
+
+def test_a_config_that_is_not_utf8_is_one_line_and_a_bom_is_accepted(tmp_path):
+    latin = tmp_path / "latin.toml"
+    latin.write_bytes(PAPER.read_bytes().replace(b"# paper", "# Käse".encode("latin-1"), 1))
+    proc = _run("simulate", str(latin), "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip().splitlines() == [
+        f"error: latin.toml: not UTF-8 text (byte 0xe4 at offset {latin.read_bytes().index(bytes([0xE4]))}); "
+        "save it as UTF-8"]
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + PAPER.read_bytes())
+    with_bom, plain = load_config(bom), load_config(PAPER)
+    assert with_bom.plant == plain.plant and with_bom.structure == plain.structure
+
+
+@pytest.mark.parametrize("budget", ["5", "-0.01", "nan"])
+def test_a_miss_budget_outside_zero_to_one_is_refused(budget):
+    proc = _run("realtime", str(PAPER), "--miss-budget", budget, "--out", "unused")
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == (f"error: python -m runtime realtime: argument --miss-budget: must be a share in "
+                                   f"[0, 1], got {budget!r} (see --help)")
 
 
 def test_run_toward_the_assumption_2_singularity_stops_and_keeps_the_trajectory(tmp_path):
