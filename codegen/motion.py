@@ -45,8 +45,13 @@ def constraint_function(robot: Robot) -> ConstraintFn:
 
 
 def on_constraint(constraint: ConstraintFn, p: np.ndarray, q: np.ndarray, unknowns: Sequence[int],
-                  tol: float, max_iter: int = 50, where: str = "") -> tuple[np.ndarray, np.ndarray, bool]:
+                  tol: float, max_iter: int = 50, where: str = "",
+                  scale: float = 1.0) -> tuple[np.ndarray, np.ndarray, bool]:
     """Newton on phi(q) = 0 over q[unknowns] (m of them), from ``q`` (updated in place).
+
+    Newton stops at |phi| <= ``tol``. Where ``max_iter`` steps do not get there, |phi| <= ``tol``
+    times ``scale`` (the size of the surface and the arm, >= 1) is converged too: a surface of
+    large size rounds phi to about its size times eps, above any fixed tol.
 
     Returns
     -------
@@ -68,7 +73,8 @@ def on_constraint(constraint: ConstraintFn, p: np.ndarray, q: np.ndarray, unknow
         if np.linalg.svd(J_u, compute_uv=False).min() <= NEWTON_SV_MIN * max(1.0, np.abs(J).max()):
             raise SurfaceError(f"J_sigma is singular at q={q.round(4).tolist()}: Assumption 2 fails{where}")
         q[u] -= np.linalg.solve(J_u.T, phi)
-    return q, J, False
+    phi, J = constraint(q, p)
+    return q, J, bool(np.max(np.abs(phi)) <= tol * max(1.0, scale))
 
 
 def _kinematics(robot: Robot, drivers: Sequence[int]) -> ca.Function:

@@ -49,16 +49,20 @@ def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndar
         phi, J = lib.phi_J(qv, pv)
         return phi - depth, J
 
+    # The size of the surface and the arm (the largest parameter, in its units): a circle of
+    # radius 1e6 m rounds its phi to about 1e6 eps.
+    scale = max(1.0, float(np.max(np.abs(p_plant))))
     try:
         q, J, converged = on_constraint(constraint, p_plant, q, s, tol, max_iter,
-                                        where=" at the start; change [initial] q_sigma_guess")
+                                        where=" at the start; change [initial] q_sigma_guess", scale=scale)
     except SurfaceError as exc:
         raise InitialStateError(str(exc)) from None
     if not converged:
         phi = constraint(q, p_plant)[0]
         raise InitialStateError(f"no q on the constraint near q_alpha={np.round(q_alpha, 4).tolist()} "
-                                f"(|phi|={np.max(np.abs(phi)):.3g} after {max_iter} Newton steps): "
-                                "the contact surface is out of reach; change the reference or the wall")
+                                f"(|phi|={np.max(np.abs(phi)):.3g} after {max_iter} Newton steps, against "
+                                f"{tol * scale:.3g} for this arm and surface): the contact surface is out of "
+                                "reach; change the reference or the wall")
     dq = np.zeros(mf.n)
     dq[a] = dq_alpha
     dq[s] = -np.linalg.solve(J[s, :].T, J[a, :].T @ dq_alpha)  # J^T q' = 0

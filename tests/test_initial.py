@@ -39,3 +39,46 @@ def test_guess_chooses_the_branch(lib, config):
 def test_wall_out_of_reach_is_reported(lib, config):
     with pytest.raises(InitialStateError, match="out of reach"):
         _start(lib, config, q_alpha=-0.5)
+
+
+def _arc_start():
+    """The four-link arc task's start, its library and its plant: the tip P on the circle."""
+    from pathlib import Path
+
+    from codegen.config import load_config
+    from runtime.library import load
+    from runtime.loop import run_start
+
+    config = load_config(Path(__file__).resolve().parent.parent / "configs" / "four_link_arc.toml")
+    lib = load(config.structure)
+    p = np.array(config.plant)
+    _, reference, x0 = run_start(config, lib, p)
+    return config, lib, p, reference, x0
+
+
+@pytest.mark.parametrize("radius", [0.1, 1.0, 1e2, 1e3, 1e4, 1e5, 1e6])
+def test_a_start_on_a_surface_of_any_size_is_found(radius):
+    """A circle of the given radius through the same tip point: its phi rounds to about radius x eps,
+    above any fixed tolerance for a large one, and the start must still be found (not "out of reach")."""
+    config, lib, p, reference, x0 = _arc_start()
+    names = list(lib.manifest.param_names)
+    angles = np.cumsum(x0[:4])
+    lengths = p[[names.index(f"l{i}") for i in range(1, 5)]]
+    tip = np.array([lengths @ np.sin(angles), lengths @ np.cos(angles)])  # the chain's x, z (codegen.robots.planar)
+    centre = p[[names.index("s1_cx"), names.index("s1_cz")]]
+    r = p[names.index("s1_r")]
+    assert abs(np.linalg.norm(tip - centre) - r) < 1e-12  # the tip is on the shipped circle
+    lay = lib.manifest.layouts["reference"]
+    row = {k: reference[0, lay[k].offset:lay[k].stop] for k in ("qd", "dqd", "lambda_d")}
+    worst = 0.0
+    for turn in np.linspace(-0.4, 0.4, 5):  # centres about the shipped one's direction from the tip
+        a = np.arctan2(*(centre - tip)[::-1]) + turn
+        moved = p.copy()
+        moved[[names.index("s1_cx"), names.index("s1_cz")]] = tip + radius * np.array([np.cos(a), np.sin(a)])
+        moved[names.index("s1_r")] = radius
+        x = consistent_initial_state(lib, moved, row["qd"], row["dqd"], np.array(config.q_sigma_guess),
+                                     row["lambda_d"])
+        phi, J = lib.phi_J(x[:4], moved)
+        worst = max(worst, abs(phi[0]) / (1.0 + radius))
+        assert abs((J.T @ x[4:8])[0]) <= 1e-9
+    assert worst <= 1e3 * np.finfo(float).eps  # on the surface to its own rounding
