@@ -55,10 +55,32 @@ def compile_shared(sources: list[Path], so_path: Path, flags: list[str]) -> Path
         if proc.returncode:
             last = (proc.stderr.strip().splitlines() or ["(no message)"])[-1]
             raise BuildError(f"compiling {so_path.name} failed: {last}")
+        digest = file_digest(private / so_path.name)
         os.replace(private / so_path.name, so_path)
+        # The digest last: a library without one (killed between the two) is rebuilt, never trusted.
+        (private / "digest").write_text(digest)
+        os.replace(private / "digest", digest_path(so_path))
     finally:
         shutil.rmtree(private, ignore_errors=True)
     return so_path
+
+
+def digest_path(so_path: Path) -> Path:
+    """Where the SHA-256 of a library built by :func:`compile_shared` is kept."""
+    return so_path.with_name(so_path.name + ".sha256")
+
+
+def file_digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def intact(so_path: Path) -> bool:
+    """The library is the file its build wrote: loading a truncated one would kill the process
+    with SIGBUS (the loader maps pages the file no longer has), a zero-filled one is no ELF."""
+    try:
+        return digest_path(so_path).read_text().strip() == file_digest(so_path)
+    except OSError:
+        return False
 
 
 def build_library(name: str, generated: Path, out: Path, precision: str = "double") -> Path:

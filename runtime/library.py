@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import ctypes
 import json
+import os
+import shutil
 import sys
 import time
 from dataclasses import dataclass
@@ -20,7 +22,7 @@ import numpy as np
 from codegen.layout import Layout
 from codegen.spec import Structure, model_hash
 from runtime import paths
-from runtime.build import SUFFIX, build_library, source_digest
+from runtime.build import SUFFIX, BuildError, build_library, intact, source_digest
 
 # casadi_real of each build of a library (runtime.build.SUFFIX names their files).
 PRECISIONS = {"double": (np.float64, SUFFIX["double"]), "float": (np.float32, SUFFIX["float"])}
@@ -129,7 +131,11 @@ class Library:
             self._lib = ctypes.CDLL(str(so_path))
         except OSError as exc:
             raise LibraryError(f"cannot load {so_path} ({exc}): run `make build`") from None
-        stamp = getattr(self._lib, f"{name}_model_hash")
+        try:
+            stamp = getattr(self._lib, f"{name}_model_hash")
+        except AttributeError:
+            raise LibraryError(f"{so_path.name} is not a library of {name} (it has no {name}_model_hash): "
+                               "run `make build`") from None
         stamp.restype = ctypes.c_char_p
         if stamp().decode() != expected:
             raise LibraryError(f"{so_path.name} was built for model {stamp().decode()}, "
@@ -233,18 +239,59 @@ def load(structure: Structure, precision: str = "double", say=None) -> Library:
         return Library(structure, precision=precision)
     say = say or (lambda msg: print(msg, file=sys.stderr, flush=True))
     where = paths.cache_dir() / model_hash(structure)
+    # A damaged, foreign or half-built entry (or C a killed generation left) is built once afresh.
+    healable = (LibraryError, ValueError, KeyError, OSError) + (() if committed else (BuildError,))
+    try:
+        return _load_cached(structure, precision, where, committed, say)
+    except healable as exc:
+        say(f"the cached {structure.name} in {where} cannot be used ({_first_line(exc)}): building it afresh")
+        _discard(where)
+    except BuildError as exc:  # the committed C does not build here: no rebuild would change that
+        raise LibraryError(str(exc)) from None
+    try:
+        return _load_cached(structure, precision, where, committed, say)
+    except BuildError as exc:
+        raise LibraryError(str(exc)) from None
+    except (LibraryError, ValueError, KeyError, OSError) as exc:
+        advice = ("reinstall fjr-codegen, whose committed C it was built from" if committed and paths.CHECKOUT is None
+                  else f"check that {where.parent} is writable and has space")
+        raise LibraryError(f"{structure.name}: built afresh into {where}, it still cannot be used "
+                           f"({_first_line(exc)}); {advice}") from None
+
+
+def _first_line(exc: BaseException) -> str:
+    """Why an entry cannot be used, without the checkout's advice (`make build` repairs build/, not a cache)."""
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0].split(": run `make")[0]
+
+
+def _discard(where: Path) -> None:
+    """Move a bad cache entry aside, then remove it: a Dask worker that still maps its library
+    keeps a valid file, and the rebuild writes into a fresh directory."""
+    if where.exists():
+        aside = where.with_name(f"{where.name}.discarded-{os.getpid()}-{time.monotonic_ns()}")
+        os.replace(where, aside)
+        shutil.rmtree(aside, ignore_errors=True)
+
+
+def _load_cached(structure: Structure, precision: str, where: Path, committed: bool, say) -> Library:
+    """The library under ``where``, generated (unless committed) and built first if it is not there whole."""
     gen, lib_dir = (paths.GENERATED if committed else where / "gen"), where / "lib"
-    if not (lib_dir / f"lib{structure.name}{SUFFIX[precision]}.so").exists():
+    so_path = lib_dir / f"lib{structure.name}{SUFFIX[precision]}.so"
+    if so_path.exists() and not intact(so_path):
+        raise LibraryError(f"{so_path.name} is not the file its build wrote (truncated or overwritten)")
+    # Judged before it is loaded: a process cannot load a second file at a path it has loaded
+    # (the loader hands back the first), so a foreign library must never be opened.
+    if so_path.exists() and not all(mark in so_path.read_bytes() for mark in
+                                    (model_hash(structure).encode(), f"{structure.name}_model_hash".encode())):
+        raise LibraryError(f"{so_path.name} is not a library of {structure.name} at model {model_hash(structure)}")
+    if not so_path.exists():
         start = time.perf_counter()
-        if not committed:
+        if not committed and not (gen / f"{structure.name}.json").exists():
             from codegen.emit import generate  # only needed when there is nothing committed
 
             say(f"no generated code for {structure.name}: generating it into {gen} ...")
             generate(structure, gen)
         say(f"compiling {structure.name} into {lib_dir} ...")
-        try:
-            build_library(structure.name, gen, lib_dir, precision)
-        except RuntimeError as exc:
-            raise LibraryError(str(exc)) from None
+        build_library(structure.name, gen, lib_dir, precision)
         say(f"built {structure.name} in {time.perf_counter() - start:.1f} s")
     return Library(structure, generated=gen, build=lib_dir, precision=precision)
