@@ -73,11 +73,19 @@ def _digits(text: str) -> int:
 
 
 def _out_dir(text: str) -> Path:
-    """``--out`` as a directory, made if missing; an existing file is refused."""
+    """``--out`` as a directory, made if missing and checked writable before any work; an existing
+    file is refused."""
+    import tempfile
+
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise _input_error(f"--out {text}: is an existing file; name a directory (it is made if missing)")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):
+            pass
+    except OSError as exc:
+        raise _input_error(f"--out {text}: cannot write there ({exc.strerror or exc})") from None
     return out
 
 
@@ -150,10 +158,13 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     from runtime.loop import SimulationInterrupted, check_memory, simulate
 
     out = _out_dir(args.out)
+    sim = config.simulation
+    if args.decimate > sim.n_steps:
+        raise _input_error(f"--decimate {args.decimate} is more than the run's {sim.n_steps} steps: it would keep "
+                           f"the first and the last sample only; give at most {sim.n_steps}")
     lib = load(config.structure)
     check_memory(config, lib, args.decimate)
     _check_reachable(config, lib)
-    sim = config.simulation
     print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
           f"{lib.path.name} ...", flush=True)
     for note in config.notes:
@@ -192,7 +203,17 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     if painter is not None and len(result.t) > 1:
         painter.start(result, out)
         steps.append(("figure.png", painter.finish))
-    written = write_run(out, steps, ("run.json", write_record))
+    # The verdict first: a write that fails (a full disk) must not cost the user the answer.
+    for c in checks:
+        print(c.line())
+    print(verdict.summary_line(checks), flush=True)
+    try:
+        written = write_run(out, steps, ("run.json", write_record))
+    except OSError as exc:
+        where = out / Path(exc.filename).name if exc.filename else out  # named as it would have been, not staged
+        print(f"stopped: cannot write {where} ({exc.strerror or exc}); {out}/ is as it was before this run",
+              file=sys.stderr)
+        return EXIT_STOPPED
     if written.leftovers:
         print(f"note: removed what killed runs left in {out}/: {', '.join(written.leftovers)}", file=sys.stderr)
     if written.removed:
@@ -202,9 +223,6 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
         print(f"interrupted again while writing {written.abandoned_at}: abandoned this run's files; "
               f"{out}/ is as it was before it", file=sys.stderr)
         return EXIT_INTERRUPTED
-    for c in checks:
-        print(c.line())
-    print(verdict.summary_line(checks))
     if config.approach is not None:
         m = result.metrics
         from runtime.metrics import IMPACT_WINDOW
@@ -647,7 +665,14 @@ def _realtime(args: argparse.Namespace) -> int:
     cycles = int(round(args.rate * args.duration))
     if cycles < 1:
         raise _input_error(f"--rate {args.rate:g} --duration {args.duration:g} is {cycles} cycles; give at least one")
+    others = {}
+    for p in args.compare:  # read before the loop: a missing file found after it would cost the run
+        try:
+            others[Path(p).stem] = json.loads(Path(p).read_text())
+        except (OSError, ValueError) as exc:
+            raise _input_error(f"--compare {p}: cannot be read as a realtime.json ({exc})") from None
     lib = load(config.structure)
+    realtime.check_memory(config, lib, cycles)
     sim = config.simulation
     x0, res = controller_at_start(config, lib)
     ref, _ = reference_array(config, np.arange(cycles) * sim.control_period)
@@ -666,9 +691,6 @@ def _realtime(args: argparse.Namespace) -> int:
     loop.notes = notes
     stats = loop.statistics()
     result = robot.result()
-    others = {}
-    if args.compare:
-        others = {Path(p).stem: json.loads(Path(p).read_text()) for p in args.compare}
     from runtime import interrupts
     with interrupts.deferred() as stop:  # the files of one run together
         write_json(stats, out / "realtime.json")

@@ -114,7 +114,7 @@ def controller_at_start(config: Config, lib: Library) -> tuple[np.ndarray, Resol
     return x0, resolve(config, lib, x0[:config.robot.n])
 
 
-def _available_memory() -> float:
+def available_memory() -> float:
     """Bytes this process may still allocate, by the kernel's MemAvailable."""
     try:
         with open("/proc/meminfo") as f:
@@ -156,7 +156,7 @@ def check_memory(config: Config, lib: Library, decimate: int = 1) -> None:
         Naming the estimate, what is available and the ways out.
     """
     rows, need = memory_estimate(config, lib, decimate)
-    free = _available_memory()
+    free = available_memory()
     if need > free:
         sim = config.simulation
         factor = math.ceil(2 * decimate * need / free)  # to half of what is free: room for the rest

@@ -39,11 +39,29 @@ from runtime.controller import Controller
 from runtime.errors import DIAG_UNWRITTEN, ControllerFault, fatal_mask, fault_for
 from runtime.library import Library
 from runtime.resolve import Resolved
-from runtime.loop import SimulationResult, fault_values, log_signals
+from runtime.loop import RunTooLarge, SimulationResult, available_memory, fault_values, log_signals
 
 POLICIES = ("hold", "stop")
 CLOCK_MONOTONIC, TIMER_ABSTIME, PR_SET_TIMERSLACK = 1, 1, 29
 HISTOGRAM_US = 200  # 1 us bins up to here; beyond, the overflow count
+
+
+def check_memory(config: Config, lib: Library, cycles: int) -> None:
+    """Refuse, before allocating, a loop whose record cannot fit in the memory available: per cycle
+    the reference and log rows and the timings, held about three times over while the outputs are
+    written.
+
+    Raises
+    ------
+    RunTooLarge
+        Naming the estimate, what is available and the way out.
+    """
+    lay = lib.manifest.layouts
+    need = 3.0 * cycles * 8 * (lay["log"].size + lay["reference"].size + 4)
+    free = available_memory()
+    if need > free:
+        raise RunTooLarge(f"{config.path.name}: {cycles:,} cycles need about {need / 2**30:.3g} GiB, more than the "
+                          f"{free / 2**30:.3g} GiB available; shorten --duration or lower --rate")
 
 
 @lru_cache(maxsize=1)
