@@ -289,11 +289,20 @@ def test_resume_continues_with_the_same_candidates(searched, short, tmp_path):
     assert len(_history(tmp_path / "history.csv")) == 6
     with pytest.raises(autotune.InputError, match="pass --resume"):
         autotune.tune(short, draws=2, budget=14, out=tmp_path, workers=2, verify=0, progress=False)
-    with pytest.raises(autotune.InputError, match="seed = 0, this one has seed = 5"):
+    with pytest.raises(autotune.InputError, match="holds another search: seed was 0, is 5"):
         autotune.tune(short, draws=2, budget=14, out=tmp_path, seed=5, workers=2, verify=0, progress=False,
                       resume=True)
+    # The search is of the config's content: an edited copy is another search, a copy elsewhere with a
+    # comment of its own is the same one.
+    edited, commented = tmp_path / "edited" / "hw4.toml", tmp_path / "commented" / "hw4.toml"
+    for path, text in ((edited, short.read_text().replace("t_end = 4.0", "t_end = 5.0")),
+                       (commented, "# my copy\n" + short.read_text())):
+        path.parent.mkdir()
+        path.write_text(text)
+    with pytest.raises(autotune.InputError, match="holds another search: config.simulation.t_end was 4.0, is 5.0"):
+        autotune.tune(edited, draws=2, budget=14, out=tmp_path, workers=2, verify=0, progress=False, resume=True)
     np.random.seed(12345)  # as in a new process (cma keeps its own generator, pickled with it)
-    autotune.tune(short, draws=2, budget=14, out=tmp_path, workers=2, verify=0, progress=False, resume=True)
+    autotune.tune(commented, draws=2, budget=14, out=tmp_path, workers=2, verify=0, progress=False, resume=True)
     resumed = _history(tmp_path / "history.csv")
     key = lambda r: int(r["candidate"])  # noqa: E731
     strip = lambda rs: [{k: v for k, v in r.items() if k != "wall_s"} for r in sorted(rs, key=key)]  # noqa: E731

@@ -82,6 +82,16 @@ def test_summary_counts_passes_and_failures(serial):
     assert s["pass_rate_each"]["stop"] == 4 / 5
 
 
+def test_a_finished_draw_with_a_metric_that_is_not_a_number_is_a_failure_not_the_worst_error(serial):
+    """It measured nothing: "worst nan rad" beside "failures none" would say the opposite."""
+    rows = [dict(r) for r in serial] + [dict(serial[0], draw=9, position_error_max=np.nan,
+                                              position_error_max_q1=np.nan)]
+    s = sweep.summarize(rows, load_config(PAPER))["variants"]["robust"]
+    assert s["draws"] == 5 and s["completed"] == 4 and s["failed"] == {"nonfinite metric": 1}
+    assert s["worst_position_error_max"] == max(r["position_error_max"] for r in serial)
+    assert s["pass_rate_each"]["position_error_max_q1"] <= 4 / 5
+
+
 @pytest.mark.slow
 def test_a_thousand_draws_meet_the_paper_targets(tmp_path):
     """The paper campaign: >= 99 % of 1,000 random-sign +-10 % draws meet the pipeline targets."""

@@ -42,7 +42,7 @@ import numpy as np
 from codegen.config import PID, Config
 from codegen.selection import load_chosen
 from runtime import interrupts, verdict
-from runtime.analyses import sweep
+from runtime.analyses import store, sweep
 from runtime.analyses.cluster import dask_client
 from runtime.analyses.draws import draw_factors, draw_row, passes, worker_state
 from runtime.design import load_designed
@@ -303,16 +303,16 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     config = load_designed(config_path)  # gains = "design": the search starts from the rule's
     dims = space(config, integral)
     out.mkdir(parents=True, exist_ok=True)
-    meta = {"config": str(config_path), "draws": draws, "budget": budget, "seed": seed, "box": box,
+    # The search is of the config's content (as the campaign store judges it), not of its path.
+    meta = {"config": store.config_content(config_path), "draws": draws, "budget": budget, "seed": seed, "box": box,
             "sampler": sampler, "integral": integral, "dimensions": [d.key for d in dims]}
     meta_path, state_path, history_path = out / "tune.json", out / "state.pkl", out / "history.csv"
     if resume and meta_path.exists() and state_path.exists():
-        before = json.loads(meta_path.read_text())
-        differ = [k for k in meta if before.get(k) != meta[k] and k != "budget"]
-        if differ:
-            k = differ[0]
-            raise InputError(f"--resume: {out} holds a search with {k} = {before.get(k)!r}, this one has "
-                             f"{k} = {meta[k]!r}; pass the same settings, or use a new --out")
+        before = {k: v for k, v in json.loads(meta_path.read_text()).items() if k != "budget"}
+        now = {k: v for k, v in meta.items() if k != "budget"}
+        if before != now:
+            raise InputError(f"--resume: {out} holds another search: {store.first_difference(before, now)}; "
+                             "pass the same config and settings, or use a new --out")
         state: _State = pickle.loads(state_path.read_bytes())
     elif history_path.exists():
         raise InputError(f"{history_path} exists: pass --resume to continue it, or choose another --out")

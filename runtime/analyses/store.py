@@ -56,7 +56,8 @@ def _flat(value: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix: value}
 
 
-def _first_difference(before: dict, now: dict) -> str:
+def first_difference(before: dict, now: dict) -> str:
+    """The first dotted key whose value differs, as 'key was X, is Y'."""
     a, b = _flat(before), _flat(now)
     for key in sorted(a.keys() | b.keys()):
         if a.get(key, "absent") != b.get(key, "absent"):
@@ -109,7 +110,7 @@ class Store:
         elif stored["identity"] != payload:
             before = json.loads(stored["identity"])
             raise InputError(f"--resume: {out} holds another campaign: "
-                             f"{_first_difference(before, json.loads(payload))}; pass the same config and "
+                             f"{first_difference(before, json.loads(payload))}; pass the same config and "
                              "settings, or use a new --out")
         strays = sorted(k for k in self.done() if k not in self.expected)
         if strays:
