@@ -302,7 +302,7 @@ MUTANTS = (
     Mutant("verdict at twice the limit", "runtime/verdict.py", "else self.value <= self.limit",
            "else self.value <= 2 * self.limit", ("tests/test_cli.py::test_two_constraints_are_judged_each_on_its_own",)),
     Mutant("a Ctrl-C while a sweep row is written is lost", "runtime/analyses/sweep.py",
-           "                    if stop.requested:", "                    if False:", ("tests/test_interrupts.py",)),
+           "                if stop.requested:  # it came", "                if False:  # it came", ("tests/test_interrupts.py",)),
     Mutant("the figure's TCP path from the pose's bottom row", "runtime/figure.py",
            "robot.tool_pose(q)[:3, 3]", "robot.tool_pose(q)[3, :3]", ("tests/test_figure.py",)),
     Mutant("the figure keeps each column's maximum only", "runtime/figure.py",
