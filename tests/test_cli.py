@@ -16,7 +16,8 @@ from conftest import PAPER, ROOT, interrupt_after_rows, start_runtime, stored_ro
 
 
 def _run(*args):
-    return subprocess.run([sys.executable, "-m", "runtime", *args], capture_output=True, text=True, cwd=ROOT)
+    return subprocess.run([sys.executable, "-m", "runtime", *args], capture_output=True, text=True, cwd=ROOT,
+                          timeout=900)
 
 
 @pytest.fixture(scope="module")
@@ -105,8 +106,8 @@ BAD_CONFIGS = [
     # Past the type checks: values no double or C int holds, and a run too short to measure.
     ([("m1 = 1.0 ", "m1 = " + "9" * 400 + " ")], "[plant.m1] must fit a double (at most 1.798e+308 in size), "
                                                   "got an integer of 400 digits"),
-    ([("substeps = 1", "substeps = 4294967297")], "[simulation.substeps] must be <= 2147483647, got 4294967297"),
     ([("seed = 1", "seed = 18446744073709551616")], "[model.seed] must be <= 9223372036854775807"),
+    ([("substeps = 1", "substeps = 4294967297")], "[simulation.substeps] must be <= 2147483647, got 4294967297"),
     ([("t_end = 10.0", "t_end = 3.0005")], "[simulation.t_end] = 3.0005 leaves fewer than 10 samples after "
                                            "metrics_from = 3.0: the targets would measure nothing"),
 ]
