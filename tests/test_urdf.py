@@ -195,7 +195,8 @@ def test_bad_arms_are_one_line_errors(call, message):
         call()
 
 
-@pytest.fixture(scope="module", params=["ur5", "panda_fingers_locked"])
+# The 7-DoF arm's first build takes 75 s of the default suite's ten minutes: it runs under `slow`.
+@pytest.fixture(scope="module", params=["ur5", pytest.param("panda_fingers_locked", marks=pytest.mark.slow)])
 def arm_library(request):
     """The generated C of a 6-DoF and a 7-DoF arm, each on a table (built on demand, once)."""
     from codegen.robots.urdf import Arm
