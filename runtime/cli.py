@@ -206,6 +206,9 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     # The verdict first: a write that fails (a full disk) must not cost the user the answer.
     for c in checks:
         print(c.line())
+    if "start_residual" in result.metrics:
+        print(f"      start on its surface to |phi| = {result.metrics['start_residual']:.3g} (converged: <= "
+              f"{result.metrics['start_residual_tolerance']:.3g} for this arm and surface)")
     print(verdict.summary_line(checks), flush=True)
     try:
         written = write_run(out, steps, ("run.json", write_record))

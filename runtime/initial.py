@@ -16,13 +16,29 @@ from codegen.motion import SurfaceError, on_constraint
 from runtime.library import Library
 
 
+TOL = 1e-14  # |phi| at which Newton stops, before the scale of the arm and the surface
+
+
+def tolerance(p_plant: np.ndarray, tol: float = TOL) -> float:
+    """The |phi| a start is judged converged at: ``tol`` times the size of the surface and the arm
+    (the largest parameter, in its units, at least 1): a circle of radius 1e6 m rounds its phi to
+    about 1e6 eps."""
+    return tol * max(1.0, float(np.max(np.abs(p_plant))))
+
+
+def residual(lib: Library, p_plant: np.ndarray, x0: np.ndarray, penetration: np.ndarray | None = None) -> float:
+    """max |phi(q0) - penetration| of a plant state x0: how far the start is off its surface."""
+    phi = lib.phi_J(x0[:lib.manifest.n], p_plant)[0]
+    return float(np.max(np.abs(phi - (0.0 if penetration is None else np.asarray(penetration)))))
+
+
 class InitialStateError(SurfaceError):
     """No consistent initial state near the guess (e.g. the wall is out of reach)."""
 
 
 def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndarray,
                              dq_alpha: np.ndarray, q_sigma_guess: np.ndarray,
-                             lambda0: np.ndarray, tol: float = 1e-14,
+                             lambda0: np.ndarray, tol: float = TOL,
                              max_iter: int = 50, penetration: np.ndarray | None = None) -> np.ndarray:
     """x0 = [q; q'; theta; theta'] on the true constraint, at rest in the motors.
 
@@ -49,9 +65,7 @@ def consistent_initial_state(lib: Library, p_plant: np.ndarray, q_alpha: np.ndar
         phi, J = lib.phi_J(qv, pv)
         return phi - depth, J
 
-    # The size of the surface and the arm (the largest parameter, in its units): a circle of
-    # radius 1e6 m rounds its phi to about 1e6 eps.
-    scale = max(1.0, float(np.max(np.abs(p_plant))))
+    scale = tolerance(p_plant, tol) / tol
     try:
         q, J, converged = on_constraint(constraint, p_plant, q, s, tol, max_iter,
                                         where=" at the start; change [initial] q_sigma_guess", scale=scale)

@@ -13,7 +13,7 @@ import numpy as np
 from codegen.config import Config, StartTorque
 from runtime import contact, interrupts
 from runtime.errors import DIAG_UNWRITTEN, InputError, describe, fatal_mask, fault_for, guard_detail
-from runtime.initial import consistent_initial_state
+from runtime.initial import consistent_initial_state, residual, tolerance
 from runtime.library import Library, load
 from runtime.metrics import Accumulator
 from runtime.references import reference_array
@@ -262,6 +262,11 @@ def simulate(config: Config, lib: Library | None = None,
     result = SimulationResult(config=config, t=t, signals=signals,
                               status=any_status, row_status=row_status, resolved=res, x0=x0)
     result.metrics.update(acc.metrics())
+    if config.approach is None:  # a start on the surface: how far off it Newton left it
+        depth = contact.static_penetration(config, ref_all[0, layouts["reference"]["lambda_d"].offset:
+                                                          layouts["reference"]["lambda_d"].stop])
+        result.metrics.update(start_residual=residual(lib, p_plant, x0, depth),
+                              start_residual_tolerance=tolerance(p_plant))
     if interrupt.requested:
         raise SimulationInterrupted(result)
     fault = fault_for(result.status, t=float(result.t[-1]) if len(t) else 0.0,

@@ -142,7 +142,7 @@ def stored_rows(table: Path) -> int:
     if table.suffix == ".sqlite":
         try:
             with sqlite3.connect(f"file:{table}?mode=ro", uri=True) as db:
-                return db.execute("SELECT COUNT(*) FROM draws").fetchone()[0]
+                return db.execute("SELECT COUNT(*) FROM records").fetchone()[0]
         except sqlite3.OperationalError:  # created, its tables not yet
             return 0
     return max(0, len(table.read_text().splitlines()) - 1)

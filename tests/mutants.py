@@ -375,6 +375,13 @@ MUTANTS = (
            "    except OSError as exc:\n        raise _input_error(f\"--out {text}: cannot write there",
            "    except PermissionError as exc:\n        raise _input_error(f\"--out {text}: cannot write there",
            ("tests/test_faults.py::test_an_out_that_cannot_be_written_is_refused_before_the_run",)),
+    Mutant("a search's interrupt leaves no history.csv", "runtime/analyses/autotune.py",
+           "        with interrupts.atomic():  # the export is written whole even if Ctrl-C comes again\n"
+           "            records.export_csv(history_path, cols)\n", "",
+           ("tests/test_autotune.py::test_ctrl_c_during_a_search_keeps_whole_candidates_and_resumes",)),
+    Mutant("a compliant start's residual measured from the surface", "runtime/loop.py",
+           "start_residual=residual(lib, p_plant, x0, depth)", "start_residual=residual(lib, p_plant, x0)",
+           ("tests/test_contact_checks.py::test_a_compliant_start_is_pressed_to_its_static_depth",)),
     # The documentation against the code
     Mutant("a config key missing from its reference page", "docs/reference/config.md",
            "| `v_stribeck` | number | 0.01 | m/s: the Stribeck velocity |\n", "",

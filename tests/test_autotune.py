@@ -6,6 +6,8 @@ import csv
 import dataclasses
 import math
 import re
+import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -14,7 +16,7 @@ import numpy as np
 import pytest
 
 from codegen.config import load_config
-from conftest import HARDWARE, PAPER, ROOT, interrupt_after_rows
+from conftest import HARDWARE, PAPER, ROOT, interrupt_after_rows, stored_rows
 from runtime.analyses import autotune, draws
 from runtime.analyses.autotune import INFEASIBLE, SCALE, Dimension, apply, draw_cost, space, tuned_toml
 from runtime.resolve import resolve
@@ -340,14 +342,41 @@ def test_ctrl_c_during_a_search_keeps_whole_candidates_and_resumes(short, tmp_pa
     out = tmp_path / "t"
     args = ["tune", str(short), "--draws", "2", "--budget", "30", "--workers", "1", "--verify", "0", "--out", str(out)]
     history = out / "history.csv"
-    proc = interrupt_after_rows(args, history, 3)
+    proc = interrupt_after_rows(args, out / autotune.HISTORY, 3)
     err = proc.stderr
     assert proc.returncode == 130 and "Traceback" not in err
-    saved = len(_history(history))
-    assert 3 <= saved < 30
+    saved = len(_history(history))  # the export, written on the interrupt, holds every committed candidate
+    assert 3 <= saved < 30 and saved == stored_rows(out / autotune.HISTORY)
     assert err.strip() == (f"interrupted: {saved} of 30 candidates are saved in {out}; continue with the same "
                            "command and --resume")
     done = subprocess.run([sys.executable, "-m", "runtime", *args, "--resume"], cwd=ROOT, capture_output=True, text=True)
     assert done.returncode in (0, 3), done.stderr
     rows = _history(history)
     assert sorted(int(r["candidate"]) for r in rows) == list(range(30))
+
+
+def test_a_search_killed_outright_resumes_to_the_uninterrupted_history(searched, short, tmp_path):
+    """kill -9 (no handler runs, no export is written) after three committed candidates: the
+    store holds them whole, and the resumed search's history is the straight run's."""
+    out = tmp_path / "t"
+    args = ["tune", str(short), "--draws", "2", "--budget", "14", "--workers", "2", "--verify", "0", "--out", str(out)]
+    proc = interrupt_after_rows(args, out / autotune.HISTORY, 3, sig=signal.SIGKILL)
+    assert proc.returncode == -signal.SIGKILL and 3 <= stored_rows(out / autotune.HISTORY) < 14
+    assert not (out / "history.csv").exists()
+    done = subprocess.run([sys.executable, "-m", "runtime", *args, "--resume"], cwd=ROOT, capture_output=True,
+                          text=True, timeout=600)
+    assert done.returncode in (0, 3), done.stderr
+    strip = lambda rs: sorted(({k: v for k, v in r.items() if k != "wall_s"} for r in rs),  # noqa: E731
+                              key=lambda r: int(r["candidate"]))
+    assert strip(_history(out / "history.csv")) == strip(_history(searched[0] / "history.csv"))
+
+
+def test_a_search_without_its_checkpoint_is_refused_in_one_line(searched, short, tmp_path):
+    out = tmp_path / "t"
+    shutil.copytree(searched[0], out)
+    (out / "state.pkl").unlink()
+    with pytest.raises(autotune.InputError, match=r"holds candidates but not the optimiser's checkpoint state.pkl"):
+        autotune.tune(short, draws=2, budget=14, out=out, workers=1, verify=0, progress=False, resume=True)
+    (out / autotune.HISTORY).unlink()
+    with pytest.raises(autotune.InputError, match=r"holds a history.csv without its history.sqlite"):
+        autotune.tune(short, draws=2, budget=14, out=out, workers=1, verify=0, progress=False, resume=True)

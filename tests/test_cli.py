@@ -325,6 +325,12 @@ def test_the_shipped_two_constraint_config_passes(tmp_path):
                 "--no-figure")
     assert proc.returncode == 0, proc.stdout
     assert "verdict: PASS, all 5 targets met" in proc.stdout
+    # The start's residual is printed with the verdict, as metrics.json has it.
+    m = json.loads((tmp_path / "metrics.json").read_text())
+    line = next(ln for ln in proc.stdout.splitlines() if "start on its surface" in ln)
+    assert line.strip() == (f"start on its surface to |phi| = {m['start_residual']:.3g} (converged: <= "
+                            f"{m['start_residual_tolerance']:.3g} for this arm and surface)")
+    assert proc.stdout.index(line) < proc.stdout.index("verdict:")
 
 
 def test_a_missed_torque_target_fails_with_exit_3(tmp_path):

@@ -125,6 +125,11 @@ def test_a_compliant_start_is_pressed_to_its_static_depth(tmp_path):
     np.testing.assert_allclose(ref.phi(x0[:2], np.array(cfg.plant)), [5.0 / 1e5], rtol=1e-9)
     p_sim = simulation_vector(cfg, lib.manifest.layouts["simulation"])
     np.testing.assert_allclose(lib.plant_output(x0, np.array(cfg.plant), p_sim)[0], [5.0], rtol=1e-9)
+    # The start's residual is measured from that depth, not from the surface.
+    short = dataclasses.replace(cfg, simulation=dataclasses.replace(cfg.simulation, t_end=0.01, metrics_from=0.0))
+    m = simulate(short, lib).metrics
+    assert m["start_residual"] == pytest.approx(abs(ref.phi(x0[:2], np.array(cfg.plant))[0] - 5.0 / 1e5), abs=1e-18)
+    assert m["start_residual"] <= m["start_residual_tolerance"]
 
 
 def test_the_bounds_check_refuses_a_plant_it_does_not_model(tmp_path):

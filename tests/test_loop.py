@@ -317,3 +317,14 @@ def test_a_held_start_takes_over_at_the_plants_own_holding_torque(config, lib):
     assert not initial_controller_state(config, lib, x0, p_plant).any()  # "model": P_init's zeros
     result = simulate(dataclasses.replace(held, simulation=dataclasses.replace(held.simulation, t_end=0.01)), lib)
     np.testing.assert_allclose(result["tau"][0], want, rtol=1e-12)
+
+
+def test_the_start_residual_is_the_plants_phi_at_the_start_and_its_tolerance_the_plants_size(paper_result):
+    """Against the paper's phi in NumPy at the run's own x0, and 1e-14 x max(1, max |p|)."""
+    import paper_numpy as ref
+
+    m, p = paper_result.metrics, np.array(paper_result.config.plant)
+    assert m["start_residual"] == pytest.approx(abs(ref.phi(paper_result.x0[:2], p)[0]), abs=1e-16)
+    assert m["start_residual_tolerance"] == 1e-14 * max(1.0, np.max(np.abs(p)))
+    assert m["start_residual"] <= m["start_residual_tolerance"]
+

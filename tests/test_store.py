@@ -124,7 +124,7 @@ def test_rows_outside_the_campaign_and_a_row_twice_are_refused(tmp_path):
     with pytest.raises(Exception, match="UNIQUE"):
         s.add(_row(39))
     s.close()
-    with pytest.raises(InputError, match=r"holds draws this campaign cannot have: 39/robust"):
+    with pytest.raises(InputError, match=r"holds rows this campaign cannot have: 39/robust"):
         store.Store(tmp_path, IDENTITY, EXPECTED[:10], resume=True)
 
 

@@ -50,7 +50,7 @@ def test_resume_completes_without_recomputing_or_duplicating(tmp_path, serial):
     out = tmp_path / "s"
     table = sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, progress=False)
     with sqlite3.connect(out / "draws.sqlite") as db:  # as if killed after two draws
-        db.execute("DELETE FROM draws WHERE draw >= 2")
+        db.execute("DELETE FROM records WHERE id >= 2")
     db.close()
     with pytest.raises(ValueError, match="--resume"):
         sweep.run_sweep(str(PAPER), 4, 0.1, "uniform", 11, out, ["robust"], workers=1, progress=False)

@@ -13,7 +13,8 @@ t_end (the early cut). At the end the best few are run again on five times the
 draws, and the best there is chosen (:func:`rerank`).
 
 Evaluations run on Dask, like ``sweep``. The search checkpoints after each ask
-and each tell, and every evaluated candidate is a row of ``history.csv``, so
+and each tell, and every evaluated candidate is committed to ``history.sqlite`` (the campaign
+store of :mod:`runtime.analyses.store`, keyed by candidate, exported as ``history.csv``), so
 ``--resume`` continues an interrupted search with the same candidates.
 
 A script can supply its own cost::
@@ -27,7 +28,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import json
 import math
 import os
 import pickle
@@ -48,6 +48,7 @@ from runtime.analyses.draws import draw_factors, draw_row, passes, worker_state
 from runtime.design import load_designed
 from runtime.errors import InputError
 from runtime.outputs import atomic_path, label_axes, save_figure, write_json
+from runtime.paths import package_version
 
 # Where each gain is searched, log-uniformly (vectors: each entry on its own).
 BOUNDS: dict[str, tuple[float, float]] = {
@@ -58,6 +59,7 @@ BOUNDS: dict[str, tuple[float, float]] = {
 }
 SCALE = 10.0  # CMA-ES works on u in [0, SCALE] per dimension, linear in log(value)
 SIGMA0 = 1.0  # initial step in u: a factor (upper/lower)^0.1 per dimension, 2 for K1
+HISTORY = "history.sqlite"  # the search's store; history.csv is its export
 INFEASIBLE = 10.0  # a feasible draw's cost is capped here; infeasible ones cost 10..20
 SHORT_HORIZON = 0.25  # the early cut runs to metrics_from + this share of the rest
 RERANK_TOP, RERANK_FACTOR = 8, 4  # finalists, run again on (1 + RERANK_FACTOR) x the draws
@@ -225,18 +227,6 @@ def _history_columns(dims: Sequence[Dimension]) -> list[str]:
             "force_ratio", "status", "wall_s", *(d.key for d in dims)]
 
 
-def _read_history(path: Path) -> list[dict]:
-    if not path.exists():
-        return []
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    for r in rows:
-        for k in r.keys() - {"stage", "status"}:
-            r[k] = float(r[k])
-        r["candidate"], r["generation"] = int(r["candidate"]), int(r["generation"])
-    return rows
-
-
 def _save(state: _State, path: Path) -> None:
     with interrupts.atomic(), atomic_path(path) as tmp:
         tmp.write_bytes(pickle.dumps(state))
@@ -307,15 +297,16 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     meta = {"config": store.config_content(config_path), "draws": draws, "budget": budget, "seed": seed, "box": box,
             "sampler": sampler, "integral": integral, "dimensions": [d.key for d in dims]}
     meta_path, state_path, history_path = out / "tune.json", out / "state.pkl", out / "history.csv"
-    if resume and meta_path.exists() and state_path.exists():
-        before = {k: v for k, v in json.loads(meta_path.read_text()).items() if k != "budget"}
-        now = {k: v for k, v in meta.items() if k != "budget"}
-        if before != now:
-            raise InputError(f"--resume: {out} holds another search: {store.first_difference(before, now)}; "
-                             "pass the same config and settings, or use a new --out")
+    # The budget is left out of the identity: a resume with a larger one extends a finished search.
+    identity = {**{k: v for k, v in meta.items() if k != "budget"}, "version": package_version()}
+    records = store.Store(out, identity, None, resume, name=HISTORY, export=history_path.name, key=("candidate",),
+                          kind="search")
+    if resume and state_path.exists():
         state: _State = pickle.loads(state_path.read_bytes())
-    elif history_path.exists():
-        raise InputError(f"{history_path} exists: pass --resume to continue it, or choose another --out")
+    elif records.done():
+        records.close()
+        raise InputError(f"--resume: {out} holds candidates but not the optimiser's checkpoint {state_path.name}: "
+                         "use a new --out")
     else:
         opts = {"bounds": [0.0, SCALE], "seed": seed + 1, "verbose": -9}  # cma treats seed 0 as "random"
         x0 = [d.to_unit(d.start) for d in dims]
@@ -327,9 +318,9 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
 
     factors = draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
     short = config.simulation.metrics_from + SHORT_HORIZON * (config.simulation.t_end - config.simulation.metrics_from)
-    history = _read_history(history_path)
+    history = records.rows()
     cols = _history_columns(dims)
-    started = time.perf_counter() - (history[-1]["wall_s"] if history else 0.0)
+    started = time.perf_counter() - max((r["wall_s"] for r in history), default=0.0)
     bar = tqdm(total=budget, initial=min(len(history), budget), disable=not progress, unit="cand", desc="tune")
 
     def best_so_far() -> dict | None:
@@ -342,10 +333,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
 
     show()
     try:
-        with dask_client(workers, scheduler) as client, open(history_path, "a", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=cols)
-            if f.tell() == 0:
-                writer.writeheader()
+        with dask_client(workers, scheduler) as client:
             while len(history) < budget:
                 if state.pending is None:
                     state.pending = [list(x) for x in state.es.ask()]
@@ -387,9 +375,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
                               "status": ",".join(statuses) or "ok", "wall_s": time.perf_counter() - started,
                               **values[i]}
                     with interrupts.deferred() as stop:  # a candidate is in the history whole, or not at all
-                        writer.writerow(record)
-                        f.flush()
-                        os.fsync(f.fileno())
+                        records.add(record)
                     history.append(record)
                     bar.update(1)
                     show()
@@ -417,7 +403,13 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
                                progress)
     except KeyboardInterrupt:
         bar.close()
+        with interrupts.atomic():  # the export is written whole even if Ctrl-C comes again
+            records.export_csv(history_path, cols)
         raise TuneInterrupted(out, len(history), budget) from None
+    else:
+        records.export_csv(history_path, cols)
+    finally:
+        records.close()
     return _finish(config, config_path, dims, history, finalists, out, seed, verify, box, sampler, workers,
                    scheduler, progress, meta, say, entered)
 
@@ -549,7 +541,7 @@ def _finish(config, config_path, dims, history, finalists, out, seed, verify, bo
                    "worst_position_error_max": fresh["variants"]["robust"]["worst_position_error_max"],
                    "worst_force_error_rms_relative": fresh["variants"]["robust"]["worst_force_error_rms_relative"],
                    "failed": fresh["variants"]["robust"]["failed"]},
-               "search_time_s": history[-1]["wall_s"], "wall_time_s": time.perf_counter() - entered}
+               "search_time_s": max(r["wall_s"] for r in history), "wall_time_s": time.perf_counter() - entered}
     write_json(summary, out / "summary.json")
     plot_convergence(history, out / "convergence.png", config_path.name, chosen=best["candidate"])
     return TuneResult(values=values, cost=chosen["cost"], evaluated=len(history), config_path=tuned, summary=summary)

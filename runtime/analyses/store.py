@@ -1,15 +1,17 @@
-"""A campaign's records in SQLite: one row per draw, committed as it finishes, under the campaign's identity.
+"""A campaign's records in SQLite: one row per draw (or per candidate of a search), committed as
+it finishes, under the campaign's identity.
 
 SQLite (standard library, WAL journal, synchronous FULL) rather than an appended text file:
 a kill at any instant leaves every committed row whole and nothing of the row being written
-(there is no torn last line to repair), (draw, variant) is a primary key (no row twice), and
-the file says what it is a campaign of. A campaign's identity is the config's resolved content
-(its TOML as parsed, so comments and layout do not count, with the URDF it names read as a
-digest), the campaign's settings and the package version: not the config's path, so
+(there is no torn last line to repair), a row's key is the table's primary key (no row twice),
+and the file says what it is a campaign of. A campaign's identity is the config's resolved
+content (its TOML as parsed, so comments and layout do not count, with the URDF it names read
+as a digest), the campaign's settings and the package version: not the config's path, so
 ``./x.toml`` and its absolute path are the same campaign and an edited file is another.
 
-``draws.csv`` is an export of the store (:meth:`Store.export_csv`), written whole at the end
-and on an interrupt, for scripts that read it.
+``sweep`` keeps ``draws.sqlite`` (key: draw and variant) and ``tune`` keeps ``history.sqlite``
+(key: candidate). The CSV beside each (``draws.csv``, ``history.csv``) is an export of the store
+(:meth:`Store.export_csv`), written whole at the end and on an interrupt, for scripts that read it.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from typing import Any, Iterable
 from runtime.errors import InputError
 
 NAME = "draws.sqlite"
-SCHEMA = 1
+SCHEMA = 2  # 2: one records table, keyed by (id, variant), for sweeps and searches alike
 
 
 def config_content(config_path: str | Path) -> dict:
@@ -66,7 +68,7 @@ def first_difference(before: dict, now: dict) -> str:
 
 
 class Store:
-    """The rows of one campaign directory (``out/draws.sqlite``).
+    """The rows of one campaign directory (``out/draws.sqlite`` by default).
 
     Parameters
     ----------
@@ -75,30 +77,41 @@ class Store:
     identity : dict
         ``{"config": config_content(...), "settings": {...}, "version": ...}``: what the rows are
         a campaign of. A resumed store must hold the same, or it is refused naming what changed.
-    expected : iterable of (draw, variant)
-        Every row the campaign can hold: a stored row outside it is refused.
+    expected : iterable of keys, or None
+        Every key a row of the campaign can have: a stored row outside it is refused. ``None``
+        accepts any key (a search whose budget a resume may change).
     resume : bool
         Continue the store in ``out``; without it an existing store is refused.
+    name, export : str
+        The store's file name and its CSV export's, both in ``out``.
+    key : tuple of str
+        The row's fields that key it: an integer id, then optionally a text variant.
+    kind : str
+        What the campaign is called in a refusal ("campaign", "search").
     """
 
-    def __init__(self, out: Path, identity: dict, expected: Iterable[tuple[int, str]], resume: bool):
-        self.path = out / NAME
-        self.expected = set(expected)
+    def __init__(self, out: Path, identity: dict, expected: Iterable[tuple] | None, resume: bool, *,
+                 name: str = NAME, export: str = "draws.csv", key: tuple[str, ...] = ("draw", "variant"),
+                 kind: str = "campaign"):
+        if not 1 <= len(key) <= 2:
+            raise ValueError(f"key must name an id and optionally a variant, got {key!r}")
+        self.path, self.key = out / name, key
+        self.expected = None if expected is None else set(expected)
         existed = self.path.exists()
         if existed and not resume:
-            raise InputError(f"{out} holds a campaign ({NAME}): pass --resume to continue it, or choose another --out")
-        if not existed and not resume and (out / "draws.csv").exists():
-            raise InputError(f"{out / 'draws.csv'} exists: pass --resume to continue it, or choose another --out")
-        if not existed and resume and (out / "draws.csv").exists():
-            raise InputError(f"--resume: {out} holds a draws.csv without its {NAME} (an older version's, or a "
+            raise InputError(f"{out} holds a {kind} ({name}): pass --resume to continue it, or choose another --out")
+        if not existed and not resume and (out / export).exists():
+            raise InputError(f"{out / export} exists: pass --resume to continue it, or choose another --out")
+        if not existed and resume and (out / export).exists():
+            raise InputError(f"--resume: {out} holds a {export} without its {name} (an older version's, or a "
                              "copy): it cannot be told whole from torn; use a new --out")
         try:
             self._db = sqlite3.connect(self.path, isolation_level=None)
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA synchronous=FULL")
             self._db.execute("CREATE TABLE IF NOT EXISTS campaign (key TEXT PRIMARY KEY, value TEXT NOT NULL)")
-            self._db.execute("CREATE TABLE IF NOT EXISTS draws (draw INTEGER NOT NULL, variant TEXT NOT NULL, "
-                             "row TEXT NOT NULL, PRIMARY KEY (draw, variant))")
+            self._db.execute("CREATE TABLE IF NOT EXISTS records (id INTEGER NOT NULL, variant TEXT NOT NULL, "
+                             "row TEXT NOT NULL, PRIMARY KEY (id, variant))")
             stored = dict(self._db.execute("SELECT key, value FROM campaign").fetchall())
         except sqlite3.DatabaseError as exc:
             raise InputError(f"{self.path} is damaged ({exc}): use a new --out") from None
@@ -109,33 +122,38 @@ class Store:
             self._db.execute("INSERT OR REPLACE INTO campaign VALUES ('identity', ?)", (payload,))
         elif stored["identity"] != payload:
             before = json.loads(stored["identity"])
-            raise InputError(f"--resume: {out} holds another campaign: "
+            raise InputError(f"--resume: {out} holds another {kind}: "
                              f"{first_difference(before, json.loads(payload))}; pass the same config and "
                              "settings, or use a new --out")
-        strays = sorted(k for k in self.done() if k not in self.expected)
+        strays = sorted(k for k in self.done() if self.expected is not None and k not in self.expected)
         if strays:
-            raise InputError(f"--resume: {self.path} holds draws this campaign cannot have: "
-                             f"{', '.join(f'{d}/{v}' for d, v in strays[:5])}; use a new --out")
+            raise InputError(f"--resume: {self.path} holds rows this {kind} cannot have: "
+                             f"{', '.join('/'.join(map(str, k)) for k in strays[:5])}; use a new --out")
 
     def _count(self) -> int:
-        return self._db.execute("SELECT COUNT(*) FROM draws").fetchone()[0]
+        return self._db.execute("SELECT COUNT(*) FROM records").fetchone()[0]
 
-    def done(self) -> set[tuple[int, str]]:
-        return {(d, v) for d, v in self._db.execute("SELECT draw, variant FROM draws")}
+    def _key(self, id_: int, variant: str) -> tuple:
+        return (id_, variant) if len(self.key) == 2 else (id_,)
+
+    def done(self) -> set[tuple]:
+        """The keys of the stored rows."""
+        return {self._key(i, v) for i, v in self._db.execute("SELECT id, variant FROM records")}
 
     def add(self, row: dict) -> None:
-        """Commit one draw's row (durable when this returns). A second row of one draw is an error."""
-        key = (int(row["draw"]), str(row["variant"]))
-        if key not in self.expected:
-            raise ValueError(f"draw {key} is not one of this campaign's")
-        self._db.execute("INSERT INTO draws VALUES (?, ?, ?)", (*key, json.dumps(row)))
+        """Commit one row (durable when this returns). A second row of one key is an error."""
+        key = self._key(int(row[self.key[0]]), str(row[self.key[1]]) if len(self.key) == 2 else "")
+        if self.expected is not None and key not in self.expected:
+            raise ValueError(f"{self.key[0]} {key if len(key) == 2 else key[0]} is not one of this campaign's")
+        self._db.execute("INSERT INTO records VALUES (?, ?, ?)", (key[0], key[1] if len(key) == 2 else "",
+                                                                 json.dumps(row)))
 
     def rows(self) -> list[dict]:
-        """Every stored row, by draw then variant, with its values as they were added."""
-        return [json.loads(r) for (r,) in self._db.execute("SELECT row FROM draws ORDER BY draw, variant")]
+        """Every stored row, by its key, with its values as they were added."""
+        return [json.loads(r) for (r,) in self._db.execute("SELECT row FROM records ORDER BY id, variant")]
 
     def export_csv(self, path: Path, columns: list[str]) -> Path:
-        """``draws.csv``: every row, by draw then variant, written whole or not at all."""
+        """The CSV export: every row, by its key, written whole or not at all."""
         from runtime.outputs import atomic_path  # the store alone stays light to import (a killed writer's test)
 
         with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
