@@ -183,7 +183,7 @@ def _substitutions(model: SymbolicModel, digest: str, functions: tuple[ca.Functi
             ("SIM", model.simulation), ("XK", model.state), ("CTRL", model.control),
             ("GUARD", L.Layout.of(*[(g, (1, 1)) for g in L.GUARDS])),
             ("EST", L.Layout.of(*[(e, (1, 1)) for e in L.ESTIMATOR])))),
-        "PACK": "\n".join((_pack("measurement", f"{s.name}_measurement", model.measurement, unpack=False),
+        "PACK": "\n".join((_pack("measurement", f"{s.name}_measurement", model.measurement),
                            _pack("reference", f"{s.name}_reference", model.reference),
                            _pack("state", f"{s.name}_plant_state", model.plant_state))),
     }

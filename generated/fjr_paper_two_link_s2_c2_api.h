@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 87db00e215734a4c
+ * Model hash: 196d4254dbd98b99
  * SX operations: controller 666, controller_steady 465, plant_rk4 627, plant_output 172, sample 1301, sample_steady 1101, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "87db00e215734a4c"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "196d4254dbd98b99"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -147,6 +147,17 @@ int fjr_paper_two_link_s2_c2_robot_read(long long k, unsigned long long seed, co
 int fjr_paper_two_link_s2_c2_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
+
+/* The simulated sensors and actuators alone, for a plant of the caller's (another simulator, or
+ * a test rig): the halves of robot_read and robot_write that do not touch this library's plant.
+ * sense, at global sample k: what the sensors of p_hw report (NMEAS) for the true signals truth
+ * (NMEAS, packed q, dq, theta, dtheta, lambda), and *first (the robot's first sample). actuate:
+ * the command tau through the actuators of p_hw over one control period (s): applied (n). Both
+ * keep their state in hw (NHWS), as robot_read and robot_write do. */
+int fjr_paper_two_link_s2_c2_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first);
+void fjr_paper_two_link_s2_c2_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied);
 
 /* Whether the simulated hardware p_hw is ideal, so that fjr_paper_two_link_s2_c2_simulate with fuse
  * runs each sample as one function: the sensors report the truth (no noise,

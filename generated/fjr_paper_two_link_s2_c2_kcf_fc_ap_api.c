@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: c86fb58070923d5c
+ * Model hash: 4fb4f3b5ea13eee4
  * SX operations: controller 1188, controller_steady 539, plant_rk4 641, plant_output 101, sample 1822, sample_steady 1174, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 #include <stdint.h>
@@ -164,6 +164,14 @@ static void pack_measurement(const fjr_paper_two_link_s2_c2_kcf_fc_ap_measuremen
   memcpy(v + 4, s->theta, sizeof s->theta);
   memcpy(v + 6, s->dtheta, sizeof s->dtheta);
   memcpy(v + 8, s->lambda, sizeof s->lambda);
+}
+
+static void unpack_measurement(const casadi_real *v, fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement *s) {
+  memcpy(s->q, v + 0, sizeof s->q);
+  memcpy(s->dq, v + 2, sizeof s->dq);
+  memcpy(s->theta, v + 4, sizeof s->theta);
+  memcpy(s->dtheta, v + 6, sizeof s->dtheta);
+  memcpy(s->lambda, v + 8, sizeof s->lambda);
 }
 
 static void pack_reference(const fjr_paper_two_link_s2_c2_kcf_fc_ap_reference *s, casadi_real *v) {
@@ -471,6 +479,22 @@ int fjr_paper_two_link_s2_c2_kcf_fc_ap_robot_write(long long substeps, int first
   status = robot_write(&pp, p_hw, hw, substeps, 1, first, tau, &xs, applied);
   pack_state(&xs, x);
   return status;
+}
+
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first) {
+  fjr_paper_two_link_s2_c2_kcf_fc_ap_measurement t, m;
+
+  unpack_measurement(truth, &t);
+  *first = hw[FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_HWS_FILLED] == FJR_R(0.0);
+  sense(p_hw, hw, seed, k, &t, &m);
+  pack_measurement(&m, meas);
+  return FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_OK;
+}
+
+void fjr_paper_two_link_s2_c2_kcf_fc_ap_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied) {
+  actuate(p_hw, hw, period, first, tau, applied);
 }
 
 int fjr_paper_two_link_s2_c2_kcf_fc_ap_fuses(const casadi_real *p_hw) {

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: c86fb58070923d5c
+ * Model hash: 4fb4f3b5ea13eee4
  * SX operations: controller 1188, controller_steady 539, plant_rk4 641, plant_output 101, sample 1822, sample_steady 1174, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2_kcf_fc_ap.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "c86fb58070923d5c"
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "4fb4f3b5ea13eee4"
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NA 1        /* position-controlled joints, n - m */
@@ -147,6 +147,17 @@ int fjr_paper_two_link_s2_c2_kcf_fc_ap_robot_read(long long k, unsigned long lon
 int fjr_paper_two_link_s2_c2_kcf_fc_ap_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
+
+/* The simulated sensors and actuators alone, for a plant of the caller's (another simulator, or
+ * a test rig): the halves of robot_read and robot_write that do not touch this library's plant.
+ * sense, at global sample k: what the sensors of p_hw report (NMEAS) for the true signals truth
+ * (NMEAS, packed q, dq, theta, dtheta, lambda), and *first (the robot's first sample). actuate:
+ * the command tau through the actuators of p_hw over one control period (s): applied (n). Both
+ * keep their state in hw (NHWS), as robot_read and robot_write do. */
+int fjr_paper_two_link_s2_c2_kcf_fc_ap_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first);
+void fjr_paper_two_link_s2_c2_kcf_fc_ap_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied);
 
 /* Whether the simulated hardware p_hw is ideal, so that fjr_paper_two_link_s2_c2_kcf_fc_ap_simulate with fuse
  * runs each sample as one function: the sensors report the truth (no noise,

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: c953eb72d413b33e
+ * Model hash: 7aaa2ca8f55c123e
  * SX operations: controller 1621, controller_steady 1050, plant_rk4 2624, plant_output 700, sample 4290, sample_steady 3720, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "c953eb72d413b33e"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "7aaa2ca8f55c123e"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */
@@ -147,6 +147,17 @@ int fjr_planar3_line_orientation_s23_c4_robot_read(long long k, unsigned long lo
 int fjr_planar3_line_orientation_s23_c4_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
+
+/* The simulated sensors and actuators alone, for a plant of the caller's (another simulator, or
+ * a test rig): the halves of robot_read and robot_write that do not touch this library's plant.
+ * sense, at global sample k: what the sensors of p_hw report (NMEAS) for the true signals truth
+ * (NMEAS, packed q, dq, theta, dtheta, lambda), and *first (the robot's first sample). actuate:
+ * the command tau through the actuators of p_hw over one control period (s): applied (n). Both
+ * keep their state in hw (NHWS), as robot_read and robot_write do. */
+int fjr_planar3_line_orientation_s23_c4_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first);
+void fjr_planar3_line_orientation_s23_c4_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied);
 
 /* Whether the simulated hardware p_hw is ideal, so that fjr_planar3_line_orientation_s23_c4_simulate with fuse
  * runs each sample as one function: the sensors report the truth (no noise,

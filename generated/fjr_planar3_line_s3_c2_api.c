@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: e48f9a311926b14e
+ * Model hash: b5e69599c84314d2
  * SX operations: controller 1639, controller_steady 1079, plant_rk4 2405, plant_output 657, sample 4094, sample_steady 3535, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include <stdint.h>
@@ -136,6 +136,14 @@ static void pack_measurement(const fjr_planar3_line_s3_c2_measurement *s, casadi
   memcpy(v + 6, s->theta, sizeof s->theta);
   memcpy(v + 9, s->dtheta, sizeof s->dtheta);
   memcpy(v + 12, s->lambda, sizeof s->lambda);
+}
+
+static void unpack_measurement(const casadi_real *v, fjr_planar3_line_s3_c2_measurement *s) {
+  memcpy(s->q, v + 0, sizeof s->q);
+  memcpy(s->dq, v + 3, sizeof s->dq);
+  memcpy(s->theta, v + 6, sizeof s->theta);
+  memcpy(s->dtheta, v + 9, sizeof s->dtheta);
+  memcpy(s->lambda, v + 12, sizeof s->lambda);
 }
 
 static void pack_reference(const fjr_planar3_line_s3_c2_reference *s, casadi_real *v) {
@@ -437,6 +445,22 @@ int fjr_planar3_line_s3_c2_robot_write(long long substeps, int first, const casa
   status = robot_write(&pp, p_hw, hw, substeps, 1, first, tau, &xs, applied);
   pack_state(&xs, x);
   return status;
+}
+
+int fjr_planar3_line_s3_c2_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first) {
+  fjr_planar3_line_s3_c2_measurement t, m;
+
+  unpack_measurement(truth, &t);
+  *first = hw[FJR_PLANAR3_LINE_S3_C2_HWS_FILLED] == FJR_R(0.0);
+  sense(p_hw, hw, seed, k, &t, &m);
+  pack_measurement(&m, meas);
+  return FJR_PLANAR3_LINE_S3_C2_OK;
+}
+
+void fjr_planar3_line_s3_c2_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied) {
+  actuate(p_hw, hw, period, first, tau, applied);
 }
 
 int fjr_planar3_line_s3_c2_fuses(const casadi_real *p_hw) {

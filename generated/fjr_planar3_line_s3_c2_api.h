@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: e48f9a311926b14e
+ * Model hash: b5e69599c84314d2
  * SX operations: controller 1639, controller_steady 1079, plant_rk4 2405, plant_output 657, sample 4094, sample_steady 3535, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "e48f9a311926b14e"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "b5e69599c84314d2"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */
@@ -147,6 +147,17 @@ int fjr_planar3_line_s3_c2_robot_read(long long k, unsigned long long seed, cons
 int fjr_planar3_line_s3_c2_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
+
+/* The simulated sensors and actuators alone, for a plant of the caller's (another simulator, or
+ * a test rig): the halves of robot_read and robot_write that do not touch this library's plant.
+ * sense, at global sample k: what the sensors of p_hw report (NMEAS) for the true signals truth
+ * (NMEAS, packed q, dq, theta, dtheta, lambda), and *first (the robot's first sample). actuate:
+ * the command tau through the actuators of p_hw over one control period (s): applied (n). Both
+ * keep their state in hw (NHWS), as robot_read and robot_write do. */
+int fjr_planar3_line_s3_c2_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first);
+void fjr_planar3_line_s3_c2_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied);
 
 /* Whether the simulated hardware p_hw is ideal, so that fjr_planar3_line_s3_c2_simulate with fuse
  * runs each sample as one function: the sensors report the truth (no noise,

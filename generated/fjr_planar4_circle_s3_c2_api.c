@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 82df6dfd88bc927a
+ * Model hash: c51705083b91c1ff
  * SX operations: controller 2883, controller_steady 1926, plant_rk4 4534, plant_output 1252, sample 7537, sample_steady 6581, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>
@@ -136,6 +136,14 @@ static void pack_measurement(const fjr_planar4_circle_s3_c2_measurement *s, casa
   memcpy(v + 8, s->theta, sizeof s->theta);
   memcpy(v + 12, s->dtheta, sizeof s->dtheta);
   memcpy(v + 16, s->lambda, sizeof s->lambda);
+}
+
+static void unpack_measurement(const casadi_real *v, fjr_planar4_circle_s3_c2_measurement *s) {
+  memcpy(s->q, v + 0, sizeof s->q);
+  memcpy(s->dq, v + 4, sizeof s->dq);
+  memcpy(s->theta, v + 8, sizeof s->theta);
+  memcpy(s->dtheta, v + 12, sizeof s->dtheta);
+  memcpy(s->lambda, v + 16, sizeof s->lambda);
 }
 
 static void pack_reference(const fjr_planar4_circle_s3_c2_reference *s, casadi_real *v) {
@@ -437,6 +445,22 @@ int fjr_planar4_circle_s3_c2_robot_write(long long substeps, int first, const ca
   status = robot_write(&pp, p_hw, hw, substeps, 1, first, tau, &xs, applied);
   pack_state(&xs, x);
   return status;
+}
+
+int fjr_planar4_circle_s3_c2_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first) {
+  fjr_planar4_circle_s3_c2_measurement t, m;
+
+  unpack_measurement(truth, &t);
+  *first = hw[FJR_PLANAR4_CIRCLE_S3_C2_HWS_FILLED] == FJR_R(0.0);
+  sense(p_hw, hw, seed, k, &t, &m);
+  pack_measurement(&m, meas);
+  return FJR_PLANAR4_CIRCLE_S3_C2_OK;
+}
+
+void fjr_planar4_circle_s3_c2_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied) {
+  actuate(p_hw, hw, period, first, tau, applied);
 }
 
 int fjr_planar4_circle_s3_c2_fuses(const casadi_real *p_hw) {

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 82df6dfd88bc927a
+ * Model hash: c51705083b91c1ff
  * SX operations: controller 2883, controller_steady 1926, plant_rk4 4534, plant_output 1252, sample 7537, sample_steady 6581, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "82df6dfd88bc927a"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "c51705083b91c1ff"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
@@ -147,6 +147,17 @@ int fjr_planar4_circle_s3_c2_robot_read(long long k, unsigned long long seed, co
 int fjr_planar4_circle_s3_c2_robot_write(long long substeps, int first, const casadi_real *tau, casadi_real *x, casadi_real *hw,
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
+
+/* The simulated sensors and actuators alone, for a plant of the caller's (another simulator, or
+ * a test rig): the halves of robot_read and robot_write that do not touch this library's plant.
+ * sense, at global sample k: what the sensors of p_hw report (NMEAS) for the true signals truth
+ * (NMEAS, packed q, dq, theta, dtheta, lambda), and *first (the robot's first sample). actuate:
+ * the command tau through the actuators of p_hw over one control period (s): applied (n). Both
+ * keep their state in hw (NHWS), as robot_read and robot_write do. */
+int fjr_planar4_circle_s3_c2_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first);
+void fjr_planar4_circle_s3_c2_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied);
 
 /* Whether the simulated hardware p_hw is ideal, so that fjr_planar4_circle_s3_c2_simulate with fuse
  * runs each sample as one function: the sensors report the truth (no noise,

@@ -247,6 +247,9 @@ def _safe_stop(write, zero) -> None:
 class SimulatedRobot:
     """The config's plant, sensors and actuators, one control period per ``write``.
 
+    A plant of another simulator's overrides ``_plant_read`` and ``_plant_write``
+    (:class:`runtime.mjplant.MujocoRobot`); the logging and the status are this class's.
+
     ``read`` and ``write`` log each cycle as ``simulate`` does (true signals,
     command, the controller's diagnostics, phi, applied torque, measurements),
     so :meth:`result` is a :class:`runtime.loop.SimulationResult`.
@@ -288,8 +291,17 @@ class SimulatedRobot:
         self._phi, self._applied, self._meas = lg["phi"].offset, lg["tau_applied"].offset, lg["q_meas"].offset
         self._n_meas, self._n_diag = lay["measurement"].size, lay["diagnostics"].size
 
+    def _plant_read(self) -> int:
+        """truth, meas, phi and first at cycle k, through the sensors; the plant's status bits."""
+        return self._read(self.k, *self._read_args)
+
+    def _plant_write(self, tau: np.ndarray) -> None:
+        """tau through the actuators into applied, then one control period of the plant."""
+        # An address, not tau.ctypes.data_as: that builds a reference cycle per call, and the loop runs without gc.
+        self._write(self._substeps, self.first.value, tau.ctypes.data, *self._write_args)
+
     def read(self) -> np.ndarray:
-        self.plant_status = self._read(self.k, *self._read_args)
+        self.plant_status = self._plant_read()
         row = self.log[self.k]
         row[self._q:self._q + self._n_meas] = self.truth
         row[self._phi:self._phi + self.phi.size] = self.phi
@@ -302,8 +314,7 @@ class SimulatedRobot:
         # before contact (the step's APPROACH bit), as P_simulate's judged().
         plant = self.plant_status & ~int(Status.CONTACT_LOST) if c.status & Status.APPROACH else self.plant_status
         status = (c.status & ~int(Status.CONTACT_LOST)) | plant
-        # An address, not tau.ctypes.data_as: that builds a reference cycle per call, and the loop runs without gc.
-        self._write(self._substeps, self.first.value, tau.ctypes.data, *self._write_args)
+        self._plant_write(tau)
         row = self.log[self.k]
         row[self._tau:self._tau + tau.size] = tau
         if not c.status & DIAG_UNWRITTEN:

@@ -324,6 +324,22 @@ int ${P}_robot_write(long long substeps, int first, const casadi_real *tau, casa
   return status;
 }
 
+int ${P}_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first) {
+  ${P}_measurement t, m;
+
+  unpack_measurement(truth, &t);
+  *first = hw[${PU}_HWS_FILLED] == FJR_R(0.0);
+  sense(p_hw, hw, seed, k, &t, &m);
+  pack_measurement(&m, meas);
+  return ${PU}_OK;
+}
+
+void ${P}_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied) {
+  actuate(p_hw, hw, period, first, tau, applied);
+}
+
 int ${P}_fuses(const casadi_real *p_hw) {
   int i, ok = 1;
 

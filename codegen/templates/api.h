@@ -121,6 +121,17 @@ int ${P}_robot_write(long long substeps, int first, const casadi_real *tau, casa
                      const casadi_real *p_plant, const casadi_real *p_sim, const casadi_real *p_hw,
                      casadi_real *applied);
 
+/* The simulated sensors and actuators alone, for a plant of the caller's (another simulator, or
+ * a test rig): the halves of robot_read and robot_write that do not touch this library's plant.
+ * sense, at global sample k: what the sensors of p_hw report (NMEAS) for the true signals truth
+ * (NMEAS, packed q, dq, theta, dtheta, lambda), and *first (the robot's first sample). actuate:
+ * the command tau through the actuators of p_hw over one control period (s): applied (n). Both
+ * keep their state in hw (NHWS), as robot_read and robot_write do. */
+int ${P}_sense(long long k, unsigned long long seed, const casadi_real *truth, casadi_real *hw,
+               const casadi_real *p_hw, casadi_real *meas, int *first);
+void ${P}_actuate(casadi_real period, int first, const casadi_real *tau, casadi_real *hw, const casadi_real *p_hw,
+                  casadi_real *applied);
+
 /* Whether the simulated hardware p_hw is ideal, so that ${P}_simulate with fuse
  * runs each sample as one function: the sensors report the truth (no noise,
  * bias, quantisation or delay) and the actuators apply the command (no limit,
