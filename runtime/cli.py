@@ -165,14 +165,19 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     lib = load(config.structure)
     check_memory(config, lib, args.decimate)
     _check_reachable(config, lib)
+    run, against = simulate, ""
+    if args.plant == "mujoco":
+        from runtime import mjcf, mjplant
+        mjcf.chain(config)  # a robot MuJoCo's model does not express, before any work
+        run, against = mjplant.simulate, f", MuJoCo {mjcf.require_mujoco().__version__} as the plant"
     print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
-          f"{lib.path.name} ...", flush=True)
+          f"{lib.path.name}{against} ...", flush=True)
     for note in config.notes:
         print(f"  note: {note}")
     loop_start = time.perf_counter()
     stopped = interrupted = None
     try:
-        result = simulate(config, lib, progress=_progress if sys.stderr.isatty() else None, decimate=args.decimate)
+        result = run(config, lib, progress=_progress if sys.stderr.isatty() else None, decimate=args.decimate)
     except ControllerFault as fault:
         result, stopped = fault.result, fault
     except SimulationInterrupted as stop:
@@ -181,7 +186,7 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     computed = result.metrics["samples_computed"]
     why = (f"{type(stopped).__name__} at t={stopped.t:.6g} s" if stopped else
            f"interrupted at t={result.t[-1] if len(result.t) else 0:.6g} s" if interrupted else None)
-    checks = verdict.checks(result.metrics, config, stopped=why)
+    checks = verdict.checks(result.metrics, config, stopped=why, springs=args.plant == "mujoco")
     trajectory = f"trajectory.{args.format}"
 
     def write_trajectory(path: Path) -> None:
@@ -192,7 +197,7 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
 
     def write_record(path: Path, written) -> None:
         record = run_record(result, lib.path, lib.manifest.model_hash)
-        record.update(from_urdf=list(config.notes), stopped=str(stopped) if stopped else None, interrupted=interrupted is not None or written.interrupted,
+        record.update(plant_engine=args.plant, from_urdf=list(config.notes), stopped=str(stopped) if stopped else None, interrupted=interrupted is not None or written.interrupted,
                       samples_computed=computed, samples_kept=len(result.t), decimate=args.decimate,
                       verdict="PASS" if verdict.passed(checks) else "FAIL", files=list(written.files),
                       loop_time_s=loop_time, wall_time_s=time.perf_counter() - STARTED)
@@ -269,6 +274,49 @@ def _tune_force(args: argparse.Namespace) -> int:
         print(f"  PID kp={g.kp:.6g} ki={g.ki:.6g} kd={g.kd:.6g} tf={g.tf:g}: "
               f"2 % settling time {settling_time(loop, g):.3f} s")
     return EXIT_PASS
+
+
+PLANTS = ("own", "mujoco")
+
+
+def _export_mjcf(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from runtime import mjcf
+    from runtime.library import load
+    from runtime.mjplant import start
+    from runtime.outputs import atomic_path
+
+    config = _load(args.config)
+    mjcf.chain(config)
+    out = Path(args.out)
+    if out.is_dir():
+        raise _input_error(f"--out {args.out}: is a directory; name the MJCF file to write")
+    _, x0, model = start(config, load(config.structure))
+    with atomic_path(out) as tmp:
+        tmp.write_text(model.xml)
+    n = config.robot.n
+    print(f"wrote {out}: {n} links with their motor rotors and springs, {len(model.stiffness)} surface(s) of "
+          f"{', '.join(f'{k:.3g}' for k in model.stiffness)} N/m; the start is qpos = "
+          f"{np.round(np.r_[x0[:n], x0[2 * n:3 * n]], 6).tolist()}")
+    return EXIT_PASS
+
+
+def _compare_plants(args: argparse.Namespace) -> int:
+    from runtime.analyses import plants
+
+    config = _load(args.config)
+    out = _out_dir(args.out)
+    from runtime import mjcf
+    mjcf.chain(config)
+    mjcf.require_mujoco()
+    print(f"comparing plants on {config.path.name}: the generated library's, then MuJoCo's ...", flush=True)
+    summary = plants.compare(config, out, progress=_progress if sys.stderr.isatty() else None)
+    for line in plants.table(summary):
+        print(line)
+    print(f"verdict: {'PASS' if summary['pass'] else 'FAIL'}, {plants.verdict_words(summary)}")
+    print(f"wrote compare-plants.json and compare-plants.png in {out}/")
+    return EXIT_PASS if summary["pass"] else EXIT_MISSED
 
 
 def _export_scenario(args: argparse.Namespace) -> int:
@@ -759,6 +807,14 @@ def parser() -> argparse.ArgumentParser:
                    help="significant digits in the CSV (default: the fewest that read back exactly)")
     p.add_argument("--decimate", type=_positive_int, default=1, metavar="N",
                    help="keep every N-th sample (and the last) in the outputs; metrics use every sample")
+    p.add_argument("--plant", choices=PLANTS, default="own",
+                   help="the true plant: the generated library's own (default), or MuJoCo's model of it "
+                        "(pip install 'fjr-codegen[mujoco]')")
+    p = _verb(sub, "export-mjcf", _export_mjcf, "write the config's true plant as a MuJoCo model (MJCF)")
+    p.add_argument("--out", required=True, help="the MJCF file to write (model.xml)")
+    p = _verb(sub, "compare-plants", _compare_plants, "the config on its own plant and on MuJoCo's, side by side; "
+              "PASS when both meet the targets")
+    p.add_argument("--out", required=True, help="output directory")
     _verb(sub, "tune-force", _tune_force, "show the force PID tuning of a config")
     p = _verb(sub, "export-scenario", _export_scenario, "write a config's resolved numbers as a C header")
     p.add_argument("--out", required=True, help="header file to write")

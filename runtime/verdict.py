@@ -45,15 +45,20 @@ class Check:
         return f"{'PASS' if self.passed else 'FAIL'}  {self.label:<30} {show(self.value):>12} {relation} {show(self.limit)}"
 
 
-def checks(metrics: Mapping[str, float], config: Config, stopped: str | None = None) -> list[Check]:
-    """The config's targets checked on a run's ``metrics``; ``stopped`` is why it stopped early, if it did."""
+def checks(metrics: Mapping[str, float], config: Config, stopped: str | None = None,
+           springs: bool = False) -> list[Check]:
+    """The config's targets checked on a run's ``metrics``; ``stopped`` is why it stopped early, if it did.
+
+    ``springs``: the plant's every contact is a spring (MuJoCo's), so phi is a penetration, and
+    no constraint residual is held.
+    """
     tg = config.targets
     out = [Check(f"position_error_max_q{j + 1}", f"position error q{j + 1} max", metrics[f"position_error_max_q{j + 1}"],
                  tg.position_error_max, "rad") for j in config.alpha]
     out += [Check(f"force_error_rms_relative_{i + 1}", f"force error lambda{i + 1} rms / peak",
                   metrics[f"force_error_rms_relative_{i + 1}"], tg.force_error_rms_relative, "%")
             for i in range(config.robot.m)]
-    if not config.contact or not all(c.compliant for c in config.contact):  # all compliant: nothing to hold
+    if not springs and (not config.contact or not all(c.compliant for c in config.contact)):  # nothing to hold
         out.append(Check("constraint_residual_max", "constraint residual |phi| max",
                          metrics["constraint_residual_max"], tg.constraint_residual_max))
     if math.isfinite(tg.tau_max):
