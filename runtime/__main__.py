@@ -13,7 +13,11 @@ def cli() -> None:
     except KeyboardInterrupt:
         print("interrupted while starting; nothing was written", file=sys.stderr)
         sys.exit(130)
-    run()
+    try:
+        run()
+    except KeyboardInterrupt:  # in the instant before the command line's own handler
+        print("interrupted while starting; nothing was written", file=sys.stderr)
+        sys.exit(130)
 
 
 if __name__ == "__main__":

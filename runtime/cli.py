@@ -17,6 +17,8 @@ import math  # noqa: E402
 import sys  # noqa: E402
 from pathlib import Path  # noqa: E402
 
+from runtime import interrupts  # noqa: E402 - signal and contextlib only
+
 EXIT_PASS, EXIT_STOPPED, EXIT_BAD_INPUT, EXIT_MISSED, EXIT_INTERRUPTED = 0, 1, 2, 3, 130
 EXIT_TERMINATED = 143  # interrupted by SIGTERM: as by Ctrl-C, with the shell's own code for it
 SAMPLERS = ("random-sign", "uniform", "lhs")  # runtime.analyses.draws.SAMPLERS, without importing it for --help
@@ -966,10 +968,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def cli() -> None:
     """The ``fjr`` console script, and ``python -m runtime``."""
-    from runtime import interrupts
-
-    interrupts.route_sigterm()
     try:
+        interrupts.route_sigterm()
         code = main()
     except KeyboardInterrupt:  # before main's own handler is in place
         print("interrupted while starting; nothing was written", file=sys.stderr)

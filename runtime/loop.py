@@ -262,11 +262,7 @@ def simulate(config: Config, lib: Library | None = None,
     result = SimulationResult(config=config, t=t, signals=signals,
                               status=any_status, row_status=row_status, resolved=res, x0=x0)
     result.metrics.update(acc.metrics())
-    if config.approach is None:  # a start on the surface: how far off it Newton left it
-        depth = contact.static_penetration(config, ref_all[0, layouts["reference"]["lambda_d"].offset:
-                                                          layouts["reference"]["lambda_d"].stop])
-        result.metrics.update(start_residual=residual(lib, p_plant, x0, depth),
-                              start_residual_tolerance=tolerance(p_plant))
+    result.metrics.update(start_metrics(config, lib, p_plant, x0, ref_all[0]))
     if interrupt.requested:
         raise SimulationInterrupted(result)
     fault = fault_for(result.status, t=float(result.t[-1]) if len(t) else 0.0,
@@ -275,6 +271,18 @@ def simulate(config: Config, lib: Library | None = None,
     if fault is not None:
         raise fault
     return result
+
+
+def start_metrics(config: Config, lib: Library, p_plant: np.ndarray, x0: np.ndarray, reference: np.ndarray,
+                  depth: np.ndarray | None = None) -> dict[str, float]:
+    """A start on its surface: how far off it Newton left it (``start_residual``, |phi - depth|,
+    the depth a compliant surface's static one unless given) and what that was judged against."""
+    if config.approach is not None:
+        return {}
+    if depth is None:
+        lam = lib.manifest.layouts["reference"]["lambda_d"]
+        depth = contact.static_penetration(config, reference[lam.offset:lam.stop])
+    return {"start_residual": residual(lib, p_plant, x0, depth), "start_residual_tolerance": tolerance(p_plant)}
 
 
 def log_signals(layouts, log: np.ndarray, ref: np.ndarray) -> dict[str, np.ndarray]:

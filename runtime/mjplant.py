@@ -27,7 +27,7 @@ from runtime.controller import Controller
 from runtime.errors import ControllerFault
 from runtime.library import Library, load
 from runtime.initial import consistent_initial_state
-from runtime.loop import SimulationInterrupted, SimulationResult, initial_controller_state, run_start
+from runtime.loop import SimulationInterrupted, SimulationResult, initial_controller_state, run_start, start_metrics
 from runtime.realtime import SimulatedRobot
 from runtime.resolve import resolve
 
@@ -41,6 +41,11 @@ class MujocoPlant:
     def __init__(self, xml: str, chain: mjcf.Chain):
         mujoco = mjcf.require_mujoco()
         self._mj = mujoco
+        # MuJoCo's own warnings (an unstable step, which it answers by resetting the state) would go to
+        # MUJOCO_LOG.TXT in the working directory; the warning counters below say it instead.
+        mujoco.set_mju_user_warning(lambda message: None)
+        self._bad = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                                      mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)]
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         self.n, self.m = len(chain.links), len(chain.surfaces)
@@ -62,6 +67,11 @@ class MujocoPlant:
     def state(self, out: np.ndarray) -> None:
         n, d = self.n, self.data
         out[:n], out[n:2 * n], out[2 * n:3 * n], out[3 * n:4 * n] = d.qpos[:n], d.qvel[:n], d.qpos[n:], d.qvel[n:]
+
+    @property
+    def diverged(self) -> bool:
+        """Whether MuJoCo found a NaN, an infinity or a huge value in its state (and reset it)."""
+        return any(self.data.warning[w].number for w in self._bad)
 
     def phi(self, out: np.ndarray) -> None:
         """Each surface's phi at MuJoCo's tip (m, > 0 into the surface)."""
@@ -94,9 +104,9 @@ class MujocoRobot(SimulatedRobot):
     through ``P_actuate``."""
 
     def __init__(self, config: Config, lib: Library, resolved, controller: Controller, x0: np.ndarray,
-                 reference: np.ndarray, seed: int, plant: MujocoPlant):
+                 reference: np.ndarray, seed: int, plant: MujocoPlant, depth: tuple[float, ...] | None):
         super().__init__(config, lib, resolved, controller, x0, reference, seed)
-        self.plant, self._seed = plant, seed
+        self.plant, self._seed, self._depth = plant, seed, None if depth is None else np.array(depth)
         self._lambda = np.zeros(config.robot.m)
         self._period = config.simulation.control_period
         f = lib._lib
@@ -120,9 +130,13 @@ class MujocoRobot(SimulatedRobot):
         self.plant.phi(self.phi)
         p = self._ptr
         status = self._sense(self.k, self._seed, p["truth"], p["hw"], p["p_hw"], p["meas"], self._first_ref)
-        if not np.all(np.isfinite(self.x)):
+        if self.plant.diverged or not np.all(np.isfinite(self.x)):
             return status | int(Status.NONFINITE_INPUT)
         return status | (int(Status.CONTACT_LOST) if np.any(self._lambda <= 0.0) else 0)
+
+    def _start_metrics(self) -> dict[str, float]:
+        """Off MuJoCo's static depth, not the library's compliant one."""
+        return start_metrics(self.config, self.lib, self.res.p_plant, self.x0, self.reference[0], self._depth)
 
     def _plant_write(self, tau: np.ndarray) -> None:
         p = self._ptr
@@ -168,7 +182,7 @@ def simulate(config: Config, lib: Library | None = None, progress: Callable[[int
     controller = Controller(lib, res.p_model, res.p_ctrl)
     controller.state[:] = initial_controller_state(config, lib, x0, p_plant)
     robot = MujocoRobot(config, lib, res, controller, x0, reference, config.sensors.seed,
-                        MujocoPlant(model.xml, mjcf.chain(config)))
+                        MujocoPlant(model.xml, mjcf.chain(config)), model.depth)
     n = len(reference)
     with interrupts.deferred() as stop:
         try:

@@ -39,7 +39,7 @@ from runtime.controller import Controller
 from runtime.errors import DIAG_UNWRITTEN, ControllerFault, fatal_mask, fault_for
 from runtime.library import Library
 from runtime.resolve import Resolved
-from runtime.loop import RunTooLarge, SimulationResult, available_memory, fault_values, log_signals
+from runtime.loop import RunTooLarge, SimulationResult, available_memory, fault_values, log_signals, start_metrics
 
 POLICIES = ("hold", "stop")
 CLOCK_MONOTONIC, TIMER_ABSTIME, PR_SET_TIMERSLACK = 1, 1, 29
@@ -340,7 +340,11 @@ class SimulatedRobot:
                                   status=int(np.bitwise_or.reduce(self.row_status[:done])) if done else 0,
                                   row_status=self.row_status[:done], resolved=self.res, x0=self.x0)
         result.metrics.update(metrics(result))
+        result.metrics.update(self._start_metrics())
         return result
+
+    def _start_metrics(self) -> dict[str, float]:
+        return start_metrics(self.config, self.lib, self.res.p_plant, self.x0, self.reference[0])
 
 
 def plot(stats: dict, loops: dict[str, dict], path) -> None:

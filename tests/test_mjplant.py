@@ -26,6 +26,7 @@ class LibraryPlant:
         self.lib, self.p = lib, np.array(config.plant)
         self.p_sim = simulation_vector(config, lib.manifest.layouts["simulation"])
         self.x = np.zeros(lib.manifest.n_x)
+        self.diverged = False
 
     def set_state(self, x):
         self.x[:] = x
@@ -62,13 +63,17 @@ def test_the_loop_around_the_librarys_plant_is_p_simulate_on_noisy_delayed_hardw
     assert len(ours.t) == len(theirs.t) > 1000
     for name in ("q", "theta", "lambda", "tau", "tau_applied", "q_meas", "lambda_meas"):
         np.testing.assert_allclose(ours[name], theirs[name], rtol=0, atol=1e-9, err_msg=name)
+    assert ours.metrics["start_residual"] == theirs.metrics["start_residual"]
     assert np.any(ours["q_meas"] != ours["q"])  # the sensors did act
 
 
 def _own_start(config, lib):
     from runtime.loop import run_start
     _, reference, x0 = run_start(config, lib, np.array(config.plant))
-    return reference, x0, type("Built", (), {"xml": ""})()
+    from runtime import contact
+    lam = lib.manifest.layouts["reference"]["lambda_d"]
+    depth = contact.static_penetration(config, reference[0, lam.offset:lam.stop])  # None: a rigid wall, phi = 0
+    return reference, x0, type("Built", (), {"xml": "", "depth": depth})()
 
 
 @pytest.mark.parametrize("name", ["paper_fig4.toml", "three_link_wall.toml"])
@@ -157,3 +162,22 @@ def test_export_mjcf_writes_a_model_mujoco_loads(tmp_path):
     assert proc.stdout.startswith(f"wrote {out}: 2 links")
     model = mujoco.MjModel.from_xml_path(str(out))
     assert (model.nq, model.nu, model.ngeom) == (4, 2, 4)
+
+
+def test_a_step_mujoco_cannot_take_is_named_and_leaves_no_log_file(tmp_path, monkeypatch):
+    """MuJoCo answers a NaN or a huge value in its state by resetting it and writing MUJOCO_LOG.TXT
+    where it runs: the plant says it diverged instead, and the loop stops on it."""
+    from runtime import mjcf
+
+    monkeypatch.chdir(tmp_path)
+    config = load_config(PAPER)
+    _, x0, built = mjplant.start(config, load(config.structure))
+    plant = mjplant.MujocoPlant(built.xml, mjcf.chain(config))
+    plant.set_state(x0)
+    plant.step(np.zeros(2), 1)
+    assert not plant.diverged
+    bad = x0.copy()
+    bad[2] = 1e12  # a link speed MuJoCo refuses
+    plant.set_state(bad)
+    plant.step(np.zeros(2), 1)
+    assert plant.diverged and not list(tmp_path.iterdir())

@@ -160,8 +160,11 @@ def test_consecutive_misses_stop_hold_at_max_misses():
 
 def test_a_cycle_allocates_nothing_that_outlives_it():
     """Two windows of 1,800 cycles each: a leak of even one byte per cycle grows both by 1.8 kB.
-    The interpreter may keep a one-off kilobyte in either (a dict resize: 1,040 bytes seen once)."""
+    The interpreter may keep a one-off kilobyte in either (a dict resize: 1,040 bytes seen once).
+    Traced, a cycle takes longer than its period and the loop holds stale torques, which can let
+    the tool leave the wall: the run goes on there (contact_lost = "warn"), as this is about memory."""
     config = load_config(PAPER)
+    config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, contact_lost="warn"))
     controller, robot, ref = _setup(config, 3800)
     marks = (200, 2000, 3800)
     seen = {}
