@@ -107,6 +107,8 @@ docs-figures: $(VENV)/.installed
 	cp out/docs/ur5_table/figure.png docs/ur5_table.png
 	$(PY) -m runtime simulate configs/paper_fig4_contact.toml --out out/docs/contact
 	cp out/docs/contact/figure.png docs/contact.png
+	$(PY) -m runtime compare-plants configs/three_link_wall.toml --out out/docs/compare_plants
+	cp out/docs/compare_plants/compare-plants.png docs/compare_plants.png
 
 # The mutation gate: every curated bug of tests/mutants.py must make its tests fail.
 mutants: $(VENV)/.installed

@@ -58,6 +58,7 @@ nav:
       - Chains, surfaces, joint selection: how-to/surfaces.md
       - URDF arms in detail: urdf.md
       - Real contact: how-to/contact.md
+      - MuJoCo as a second plant: how-to/mujoco.md
       - The 10 kHz loop: how-to/realtime.md
       - The loop's modes: how-to/modes.md
       - Status bits and exit codes: how-to/status-bits.md

@@ -252,6 +252,10 @@ def main(argv: list[str] | None = None) -> int:
         print("arms: generating and building the URDF arms on a table ...", flush=True)
         results["arms"] = arm_scaling()
 
+    print("plants: the per-sample Python loop on the library's plant and on MuJoCo's ...", flush=True)
+    results["plants"] = plant_loops(load_config(PAPER), lib)
+    results["plants"]["mujoco"]["ratio_to_a"] = (results["plants"]["mujoco"]["median_s"]
+                                                 / results["closed_loop"]["a_generated_c_loop"]["median_s"])
     a = results["closed_loop"]["a_generated_c_loop"]["median_s"]
     for v in results["closed_loop"].values():
         v["ratio_to_a"] = v["median_s"] / a
@@ -405,6 +409,40 @@ def plot_scaling(rows: list[dict], path: Path) -> dict:
     return slopes
 
 
+def plant_loops(config, lib, samples: int = 2000, repeats: int = 5) -> dict:
+    """The per-sample Python loop (P_step between the sensors and actuators) around the library's
+    plant (SimulatedRobot) and around MuJoCo's (MujocoRobot), their repeats interleaved."""
+    from runtime import mjcf, mjplant
+    from runtime.loop import initial_controller_state, run_start
+    from runtime.realtime import SimulatedRobot
+    from runtime.resolve import resolve
+
+    p = np.array(config.plant)
+    _, reference, x0 = run_start(config, lib, p)
+    ref_mj, x0_mj, model = mjplant.start(config, lib)
+    res = resolve(config, lib, x0[:config.robot.n])
+
+    def loop(kind: str):
+        ctrl = Controller(lib, res.p_model, res.p_ctrl)
+        ctrl.state[:] = initial_controller_state(config, lib, x0, p)
+        if kind == "own":
+            robot = SimulatedRobot(config, lib, res, ctrl, x0, reference[:samples], config.sensors.seed)
+        else:
+            robot = mjplant.MujocoRobot(config, lib, res, ctrl, x0_mj, ref_mj[:samples], config.sensors.seed,
+                                        mjplant.MujocoPlant(model.xml, mjcf.chain(config)), model.depth)
+        for k in range(samples):
+            robot.write(ctrl.step(robot.read(), reference[k]))
+        return robot
+
+    times: dict[str, list[float]] = {"own": [], "mujoco": []}
+    for _ in range(repeats):
+        for kind in times:
+            times[kind].extend(timed(lambda: loop(kind), 1)[0])
+    out = {k: stats(v, samples) for k, v in times.items()}
+    out["mujoco"]["ratio_to_own"] = out["mujoco"]["median_s"] / out["own"]["median_s"]
+    return out
+
+
 def print_table(r: dict) -> None:
     print()
     print(f"{'closed loop, per sample':<40}{'median':>12}{'min':>12}{'x (a)':>10}")
@@ -424,6 +462,12 @@ def print_table(r: dict) -> None:
         v = r["control_law"][name]
         print(f"{name:<40}{v['median_s'] * 1e6:>10.3f}us{v['min_s'] * 1e6:>10.3f}us")
     print(f"casadi.external / realtime API: {r['control_law']['casadi_external']['ratio_to_python_realtime']:.1f}x")
+    pl = r["plants"]
+    print(f"{'Python loop, library plant (P_sense...)':<40}{pl['own']['median_s'] * 1e6:>10.3f}us"
+          f"{pl['own']['min_s'] * 1e6:>10.3f}us")
+    print(f"{'Python loop, MuJoCo plant':<40}{pl['mujoco']['median_s'] * 1e6:>10.3f}us"
+          f"{pl['mujoco']['min_s'] * 1e6:>10.3f}us   {pl['mujoco']['ratio_to_own']:.1f}x the library plant's "
+          f"Python loop, {pl['mujoco']['ratio_to_a']:.0f}x (a)")
     print()
     print("parity against (a), max |dq| and max |dx| over the whole state:")
     for k, v in r["parity"].items():

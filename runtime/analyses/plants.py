@@ -77,16 +77,20 @@ def plot(own: SimulationResult, mj: SimulationResult, path: Path) -> None:
     from runtime.outputs import label_axes, save_figure
 
     n, m = own.config.robot.n, own.config.robot.m
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, name, count, unit in ((axes[0], "q", n, "rad"), (axes[1], "lambda", m, "N"), (axes[2], "tau", n, "N m")):
         for j in range(count):
             c = colours[j % len(colours)]
             ax.plot(own.t, own[name][:, j], color=c, lw=1.2, label=f"{name}{j + 1}, own plant")
             ax.plot(mj.t, mj[name][:, j], color=c, lw=1.2, ls="--", label=f"{name}{j + 1}, MuJoCo")
-        label_axes(ax, "t (s)" if ax is axes[2] else "", f"{name} ({unit})", fontsize=7, ncol=2, loc="best")
-    both = min(len(mj.t), len(own.t))
-    worst = float(np.nanmax(np.abs(mj["q"][:both] - own["q"][:both]))) if both else math.nan
-    fig.suptitle(f"{own.config.path.name}: the library's plant and MuJoCo's (largest |q difference| "
-                 f"{worst:.2g} rad)")
+        label_axes(ax, "", f"{name} ({unit})", fontsize=7, ncol=2, loc="best")
+    both = min(len(mj.t), len(own.t))  # a run that stopped early is compared while both ran
+    diff = mj["q"][:both] - own["q"][:both]
+    for j in range(n):
+        axes[3].plot(own.t[:both], diff[:, j], color=colours[j % len(colours)], lw=1.0, label=f"q{j + 1}")
+    label_axes(axes[3], "t (s)", "q, MuJoCo - own (rad)", fontsize=7, ncol=n, loc="best")
+    worst = float(np.nanmax(np.abs(diff))) if both else math.nan
+    fig.suptitle(f"{own.config.path.name}: the library's plant (solid) and MuJoCo's (dashed); largest "
+                 f"|q difference| {worst:.2g} rad")
     save_figure(fig, path)
