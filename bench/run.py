@@ -429,7 +429,7 @@ def plant_loops(config, lib, samples: int = 2000, repeats: int = 5) -> dict:
             robot = SimulatedRobot(config, lib, res, ctrl, x0, reference[:samples], config.sensors.seed)
         else:
             robot = mjplant.MujocoRobot(config, lib, res, ctrl, x0_mj, ref_mj[:samples], config.sensors.seed,
-                                        mjplant.MujocoPlant(model.xml, mjcf.chain(config)), model.depth)
+                                        mjplant.MujocoPlant(model.model, mjcf.describe(config)), model.depth)
         for k in range(samples):
             robot.write(ctrl.step(robot.read(), reference[k]))
         return robot

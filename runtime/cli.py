@@ -170,7 +170,7 @@ def _simulate_drawing(args: argparse.Namespace, config, painter) -> int:
     run, against = simulate, ""
     if args.plant == "mujoco":
         from runtime import mjcf, mjplant
-        mjcf.chain(config)  # a robot MuJoCo's model does not express, before any work
+        mjcf.describe(config)  # a robot MuJoCo's model does not express, before any work
         run, against = mjplant.simulate, f", MuJoCo {mjcf.require_mujoco().__version__} as the plant"
     print(f"simulating {config.path.name}: {sim.n_steps + 1} samples of {sim.control_period:g} s in "
           f"{lib.path.name}{against} ...", flush=True)
@@ -290,7 +290,7 @@ def _export_mjcf(args: argparse.Namespace) -> int:
     from runtime.outputs import atomic_path
 
     config = _load(args.config)
-    mjcf.chain(config)
+    mjcf.describe(config)
     out = Path(args.out)
     if out.is_dir():
         raise _input_error(f"--out {args.out}: is a directory; name the MJCF file to write")
@@ -310,7 +310,7 @@ def _compare_plants(args: argparse.Namespace) -> int:
     config = _load(args.config)
     out = _out_dir(args.out)
     from runtime import mjcf
-    mjcf.chain(config)
+    mjcf.describe(config)
     mjcf.require_mujoco()
     print(f"comparing plants on {config.path.name}: the generated library's, then MuJoCo's ...", flush=True)
     summary = plants.compare(config, out, progress=_progress if sys.stderr.isatty() else None)

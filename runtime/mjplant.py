@@ -38,7 +38,7 @@ class MujocoPlant:
     """A MuJoCo model of the config's plant, with its state in the library's layout
     [q; q'; theta; theta'], the normal force on each surface and each surface's phi at the tip."""
 
-    def __init__(self, xml: str, chain: mjcf.Chain):
+    def __init__(self, model, desc: mjcf.Chain | mjcf.ArmPlant):
         mujoco = mjcf.require_mujoco()
         self._mj = mujoco
         # MuJoCo's own warnings (an unstable step, which it answers by resetting the state) would go to
@@ -46,27 +46,32 @@ class MujocoPlant:
         mujoco.set_mju_user_warning(lambda message: None)
         self._bad = [int(w) for w in (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
                                       mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADCTRL)]
-        self.model = mujoco.MjModel.from_xml_string(xml)
+        self.model = model
         self.data = mujoco.MjData(self.model)
-        self.n, self.m = len(chain.links), len(chain.surfaces)
-        m = self.m
-        # phi_k = n_k . (x, z) - offset_k of the tip, in MuJoCo's x and z.
-        self._normals = np.array([[np.cos(s.angle), np.sin(s.angle)] for s in chain.surfaces])
-        self._offsets = np.array([s.offset for s in chain.surfaces])
+        self.n, self.m = len(desc.joints), len(desc.surfaces)
+        self._q = mjcf.qpos_addresses(self.model, desc.joints)
+        self._theta = mjcf.qpos_addresses(self.model, [f"theta{j}" for j in range(1, self.n + 1)])
+        self._dq = self.model.jnt_dofadr[[self.model.jnt_qposadr.tolist().index(a) for a in self._q]]
+        self._dtheta = self.model.jnt_dofadr[[self.model.jnt_qposadr.tolist().index(a) for a in self._theta]]
+        # phi_k = n_k . tip - offset_k, with MuJoCo's tip.
+        self._normals = np.array([s.normal for s in desc.surfaces])
+        self._offsets = np.array([s.offset for s in desc.surfaces])
         self._site = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_SITE, "tip")
         self._tool = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, "tool")
         self._surfaces = {mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_GEOM, f"surface{k}"): k - 1
-                          for k in range(1, m + 1)}
+                          for k in range(1, self.m + 1)}
         self._f6 = np.zeros(6)
 
     def set_state(self, x: np.ndarray) -> None:
         n, d = self.n, self.data
-        d.qpos[:n], d.qvel[:n], d.qpos[n:], d.qvel[n:] = x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
+        d.qpos[self._q], d.qvel[self._dq], d.qpos[self._theta], d.qvel[self._dtheta] = \
+            x[:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:]
         self._mj.mj_forward(self.model, d)
 
     def state(self, out: np.ndarray) -> None:
         n, d = self.n, self.data
-        out[:n], out[n:2 * n], out[2 * n:3 * n], out[3 * n:4 * n] = d.qpos[:n], d.qvel[:n], d.qpos[n:], d.qvel[n:]
+        out[:n], out[n:2 * n] = d.qpos[self._q], d.qvel[self._dq]
+        out[2 * n:3 * n], out[3 * n:4 * n] = d.qpos[self._theta], d.qvel[self._dtheta]
 
     @property
     def diverged(self) -> bool:
@@ -75,8 +80,7 @@ class MujocoPlant:
 
     def phi(self, out: np.ndarray) -> None:
         """Each surface's phi at MuJoCo's tip (m, > 0 into the surface)."""
-        tip = self.data.site_xpos[self._site]
-        out[:] = self._normals @ tip[[0, 2]] - self._offsets
+        out[:] = self._normals @ self.data.site_xpos[self._site] - self._offsets
 
     def normal_forces(self, out: np.ndarray) -> None:
         """Each surface's normal force on the tool (N, a push > 0) at the current state."""
@@ -173,7 +177,7 @@ def simulate(config: Config, lib: Library | None = None, progress: Callable[[int
     runtime.mjcf.UnsupportedPlant
         For a robot or a surface the MuJoCo model does not express.
     """
-    mjcf.chain(config)  # refused before any work
+    mjcf.describe(config)  # refused before any work
     mjcf.require_mujoco()
     lib = lib or load(config.structure)
     p_plant = np.array(config.plant, dtype=float)
@@ -182,7 +186,7 @@ def simulate(config: Config, lib: Library | None = None, progress: Callable[[int
     controller = Controller(lib, res.p_model, res.p_ctrl)
     controller.state[:] = initial_controller_state(config, lib, x0, p_plant)
     robot = MujocoRobot(config, lib, res, controller, x0, reference, config.sensors.seed,
-                        MujocoPlant(model.xml, mjcf.chain(config)), model.depth)
+                        MujocoPlant(model.model, mjcf.describe(config)), model.depth)
     n = len(reference)
     with interrupts.deferred() as stop:
         try:

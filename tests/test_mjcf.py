@@ -16,7 +16,7 @@ from runtime.library import load
 from runtime.loop import run_start
 from runtime.resolve import simulation_vector
 
-CHAINS = ["paper_fig4.toml", "three_link_wall.toml"]
+PLANTS = ["paper_fig4.toml", "three_link_wall.toml", "ur5_table.toml"]
 
 
 def _model(name: str):
@@ -24,7 +24,7 @@ def _model(name: str):
     lib = load(config.structure)
     _, _, x0 = run_start(config, lib, np.array(config.plant))
     built = mjcf.build(config, x0[:config.robot.n])
-    return config, lib, x0, built, mujoco.MjModel.from_xml_string(built.xml)
+    return config, lib, x0, built, built.model
 
 
 def _vm(config):
@@ -38,29 +38,33 @@ def _vm(config):
     return M, h, [np.array(v).ravel() for v in diag(config.plant)]
 
 
-@pytest.mark.parametrize("name", CHAINS)
+@pytest.mark.parametrize("name", PLANTS)
 def test_mass_matrix_bias_and_springs_are_the_models_at_100_random_states(name):
     """Link block of M, the link side's bias less its passive torques (h - K (theta - q)), and the
-    rotors' (T on the diagonal, F theta' + K (theta - q) passive, nothing else) to 1e-10."""
+    rotors' (T on the diagonal, F theta' + K (theta - q) passive, nothing else) to 1e-10, relative.
+    The UR5's links are MuJoCo's import of its URDF, with the tool body the config mounts."""
     config, _, _, _, model = _model(name)
     data = mujoco.MjData(model)
     M_vm, h_vm, (K, T, F) = _vm(config)
     n, p = config.robot.n, np.array(config.plant)
+    joints = mjcf.describe(config).joints
+    order = mjcf.qpos_addresses(model, [*joints, *(f"theta{j}" for j in range(1, n + 1))])
     rng = np.random.default_rng(7)
     worst = dict(M=0.0, link=0.0, rotor=0.0)
     for _ in range(100):
         q, dq, th, dth = (rng.uniform(-2.0, 2.0, n) for _ in range(4))
-        data.qpos[:] = np.r_[q, th]
-        data.qvel[:] = np.r_[dq, dth]
+        data.qpos[order], data.qvel[order] = np.r_[q, th], np.r_[dq, dth]  # hinges: qpos and qvel alike
         mujoco.mj_forward(model, data)
         M = np.zeros((2 * n, 2 * n))
         mujoco.mj_fullM(model, data, M)
+        M = M[np.ix_(order, order)]
         Mv, hv = np.array(M_vm(q, p)), np.array(h_vm(q, dq, p)).ravel()
         worst["M"] = max(worst["M"], np.abs(M[:n, :n] - Mv).max() / np.abs(Mv).max(),
                          np.abs(M[:n, n:]).max(), np.abs(np.diag(M[n:, n:]) - T).max() / T.max())
-        link = data.qfrc_bias[:n] - data.qfrc_passive[:n]
+        forces = (data.qfrc_bias - data.qfrc_passive)[order]
+        link = forces[:n]
         worst["link"] = max(worst["link"], np.abs(link - (hv - K * (th - q))).max() / max(1.0, np.abs(hv).max()))
-        rotor = data.qfrc_bias[n:] - data.qfrc_passive[n:]
+        rotor = forces[n:]
         worst["rotor"] = max(worst["rotor"], np.abs(rotor - (F * dth + K * (th - q))).max())
     assert max(worst.values()) <= 1e-10, worst
 
@@ -74,7 +78,7 @@ def test_a_free_motion_is_our_plants_to_1e_6_rad():
     q0, dq0 = np.array([-0.3, 0.5]), np.array([0.4, -0.2])
     x = np.r_[q0, dq0, q0 + 0.05, dq0]  # the springs loaded: the motors pull the links
     built = mjcf.build(config, q0)
-    model = mujoco.MjModel.from_xml_string(built.xml)
+    model = built.model
     data = mujoco.MjData(model)
     data.qpos[:], data.qvel[:] = np.r_[x[:n], x[2 * n:3 * n]], np.r_[x[n:2 * n], x[3 * n:]]
     p_sim = simulation_vector(config, lib.manifest.layouts["simulation"])
@@ -102,7 +106,7 @@ def test_a_compliant_surfaces_normal_force_at_rest_is_its_stiffness_times_the_de
     lib = load(config.structure)
     _, _, x0 = run_start(config, lib, np.array(config.plant))
     n = config.robot.n
-    model = mujoco.MjModel.from_xml_string(mjcf.build(config, x0[:n]).xml)
+    model = mjcf.build(config, x0[:n]).model
     data = mujoco.MjData(model)
     plant_a = dict(zip(config.robot.param_names, config.plant))["a"]
     depths, forces = [], []
@@ -126,7 +130,7 @@ def test_the_surface_is_where_the_config_puts_it_and_a_plant_mujoco_cannot_expre
 
     config = load_config(ROOT / "configs" / "paper_fig4.toml")
     _, x0, built = mjplant.start(config, load(config.structure))
-    model = mujoco.MjModel.from_xml_string(built.xml)
+    model = built.model
     data = mujoco.MjData(model)
     n = config.robot.n
     data.qpos[:] = np.r_[x0[:n], x0[2 * n:3 * n]]
@@ -134,10 +138,15 @@ def test_the_surface_is_where_the_config_puts_it_and_a_plant_mujoco_cannot_expre
     tip = data.site_xpos[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, "tip")]
     a = dict(zip(config.robot.param_names, config.plant))["a"]
     assert tip[0] - a == pytest.approx(built.depth[0], abs=1e-12)  # the start is pressed to its depth
-    for name, match in (("four_link_arc.toml", r"surfaces\[0\] is a 'circle'"),
-                        ("ur5_table.toml", r"robot = 'urdf'")):
-        with pytest.raises(mjcf.UnsupportedPlant, match=match):
-            mjcf.chain(load_config(ROOT / "configs" / name))
+    # ... where MuJoCo's wall pushes with lambda^d(0) = 5 N (to A/R: the start is not at rest).
+    from runtime import mjplant as mp
+    plant = mp.MujocoPlant(model, mjcf.describe(config))
+    plant.set_state(x0)
+    lam = np.zeros(1)
+    plant.normal_forces(lam)
+    assert lam[0] == pytest.approx(5.0, rel=1e-2)
+    with pytest.raises(mjcf.UnsupportedPlant, match=r"surfaces\[0\] is a 'circle'"):
+        mjcf.describe(load_config(ROOT / "configs" / "four_link_arc.toml"))
 
 
 def test_the_mjcf_written_to_a_file_loads_in_mujoco(tmp_path):

@@ -56,7 +56,7 @@ def test_the_loop_around_the_librarys_plant_is_p_simulate_on_noisy_delayed_hardw
     plant of the caller's give P_simulate's run (the fused path is off: the hardware is not ideal)."""
     config = _short(HARDWARE, t_end=0.3, metrics_from=0.1)
     lib = load(config.structure)
-    monkeypatch.setattr(mjplant, "MujocoPlant", lambda xml, chain: LibraryPlant(config, lib))
+    monkeypatch.setattr(mjplant, "MujocoPlant", lambda model, desc: LibraryPlant(config, lib))
     monkeypatch.setattr(mjplant, "start", lambda cfg, lb: _own_start(cfg, lb))
     ours = mjplant.simulate(config, lib)
     theirs = simulate(config, lib)
@@ -73,7 +73,7 @@ def _own_start(config, lib):
     from runtime import contact
     lam = lib.manifest.layouts["reference"]["lambda_d"]
     depth = contact.static_penetration(config, reference[0, lam.offset:lam.stop])  # None: a rigid wall, phi = 0
-    return reference, x0, type("Built", (), {"xml": "", "depth": depth})()
+    return reference, x0, type("Built", (), {"model": None, "depth": depth})()
 
 
 @pytest.mark.parametrize("name", ["paper_fig4.toml", "three_link_wall.toml"])
@@ -150,7 +150,7 @@ def test_a_robot_mujocos_model_does_not_express_is_one_line_before_any_work(tmp_
     proc = _cli(verb, str(ROOT / "configs" / "four_link_arc.toml"), *args)
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert proc.stderr.strip() == ("error: [plant] surfaces[0] is a 'circle': the MuJoCo plant has line surfaces "
-                                   "only (a circle's inside and a held orientation are no MuJoCo geom)")
+                                   "only (a circle's inside is no MuJoCo geom)")
 
 
 def test_export_mjcf_writes_a_model_mujoco_loads(tmp_path):
@@ -172,7 +172,7 @@ def test_a_step_mujoco_cannot_take_is_named_and_leaves_no_log_file(tmp_path, mon
     monkeypatch.chdir(tmp_path)
     config = load_config(PAPER)
     _, x0, built = mjplant.start(config, load(config.structure))
-    plant = mjplant.MujocoPlant(built.xml, mjcf.chain(config))
+    plant = mjplant.MujocoPlant(built.model, mjcf.describe(config))
     plant.set_state(x0)
     plant.step(np.zeros(2), 1)
     assert not plant.diverged
