@@ -6,12 +6,14 @@ joint damping) and a motor rotor ``theta_j`` on a body of its own (the motor ine
 armature, the motor friction F_j as damping), coupled by a fixed tendon theta_j - q_j of
 stiffness K_j, whose spring gives -K_j (theta_j - q_j) on the rotor and +K_j (theta_j - q_j) on
 the link. The motor torque is a ``motor`` actuator on the rotor. The rotor's kinetic energy is
-T_j theta_j'^2 / 2 alone, as in Spong's reduced model, which (1)-(2) are. Gravity is along -z;
-qpos is [q_1..q_n, theta_1..theta_n].
+T_j theta_j'^2 / 2 alone, as in Spong's reduced model, which (1)-(2) are. Gravity is along -z.
 
 Planar chains and the paper arm swing about y in the x-z plane, angles from the upward
-vertical as in Fig. 3. A line surface n.p = offset is a plane geom whose normal points to the
-free side (phi < 0), touched by a small sphere at the tip.
+vertical as in Fig. 3. A URDF arm's links are MuJoCo's own import of the URDF, with the tool
+body, the payload and the TCP added to the tool frame. A surface n.p = offset (a chain's line,
+an arm's plane) is a plane geom whose normal points to the free side (phi < 0), touched by a
+small sphere at the tip. The model is compiled from MuJoCo's spec (:func:`spec`), with every
+digit; its MJCF text, for MuJoCo's viewer, has six.
 
 Contact, from the config's ``[plant.wall]`` / ``[plant.surfaces]`` keys (:func:`spring`, :func:`solref`):
 

@@ -89,7 +89,7 @@ def test_mujocos_plant_meets_the_targets_the_librarys_does_within_ten_percent(na
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["paper_fig4.toml", "three_link_wall.toml"])
+@pytest.mark.parametrize("name", ["paper_fig4.toml", "three_link_wall.toml", "ur5_table.toml"])
 def test_the_whole_task_on_mujoco_meets_its_targets_within_ten_percent_of_the_librarys(name):
     config = load_config(ROOT / "configs" / name)
     lib = load(config.structure)
