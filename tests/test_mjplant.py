@@ -76,7 +76,7 @@ def _own_start(config, lib):
     return reference, x0, type("Built", (), {"model": None, "depth": depth})()
 
 
-@pytest.mark.parametrize("name", ["paper_fig4.toml", "three_link_wall.toml"])
+@pytest.mark.parametrize("name", ["paper_fig4.toml"])  # the chain and the UR5: the whole tasks, under slow
 def test_mujocos_plant_meets_the_targets_the_librarys_does_within_ten_percent(name):
     """The task to 3.5 s (metrics from 2.5 s, after the start) on both plants: each error within 10 % of
     the other's, and the wall held throughout (the whole task's targets are under the slow marker)."""
