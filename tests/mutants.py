@@ -380,7 +380,7 @@ MUTANTS = (
            "            records.export_csv(history_path, cols)\n", "",
            ("tests/test_autotune.py::test_ctrl_c_during_a_search_keeps_whole_candidates_and_resumes",)),
     Mutant("a compliant start's residual measured from the surface", "runtime/loop.py",
-           "start_residual=residual(lib, p_plant, x0, depth)", "start_residual=residual(lib, p_plant, x0)",
+           '"start_residual": residual(lib, p_plant, x0, depth)', '"start_residual": residual(lib, p_plant, x0)',
            ("tests/test_contact_checks.py::test_a_compliant_start_is_pressed_to_its_static_depth",)),
     # MuJoCo as the second plant
     Mutant("MuJoCo's solref without the contact's inverse inertia A0", "runtime/mjcf.py",
