@@ -405,7 +405,8 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
         bar.close()
         with interrupts.atomic():  # the export is written whole even if Ctrl-C comes again
             records.export_csv(history_path, cols)
-        raise TuneInterrupted(out, len(history), budget) from None
+            saved = len(records.done())  # from the store: a Ctrl-C between a commit and its count
+        raise TuneInterrupted(out, saved, budget) from None
     else:
         records.export_csv(history_path, cols)
     finally:

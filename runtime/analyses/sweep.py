@@ -73,7 +73,6 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     done = records.done()
     todo = [(k, v) for k in range(draws) for v in variants if (k, v) not in done]
     cols = columns(config, check_bounds)
-    saved = len(done)
     try:
         with dask_client(workers, scheduler) as client:
             path = str(Path(config_path).resolve())
@@ -87,7 +86,6 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
                     np.savez(out / "samples" / f"{row['draw']}.npz", **row.pop("samples"))
                 with interrupts.deferred() as stop:  # a row is in the store whole, or not at all
                     records.add(row)
-                saved += 1
                 bar.update(1)
                 if stop.requested:  # it came while the row was written: it stops the sweep all the same
                     raise KeyboardInterrupt
@@ -95,6 +93,8 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     except KeyboardInterrupt:
         with interrupts.atomic():  # the export is written whole even if Ctrl-C comes again
             records.export_csv(table, cols)
+            # Counted from the store: a Ctrl-C just after a commit, before the count, is not one row short.
+            saved = len(records.done())
         raise SweepInterrupted(table, saved, draws * len(variants)) from None
     else:
         records.export_csv(table, cols)
