@@ -349,7 +349,6 @@ def _export_scenario(args: argparse.Namespace) -> int:
 
 
 def _precision(args: argparse.Namespace) -> int:
-    from runtime import interrupts
     from runtime.analyses import precision
     from runtime.library import load
     from runtime.outputs import write_json
@@ -744,7 +743,6 @@ def _realtime(args: argparse.Namespace) -> int:
     loop.notes = notes
     stats = loop.statistics()
     result = robot.result()
-    from runtime import interrupts
     with interrupts.deferred() as stop:  # the files of one run together
         write_json(stats, out / "realtime.json")
         write_csv(result, out / "trajectory.csv")
@@ -926,7 +924,6 @@ def _load_extensions() -> bool:
     SIGINT after the message. Returns whether one came."""
     from importlib import import_module
 
-    from runtime import interrupts
     with interrupts.deferred() as starting:
         for module in ("codegen.selection", "runtime.loop"):  # numpy, scipy, casadi; the library and the loop
             import_module(module)

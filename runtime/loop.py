@@ -70,11 +70,12 @@ class SimulationResult:
         return describe(self.status)
 
 
-def run_start(config: Config, lib: Library, p_plant: np.ndarray,
-              t: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def run_start(config: Config, lib: Library, p_plant: np.ndarray, t: np.ndarray | None = None,
+              penetration: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The sample times, the reference rows and the plant's consistent start, shared by every loop.
 
-    ``t`` defaults to every sample of the run; the start needs only its first.
+    ``t`` defaults to every sample of the run; the start needs only its first. A start on its
+    surface is pressed to ``penetration`` (per row), by default a compliant surface's static depth.
     """
     if t is None:
         t = np.arange(config.simulation.n_steps + 1) * config.simulation.control_period
@@ -88,7 +89,8 @@ def run_start(config: Config, lib: Library, p_plant: np.ndarray,
     x0 = consistent_initial_state(
         lib, p_plant, q_alpha=ref[0, r["qd"].offset:r["qd"].stop],
         dq_alpha=ref[0, r["dqd"].offset:r["dqd"].stop], q_sigma_guess=q_sigma_guess,
-        lambda0=lambda0, penetration=contact.static_penetration(config, lambda0))
+        lambda0=lambda0,
+        penetration=contact.static_penetration(config, lambda0) if penetration is None else penetration)
     return t, ref, x0
 
 

@@ -325,11 +325,16 @@ def normal_mass(model, joints: Sequence[str], q0: Sequence[float], normals: np.n
     return 1.0 / np.einsum("ij,ij->i", jn, np.linalg.solve(M, jn.T).T)
 
 
-def qpos_addresses(model, joints: Sequence[str]) -> np.ndarray:
-    """Where each named hinge's angle sits in MuJoCo's qpos (and its rate in qvel: a hinge has one of each)."""
+def joint_ids(model, joints: Sequence[str]) -> np.ndarray:
+    """MuJoCo's ids of the named joints."""
     import mujoco
 
-    return np.array([model.jnt_qposadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j)] for j in joints])
+    return np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in joints])
+
+
+def qpos_addresses(model, joints: Sequence[str]) -> np.ndarray:
+    """Where each named hinge's angle sits in MuJoCo's qpos (and its rate in qvel: a hinge has one of each)."""
+    return model.jnt_qposadr[joint_ids(model, joints)]
 
 
 def build(config: Config, q0: Sequence[float], p_plant: Sequence[float] | None = None) -> Model:

@@ -26,7 +26,6 @@ from runtime import interrupts, mjcf
 from runtime.controller import Controller
 from runtime.errors import ControllerFault
 from runtime.library import Library, load
-from runtime.initial import consistent_initial_state
 from runtime.loop import SimulationInterrupted, SimulationResult, initial_controller_state, run_start, start_metrics
 from runtime.realtime import SimulatedRobot
 from runtime.resolve import resolve
@@ -49,10 +48,10 @@ class MujocoPlant:
         self.model = model
         self.data = mujoco.MjData(self.model)
         self.n, self.m = len(desc.joints), len(desc.surfaces)
-        self._q = mjcf.qpos_addresses(self.model, desc.joints)
-        self._theta = mjcf.qpos_addresses(self.model, [f"theta{j}" for j in range(1, self.n + 1)])
-        self._dq = self.model.jnt_dofadr[[self.model.jnt_qposadr.tolist().index(a) for a in self._q]]
-        self._dtheta = self.model.jnt_dofadr[[self.model.jnt_qposadr.tolist().index(a) for a in self._theta]]
+        links, rotors = (mjcf.joint_ids(model, names) for names in
+                         (desc.joints, [f"theta{j}" for j in range(1, self.n + 1)]))
+        self._q, self._theta = model.jnt_qposadr[links], model.jnt_qposadr[rotors]
+        self._dq, self._dtheta = model.jnt_dofadr[links], model.jnt_dofadr[rotors]
         # phi_k = n_k . tip - offset_k, with MuJoCo's tip.
         self._normals = np.array([s.normal for s in desc.surfaces])
         self._offsets = np.array([s.offset for s in desc.surfaces])
@@ -155,10 +154,7 @@ def start(config: Config, lib: Library) -> tuple[np.ndarray, np.ndarray, mjcf.Mo
     _, reference, x0 = run_start(config, lib, p_plant)
     model = mjcf.build(config, x0[:config.robot.n])
     if config.approach is None:
-        r = lib.manifest.layouts["reference"]
-        row = {k: reference[0, r[k].offset:r[k].stop] for k in ("qd", "dqd", "lambda_d")}
-        x0 = consistent_initial_state(lib, p_plant, row["qd"], row["dqd"], x0[list(lib.manifest.sigma)],
-                                      row["lambda_d"], penetration=np.array(model.depth))
+        x0 = run_start(config, lib, p_plant, np.zeros(1), penetration=np.array(model.depth))[2]
     return reference, x0, model
 
 
