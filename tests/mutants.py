@@ -4,9 +4,12 @@ Each mutant replaces one exact snippet in a scratch clone of the committed tree
 (``git clone`` of HEAD, sharing this checkout's venv). A mutant in ``codegen/``
 regenerates every shipped structure and rebuilds the libraries first, so the
 bug reaches the C. Then the tests named for it run with ``-x``; the mutant is
-caught when they fail. Before any mutant, the same tests must pass on the
-unmutated clone, and a mutant whose tree does not build, or whose snippet is
-not found exactly once, is an error of the list, not a kill.
+caught when they fail. After the mutants, the test that caught each one must
+pass on the unmutated clone; a mutant whose catching test fails there too,
+whose tree does not build, or whose snippet is not found exactly once, is an
+error of the list, not a kill. The C compiles through ccache when it is
+installed (.ci/run installs it): a mutant that leaves a file's code as it was
+does not compile it again.
 
 The list holds at least one bug per equation group, per status bit, per sensor
 and actuator model and per runtime stage.
@@ -430,12 +433,31 @@ def _build(scratch: Path) -> subprocess.CompletedProcess:
     # The gate judges the law, not the optimiser: -O0 compiles the libraries three times
     # faster than the shipped -O3, with the same IEEE arithmetic (no -ffast-math, no
     # contraction under the strict flags). `make test` runs the -O3 build.
-    return _run(["make", "-s", "build", "CFLAGS=-O0"], scratch)
+    return _run(["make", "-s", "build", "CFLAGS=-O0", *_compiler()], scratch)
 
 
-def _tests(scratch: Path, tests: tuple[str, ...]) -> subprocess.CompletedProcess:
-    return _run([sys.executable, "-m", "pytest", "-x", "-q", "-m", "not slow", "-p", "no:cacheprovider", *tests],
-                scratch)
+def _compiler() -> list[str]:
+    """ccache in front of the compiler when it is installed (its cache in the gate's temp dir, main).
+
+    Every mutant in codegen/ changes the model hash in every generated file's banner, and
+    make then compiles everything again; ccache hashes the preprocessed source, in which the
+    banner comment is gone, so only the files whose code changed compile (a URDF-arm or
+    template mutant leaves the CasADi C of every shipped structure as it was).
+    """
+    if shutil.which("ccache") is None:
+        return []
+    return [f"CC=ccache {os.environ.get('CC', 'gcc')}"]
+
+
+def _tests(scratch: Path, tests: tuple[str, ...], first_failure: bool = True) -> subprocess.CompletedProcess:
+    return _run([sys.executable, "-m", "pytest", *(["-x"] if first_failure else []), "-q", "-m", "not slow",
+                 "-p", "no:cacheprovider", *tests], scratch)
+
+
+def _failures(proc: subprocess.CompletedProcess) -> list[str]:
+    """The node ids pytest's summary names FAILED or ERROR (a module's, for a collection error)."""
+    return [ln.split(" ", 1)[1].split(" - ", 1)[0] for ln in proc.stdout.splitlines()
+            if ln.startswith(("FAILED ", "ERROR "))]
 
 
 def _scratch(tmp: Path, k: int) -> Path:
@@ -461,21 +483,25 @@ def _restore_build(scratch: Path) -> None:
     shutil.copytree(_clean_build(scratch), scratch / "build", dirs_exist_ok=True)
 
 
-def _try(scratch: Path, m: Mutant) -> tuple[str, str]:
-    """Apply ``m`` in ``scratch``, run its tests, restore: ('caught' | 'survived' | 'error', detail)."""
+def _try(scratch: Path, m: Mutant) -> tuple[str, str, tuple[str, ...]]:
+    """Apply ``m`` in ``scratch``, run its tests, restore: ('caught' | 'survived' | 'error', detail,
+    the tests that caught it: the failing node, or the whole selection when none is named)."""
     target = scratch / m.path
     text = target.read_text()
     if text.count(m.old) != 1:
-        return "error", f"the snippet occurs {text.count(m.old)} times in {m.path}"
+        return "error", f"the snippet occurs {text.count(m.old)} times in {m.path}", ()
     target.write_text(text.replace(m.old, m.new))
     try:
         if m.path.startswith("codegen/"):
             regen = _regenerate(scratch)
             if regen.returncode:
-                return "error", f"the mutated tree does not build: {(regen.stderr or regen.stdout).strip().splitlines()[-1:]}"
+                return ("error", "the mutated tree does not build: "
+                        f"{(regen.stderr or regen.stdout).strip().splitlines()[-1:]}", ())
         proc = _tests(scratch, m.tests)
-        failed = [ln for ln in proc.stdout.splitlines() if ln.startswith(("FAILED", "ERROR"))][:1]
-        return ("caught" if proc.returncode else "survived"), failed[0][:120] if failed else ""
+        if not proc.returncode:
+            return "survived", "", ()
+        failed = _failures(proc)[:1]
+        return "caught", failed[0][:120] if failed else f"pytest exited {proc.returncode}", tuple(failed) or m.tests
     finally:
         _run(["git", "checkout", "-q", "--", "."], scratch)
         if m.path.startswith("codegen/"):
@@ -493,28 +519,19 @@ def main(names: list[str]) -> int:
     jobs = max(1, min(int(os.environ.get("FJR_MUTANT_JOBS", os.cpu_count() or 1)), len(chosen)))
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="mutants-") as tmp:
+        os.environ["CCACHE_DIR"] = str(Path(tmp) / "ccache")  # shared by the clones, gone with them
         try:
             with ThreadPoolExecutor(jobs) as pool:
                 clones = list(pool.map(lambda k: _scratch(Path(tmp), k), range(jobs)))
         except RuntimeError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 1
-        selected = {t for m in chosen for t in m.tests}
-        every = sorted(t for t in selected if t.split("::")[0] == t or t.split("::")[0] not in selected)
-        # The unmutated run, once per test (a node inside a whole module runs with the module),
-        # dealt out over the clones.
-        with ThreadPoolExecutor(jobs) as pool:
-            cleans = list(pool.map(lambda k: _tests(clones[k], tuple(every[k::jobs])), range(jobs)))
-        failing = [c for c in cleans if c.returncode]
-        if failing:
-            print(f"error: the tests fail without any mutant:\n{failing[0].stdout[-3000:]}", file=sys.stderr)
-            return 1
-        print(f"{len(chosen)} mutants on {jobs} worker(s); the {len(every)} test selections pass unmutated "
-              f"({time.perf_counter() - start:.0f} s)", flush=True)
+        print(f"{len(chosen)} mutants on {jobs} worker(s) ({time.perf_counter() - start:.0f} s to clone and build)",
+              flush=True)
         todo: queue.SimpleQueue = queue.SimpleQueue()
         for item in enumerate(chosen, 1):
             todo.put(item)
-        survived, broken, lock = [], [], threading.Lock()
+        survived, broken, catchers, lock = [], [], {}, threading.Lock()
 
         def work(scratch: Path) -> None:
             while True:
@@ -523,9 +540,11 @@ def main(names: list[str]) -> int:
                 except queue.Empty:
                     return
                 t0 = time.perf_counter()
-                verdict, detail = _try(scratch, m)
+                verdict, detail, caught_by = _try(scratch, m)
                 with lock:
                     (survived if verdict == "survived" else broken if verdict == "error" else []).append(m.name)
+                    if verdict == "caught":
+                        catchers[m.name] = caught_by
                     label = {"caught": "caught  ", "survived": "SURVIVED", "error": "ERROR"}[verdict]
                     print(f"[{i}/{len(chosen)}] {label} {m.name} ({time.perf_counter() - t0:.0f} s)"
                           f"{': ' + detail if detail else ''}", flush=True)
@@ -533,12 +552,42 @@ def main(names: list[str]) -> int:
         with ThreadPoolExecutor(jobs) as pool:
             for f in [pool.submit(work, c) for c in clones]:
                 f.result()
+        broken += _unmutated_failures(clones, catchers)
         total = len(chosen) - len(broken)
         kills = total - len(survived)
         print(f"{kills} of {total} mutants caught ({kills / max(total, 1):.0%}); "
               f"survived: {survived or 'none'}; list errors: {broken or 'none'}; "
               f"{time.perf_counter() - start:.0f} s")
     return 0 if not survived and not broken else 1
+
+
+def _unmutated_failures(clones: list[Path], catchers: dict[str, tuple[str, ...]]) -> list[str]:
+    """The caught mutants whose catching tests fail on the unmutated tree too: no kill, a list error.
+
+    Only the tests that caught a mutant run again (the node that failed first, dealt out over
+    the clones, each once), not every selection: `make test` runs the whole suite, and a
+    kill is judged by the test that made it.
+    """
+    units = sorted({t for tests in catchers.values() for t in tests})
+    if not units:
+        return []
+    t0 = time.perf_counter()
+    chunks = [tuple(units[k::len(clones)]) for k in range(len(clones))]
+    with ThreadPoolExecutor(len(clones)) as pool:
+        runs = list(pool.map(lambda k: _tests(clones[k], chunks[k], first_failure=False), range(len(clones))))
+    failing: set[str] = set()
+    for chunk, proc in zip(chunks, runs):
+        nodes = _failures(proc)
+        # A run that stopped without naming a failure (a crash, a timeout) vouches for none of its tests.
+        failing |= set(chunk) if proc.returncode and not nodes else {u for u in chunk
+                                                                     if any(n == u or n.startswith(u + "::") for n in nodes)}
+    wrong = sorted(name for name, tests in catchers.items() if failing & set(tests))
+    for name in wrong:
+        print(f"ERROR    {name}: the tests that caught it fail without it too: {sorted(failing & set(catchers[name]))}",
+              flush=True)
+    print(f"the {len(units)} tests that caught the mutants pass unmutated, {len(failing)} excepted "
+          f"({time.perf_counter() - t0:.0f} s)", flush=True)
+    return wrong
 
 
 if __name__ == "__main__":
