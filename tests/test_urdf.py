@@ -441,16 +441,12 @@ def test_every_vendor_urdf_is_the_published_file():
      {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
     ("xarm7.urdf", tuple(f"joint{i}" for i in range(1, 8)), "link_eef", {}),
 ])
-def test_a_vendor_urdf_is_read_without_a_word_on_stderr(capfd, caplog, name, joints, tool, locked):
+def test_a_vendor_urdf_is_read_without_a_word_on_stderr(capfd, name, joints, tool, locked):
     """The Panda's and the xArm7's vendor attributes (a <dynamics> with D, K, mu_coulomb ...) made
-    the URDF parser write a line each to stderr on every command; they are counted in the log."""
-    import logging
-    caplog.set_level(logging.INFO, logger="codegen.robots.urdf")
+    the URDF parser write a line each to stderr on every command; the chain is read without one."""
     robot = urdf_arm(vendor_urdf(name), joints, tool, ("plane",), locked=locked)
     assert robot.n == 7
     assert capfd.readouterr().err == ""
-    if name == "panda.urdf":
-        assert any("the URDF parser ignored" in r.getMessage() for r in caplog.records)
 
 
 def test_the_default_guards_let_a_7_dof_arm_run_where_its_det_D_is_1e_30():

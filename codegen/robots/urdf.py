@@ -1,10 +1,11 @@
-"""Spatial arms from URDF: the rigid bodies from adam-robotics, each joint made flexible (1)-(3).
+"""Spatial arms from URDF: the rigid bodies by recursion over the joints, each made flexible (1)-(3).
 
-adam-robotics builds M(q), the Coriolis and gravity torques and the frames'
-poses as CasADi SX from a URDF. Each joint the task uses becomes a flexible
-joint with its own stiffness, motor inertia and motor friction; the URDF's
-other joints are locked (:func:`lock_joints`): adam 0.5.0 cannot take a chain
-with prismatic finger joints in it, listed or not. Contact surfaces act on the
+M(q), the Coriolis and gravity torques and the tool frame's pose are CasADi SX
+from :mod:`codegen.robots.recursive` (Featherstone's RNEA and CRBA) for a serial
+chain, and from adam-robotics' tree algorithms for joints that form none. Each
+joint the task uses becomes a flexible joint with its own stiffness, motor
+inertia and motor friction; the URDF's other joints are locked
+(:func:`lock_joints`) and fold into the bodies. Contact surfaces act on the
 TCP, the tool frame's origin or a point offset from it (:func:`attach_tool`),
 in the base frame's coordinates (:data:`SURFACES`). As for the
 planar chains, phi > 0 lies inside the surface and lambda > 0 is a push: the
@@ -30,6 +31,7 @@ import casadi as ca
 import numpy as np
 
 from codegen.robot import Robot
+from codegen.robots import recursive
 
 log = logging.getLogger(__name__)
 
@@ -335,8 +337,6 @@ def _quiet_parser():
 
 def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, ...],
            locked: dict[str, float], tool_body: ToolBody | None, tcp: tuple[float, float, float]) -> Robot:
-    from adam.casadi import KinDynComputations
-
     unknown = [s for s in surfaces if s not in SURFACES]
     if unknown:
         raise ValueError(f"unknown surfaces {unknown}; known: {sorted(SURFACES)}")
@@ -353,24 +353,20 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
     p = ca.SX.sym("p", len(names))
     v = dict(zip(names, ca.vertsplit(p)))
-    H = ca.SX.eye(4)
-    # Gravity is a parameter: the gravity torques are linear in it, so adam computes them for 1 m/s^2.
-    with _quiet_parser() as ignored:
-        kin = KinDynComputations(text, list(joints), gravity=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]))
-    if ignored:
-        log.info("the URDF parser ignored %d tags or attributes it does not know (vendor, Gazebo and ROS "
-                 "extensions), the first: %s", len(ignored), ignored[0])
-    T = kin.forward_kinematics(contact, H, q)
+    try:
+        chain = recursive.serial_chain(text, joints, contact)
+    except recursive.NotSerial as exc:
+        log.info("the joints are no serial chain (%s): the dynamics come from adam's tree algorithms", exc)
+        T, M, rigid = _tree_dynamics(text, joints, contact, q, dq, v)
+    else:
+        # The payload, a point mass at the contact frame's origin, rides on the last joint's body.
+        payload = (v["payload"], ca.SX(chain.frame_p))
+        T = recursive.frame_pose(chain, q)
+        M = recursive.crba(chain, q, payload)
+        rigid = recursive.rnea(chain, q, dq, ca.SX.zeros(n), ca.vertcat(0, 0, -v["g"]), payload)
     x, R = T[:3, 3], T[:3, :3]
-    Jv = ca.jacobian(x, q)
-    # The payload, a point mass m at the contact frame's origin: M += m Jv^T Jv, its Coriolis
-    # torques m Jv^T Jv' q', and its weight m g dz/dq.
-    M = kin.mass_matrix(H, q)[6:, 6:] + v["payload"] * (Jv.T @ Jv)
-    coriolis = (kin.coriolis_term(H, q, ca.SX.zeros(6), dq)[6:]
-                + v["payload"] * (Jv.T @ ca.jtimes(Jv @ dq, q, dq)))
-    gravity = v["g"] * (kin.gravity_term(H, q)[6:] + v["payload"] * Jv[2, :].T)
     friction = ca.vertcat(*(v[f"c{j}"] for j in range(1, n + 1))) * dq
-    h = coriolis + gravity + friction
+    h = rigid + friction
     rows, normals = [], []
     # Each row's normal: the gradient of its phi in the TCP, taken at a free point and moved to the TCP.
     point = ca.SX.sym("x", 3)
@@ -404,6 +400,30 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
         contact_point=lambda qq, pp: f_x(qq),
         surface_normals=lambda qq, pp: f_normals(qq, pp),
     )
+
+
+def _tree_dynamics(text: str, joints: tuple[str, ...], contact: str, q: ca.SX, dq: ca.SX,
+                   v: dict) -> tuple[ca.SX, ca.SX, ca.SX]:
+    """The contact frame's pose, M(q) and the Coriolis, gravity and payload torques by adam's
+    algorithms for a kinematic tree, for joints that are no serial chain."""
+    from adam.casadi import KinDynComputations
+
+    H = ca.SX.eye(4)
+    # Gravity is a parameter: the gravity torques are linear in it, so adam computes them for 1 m/s^2.
+    with _quiet_parser() as ignored:
+        kin = KinDynComputations(text, list(joints), gravity=np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]))
+    if ignored:
+        log.info("the URDF parser ignored %d tags or attributes it does not know (vendor, Gazebo and ROS "
+                 "extensions), the first: %s", len(ignored), ignored[0])
+    T = kin.forward_kinematics(contact, H, q)
+    Jv = ca.jacobian(T[:3, 3], q)
+    # The payload, a point mass m at the contact frame's origin: M += m Jv^T Jv, its Coriolis
+    # torques m Jv^T Jv' q', and its weight m g dz/dq.
+    M = kin.mass_matrix(H, q)[6:, 6:] + v["payload"] * (Jv.T @ Jv)
+    coriolis = (kin.coriolis_term(H, q, ca.SX.zeros(6), dq)[6:]
+                + v["payload"] * (Jv.T @ ca.jtimes(Jv @ dq, q, dq)))
+    gravity = v["g"] * (kin.gravity_term(H, q)[6:] + v["payload"] * Jv[2, :].T)
+    return T, M, coriolis + gravity
 
 
 def flange_side(robot: Robot, arm: Arm, surfaces: tuple[str, ...], q: np.ndarray, p: np.ndarray) -> dict[int, float]:

@@ -1,0 +1,286 @@
+"""A serial arm's rigid-body dynamics by recursion over its joints, in CasADi SX.
+
+Featherstone, *Rigid Body Dynamics Algorithms* (2008): the recursive Newton-Euler
+algorithm (RNEA, sec. 5.3) for the bias torques h(q, q') and the composite-rigid-body
+algorithm (CRBA, sec. 6.2) for M(q), written with 3 x 3 rotations and 3-vectors in each
+body's own frame rather than 6 x 6 spatial matrices: a joint's rotation about its axis
+costs a handful of products, and no product with a structural zero is formed. The
+expressions are much smaller than those of a general tree algorithm, whose spatial
+transforms CasADi multiplies out in full.
+
+The chain is read from the URDF text that :mod:`codegen.robots.urdf` builds (joints
+locked, tool attached): every link hangs from one of the ``joints`` through fixed joints
+only, and those joints form one path from the root. Each body is the composite of the
+links rigidly attached to it.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+def _rpy(rpy) -> np.ndarray:
+    r, p, y = rpy
+    Rx = np.array([[1, 0, 0], [0, np.cos(r), -np.sin(r)], [0, np.sin(r), np.cos(r)]])
+    Ry = np.array([[np.cos(p), 0, np.sin(p)], [0, 1, 0], [-np.sin(p), 0, np.cos(p)]])
+    Rz = np.array([[np.cos(y), -np.sin(y), 0], [np.sin(y), np.cos(y), 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def _origin(el: ET.Element | None) -> tuple[np.ndarray, np.ndarray]:
+    """An ``<origin>``'s rotation and translation (identity when absent)."""
+    if el is None:
+        return np.eye(3), np.zeros(3)
+    xyz = np.array([float(v) for v in el.get("xyz", "0 0 0").split()])
+    rpy = np.array([float(v) for v in el.get("rpy", "0 0 0").split()])
+    return _rpy(rpy), xyz
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body in its joint's frame: mass, centre of mass, rotational inertia about the centre."""
+
+    mass: float
+    com: np.ndarray
+    inertia: np.ndarray
+
+    @staticmethod
+    def of_link(link: ET.Element | None, R: np.ndarray, p: np.ndarray) -> "Body":
+        """A URDF link's inertial, placed by (R, p) in the frame it is expressed in."""
+        inertial = None if link is None else link.find("inertial")
+        if inertial is None:
+            return Body(0.0, np.zeros(3), np.zeros((3, 3)))
+        Ri, pi = _origin(inertial.find("origin"))
+        m = float(inertial.find("mass").get("value"))
+        i = {k: float(inertial.find("inertia").get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        I = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]], [i["ixz"], i["iyz"], i["izz"]]])
+        Rc = R @ Ri
+        return Body(m, R @ pi + p, Rc @ I @ Rc.T)
+
+    def __add__(self, other: "Body") -> "Body":
+        m = self.mass + other.mass
+        if m == 0.0:
+            return self
+        c = (self.mass * self.com + other.mass * other.com) / m
+
+        def shifted(b: Body) -> np.ndarray:
+            d = b.com - c
+            return b.inertia + b.mass * (d @ d * np.eye(3) - np.outer(d, d))
+
+        return Body(m, c, shifted(self) + shifted(other))
+
+
+@dataclass(frozen=True)
+class Joint:
+    """A moving joint: its frame's fixed placement in the previous joint's frame, its unit axis and
+    type, and the body that moves with it."""
+
+    name: str
+    R: np.ndarray
+    p: np.ndarray
+    axis: np.ndarray
+    revolute: bool
+    body: Body
+
+
+@dataclass(frozen=True)
+class SerialChain:
+    """The joints from the root outwards, and a named frame's fixed placement in the last joint's frame."""
+
+    joints: tuple[Joint, ...]
+    frame_R: np.ndarray
+    frame_p: np.ndarray
+
+
+class NotSerial(ValueError):
+    """The URDF's moving joints do not form one path from its root."""
+
+
+def serial_chain(urdf: str, joints: tuple[str, ...], frame: str) -> SerialChain:
+    """The chain of ``joints`` (the URDF's moving joints, root outwards) with ``frame`` on the last."""
+    root = ET.fromstring(urdf)
+    links = {ln.get("name"): ln for ln in root.findall("link")}
+    by_child = {j.find("child").get("link"): j for j in root.findall("joint")}
+    children: dict[str, list[ET.Element]] = {}
+    for j in root.findall("joint"):
+        children.setdefault(j.find("parent").get("link"), []).append(j)
+    base = [name for name in links if name not in by_child]
+    if len(base) != 1:
+        raise NotSerial(f"the URDF has {len(base)} root links")
+
+    def owner(link: str) -> tuple[str | None, np.ndarray, np.ndarray]:
+        """The moving joint a link hangs from (None: the base) and the link's placement in its frame."""
+        R, p = np.eye(3), np.zeros(3)
+        while link in by_child:
+            j = by_child[link]
+            Rj, pj = _origin(j.find("origin"))
+            if j.get("type") != "fixed":
+                return j.get("name"), R, p
+            R, p = Rj @ R, Rj @ p + pj
+            link = j.find("parent").get("link")
+        return None, R, p
+
+    bodies = {name: Body(0.0, np.zeros(3), np.zeros((3, 3))) for name in joints}
+    for name, link in links.items():
+        j, R, p = owner(name)
+        if j is None:
+            continue
+        if j not in bodies:
+            raise NotSerial(f"link {name} moves with joint {j}, which is not among {joints}")
+        bodies[j] = bodies[j] + Body.of_link(link, R, p)
+    chain = []
+    previous = None
+    for name in joints:
+        j = next(jt for jt in root.findall("joint") if jt.get("name") == name)
+        parent = j.find("parent").get("link")
+        up, R, p = owner(parent)
+        if up != previous:
+            raise NotSerial(f"joint {name} does not follow {previous} on one path from the root")
+        Rj, pj = _origin(j.find("origin"))
+        axis = np.array([float(v) for v in (j.find("axis").get("xyz") if j.find("axis") is not None
+                                           else "1 0 0").split()])
+        if j.get("type") not in ("revolute", "continuous", "prismatic"):
+            raise NotSerial(f"joint {name} is of type {j.get('type')}")
+        chain.append(Joint(name, R @ Rj, R @ pj + p, axis / np.linalg.norm(axis),
+                           j.get("type") != "prismatic", bodies[name]))
+        previous = name
+    up, R, p = owner(frame)
+    if up != previous:
+        raise NotSerial(f"frame {frame} does not move with the last joint {previous}")
+    return SerialChain(tuple(chain), R, p)
+
+
+def _rotation(axis: np.ndarray, c: ca.SX, s: ca.SX) -> ca.SX:
+    """R(axis, q) from cos q and sin q: an elementary rotation for a coordinate axis (the usual
+    URDF joint, no product with 0 or 1), else Rodrigues' c I + s [k]x + (1 - c) k k^T."""
+    k = int(np.argmax(np.abs(axis)))
+    if abs(abs(axis[k]) - 1.0) < 1e-15:
+        s = s if axis[k] > 0 else -s
+        i, j = (k + 1) % 3, (k + 2) % 3
+        R = ca.SX.eye(3)
+        R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
+        return R
+    K = ca.SX(np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]]))
+    return c * ca.SX.eye(3) + s * K + (1 - c) * ca.SX(np.outer(axis, axis))
+
+
+def _local(chain: SerialChain, q: ca.SX) -> list[tuple[ca.SX, ca.SX]]:
+    """Each joint frame's rotation and origin in the previous one's: X_i = (R0_i R(axis_i, q_i), p0_i)."""
+    out = []
+    for i, j in enumerate(chain.joints):
+        if j.revolute:
+            out.append((ca.SX(j.R) @ _rotation(j.axis, ca.cos(q[i]), ca.sin(q[i])), ca.SX(j.p)))
+        else:
+            out.append((ca.SX(j.R), ca.SX(j.p) + ca.SX(j.R @ j.axis) * q[i]))
+    return out
+
+
+def frame_pose(chain: SerialChain, q: ca.SX) -> ca.SX:
+    """The frame's 4 x 4 pose in the root's frame."""
+    R, p = ca.SX.eye(3), ca.SX.zeros(3)
+    for Ri, pi in _local(chain, q):
+        p, R = p + R @ pi, R @ Ri
+    p, R = p + R @ ca.SX(chain.frame_p), R @ ca.SX(chain.frame_R)
+    return ca.vertcat(ca.horzcat(R, p), ca.SX([[0, 0, 0, 1]]))
+
+
+def rnea(chain: SerialChain, q: ca.SX, dq: ca.SX, ddq: ca.SX, gravity: ca.SX,
+         point_mass: tuple[ca.SX, ca.SX] | None = None) -> ca.SX:
+    """tau = M(q) q'' + C(q, q') q' + G(q) by Newton-Euler (Featherstone sec. 5.3), in body frames.
+
+    ``gravity`` is the 3-vector of the gravitational acceleration in the root's frame, entered
+    as an upward acceleration of the root. ``point_mass = (m, c)`` adds a particle of mass m at
+    c in the last joint's frame.
+    """
+    X = _local(chain, q)
+    w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), -gravity
+    forces = []
+    for i, (j, (R, p)) in enumerate(zip(chain.joints, X)):
+        # the parent's motion, in this joint's frame
+        a = R.T @ (a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
+        w_in, dw = R.T @ w, R.T @ dw
+        z = ca.SX(j.axis)
+        if j.revolute:
+            w = w_in + z * dq[i]
+            dw = dw + ca.cross(w_in, z * dq[i]) + z * ddq[i]
+        else:
+            w = w_in
+            a = a + 2 * ca.cross(w, z * dq[i]) + z * ddq[i]
+        b = j.body
+        c = ca.SX(b.com)
+        a_c = a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))
+        f = b.mass * a_c
+        n = ca.cross(c, f) + ca.SX(b.inertia) @ dw + ca.cross(w, ca.SX(b.inertia) @ w)
+        if point_mass is not None and i == len(chain.joints) - 1:
+            m, cp = point_mass
+            fp = m * (a + ca.cross(dw, cp) + ca.cross(w, ca.cross(w, cp)))
+            f, n = f + fp, n + ca.cross(cp, fp)
+        forces.append((f, n))
+    tau = [None] * len(chain.joints)
+    f_out, n_out = ca.SX.zeros(3), ca.SX.zeros(3)
+    for i in reversed(range(len(chain.joints))):
+        f, n = forces[i]
+        if i + 1 < len(chain.joints):
+            R, p = X[i + 1]
+            fc = R @ f_out
+            f, n = f + fc, n + R @ n_out + ca.cross(p, fc)
+        f_out, n_out = f, n
+        z = ca.SX(chain.joints[i].axis)
+        tau[i] = ca.dot(n if chain.joints[i].revolute else f, z)
+    return ca.vertcat(*tau)
+
+
+def crba(chain: SerialChain, q: ca.SX, point_mass: tuple[ca.SX, ca.SX] | None = None) -> ca.SX:
+    """M(q) by composite rigid bodies (Featherstone sec. 6.2), in body frames.
+
+    Each composite body i (joint i's body and all beyond it) is held as its mass m, first
+    moment h = m c and rotational inertia I about joint i's origin; M_ij (j <= i) is the
+    force of composite i under a unit acceleration of joint i, carried down to joint j.
+    """
+    X = _local(chain, q)
+    nj = len(chain.joints)
+    comp = []
+    for i, j in enumerate(chain.joints):
+        b = j.body
+        c = b.com
+        m, h = ca.SX(b.mass), ca.SX(b.mass * c)
+        I = ca.SX(b.inertia + b.mass * (c @ c * np.eye(3) - np.outer(c, c)))
+        if point_mass is not None and i == nj - 1:
+            mp, cp = point_mass
+            m, h = m + mp, h + mp * cp
+            I = I + mp * (ca.dot(cp, cp) * ca.SX.eye(3) - cp @ cp.T)
+        comp.append([m, h, I])
+    for i in reversed(range(1, nj)):
+        R, p = X[i]
+        m, h, I = comp[i]
+        # composite i moved into joint i-1's frame: h' = m p + R h, I' about the new origin
+        Rh = R @ h
+        I_rot = R @ I @ R.T
+        I_new = I_rot - _skew(p) @ _skew(Rh) - _skew(Rh) @ _skew(p) - m * _skew(p) @ _skew(p)
+        comp[i - 1] = [comp[i - 1][0] + m, comp[i - 1][1] + m * p + Rh, comp[i - 1][2] + I_new]
+    M = ca.SX(nj, nj)
+    for i in range(nj):
+        m, h, I = comp[i]
+        z = ca.SX(chain.joints[i].axis)
+        # the spatial force of composite i under a unit acceleration of joint i, at joint i's origin
+        if chain.joints[i].revolute:
+            f, n = ca.cross(z, h), I @ z
+        else:
+            f, n = m * z, ca.cross(h, z)
+        for k in range(i, -1, -1):
+            zk = ca.SX(chain.joints[k].axis)
+            M[i, k] = ca.dot(n if chain.joints[k].revolute else f, zk)
+            M[k, i] = M[i, k]
+            if k > 0:
+                R, p = X[k]
+                f = R @ f
+                n = R @ n + ca.cross(p, f)
+    return M
+
+
+def _skew(v: ca.SX) -> ca.SX:
+    return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
