@@ -26,7 +26,10 @@ def jdot_t_dq(robot: Robot, q: ca.SX, dq: ca.SX, p: ca.SX) -> ca.SX:
 
     ``q`` must be a symbol; ``dq`` may be any expression, also one of q (the
     law's estimated velocity is one: the observer corrects it by q - q_hat).
+    A robot's own ``constraint_bias`` is taken where it has one.
     """
+    if robot.constraint_bias is not None:
+        return robot.constraint_bias(q, dq, p)
     J = constraint_jacobian(robot, q, p)
     # With v a symbol independent of q, d/dq (J^T v) . v = (d/dt J^T) v; differentiating
     # J^T dq itself would add J^T (d dq/dq) dq wherever dq depends on q.

@@ -7,7 +7,7 @@ import numpy as np
 import pinocchio as pin  # the PyPI wheel `pin`, numeric only: the independent reference
 import pytest
 
-from codegen.robots.recursive import NotSerial, crba, frame_pose, rnea, serial_chain
+from codegen.robots.recursive import NotSerial, crba, frame_acceleration_bias, frame_pose, rnea, serial_chain
 from codegen.robots.urdf import urdf_arm
 
 LIMIT = 1e-10
@@ -88,6 +88,21 @@ def test_M_h_and_the_frame_pose_match_pinocchio_on_a_random_chain(seed):
         np.testing.assert_allclose(tau.ravel(), pin.rnea(model, data, qq, dd, aa), rtol=0, atol=LIMIT)
         pin.framesForwardKinematics(model, data, qq)
         np.testing.assert_allclose(T, data.oMf[fid].homogeneous, rtol=0, atol=LIMIT)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_the_frame_acceleration_at_rest_accelerations_is_the_derivative_of_its_jacobian(seed):
+    """J'(q, q') q' of the frame's origin against AD of J along q', with a slide in the chain."""
+    urdf, joints = _random_chain(seed)
+    chain = serial_chain(urdf, joints, "tool")
+    n = len(joints)
+    q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
+    J = ca.jacobian(frame_pose(chain, q)[:3, 3], q)
+    f = ca.Function("f", [q, dq], [frame_acceleration_bias(chain, q, dq), ca.jtimes(J @ dq, q, dq)])
+    rng = np.random.default_rng(seed)
+    for _ in range(100):
+        ours, ad = f(rng.uniform(-np.pi, np.pi, n), rng.normal(size=n) * 2)
+        np.testing.assert_allclose(np.array(ours), np.array(ad), rtol=1e-12, atol=1e-11)
 
 
 def _branching() -> str:

@@ -188,6 +188,45 @@ def frame_pose(chain: SerialChain, q: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(R, p), ca.SX([[0, 0, 0, 1]]))
 
 
+def _motions(chain: SerialChain, X: list[tuple[ca.SX, ca.SX]], dq: ca.SX, ddq: ca.SX | None,
+             a0: ca.SX) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
+    """Each joint frame's angular velocity w, angular acceleration w' and its origin's linear
+    acceleration a, in its own frame: Newton-Euler's forward pass from a root accelerating at a0
+    (``ddq`` None: q'' = 0)."""
+    w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), a0
+    out = []
+    for i, (j, (R, p)) in enumerate(zip(chain.joints, X)):
+        # the parent's motion, in this joint's frame
+        a = R.T @ (a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
+        w_in, dw = R.T @ w, R.T @ dw
+        z = ca.SX(j.axis)
+        if j.revolute:
+            w = w_in + z * dq[i]
+            dw = dw + ca.cross(w_in, z * dq[i])
+        else:
+            w = w_in
+            a = a + 2 * ca.cross(w, z * dq[i])
+        if ddq is not None:
+            if j.revolute:
+                dw = dw + z * ddq[i]
+            else:
+                a = a + z * ddq[i]
+        out.append((w, dw, a))
+    return out
+
+
+def frame_acceleration_bias(chain: SerialChain, q: ca.SX, dq: ca.SX) -> ca.SX:
+    """J'(q, q') q' of the frame's origin: its acceleration at q'' = 0 and no gravity, in the root's
+    frame (the same w and w' as :func:`rnea`'s at q'' = 0, which CSE shares)."""
+    X = _local(chain, q)
+    w, dw, a = _motions(chain, X, dq, None, ca.SX.zeros(3))[-1]
+    R_root = ca.SX.eye(3)
+    for R, _ in X:
+        R_root = R_root @ R
+    c = ca.SX(chain.frame_p)
+    return R_root @ (a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c)))
+
+
 def rnea(chain: SerialChain, q: ca.SX, dq: ca.SX, ddq: ca.SX, gravity: ca.SX,
          point_mass: tuple[ca.SX, ca.SX] | None = None) -> ca.SX:
     """tau = M(q) q'' + C(q, q') q' + G(q) by Newton-Euler (Featherstone sec. 5.3), in body frames.
@@ -197,19 +236,8 @@ def rnea(chain: SerialChain, q: ca.SX, dq: ca.SX, ddq: ca.SX, gravity: ca.SX,
     c in the last joint's frame.
     """
     X = _local(chain, q)
-    w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), -gravity
     forces = []
-    for i, (j, (R, p)) in enumerate(zip(chain.joints, X)):
-        # the parent's motion, in this joint's frame
-        a = R.T @ (a + ca.cross(dw, p) + ca.cross(w, ca.cross(w, p)))
-        w_in, dw = R.T @ w, R.T @ dw
-        z = ca.SX(j.axis)
-        if j.revolute:
-            w = w_in + z * dq[i]
-            dw = dw + ca.cross(w_in, z * dq[i]) + z * ddq[i]
-        else:
-            w = w_in
-            a = a + 2 * ca.cross(w, z * dq[i]) + z * ddq[i]
+    for i, (j, (w, dw, a)) in enumerate(zip(chain.joints, _motions(chain, X, dq, ddq, -gravity))):
         b = j.body
         c = ca.SX(b.com)
         a_c = a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))

@@ -358,22 +358,30 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     except recursive.NotSerial as exc:
         log.info("the joints are no serial chain (%s): the dynamics come from adam's tree algorithms", exc)
         T, M, rigid = _tree_dynamics(text, joints, contact, q, dq, v)
+        x_bias = None
     else:
         # The payload, a point mass at the contact frame's origin, rides on the last joint's body.
         payload = (v["payload"], ca.SX(chain.frame_p))
         T = recursive.frame_pose(chain, q)
         M = recursive.crba(chain, q, payload)
         rigid = recursive.rnea(chain, q, dq, ca.SX.zeros(n), ca.vertcat(0, 0, -v["g"]), payload)
+        x_bias = recursive.frame_acceleration_bias(chain, q, dq)
     x, R = T[:3, 3], T[:3, :3]
     friction = ca.vertcat(*(v[f"c{j}"] for j in range(1, n + 1))) * dq
     h = rigid + friction
-    rows, normals = [], []
+    rows, normals, biases = [], [], []
     # Each row's normal: the gradient of its phi in the TCP, taken at a free point and moved to the TCP.
     point = ca.SX.sym("x", 3)
+    dx = ca.jacobian(x, q) @ dq
     for k, s in enumerate(surfaces, 1):
         sp = {name: v[f"s{k}_{name}"] for name in SURFACES[s].params}
         rows += SURFACES[s].phi(x, R, sp)
-        normals += [ca.substitute(ca.gradient(row, point), point, x) for row in SURFACES[s].phi(point, R, sp)]
+        for row in SURFACES[s].phi(point, R, sp):
+            H, grad = ca.hessian(row, point)
+            normals.append(ca.substitute(grad, point, x))
+            # J'^T q' of a row of the TCP alone: grad phi . x'' at q'' = 0, plus x'^T (d2 phi / dx2) x'.
+            if x_bias is not None:
+                biases.append(ca.substitute(ca.dot(grad, x_bias) + dx.T @ H @ dx, point, x))
 
     f_M = ca.Function("M", [q, p], [M], {"cse": True})
     f_h = ca.Function("h", [q, dq, p], [h], {"cse": True})
@@ -381,6 +389,9 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     f_T = ca.Function("tool", [q], [T], {"cse": True})
     f_x = ca.Function("tcp", [q], [x], {"cse": True})
     f_normals = ca.Function("normals", [q, p], [ca.horzcat(*normals)], {"cse": True})
+    # A row of the tool's orientation ("normal") depends on R too: its J'^T q' is left to AD.
+    touches = x_bias is not None and all(SURFACES[s].touches for s in surfaces)
+    f_bias = ca.Function("bias", [q, dq, p], [ca.vertcat(*biases)], {"cse": True}) if touches else None
     diag = {key: ca.Function(key, [p], [ca.vertcat(*(v[f"{key}{j}"] for j in range(1, n + 1)))])
             for key in ("k", "t", "f")}
     return Robot(
@@ -399,6 +410,7 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
         tool_pose=lambda qq: f_T(qq),
         contact_point=lambda qq, pp: f_x(qq),
         surface_normals=lambda qq, pp: f_normals(qq, pp),
+        constraint_bias=(lambda qq, dd, pp: f_bias(qq, dd, pp)) if f_bias is not None else None,
     )
 
 
