@@ -273,12 +273,13 @@ def main(argv: list[str] | None = None) -> int:
 def _timing_controls(mf, K5: float, Q1_scale: float) -> tuple[np.ndarray, np.ndarray]:
     """p_ctrl and p_hw of the timing scenarios: unit gains, no robust terms, the force law
     off, no guards or limits, and ideal hardware (one sigma joint, n_xc = 2)."""
+    from codegen.layout import GUARDS
     from runtime.resolve import P1, pack
     n, na = mf.n, mf.n - 1
     ones = np.ones(na)
     p_ctrl = pack(mf.layouts["control"], K1=ones, K2=2 * ones, K3=ones, K4=ones, K5=[K5], eps=[1.0] * 3,
                   rho=np.zeros((3, 5)), P1=P1(ones, 2 * ones, Q1_scale * np.eye(2 * na)), Ac=np.eye(2) * 0.5,
-                  Bc=np.ones((2, 1)), Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=[0.0, 0.0, 0.0],
+                  Bc=np.ones((2, 1)), Cc=np.zeros((1, 2)), Dc=np.zeros((1, 1)), guard=np.zeros(len(GUARDS)),
                   tau_max=np.full(n, np.inf), L_aw=np.zeros((2, 1)), xc_start=np.zeros((2, 1)), period=[1e-4],
                   start_time=[0.0], estimator=[0.0, 0.0, 1.0, 0.0], KI=np.zeros(na),
                   feedforward=[0.0])
@@ -304,8 +305,9 @@ def _chain_scenario(lib, n: int):
     return x0, p, p_ctrl, p_hw, ref
 
 
-def _timed_structure(structure, scenario, samples: int, label: str) -> dict:
-    """Codegen and first-build time, op counts, library size and C time per closed-loop sample."""
+def _timed_structure(structure, scenario, samples: int, label: str, parts: bool = False) -> dict:
+    """Codegen and first-build time, op counts, library size and C time per closed-loop sample;
+    with ``parts``, also the law alone and the plant step alone in C, and the op split."""
     import tempfile
 
     from codegen.emit import generate
@@ -315,7 +317,8 @@ def _timed_structure(structure, scenario, samples: int, label: str) -> dict:
         generate(structure, Path(d))
         t_gen = time.perf_counter() - t0
     m = SymbolicModel.of(structure)
-    ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions()}
+    ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions(),
+           "controller_steady": controller(m, steady=True).n_instructions()}
     said: list[str] = []
     t0 = time.perf_counter()
     lib = load(structure, say=said.append)
@@ -328,11 +331,46 @@ def _timed_structure(structure, scenario, samples: int, label: str) -> dict:
                                             np.zeros(lay["hardware_state"].size), refs, p, p, p_ctrl, p_sim,
                                             p_hw), 7)
     assert len(out[1]) == samples, f"{label}: the timing loop stopped early ({out[0]})"
-    return {"n": m.robot.n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
-            "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"],
-            "library_bytes": lib.path.stat().st_size,
-            "c_sample_median_s": float(np.median(times)) / samples,
-            "c_sample_min_s": float(np.min(times)) / samples}
+    row = {"n": m.robot.n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
+           "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"],
+           "library_bytes": lib.path.stat().st_size,
+           "c_sample_median_s": float(np.median(times)) / samples,
+           "c_sample_min_s": float(np.min(times)) / samples}
+    if parts:
+        x, xk = out[3], out[4]
+        meas = np.concatenate([x, np.ones(m.robot.m)])  # the plant's q, q', theta, theta' and lambda = lambda_d
+        calls = {"controller": [meas, ref1[0], xk, p, p_ctrl], "controller_steady": [meas, ref1[0], xk, p, p_ctrl],
+                 "plant_rk4": [x, np.zeros(m.robot.n), p, p_sim]}
+        row["c_call_ns"] = {fn: function_time(lib, fn, args) for fn, args in calls.items()}
+        row["ops_parts"] = op_split(m)
+    return row
+
+
+def function_time(lib, fn: str, inputs: list[np.ndarray], calls: int = 20000) -> dict:
+    """One generated function of ``lib`` per call in C (bench/c/function_timing.c): median and min, ns."""
+    subprocess.run(["make", "-s", "build/bench/function_timing"], cwd=ROOT, check=True)
+    data = np.concatenate([np.asarray(v, dtype=float).ravel() for v in inputs]).tobytes()
+    out = subprocess.run([str(ROOT / "build" / "bench" / "function_timing"), str(lib.path),
+                          f"{lib.manifest.name}_{fn}", str(calls)], input=data, capture_output=True)
+    if out.returncode:
+        raise RuntimeError(f"function_timing {fn}: {out.stderr.decode().strip()}")
+    return json.loads(out.stdout)
+
+
+def op_split(m: SymbolicModel) -> dict:
+    """SX operations of the terms the law and the plant are built from, each alone (with CSE):
+    M, h, J, J'^T q', D-hat with g-hat (12), and one RK4 stage of the plant (q'' and lambda)."""
+    from codegen import dynamics as dyn
+    r = m.robot
+    q, dq, th = (ca.SX.sym(k, r.n) for k in ("q", "dq", "th"))
+    p = ca.SX.sym("p", r.n_p)
+    D, g = dyn.D_and_g(r, m.split, q, dq, dyn.split(th, m.split.sigma), p)
+    ddq, lam = dyn.augmented_accelerations(r, q, dq, th, p, ca.SX([1.0, 1.0]))
+    terms = {"M": ([q, p], r.mass_matrix(q, p)), "h": ([q, dq, p], r.bias(q, dq, p)),
+             "J": ([q, p], dyn.constraint_jacobian(r, q, p)), "Jdot_T_dq": ([q, dq, p], dyn.jdot_t_dq(r, q, dq, p)),
+             "D_and_g": ([q, dq, th, p], ca.vertcat(ca.vec(D), g)),
+             "plant_stage": ([q, dq, th, p], ca.vertcat(ddq, lam))}
+    return {k: ca.Function(k, args, [out], {"cse": True}).n_instructions() for k, (args, out) in terms.items()}
 
 
 def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
@@ -377,7 +415,7 @@ def arm_scaling(samples: int = 2000) -> list[dict]:
         structure = Structure(robot="urdf", sigma=(1,), n_xc=2, surfaces=("plane",), arm=arm)
         rows.append({"arm": arm.name, **_timed_structure(
             structure, lambda lib, qa=q_alpha, qs=q_sigma: _arm_scenario(lib, np.array(qa), np.array(qs)),
-            samples, arm.name)})
+            samples, arm.name, parts=True)})
     return rows
 
 
@@ -488,6 +526,11 @@ def print_table(r: dict) -> None:
         build = "(cached)" if row["first_load_s"] is None else f"{row['first_load_s']:.1f}s"
         print(f"  {row['arm']:<11} n={row['n']} {row['codegen_s']:>6.2f}s {build:>9} {row['ops_total']:>7} ops "
               f"{row['library_bytes']:>9}B {row['c_sample_median_s'] * 1e6:>7.2f}us")
+        if "c_call_ns" in row:
+            calls = ", ".join(f"{fn} {v['median_ns'] / 1e3:.2f}us ({row['ops'].get(fn, '-')} ops)"
+                              for fn, v in row["c_call_ns"].items())
+            print(f"    alone: {calls}")
+            print("    ops of each term alone: " + ", ".join(f"{k} {v}" for k, v in row["ops_parts"].items()))
 
 
 if __name__ == "__main__":

@@ -17,7 +17,9 @@ from codegen.robot import Robot
 
 
 def constraint_jacobian(robot: Robot, q: ca.SX, p: ca.SX) -> ca.SX:
-    """J(q) = (dphi/dq)^T, n x m, by AD (3)."""
+    """J(q) = (dphi/dq)^T, n x m, by AD (3), or the robot's own ``constraint_gradient``."""
+    if robot.constraint_gradient is not None:
+        return robot.constraint_gradient(q, p)
     return ca.jacobian(robot.constraint(q, p), q).T
 
 

@@ -53,6 +53,9 @@ class Robot:
     surface_normals : callable ``(q, p) -> N``, optional
         d x m: column k is the gradient of phi_k in the contact point at q, the
         surface's normal there (zero for a row that holds an orientation).
+    constraint_gradient : callable ``(q, p) -> J``, optional
+        J = (dphi/dq)^T, n x m, where the robot has a cheaper form than AD of
+        phi (a serial arm's joint axes); None: by AD.
     constraint_bias : callable ``(q, q', p) -> J'^T q'``, optional
         The velocity term of phi'' (10), m x 1, where the robot has a cheaper
         form than AD of J (a serial arm's recursion); None: by AD.
@@ -73,6 +76,7 @@ class Robot:
     tool_pose: Callable[[ca.SX], ca.SX] | None = None
     contact_point: Constraint | None = None
     surface_normals: Constraint | None = None
+    constraint_gradient: Constraint | None = None
     constraint_bias: Bias | None = None
 
     def __post_init__(self) -> None:

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: d68f8047034a51c3
+ * Model hash: 5e5c67181fb1cb99
  * SX operations: controller 1188, controller_steady 539, plant_rk4 641, plant_output 101, sample 1822, sample_steady 1174, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 #include <stdint.h>

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 459c6ce1330f37df
+ * Model hash: d2358463cc7cbace
  * SX operations: controller 1621, controller_steady 1050, plant_rk4 2624, plant_output 700, sample 4290, sample_steady 3720, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 65e6564e5afcaa2d
+ * Model hash: 041eadd914ddf435
  * SX operations: controller 1639, controller_steady 1079, plant_rk4 2405, plant_output 657, sample 4094, sample_steady 3535, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include "fjr_real.h"

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: ae3bd8e234b2b5de
+ * Model hash: ccd230f916466f37
  * SX operations: controller 2883, controller_steady 1926, plant_rk4 4534, plant_output 1252, sample 7537, sample_steady 6581, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>

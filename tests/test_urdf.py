@@ -598,23 +598,27 @@ def test_a_table_normal_of_the_wrong_sign_is_named_before_the_run(tmp_path, ur5_
 
 
 @pytest.mark.parametrize("surfaces", [("plane",), ("sphere",), ("cylinder", "plane")])
-def test_the_recursive_constraint_bias_equals_the_derivative_of_J(surfaces):
-    """J'^T q' from the TCP's acceleration at q'' = 0 (plus the curvature of a sphere or a cylinder)
-    against AD of J along q', at random states of the Panda with a TCP offset."""
+def test_the_recursive_J_and_J_dot_equal_those_by_AD(surfaces):
+    """J from the joint axes and J'^T q' from the TCP's acceleration at q'' = 0 (plus the curvature
+    of a sphere or a cylinder) against AD of phi and of J along q', at random states of the Panda
+    with a TCP offset."""
     import dataclasses
 
     from codegen.dynamics import jdot_t_dq
     robot = urdf_arm(PANDA, PANDA_JOINTS, "tcp", surfaces, FINGERS, tcp=(0.01, -0.02, 0.1))
-    assert robot.constraint_bias is not None
-    by_ad = dataclasses.replace(robot, constraint_bias=None)
+    assert robot.constraint_bias is not None and robot.constraint_gradient is not None
+    by_ad = dataclasses.replace(robot, constraint_bias=None, constraint_gradient=None)
     q, dq, p = ca.SX.sym("q", robot.n), ca.SX.sym("dq", robot.n), ca.SX.sym("p", robot.n_p)
-    f = ca.Function("f", [q, dq, p], [jdot_t_dq(robot, q, dq, p), jdot_t_dq(by_ad, q, dq, p)])
+    f = ca.Function("f", [q, dq, p], [jdot_t_dq(robot, q, dq, p), jdot_t_dq(by_ad, q, dq, p),
+                                      constraint_jacobian(robot, q, p), constraint_jacobian(by_ad, q, p)])
     rng = np.random.default_rng(3)
     for _ in range(100):
         pp = rng.normal(size=robot.n_p)
-        ours, ad = f(rng.uniform(-np.pi, np.pi, robot.n), rng.normal(size=robot.n) * 2, pp)
-        np.testing.assert_allclose(np.array(ours), np.array(ad), rtol=1e-12, atol=1e-11)
+        bias, bias_ad, J, J_ad = f(rng.uniform(-np.pi, np.pi, robot.n), rng.normal(size=robot.n) * 2, pp)
+        np.testing.assert_allclose(np.array(bias), np.array(bias_ad), rtol=1e-12, atol=1e-11)
+        np.testing.assert_allclose(np.array(J), np.array(J_ad), rtol=1e-12, atol=1e-12)
 
 
 def test_an_orientation_row_leaves_the_constraint_bias_to_AD():
-    assert urdf_arm(UR5, UR5_JOINTS, "tool0", ("plane", "normal")).constraint_bias is None
+    robot = urdf_arm(UR5, UR5_JOINTS, "tool0", ("plane", "normal"))
+    assert robot.constraint_bias is None and robot.constraint_gradient is None

@@ -188,6 +188,19 @@ def frame_pose(chain: SerialChain, q: ca.SX) -> ca.SX:
     return ca.vertcat(ca.horzcat(R, p), ca.SX([[0, 0, 0, 1]]))
 
 
+def frame_jacobian(chain: SerialChain, q: ca.SX) -> ca.SX:
+    """dx/dq of the frame's origin x, 3 x n in the root's frame: column i is z_i x (x - o_i) for a
+    hinge and z_i for a slide, z_i and o_i joint i's axis and origin (the products of
+    :func:`frame_pose`, which CSE shares)."""
+    R, p = ca.SX.eye(3), ca.SX.zeros(3)
+    axes = []
+    for j, (Ri, pi) in zip(chain.joints, _local(chain, q)):
+        p, R = p + R @ pi, R @ Ri
+        axes.append((R @ ca.SX(j.axis), p, j.revolute))
+    x = p + R @ ca.SX(chain.frame_p)
+    return ca.horzcat(*(ca.cross(z, x - o) if revolute else z for z, o, revolute in axes))
+
+
 def _motions(chain: SerialChain, X: list[tuple[ca.SX, ca.SX]], dq: ca.SX, ddq: ca.SX | None,
              a0: ca.SX) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
     """Each joint frame's angular velocity w, angular acceleration w' and its origin's linear

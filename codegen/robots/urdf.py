@@ -366,13 +366,14 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
         M = recursive.crba(chain, q, payload)
         rigid = recursive.rnea(chain, q, dq, ca.SX.zeros(n), ca.vertcat(0, 0, -v["g"]), payload)
         x_bias = recursive.frame_acceleration_bias(chain, q, dq)
+        x_jacobian = recursive.frame_jacobian(chain, q)
     x, R = T[:3, 3], T[:3, :3]
     friction = ca.vertcat(*(v[f"c{j}"] for j in range(1, n + 1))) * dq
     h = rigid + friction
-    rows, normals, biases = [], [], []
+    rows, normals, biases, gradients = [], [], [], []
     # Each row's normal: the gradient of its phi in the TCP, taken at a free point and moved to the TCP.
     point = ca.SX.sym("x", 3)
-    dx = ca.jacobian(x, q) @ dq
+    dx = (ca.jacobian(x, q) if x_bias is None else x_jacobian) @ dq
     for k, s in enumerate(surfaces, 1):
         sp = {name: v[f"s{k}_{name}"] for name in SURFACES[s].params}
         rows += SURFACES[s].phi(x, R, sp)
@@ -382,6 +383,7 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
             # J'^T q' of a row of the TCP alone: grad phi . x'' at q'' = 0, plus x'^T (d2 phi / dx2) x'.
             if x_bias is not None:
                 biases.append(ca.substitute(ca.dot(grad, x_bias) + dx.T @ H @ dx, point, x))
+                gradients.append(ca.substitute(x_jacobian.T @ grad, point, x))
 
     f_M = ca.Function("M", [q, p], [M], {"cse": True})
     f_h = ca.Function("h", [q, dq, p], [h], {"cse": True})
@@ -389,9 +391,10 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     f_T = ca.Function("tool", [q], [T], {"cse": True})
     f_x = ca.Function("tcp", [q], [x], {"cse": True})
     f_normals = ca.Function("normals", [q, p], [ca.horzcat(*normals)], {"cse": True})
-    # A row of the tool's orientation ("normal") depends on R too: its J'^T q' is left to AD.
+    # A row of the tool's orientation ("normal") depends on R too: its J and J'^T q' are left to AD.
     touches = x_bias is not None and all(SURFACES[s].touches for s in surfaces)
     f_bias = ca.Function("bias", [q, dq, p], [ca.vertcat(*biases)], {"cse": True}) if touches else None
+    f_J = ca.Function("J", [q, p], [ca.horzcat(*gradients)], {"cse": True}) if touches else None
     diag = {key: ca.Function(key, [p], [ca.vertcat(*(v[f"{key}{j}"] for j in range(1, n + 1)))])
             for key in ("k", "t", "f")}
     return Robot(
@@ -411,6 +414,7 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
         contact_point=lambda qq, pp: f_x(qq),
         surface_normals=lambda qq, pp: f_normals(qq, pp),
         constraint_bias=(lambda qq, dd, pp: f_bias(qq, dd, pp)) if f_bias is not None else None,
+        constraint_gradient=(lambda qq, pp: f_J(qq, pp)) if f_J is not None else None,
     )
 
 
