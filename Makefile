@@ -29,7 +29,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow docs docs-figures clean firmware firmware-arm precision harness bench realtime-c realtime mutants tolerances tune tune-frontier
+.PHONY: all venv generate build demo test test-slow docs docs-figures clean firmware firmware-arm firmware-arm-law precision harness bench realtime-c realtime mutants tolerances tune tune-frontier
 
 all: build
 
@@ -167,7 +167,14 @@ build/firmware/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF
 
 # Cross builds: the controller for Cortex-M4F (size and stack report), and the
 # example for ARM Linux, to run under qemu-arm.
-firmware-arm: build/arm/m4f.txt build/arm/paper_fig4 build/arm/paper_fig4_float
+firmware-arm: build/arm/m4f.txt build/arm/paper_fig4 build/arm/paper_fig4_float firmware-arm-law
+
+# The UR5 law on Cortex-M4F and M7, float and double: size, stack, executed instructions under
+# qemu-arm and the cycles they cost (bench/cycles.py); rerun every time, since the arm's C is
+# generated into the cache from the current sources.
+firmware-arm-law: $(VENV)/.installed
+	$(MAKE) build
+	$(PY) -m bench.cycles configs/ur5_table.toml --out build/arm/ur5_law
 
 build/arm/m4f.txt: $(PAPER_SRC) generated/*.h
 	@mkdir -p build/arm/m4f

@@ -145,7 +145,7 @@ class Library:
         if built_from().decode() != source_digest(name, generated):
             raise LibraryError(f"{so_path.name} was built from C sources that differ from {generated}: "
                                "run `make build`")
-        self.name, self.structure = name, structure
+        self.name, self.structure, self.generated = name, structure, generated
         for short in ("controller", "controller_steady", "plant_rk4", "plant_output", "sample", "sample_steady",
                       "constraint", "static_theta", "joint_diagonals"):
             setattr(self, short, CasadiFunction(self._lib, f"{name}_{short}", dtype))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import shutil
 import subprocess
 from pathlib import Path
 
@@ -17,6 +18,11 @@ pytest_plugins = ["skips"]  # FJR_NO_SKIPS=1: a skip fails (CI)
 ROOT = Path(__file__).resolve().parent.parent
 PAPER = ROOT / "configs" / "paper_fig4.toml"
 HARDWARE = ROOT / "configs" / "paper_fig4_hardware.toml"
+
+
+def need(tool: str, package: str):
+    """Skip where ``tool`` is missing, naming the Debian package (a failure under FJR_NO_SKIPS=1)."""
+    return pytest.mark.skipif(shutil.which(tool) is None, reason=f"{tool} missing: apt-get install {package}")
 
 
 @pytest.fixture(scope="session")

@@ -13,7 +13,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from conftest import PAPER, ROOT
+from conftest import PAPER, ROOT, need
 from runtime.controller import Controller
 from runtime.build import strict_flags
 from runtime.paths import GENERATED
@@ -23,10 +23,6 @@ STRICT = strict_flags()  # the Makefile's, from codegen/templates/cflags.txt
 # tau, whose float rounding the robust gains amplify (docs/tutorial/firmware.md, float against double).
 # Achieved: 8.9e-6, 3.1e-5 and 3.6e-3.
 FLOAT_TOL = {"q1": 3e-5, "q2": 1e-4, "lambda1": 1e-2}
-
-
-def need(tool: str, package: str):
-    return pytest.mark.skipif(shutil.which(tool) is None, reason=f"{tool} missing: apt-get install {package}")
 
 
 def make(*targets: str) -> None:
@@ -149,7 +145,7 @@ def test_two_controller_instances_are_independent(lib, paper_result):
 
 @need("arm-none-eabi-gcc", "gcc-arm-none-eabi")
 def test_cortex_m4f_float_build_calls_no_double_code():
-    make("firmware-arm")
+    make("build/arm/m4f.txt")
     report = (ROOT / "build" / "arm" / "m4f.txt").read_text()
     undefined = report.split("# undefined symbols")[1].split()
     assert not [s for s in undefined if s.startswith("__aeabi_d")], undefined
@@ -163,7 +159,7 @@ def test_cortex_m4f_float_build_calls_no_double_code():
 @need("arm-linux-gnueabihf-gcc", "gcc-arm-linux-gnueabihf")
 @pytest.mark.parametrize("name", ["paper_fig4", "paper_fig4_float"])
 def test_arm_linux_build_under_qemu_matches_x86(host_runs, tmp_path, name):
-    make("firmware-arm")
+    make(f"build/arm/{name}")
     proc = subprocess.run(["qemu-arm", str(ROOT / "build" / "arm" / name)], capture_output=True, text=True, check=True)
     (tmp_path / "arm.csv").write_text(proc.stdout)
     (tmp_path / "x86.csv").write_text(host_runs[name])
