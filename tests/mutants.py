@@ -44,6 +44,7 @@ HARDWARE = ("tests/test_hardware.py",)
 THEOREM1 = ("tests/test_theorem1.py",)
 AUTOTUNE = ("tests/test_autotune.py",)
 CONTACT = ("tests/test_contact.py", "tests/test_contact_checks.py")
+CYCLES = ("tests/test_cycles.py",)
 EVAL = ("tests/test_harness.py::test_eval_failed_zeroes_tau_keeps_the_states_and_stops_the_run",)
 
 
@@ -433,6 +434,15 @@ MUTANTS = (
            ("tests/test_pose.py::test_a_posed_copy_written_elsewhere_still_finds_its_urdf",)),
     Mutant("a mimic joint is driven as a joint", "codegen/config.py", "        if names[-1] in mimicking:",
            "        if False:", ("tests/test_pose.py::test_a_mimic_joint_listed_as_a_joint_is_refused_with_the_joint_it_follows",)),
+    # The Cortex-M report (bench/cycles.py)
+    Mutant("a branch is taken when it falls through", "bench/cycles.py", "ran[i + 1] != pc + size",
+           "ran[i + 1] == pc + size", CYCLES),
+    Mutant("no load is pipelined", "bench/cycles.py", 'tally[(cls, words, cls == "memory" and after_memory)]',
+           "tally[(cls, words, False)]", CYCLES),
+    Mutant("the M4F built with a double-precision FPU", "bench/cycles.py", '"-mfpu=fpv4-sp-d16"', '"-mfpu=fpv5-d16"',
+           CYCLES),
+    Mutant("the stack is the entry's frame alone", "bench/cycles.py",
+           "frame.get(fn, 0) + max(", "frame.get(fn, 0) + 0 * max(", CYCLES),
 )
 
 
