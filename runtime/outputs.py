@@ -25,7 +25,15 @@ import numpy as np
 from runtime import interrupts
 from runtime.loop import SimulationResult
 
+# orjson's module init crashes the process (SIGSEGV) when a KeyboardInterrupt is raised inside
+# it, as when a Ctrl-C lands while it imports uuid. Imported here, with a Ctrl-C held until
+# the import is done, and not inside a write, where a Ctrl-C is expected.
+with interrupts.atomic():
+    import orjson
+
 FORMATS = ("csv", "npz")
+# Rows write_csv formats at a time: some 10 MB of text.
+CSV_BLOCK_ROWS = 20_000
 # Enough %g digits for any double to read back bit-identical (the fallback of write_csv).
 LOSSLESS_DIGITS = 17
 
@@ -90,7 +98,6 @@ def lossless_rows(data: np.ndarray) -> bytes:
     """The rows of a finite 2-D array as CSV lines, each number in the shortest form that reads
     back bit-identical. orjson formats them in compiled code (Ryu), about 6 times faster than
     numpy's %.17g (0.3 s against 1.9 s for a 10 s run); its JSON rows become CSV lines."""
-    import orjson
     if not len(data):
         return b""
     text = orjson.dumps(np.ascontiguousarray(data, dtype=np.float64), option=orjson.OPT_SERIALIZE_NUMPY)
@@ -108,7 +115,13 @@ def write_csv(result: SimulationResult, path: Path, digits: int | None = None) -
     header = ",".join(n for n, _ in cols)
     with atomic_path(path) as tmp:
         if digits is None and np.isfinite(data).all():
-            tmp.write_bytes(header.encode() + b"\n" + lossless_rows(data))
+            # Block by block: a long run's rows formatted at once took three times its CSV in
+            # memory, and orjson, whose buffer cannot grow when memory is short, crashes
+            # (SIGSEGV) where it should raise MemoryError.
+            with open(tmp, "wb") as f:
+                f.write(header.encode() + b"\n")
+                for start in range(0, len(data), CSV_BLOCK_ROWS):
+                    f.write(lossless_rows(data[start:start + CSV_BLOCK_ROWS]))
         else:
             np.savetxt(tmp, data, delimiter=",", header=header, comments="",
                        fmt=f"%.{digits or LOSSLESS_DIGITS}g")

@@ -389,7 +389,8 @@ def _paper_for(tmp_path, t_end: float):
 
 def _start(args):
     import os
-    return start_runtime(args, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    # faulthandler: a crash in compiled code shows where it was in the assertion's message.
+    return start_runtime(args, env={**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"})
 
 
 def _wait_for_stage(out, pattern, proc, timeout=120):
@@ -436,8 +437,8 @@ def test_ctrl_c_twice_while_writing_leaves_the_previous_files(tmp_path):
     assert first.startswith("finishing the output files; press Ctrl-C again"), first
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130 and "Traceback" not in err
-    assert "interrupted again while writing trajectory.csv: abandoned this run's files" in err
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert "interrupted again while writing trajectory.csv: abandoned this run's files" in err, err
     assert sorted(p.name for p in out.iterdir()) == ["trajectory.csv"]
     assert (out / "trajectory.csv").read_text() == "an earlier run\n"
 

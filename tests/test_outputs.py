@@ -6,6 +6,8 @@ import dataclasses
 
 import numpy as np
 
+from conftest import start_runtime
+from runtime import outputs
 from runtime.outputs import csv_columns, lossless_rows, write_csv
 
 # Values where a short form is easy to get wrong: subnormals, the extremes, signed zero,
@@ -27,6 +29,25 @@ def test_the_lossless_rows_read_back_bit_identical():
     assert np.array_equal(back.view(np.int64), data.view(np.int64))  # bit for bit, the sign of zero too
     assert lossless_rows(np.zeros((0, 3))) == b""
     assert lossless_rows(np.array([[1.0, 2.0]])) == b"1.0,2.0\n"
+
+
+def test_the_csv_is_written_in_blocks_that_join_to_the_whole(paper_result, tmp_path, monkeypatch):
+    """Blocks of 7 rows (the last one short): the file is the one-piece CSV, and no formatting call
+    ever held more than a block."""
+    whole = np.column_stack([c for _, c in csv_columns(paper_result)])
+    header = ",".join(n for n, _ in csv_columns(paper_result)).encode() + b"\n"
+    assert len(whole) % 7 != 0
+    sizes = []
+
+    def counted(data):
+        sizes.append(len(data))
+        return lossless_rows(data)
+
+    monkeypatch.setattr(outputs, "CSV_BLOCK_ROWS", 7)
+    monkeypatch.setattr(outputs, "lossless_rows", counted)
+    write_csv(paper_result, tmp_path / "t.csv")
+    assert (tmp_path / "t.csv").read_bytes() == header + lossless_rows(whole)
+    assert max(sizes) == 7 and sum(sizes) == len(whole)
 
 
 def test_a_non_finite_value_falls_back_to_17_digits_and_stays_lossless(paper_result, tmp_path):
@@ -78,3 +99,33 @@ def test_what_killed_runs_left_is_removed_and_a_live_runs_is_kept(tmp_path):
     written = _write(tmp_path, ["metrics.json"])
     assert written.leftovers == tuple(sorted((f".figure-{gone}-c3d4", f".staging-{gone}-a1b2", ".staging-x9y8z7")))
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == [f".figure-{os.getpid()}-e5f6"]
+
+
+# A Ctrl-C at orjson's first import of a module of its own (uuid, datetime): inside its init,
+# wherever the product imports it.
+CTRL_C_IN_ORJSONS_INIT = """
+import os, signal, sys
+armed = False
+def hook(event, args):
+    global armed
+    if event == "import" and args[0] == "orjson.orjson":
+        armed = True
+    elif event == "import" and armed:
+        armed = False
+        print("Ctrl-C at the import of", args[0], "inside orjson's", file=sys.stderr, flush=True)
+        os.kill(os.getpid(), signal.SIGINT)
+sys.addaudithook(hook)
+try:
+    import numpy
+    import runtime.outputs
+    runtime.outputs.lossless_rows(numpy.zeros((1, 2)))
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
+def test_a_ctrl_c_inside_orjsons_import_waits_for_it_instead_of_crashing_the_process():
+    proc = start_runtime([], launch=("-c", CTRL_C_IN_ORJSONS_INIT))
+    _, err = proc.communicate(timeout=120)
+    assert "Ctrl-C at the import of" in err, err  # it did land inside orjson's init
+    assert proc.returncode == 130, (proc.returncode, err)  # -11 (SIGSEGV) when orjson sees it there
