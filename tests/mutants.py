@@ -434,6 +434,11 @@ MUTANTS = (
            ("tests/test_pose.py::test_a_posed_copy_written_elsewhere_still_finds_its_urdf",)),
     Mutant("a mimic joint is driven as a joint", "codegen/config.py", "        if names[-1] in mimicking:",
            "        if False:", ("tests/test_pose.py::test_a_mimic_joint_listed_as_a_joint_is_refused_with_the_joint_it_follows",)),
+    Mutant("orjson imported with Ctrl-C live", "runtime/outputs.py", "with interrupts.atomic():\n    import orjson",
+           "if True:\n    import orjson",
+           ("tests/test_outputs.py::test_a_ctrl_c_inside_orjsons_import_waits_for_it_instead_of_crashing_the_process",)),
+    Mutant("the CSV's blocks overlap", "runtime/outputs.py", "data[start:start + CSV_BLOCK_ROWS]", "data[start:]",
+           ("tests/test_outputs.py::test_the_csv_is_written_in_blocks_that_join_to_the_whole",)),
     # The Cortex-M report (bench/cycles.py)
     Mutant("a branch is taken when it falls through", "bench/cycles.py", "ran[i + 1] != pc + size",
            "ran[i + 1] == pc + size", CYCLES),
