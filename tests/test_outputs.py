@@ -32,22 +32,23 @@ def test_the_lossless_rows_read_back_bit_identical():
 
 
 def test_the_csv_is_written_in_blocks_that_join_to_the_whole(paper_result, tmp_path, monkeypatch):
-    """Blocks of 7 rows (the last one short): the file is the one-piece CSV, and no formatting call
-    ever held more than a block."""
+    """Three blocks, the last one short: the file is the one-piece CSV, and no formatting call ever
+    held more than a block."""
     whole = np.column_stack([c for _, c in csv_columns(paper_result)])
     header = ",".join(n for n, _ in csv_columns(paper_result)).encode() + b"\n"
-    assert len(whole) % 7 != 0
+    block = len(whole) // 3 + 1
+    assert len(whole) % block != 0
     sizes = []
 
     def counted(data):
         sizes.append(len(data))
         return lossless_rows(data)
 
-    monkeypatch.setattr(outputs, "CSV_BLOCK_ROWS", 7)
+    monkeypatch.setattr(outputs, "CSV_BLOCK_ROWS", block)
     monkeypatch.setattr(outputs, "lossless_rows", counted)
     write_csv(paper_result, tmp_path / "t.csv")
     assert (tmp_path / "t.csv").read_bytes() == header + lossless_rows(whole)
-    assert max(sizes) == 7 and sum(sizes) == len(whole)
+    assert len(sizes) == 3 and max(sizes) == block and sum(sizes) == len(whole)
 
 
 def test_a_non_finite_value_falls_back_to_17_digits_and_stays_lossless(paper_result, tmp_path):
