@@ -200,11 +200,11 @@ bench: $(VENV)/.installed
 	$(PY) -m bench.run
 
 # One generated function of any built library, timed per call (bench/run.py's arm rows).
-build/bench/function_timing: bench/c/function_timing.c
+build/bench/function_timing: bench/c/function_timing.c bench/c/clock.h
 	@mkdir -p build/bench
 	$(CC) $(STRICT) $(CFLAGS) bench/c/function_timing.c -o $@ -ldl
 
-build/bench/timing: bench/c/timing.c $(PAPER_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
+build/bench/timing: bench/c/timing.c bench/c/clock.h $(PAPER_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 	@mkdir -p build/bench
 	$(CC) $(STRICT) $(CFLAGS) -Igenerated -I$(FW) bench/c/timing.c $(PAPER_SRC) -o $@ -lm
 

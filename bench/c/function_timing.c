@@ -12,22 +12,13 @@
 #include <string.h>
 #include <time.h>
 
+#include "clock.h"
+
 typedef long long int casadi_int;
 typedef int (*eval_t)(const double **arg, double **res, casadi_int *iw, double *w, int mem);
 typedef int (*work_t)(casadi_int *sz_arg, casadi_int *sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 typedef casadi_int (*count_t)(void);
 typedef const casadi_int *(*sparsity_t)(casadi_int i);
-
-static double now_ns(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
 
 /* dlsym's object pointer copied into a function pointer: the conversion POSIX allows, which ISO C's
  * cast does not. */

@@ -7,23 +7,14 @@
 #include <string.h>
 #include <time.h>
 
+#include "clock.h"
+
 #include "paper_fig4_scenario.h"
 #include "reference.h"
 
 #ifndef CALLS
 #define CALLS 1000000L
 #endif
-
-static double now_ns(void) {
-  struct timespec ts;
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-}
-
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return (x > y) - (x < y);
-}
 
 static void report(const char *name, double *t, long n, double overhead, int last) {
   long i;
