@@ -34,8 +34,10 @@ import sys
 import tempfile
 from pathlib import Path
 
+from runtime.build import strict_flags
+
 ROOT = Path(__file__).resolve().parent.parent
-STRICT = (ROOT / "codegen" / "templates" / "cflags.txt").read_text().split()
+STRICT = strict_flags()
 TOOLS = ("arm-none-eabi-gcc", "arm-none-eabi-objcopy", "arm-none-eabi-size", "arm-linux-gnueabihf-gcc", "qemu-arm")
 
 
@@ -271,9 +273,9 @@ def _counting_binary(v: Variant, name: str, objects: list[Path], scenario: Path,
         _run(["arm-none-eabi-objcopy", "--remove-section", ".ARM.attributes", src, str(untagged[-1])])
     exe = v.where / "law_calls"
     _run(["arm-linux-gnueabihf-gcc", *STRICT, "-O2", "-mthumb", "-march=armv7-a", "-mfpu=vfpv4", "-mfloat-abi=hard",
-          *v.defines, f'-DSCENARIO="{scenario.name}"', f"-DSTART_TIME_AT={_start_time_at(name, gen)}", f"-I{scenario.parent}", f"-I{gen}",
-          f"-I{ROOT / 'examples' / 'firmware'}", "-static", str(ROOT / "bench" / "c" / "law_calls.c"),
-          *map(str, untagged), "-o", str(exe)])
+          *v.defines, f'-DSCENARIO="{scenario.name}"', f"-DSTART_TIME_AT={_start_time_at(name, gen)}",
+          f"-I{scenario.parent}", f"-I{gen}", f"-I{ROOT / 'examples' / 'firmware'}", "-static",
+          str(ROOT / "bench" / "c" / "law_calls.c"), *map(str, untagged), "-o", str(exe)])
     return exe
 
 
@@ -349,7 +351,8 @@ def main(argv: list[str] | None = None) -> int:
         return export.returncode
     config = load_designed(Path(args.config))
     lib = load(config.structure)
-    variants = [Variant(core, precision, out / f"{core.name}_{precision}") for core in CORES for precision in PRECISIONS]
+    variants = [Variant(core, precision, out / f"{core.name}_{precision}")
+                for core in CORES for precision in PRECISIONS]
     print(f"building {lib.name} for {len(variants)} core and precision pairs, then counting under qemu-arm ...",
           file=sys.stderr, flush=True)
     try:
