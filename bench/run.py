@@ -368,7 +368,7 @@ def op_split(m: SymbolicModel) -> dict:
     ddq, lam = dyn.augmented_accelerations(r, q, dq, th, p, ca.SX([1.0, 1.0]))
     terms = {"M": ([q, p], r.mass_matrix(q, p)), "h": ([q, dq, p], r.bias(q, dq, p)),
              "J": ([q, p], dyn.constraint_jacobian(r, q, p)), "Jdot_T_dq": ([q, dq, p], dyn.jdot_t_dq(r, q, dq, p)),
-             "D_and_g": ([q, dq, th, p], ca.vertcat(ca.vec(D), g)),
+             "D_and_g": ([q, dq, th, p], ca.vertcat(ca.vec(D.matrix), g)),
              "plant_stage": ([q, dq, th, p], ca.vertcat(ddq, lam))}
     return {k: ca.Function(k, args, [out], {"cse": True}).n_instructions() for k, (args, out) in terms.items()}
 

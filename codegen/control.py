@@ -13,7 +13,8 @@ import casadi as ca
 
 from codegen import linalg
 from codegen.contact import tangent_projection
-from codegen.dynamics import D_and_g, Split, constraint_jacobian, guard_values, motor_accelerations, split
+from codegen.dynamics import (D_and_g, ReducedInertia, Split, constraint_jacobian, guard_values,
+                              motor_accelerations, split)
 from codegen.layout import GUARDS, RHO_ALLOWED, RHO_SIGNALS, Layout
 from codegen.robot import Robot
 from codegen.status import Status
@@ -67,10 +68,19 @@ class Gains:
         return cls(**views)
 
 
-def B1(D_hat: ca.SX) -> ca.SX:
-    """B1 = [0; D^-1] (19)."""
-    na = D_hat.shape[0]
-    return ca.vertcat(ca.SX(na, na), linalg.solve(D_hat, ca.SX.eye(na)))
+class B1:
+    """B1 = [0; D^-1] (19), by its two products with vectors (D^-1 from :class:`ReducedInertia`)."""
+
+    def __init__(self, D_hat: ReducedInertia):
+        self.D_hat = D_hat
+
+    def T_times(self, w: ca.SX) -> ca.SX:
+        """B1^T w = D^-T w_2, w_2 the lower half of w."""
+        return self.D_hat.solve_T(w[self.D_hat.S.shape[0]:])
+
+    def lower_times(self, u: ca.SX) -> ca.SX:
+        """The lower block of B1 times u, D^-1 u."""
+        return self.D_hat.solve(u)
 
 
 def rho_bound(i: int, coeffs: ca.SX, signals: dict[str, ca.SX]) -> ca.SX:
@@ -80,10 +90,10 @@ def rho_bound(i: int, coeffs: ca.SX, signals: dict[str, ca.SX]) -> ca.SX:
     return sum(terms[1:], terms[0])
 
 
-def theta_d_alpha(D_hat, g_hat, ddqd, e1, e2, r1, B1_, G: Gains, rho1) -> ca.SX:
+def theta_d_alpha(D_hat: ReducedInertia, g_hat, ddqd, e1, e2, r1, B1_: B1, G: Gains, rho1) -> ca.SX:
     """theta^d_alpha = D (q''^d - K1 e1 - K2 e2) + g - B1^T P1 r1 rho1^2 / eps1 (18)."""
-    return (D_hat @ (ddqd - G.K1 * e1 - G.K2 * e2) + g_hat
-            - B1_.T @ G.P1 @ r1 * (rho1**2 * linalg.reciprocal(G.eps[0])))
+    return (D_hat.times(ddqd - G.K1 * e1 - G.K2 * e2) + g_hat
+            - B1_.T_times(G.P1 @ r1) * (rho1**2 * linalg.reciprocal(G.eps[0])))
 
 
 def integral_shaping(e1, e2, ddqd, z, G: Gains) -> tuple[ca.SX, ca.SX, ca.SX]:
@@ -97,7 +107,7 @@ def integral_shaping(e1, e2, ddqd, z, G: Gains) -> tuple[ca.SX, ca.SX, ca.SX]:
     return e1 + G.KI * z, e2 + G.KI * e1, ddqd - G.KI * e2
 
 
-def beta(B1_, r1, e3, G: Gains, rho2, dq_a) -> ca.SX:
+def beta(B1_: B1, r1, e3, G: Gains, rho2, dq_a) -> ca.SX:
     """beta = -B1^T P1 r1 - K3 e3 - e3 rho2^2 / eps2 (22), plus kappa q'_alpha (the stiff-joint feedforward).
 
     kappa = p_ctrl's ``feedforward``, 0 for the paper's law. g^ of (12) holds
@@ -107,14 +117,13 @@ def beta(B1_, r1, e3, G: Gains, rho2, dq_a) -> ca.SX:
     K / (K3 + rho2^2/eps2) on the link. With kappa = 1, rho2 bounds only
     ||theta'^d_alpha - q'_alpha|| (23).
     """
-    return (-B1_.T @ G.P1 @ r1 - G.K3 * e3 - e3 * (rho2**2 * linalg.reciprocal(G.eps[1]))
+    return (-B1_.T_times(G.P1 @ r1) - G.K3 * e3 - e3 * (rho2**2 * linalg.reciprocal(G.eps[1]))
             + G.feedforward * dq_a)
 
 
-def ddq_alpha_model(B1_, theta_a, g_hat) -> ca.SX:
+def ddq_alpha_model(B1_: B1, theta_a, g_hat) -> ca.SX:
     """q''_alpha = D^-1 (theta_alpha - g^) (12), from the model: the rate of beta's feedforward term."""
-    na = theta_a.shape[0]
-    return B1_[na:, :] @ (theta_a - g_hat)
+    return B1_.lower_times(theta_a - g_hat)
 
 
 def tau_alpha(T_aa, F_aa, K_aa, q_a, theta_a, dtheta_a, e3, e4, G: Gains, rho3, ddq_a) -> ca.SX:
@@ -347,9 +356,9 @@ def free_space_law(robot: Robot, q, dq, theta, dtheta, ref: Reference, x: State,
     K, T, F = robot.stiffness(p_model), robot.motor_inertia(p_model), robot.motor_friction(p_model)
     M = robot.mass_matrix(q, p_model)
     K_inv = linalg.reciprocal(K)
-    D = ca.diag(K_inv) @ M                                              # (12), m = 0
+    D = ReducedInertia(M, K)                                            # (12), m = 0: D = K^-1 M
     g = K_inv * robot.bias(q, dq, p_model) + q
-    B1_ = ca.vertcat(ca.SX(n, n), linalg.ldl_solve(M, ca.diag(K)))     # (19)
+    B1_ = B1(D)                                                         # (19)
     blend, dblend = start_blend(x.t_free, G.start_time[0])
     ramp = rho_ramps(x.t_free, G.start_time[0])
     offsets = []

@@ -135,7 +135,40 @@ def contact_force(robot: Robot, sp: Split, q, ddq, dq, theta, p) -> ca.SX:
     return -linalg.solve(J_s, M[s, :] @ ddq + h[s] + K[s] * (q[s] - theta[s]))
 
 
-def D_and_g(robot: Robot, sp: Split, q, dq, theta_sigma, p) -> tuple[ca.SX, ca.SX]:
+class ReducedInertia:
+    """D(q) of (12) in factored form: D = K_alpha^-1 S, S = N^T M N.
+
+    With X = J_sigma^-T J_alpha^T and N = [I; -X] (the link velocities that keep
+    J^T q' = 0, alpha first), (12)'s K_alpha D = M_aa - M_as X - X^T M_sa + X^T M_ss X
+    is the link inertia on the constraint's tangent space: symmetric positive definite
+    wherever M is and J_sigma is regular. So D^-1 u = S^-1 (K_alpha u) and
+    D^-T w = K_alpha S^-1 w take one LDL^T of S and no general solve, det D is
+    S's pivots over prod K_alpha, and D itself is never formed.
+    """
+
+    def __init__(self, S: ca.SX, K_alpha: ca.SX):
+        self.S, self.K_alpha = S, K_alpha
+        self.factored = linalg.SPD(S)
+
+    @property
+    def matrix(self) -> ca.SX:
+        """D itself, K_alpha^-1 S, for analyses that need its entries."""
+        return ca.diag(linalg.reciprocal(self.K_alpha)) @ self.S
+
+    def times(self, v: ca.SX) -> ca.SX:
+        """D v."""
+        return (self.S @ v) * linalg.reciprocal(self.K_alpha)
+
+    def solve(self, u: ca.SX) -> ca.SX:
+        """D^-1 u."""
+        return self.factored.solve(self.K_alpha * u)
+
+    def solve_T(self, w: ca.SX) -> ca.SX:
+        """D^-T w."""
+        return self.K_alpha * self.factored.solve(w)
+
+
+def D_and_g(robot: Robot, sp: Split, q, dq, theta_sigma, p) -> tuple[ReducedInertia, ca.SX]:
     """D(q) and g(q, q', theta_sigma) of the reduced position dynamics (12)."""
     a, s = sp.alpha, sp.sigma
     M = robot.mass_matrix(q, p)
@@ -147,33 +180,41 @@ def D_and_g(robot: Robot, sp: Split, q, dq, theta_sigma, p) -> tuple[ca.SX, ca.S
     M_aa, M_as = block(M, a, a), block(M, a, s)
     M_sa, M_ss = block(M, s, a), block(M, s, s)
     K_aa_inv = ca.diag(linalg.reciprocal(split(K, a)))
-    # J_sigma^-T J_alpha^T and J_sigma^-T J'^T q' appear twice each.
-    JsT_JaT = linalg.solve(J_s.T, J_a.T)
+    X = linalg.solve(J_s.T, J_a.T)
+    # K_alpha D = M_aa + R + R^T with R = X^T (M_ss X / 2 - M_sa), built on one triangle so that S
+    # is symmetric to the bit.
+    R = X.T @ (0.5 * (M_ss @ X) - M_sa)
+    na = len(a)
+    S = ca.SX(na, na)
+    for i in range(na):
+        for j in range(i + 1):
+            S[i, j] = S[j, i] = M_aa[i, j] + (R[i, j] + R[j, i])
     JsT_Jdq = linalg.solve(J_s.T, Jdq)
-    D = K_aa_inv @ (M_aa - M_as @ JsT_JaT - J_a @ linalg.solve(J_s, M_sa - M_ss @ JsT_JaT))
     inner = -M_ss @ JsT_Jdq + split(h, s) + split(K, s) * (split(q, s) - theta_sigma)
     g = K_aa_inv @ (-M_as @ JsT_Jdq + split(h, a) - J_a @ linalg.solve(J_s, inner)) + split(q, a)
-    return D, g
+    return ReducedInertia(S, split(K, a)), g
 
 
-def guard_values(J: ca.SX, sp: Split, D: ca.SX, phi: ca.SX) -> ca.SX:
+def guard_values(J: ca.SX, sp: Split, D: ReducedInertia, phi: ca.SX) -> ca.SX:
     """What the guards judge, in the order of :data:`codegen.layout.GUARDS` (Assumptions 2 and 3).
 
     |det J_sigma|, |det D|, max |phi|, then the two determinants without their scale:
     |det J_sigma| / prod_i |J_i| (J_i the i-th constraint's gradient over all n joints) and
-    |det D| / prod_i |D_ii|. Both ratios lie in [0, 1] by Hadamard's inequality (D is
-    K^-1 times a positive definite matrix), are 1 for decoupled rows, 0 at a loss of rank,
-    and do not change with the joints' stiffness, the links' masses or the units of phi:
-    one threshold serves a 2-link arm and a 7-DoF one, whose |det D| is some 1e-30. A
-    1 x 1 D has ratio 1: with J_sigma regular, D is never singular, and only the J ratio
-    can fire. The divisions run one factor at a time, so neither product under- nor
-    overflows; a zero norm or diagonal gives NaN, which the guard counts as failed.
+    |det D| / prod_i |D_ii| = det S / prod_i S_ii (D = K_alpha^-1 S, :class:`ReducedInertia`).
+    Both ratios lie in [0, 1] by Hadamard's inequality (S is positive definite), are 1 for
+    decoupled rows, 0 at a loss of rank, and do not change with the joints' stiffness, the
+    links' masses or the units of phi: one threshold serves a 2-link arm and a 7-DoF one,
+    whose |det D| is some 1e-30. A 1 x 1 D has ratio 1: with J_sigma regular, D is never
+    singular, and only the J ratio can fire. The divisions run one factor at a time, so
+    neither product under- nor overflows; a zero norm or diagonal gives NaN, which the guard
+    counts as failed.
     """
     J_s = split(J, sp.sigma)
-    det_J, det_D = ca.fabs(linalg.det(J_s)), ca.fabs(linalg.det(D))
-    ratio_J, ratio_D = det_J, det_D
+    det_J, det_S = ca.fabs(linalg.det(J_s)), ca.fabs(D.factored.det())
+    ratio_J, det_D, ratio_D = det_J, det_S, det_S
     for i in range(J.shape[1]):
         ratio_J = ratio_J / ca.norm_2(J[:, i])
-    for i in range(D.shape[0]):
-        ratio_D = ratio_D / ca.fabs(D[i, i])
+    for i in range(D.S.shape[0]):
+        det_D = det_D / ca.fabs(D.K_alpha[i])
+        ratio_D = ratio_D / ca.fabs(D.S[i, i])
     return ca.vertcat(det_J, det_D, ca.mmax(ca.fabs(phi)), ratio_J, ratio_D)

@@ -8,7 +8,8 @@ n + m), so they are written out:
 
 - up to 3 x 3, by the adjugate (cofactors over det), whose det the guards of
   Assumptions 2 and 3 test too (CSE merges the identical expressions);
-- a larger symmetric positive definite matrix (M) by LDL^T, without square roots;
+- a larger symmetric positive definite matrix (M, and the S of D = K^-1 S) by LDL^T,
+  without square roots, factored once for all its solves and its determinant (:class:`SPD`);
 - anything else by CasADi's ``solve``.
 
 The adjugate is Cramer's rule, which is backward stable for 2 x 2 and, in
@@ -81,30 +82,53 @@ def solve(A: ca.SX, B: ca.SX) -> ca.SX:
     return adjugate(A) @ B * reciprocal(det(A))
 
 
-def ldl_solve(A: ca.SX, B: ca.SX) -> ca.SX:
-    """A^-1 B for a symmetric positive definite A (only its lower triangle is read).
+class SPD:
+    """A symmetric positive definite A (only its lower triangle is read), factored once for any
+    number of solves and its determinant: by the adjugate up to 3 x 3, else as A = L diag(d) L^T,
+    with n divisions and no square roots."""
 
-    By the adjugate up to 3 x 3, else by LDL^T: n divisions, no square roots.
-    """
-    n = A.shape[0]
-    if n <= EXPLICIT_MAX:
-        S = ca.tril(A) + ca.tril(A, False).T
-        return adjugate(S, symmetric=True) @ B * reciprocal(det(S))
-    L = ca.SX.eye(n)
-    d_inv = []
-    d = []
-    for j in range(n):
-        dj = A[j, j] - sum((L[j, k] ** 2 * d[k] for k in range(j)), ca.SX(0))
-        d.append(dj)
-        d_inv.append(reciprocal(dj))
-        for i in range(j + 1, n):
-            L[i, j] = (A[i, j] - sum((L[i, k] * L[j, k] * d[k] for k in range(j)), ca.SX(0))) * d_inv[j]
-    Y = B
-    rows = [Y[i, :] for i in range(n)]
-    for i in range(n):  # L y = b
-        rows[i] = rows[i] - sum((L[i, k] * rows[k] for k in range(i)), ca.SX.zeros(1, B.shape[1]))
-    for i in range(n):  # D z = y
-        rows[i] = rows[i] * d_inv[i]
-    for i in reversed(range(n)):  # L^T x = z
-        rows[i] = rows[i] - sum((L[k, i] * rows[k] for k in range(i + 1, n)), ca.SX.zeros(1, B.shape[1]))
-    return ca.vertcat(*rows)
+    def __init__(self, A: ca.SX):
+        n = self.n = A.shape[0]
+        if n <= EXPLICIT_MAX:
+            S = ca.tril(A) + ca.tril(A, False).T
+            self.adj, self.det_A = adjugate(S, symmetric=True), det(S)
+            return
+        L = ca.SX.eye(n)
+        d: list[ca.SX] = []
+        d_inv: list[ca.SX] = []
+        for j in range(n):
+            dj = A[j, j] - sum((L[j, k] ** 2 * d[k] for k in range(j)), ca.SX(0))
+            d.append(dj)
+            d_inv.append(reciprocal(dj))
+            for i in range(j + 1, n):
+                L[i, j] = (A[i, j] - sum((L[i, k] * L[j, k] * d[k] for k in range(j)), ca.SX(0))) * d_inv[j]
+        self.L, self.d, self.d_inv = L, d, d_inv
+
+    def solve(self, B: ca.SX) -> ca.SX:
+        """A^-1 B."""
+        n = self.n
+        if n <= EXPLICIT_MAX:
+            return self.adj @ B * reciprocal(self.det_A)
+        L, d_inv = self.L, self.d_inv
+        rows = [B[i, :] for i in range(n)]
+        for i in range(n):  # L y = b
+            rows[i] = rows[i] - sum((L[i, k] * rows[k] for k in range(i)), ca.SX.zeros(1, B.shape[1]))
+        for i in range(n):  # D z = y
+            rows[i] = rows[i] * d_inv[i]
+        for i in reversed(range(n)):  # L^T x = z
+            rows[i] = rows[i] - sum((L[k, i] * rows[k] for k in range(i + 1, n)), ca.SX.zeros(1, B.shape[1]))
+        return ca.vertcat(*rows)
+
+    def det(self) -> ca.SX:
+        """det A: the adjugate's det, or the product of the pivots d."""
+        if self.n <= EXPLICIT_MAX:
+            return self.det_A
+        out = self.d[0]
+        for dj in self.d[1:]:
+            out = out * dj
+        return out
+
+
+def ldl_solve(A: ca.SX, B: ca.SX) -> ca.SX:
+    """A^-1 B for a symmetric positive definite A (only its lower triangle is read): :class:`SPD`."""
+    return SPD(A).solve(B)

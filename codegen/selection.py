@@ -106,7 +106,7 @@ def evaluate(config: Config) -> list[Candidate]:
         sp = Split.from_sigma(n, sigma)
         J = constraint_jacobian(robot, q, p)
         D, _ = D_and_g(robot, sp, q, zero, ca.DM.zeros(m), p)
-        f = ca.Function("f", [q, p], [ca.vec(J[list(sigma), :]), ca.vec(D),
+        f = ca.Function("f", [q, p], [ca.vec(J[list(sigma), :]), ca.vec(D.matrix),
                                       guard_values(J, sp, D, robot.constraint(q, p))])
         j_min, d_min, worst = {}, {}, {}
         for name, pv in params.items():

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 69516a8db9c00c9d
- * SX operations: controller 666, controller_steady 465, plant_rk4 627, plant_output 172, sample 1301, sample_steady 1101, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: e64f2b2daaf10b8c
+ * SX operations: controller 668, controller_steady 467, plant_rk4 627, plant_output 170, sample 1301, sample_steady 1101, constraint 29, static_theta 67, joint_diagonals 12
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 68
+#define SZ_W_STEP 69
 #define SZ_W_PLANT 69
-#define SZ_W_SAMPLE 102
+#define SZ_W_SAMPLE 103
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",

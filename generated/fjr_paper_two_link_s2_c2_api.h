@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 69516a8db9c00c9d
- * SX operations: controller 666, controller_steady 465, plant_rk4 627, plant_output 172, sample 1301, sample_steady 1101, constraint 29, static_theta 67, joint_diagonals 12
+ * Model hash: e64f2b2daaf10b8c
+ * SX operations: controller 668, controller_steady 467, plant_rk4 627, plant_output 170, sample 1301, sample_steady 1101, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "69516a8db9c00c9d"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "e64f2b2daaf10b8c"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PAPER_TWO_LINK_S2_C2_NREF 4    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NDIAG 17  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used; guard] */
 #define FJR_PAPER_TWO_LINK_S2_C2_NLOG 40    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 102    /* largest work array of any generated function */
+#define FJR_PAPER_TWO_LINK_S2_C2_SZ_W 103    /* largest work array of any generated function */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_THETA_D 0  /* theta_d (2) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_RHO 2  /* rho (3) in diag */
 #define FJR_PAPER_TWO_LINK_S2_C2_DIAG_BETA 5  /* beta (1) in diag */

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: d2358463cc7cbace
- * SX operations: controller 1621, controller_steady 1050, plant_rk4 2624, plant_output 700, sample 4290, sample_steady 3720, constraint 54, static_theta 399, joint_diagonals 18
+ * Model hash: 4c0466e2452d0de3
+ * SX operations: controller 1618, controller_steady 1047, plant_rk4 2624, plant_output 677, sample 4264, sample_steady 3694, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 138
+#define SZ_W_STEP 140
 #define SZ_W_PLANT 152
-#define SZ_W_SAMPLE 183
+#define SZ_W_SAMPLE 185
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",

@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.c.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: ccd230f916466f37
- * SX operations: controller 2883, controller_steady 1926, plant_rk4 4534, plant_output 1252, sample 7537, sample_steady 6581, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 3f8f639b75802036
+ * SX operations: controller 2691, controller_steady 1734, plant_rk4 4534, plant_output 1179, sample 7272, sample_steady 6316, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include <stdint.h>
 #include <string.h>
@@ -14,9 +14,9 @@
 #define SZ_RES 8
 #define SZ_IW 0
 /* Work arrays per caller, so that step's stack holds only what its controllers need. */
-#define SZ_W_STEP 232
+#define SZ_W_STEP 231
 #define SZ_W_PLANT 215
-#define SZ_W_SAMPLE 282
+#define SZ_W_SAMPLE 281
 /* Offsets of the blocks of p_hw, of the hardware state, of a log row, of p_sim,
  * of the controller state, of p_ctrl, and within the guard thresholds and the
  * estimator's settings (layouts "hardware", "hardware_state", "log",

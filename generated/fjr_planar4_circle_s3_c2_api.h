@@ -2,8 +2,8 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: ccd230f916466f37
- * SX operations: controller 2883, controller_steady 1926, plant_rk4 4534, plant_output 1252, sample 7537, sample_steady 6581, constraint 73, static_theta 766, joint_diagonals 24
+ * Model hash: 3f8f639b75802036
+ * SX operations: controller 2691, controller_steady 1734, plant_rk4 4534, plant_output 1179, sample 7272, sample_steady 6316, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
  *
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "ccd230f916466f37"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "3f8f639b75802036"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */
@@ -43,7 +43,7 @@ extern "C" {
 #define FJR_PLANAR4_CIRCLE_S3_C2_NREF 10    /* reference [qd; dqd; ddqd; lambda_d] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NDIAG 25  /* diagnostics [theta_d; rho; beta; e5; e6; dq_used; dtheta_used; guard] */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NLOG 68    /* one simulation log row: true signals, tau, diag, true phi, tau applied, measured */
-#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 282    /* largest work array of any generated function */
+#define FJR_PLANAR4_CIRCLE_S3_C2_SZ_W 281    /* largest work array of any generated function */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_THETA_D 0  /* theta_d (4) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_RHO 4  /* rho (3) in diag */
 #define FJR_PLANAR4_CIRCLE_S3_C2_DIAG_BETA 7  /* beta (3) in diag */

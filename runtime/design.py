@@ -88,7 +88,7 @@ def _D(config: Config, q: np.ndarray, theta: np.ndarray, p: np.ndarray) -> np.nd
     robot, sigma = config.robot, config.chosen_sigma
     x = ca.SX.sym("q", robot.n)
     D, _ = D_and_g(robot, Split.from_sigma(robot.n, sigma), x, ca.DM.zeros(robot.n), theta[list(sigma)], p)
-    return np.array(ca.Function("D", [x], [D])(q))
+    return np.array(ca.Function("D", [x], [D.matrix])(q))
 
 
 def _list(values) -> str:

@@ -54,7 +54,7 @@ def test_reduced_dynamics_8_11_12_agree_with_the_full_model(samples, sigma):
     D, g = dyn.D_and_g(ROBOT, sp, q_s, dq_s, th_s[s], p_s)
     ddq_s = dyn.sigma_accelerations(ROBOT, sp, q_s, dq_s, ddq[a], p_s)
     lam8 = dyn.contact_force(ROBOT, sp, q_s, ddq, dq_s, th_s, p_s)
-    f = _f(ddq, lam, D, g, ddq_s, lam8)
+    f = _f(ddq, lam, D.matrix, g, ddq_s, lam8)
     for x, p in samples:
         q, dq, th = x[:2], x[2:4], x[4:6]
         A, L, Dv, gv, As, L8 = (np.array(v) for v in f(q, dq, th, p))
@@ -146,3 +146,41 @@ def test_velocity_term_takes_a_velocity_that_depends_on_q(samples):
     for x, p in samples:
         got, v = (np.array(a).ravel() for a in f(x[:2], x[2:4], x[4:6], p))
         np.testing.assert_allclose(got, ref.Jdot_t_dq(x[:2], v, p), rtol=1e-14, atol=1e-14)
+
+
+@pytest.mark.parametrize("n,surfaces,sigma", [(3, ("line", "orientation"), (1, 2)), (4, ("circle",), (2,)),
+                                              (5, ("line",), (4,)), (6, ("line",), (1,))])
+def test_D_is_the_tangent_space_inertia_over_K_and_its_solves_and_guards_are_D_s(n, surfaces, sigma):
+    """D = K_alpha^-1 N^T M N, N = [I; -J_sigma^-T J_alpha^T] built here in NumPy from M and J, and
+    D's products, solves and guard values against NumPy's on it (D of 1 x 1 to 5 x 5: the adjugate
+    and the LDL^T paths). S is symmetric to the bit, which the LDL^T relies on."""
+    from codegen.layout import GUARDS
+    from codegen.robots.planar import planar_chain
+    r = planar_chain(n, surfaces)
+    sp = dyn.Split.from_sigma(n, sigma)
+    a, s = list(sp.alpha), list(sp.sigma)
+    na = len(a)
+    q, p = ca.SX.sym("q", n), ca.SX.sym("p", r.n_p)
+    u, w = ca.SX.sym("u", na), ca.SX.sym("w", na)
+    D, _ = dyn.D_and_g(r, sp, q, ca.DM.zeros(n), ca.DM.zeros(len(s)), p)
+    J = dyn.constraint_jacobian(r, q, p)
+    f = ca.Function("f", [q, p, u, w], [r.mass_matrix(q, p), J, r.stiffness(p), D.S, D.matrix, D.times(u),
+                                        D.solve(u), D.solve_T(w), dyn.guard_values(J, sp, D, r.constraint(q, p))])
+    rng = np.random.default_rng(n)
+    for _ in range(20):
+        pv, x = rng.uniform(0.5, 1.5, r.n_p), rng.uniform(0.2, 1.2, n)
+        uv, wv = rng.normal(size=na), rng.normal(size=na)
+        M, Jv, K, S, Dm, Du, Dinv_u, DinvT_w, guard = (np.array(o) for o in f(x, pv, uv, wv))
+        N = np.zeros((n, na))
+        N[a, :] = np.eye(na)
+        N[s, :] = -np.linalg.solve(Jv[s, :].T, Jv[a, :].T)
+        D_np = (N.T @ M @ N) / K.ravel()[a, None]
+        np.testing.assert_array_equal(S, S.T)
+        np.testing.assert_allclose(Dm, D_np, rtol=1e-11, atol=1e-13 * np.abs(D_np).max())
+        np.testing.assert_allclose(Du.ravel(), D_np @ uv, rtol=1e-11, atol=1e-13 * np.abs(D_np @ uv).max())
+        for got, want in ((Dinv_u, np.linalg.solve(D_np, uv)), (DinvT_w, np.linalg.solve(D_np.T, wv))):
+            np.testing.assert_allclose(got.ravel(), want, rtol=0, atol=1e-13 * np.linalg.cond(D_np) * np.abs(want).max())
+        g = dict(zip(GUARDS, guard.ravel()))
+        det, rel = abs(np.linalg.det(D_np)), 1e-13 * np.linalg.cond(D_np)
+        assert g["det_D_min"] == pytest.approx(det, rel=rel)
+        assert g["D_ratio_min"] == pytest.approx(det / np.prod(np.abs(np.diag(D_np))), rel=rel)

@@ -120,3 +120,20 @@ def test_a_solve_divides_once_per_matrix():
     A, B, C = ca.SX.sym("A", 2, 2), ca.SX.sym("B", 2), ca.SX.sym("C", 2)
     f = ca.Function("f", [A, B, C], [linalg.solve(A, B), linalg.solve(A, C)], {"cse": True})
     assert _ops(f, ca.OP_DIV) == 1
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 6])
+def test_a_factored_spd_matrix_solves_and_gives_its_det(n):
+    """One factorisation, several right-hand sides and det A, on the adjugate and the LDL^T paths."""
+    A, B = ca.SX.sym("A", n, n), ca.SX.sym("B", n, 3)
+    F = linalg.SPD(A)
+    f = ca.Function("f", [A, B], [F.solve(B[:, 0]), F.solve(B[:, 1:]), F.det()])
+    rng = np.random.default_rng(n)
+    for _ in range(50):
+        G = rng.normal(size=(n, n))
+        S, Bv = G @ G.T + 0.1 * np.eye(n), rng.normal(size=(n, 3))
+        x0, x12, d = (np.array(v) for v in f(S, Bv))
+        tol = 1e-14 * np.linalg.cond(S)
+        np.testing.assert_allclose(np.hstack([x0, x12]), np.linalg.solve(S, Bv), rtol=0,
+                                   atol=tol * np.abs(np.linalg.solve(S, Bv)).max())
+        assert d.item() == pytest.approx(np.linalg.det(S), rel=1e-12)

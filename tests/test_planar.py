@@ -49,7 +49,7 @@ def test_reduced_dynamics_hold_for_chains(n, surfaces, sigma):
     ddq, lam = dyn.augmented_accelerations(r, q, dq, th, p, ca.DM([0, 0]))
     D, g = dyn.D_and_g(r, sp, q, dq, th[list(sigma)], p)
     lam8 = dyn.contact_force(r, sp, q, ddq, dq, th, p)
-    f = ca.Function("f", [q, dq, th, p], [ddq, lam, D, g, lam8])
+    f = ca.Function("f", [q, dq, th, p], [ddq, lam, D.matrix, g, lam8])
     rng = np.random.default_rng(n)
     for _ in range(20):
         pv = rng.uniform(0.5, 1.5, r.n_p)

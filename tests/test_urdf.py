@@ -471,7 +471,7 @@ def test_the_default_guards_let_a_7_dof_arm_run_where_its_det_D_is_1e_30():
     J = constraint_jacobian(robot, q, p)
     D, _ = D_and_g(robot, sp, q, ca.DM.zeros(7), ca.DM.zeros(1), p)
     got = dict(zip(GUARDS, np.array(ca.Function("g", [q], [guard_values(J, sp, D, robot.constraint(q, p))])(q0)).ravel()))
-    Dv = np.array(ca.Function("D", [q], [D])(q0))
+    Dv = np.array(ca.Function("D", [q], [D.matrix])(q0))
     Jv = np.array(ca.Function("J", [q], [J])(q0)).ravel()
     assert got["det_D_min"] < 1e-25  # what the old absolute default judged
     assert got["D_ratio_min"] == pytest.approx(np.linalg.det(Dv) / np.prod(np.diag(Dv)), rel=1e-9)
