@@ -92,16 +92,18 @@ def test_M_h_and_the_frame_pose_match_pinocchio_on_a_random_chain(seed):
 
 @pytest.mark.parametrize("seed", [1, 2])
 def test_the_frame_acceleration_at_rest_accelerations_is_the_derivative_of_its_jacobian(seed):
-    """J'(q, q') q' of the frame's origin against AD of J along q', with a slide in the chain."""
+    """J'(q, q') q' of the frame's origin against AD of J along q', with a slide in the chain, under
+    a gravity of any direction and size: the bias shares RNEA's forward pass and takes gravity out."""
     urdf, joints = _random_chain(seed)
     chain = serial_chain(urdf, joints, "tool")
     n = len(joints)
-    q, dq = ca.SX.sym("q", n), ca.SX.sym("dq", n)
+    q, dq, gravity = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("g", 3)
     J = ca.jacobian(frame_pose(chain, q)[:3, 3], q)
-    f = ca.Function("f", [q, dq], [frame_acceleration_bias(chain, q, dq), ca.jtimes(J @ dq, q, dq)])
+    f = ca.Function("f", [q, dq, gravity], [frame_acceleration_bias(chain, q, dq, gravity),
+                                            ca.jtimes(J @ dq, q, dq)])
     rng = np.random.default_rng(seed)
     for _ in range(100):
-        ours, ad = f(rng.uniform(-np.pi, np.pi, n), rng.normal(size=n) * 2)
+        ours, ad = f(rng.uniform(-np.pi, np.pi, n), rng.normal(size=n) * 2, rng.normal(size=3) * 10)
         np.testing.assert_allclose(np.array(ours), np.array(ad), rtol=1e-12, atol=1e-11)
 
 

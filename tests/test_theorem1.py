@@ -54,22 +54,25 @@ def _rho(rho1, rho2, rho3):
     return rho
 
 
-# Gains that break the symmetries hiding bugs: K3 != K4, eps all different, Q1 not diagonal.
+# Gains that break the symmetries hiding bugs: K3 != K4, eps all different, Q1 not diagonal; and
+# joints of different stiffness, with which D = K^-1 S is not symmetric (D^-T != D^-1).
 CASES = {
     "paper_two_link": ("paper_fig4.toml", dict(
         K1=(6.0,), K2=(11.0,), K3=(4.0,), K4=(13.0,), eps=(0.7, 0.5, 2.0),
-        Q1=np.array([[2.0, 0.4], [0.4, 0.5]]), rho=_rho(2.0, 3.0, 3e4))),
+        Q1=np.array([[2.0, 0.4], [0.4, 0.5]]), rho=_rho(2.0, 3.0, 3e4)), {}),
     "three_link_wall": ("three_link_wall.toml", dict(
         K1=(30.0, 45.0), K2=(12.0, 9.0), K3=(3.0, 5.0), K4=(11.0, 7.0), eps=(0.9, 0.4, 0.6),
-        Q1=np.diag([2.0, 1.0, 0.5, 0.3]) + 0.1, rho=_rho(2.0, 6.0, 90.0))),
+        Q1=np.diag([2.0, 1.0, 0.5, 0.3]) + 0.1, rho=_rho(2.0, 6.0, 90.0)), {"k2": 3.0}),
 }
 
 
 def _exact(name):
     """The case's config with the model equal to the plant, no bumpless start, and its gains."""
-    path, gains = CASES[name]
+    path, gains, plant = CASES[name]
     c = load_config(ROOT / "configs" / path)
-    return replace(c, mismatch=0.0, control=replace(c.control, start_time=0.0, **gains))
+    values = {**dict(zip(c.robot.param_names, c.plant)), **plant}
+    return replace(c, plant=tuple(values[k] for k in c.robot.param_names), mismatch=0.0,
+                   control=replace(c.control, start_time=0.0, **gains))
 
 
 def _D(robot, config, q, p, K):

@@ -228,16 +228,18 @@ def _motions(chain: SerialChain, X: list[tuple[ca.SX, ca.SX]], dq: ca.SX, ddq: c
     return out
 
 
-def frame_acceleration_bias(chain: SerialChain, q: ca.SX, dq: ca.SX) -> ca.SX:
+def frame_acceleration_bias(chain: SerialChain, q: ca.SX, dq: ca.SX, gravity: ca.SX) -> ca.SX:
     """J'(q, q') q' of the frame's origin: its acceleration at q'' = 0 and no gravity, in the root's
-    frame (the same w and w' as :func:`rnea`'s at q'' = 0, which CSE shares)."""
+    frame. The forward pass is :func:`rnea`'s own at q'' = 0 (CSE shares it), whose accelerations
+    are linear in the root's: a root accelerating at -gravity adds R^T (-gravity) to the last
+    frame's, and that is taken off again here."""
     X = _local(chain, q)
-    w, dw, a = _motions(chain, X, dq, None, ca.SX.zeros(3))[-1]
+    w, dw, a = _motions(chain, X, dq, ca.SX.zeros(len(chain.joints)), -gravity)[-1]
     R_root = ca.SX.eye(3)
     for R, _ in X:
         R_root = R_root @ R
     c = ca.SX(chain.frame_p)
-    return R_root @ (a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c)))
+    return R_root @ (a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))) + gravity
 
 
 def rnea(chain: SerialChain, q: ca.SX, dq: ca.SX, ddq: ca.SX, gravity: ca.SX,

@@ -364,8 +364,9 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
         payload = (v["payload"], ca.SX(chain.frame_p))
         T = recursive.frame_pose(chain, q)
         M = recursive.crba(chain, q, payload)
-        rigid = recursive.rnea(chain, q, dq, ca.SX.zeros(n), ca.vertcat(0, 0, -v["g"]), payload)
-        x_bias = recursive.frame_acceleration_bias(chain, q, dq)
+        gravity = ca.vertcat(0, 0, -v["g"])
+        rigid = recursive.rnea(chain, q, dq, ca.SX.zeros(n), gravity, payload)
+        x_bias = recursive.frame_acceleration_bias(chain, q, dq, gravity)
         x_jacobian = recursive.frame_jacobian(chain, q)
     x, R = T[:3, 3], T[:3, :3]
     friction = ca.vertcat(*(v[f"c{j}"] for j in range(1, n + 1))) * dq
