@@ -30,7 +30,6 @@ import casadi as ca
 import numpy as np
 from scipy.optimize import linprog
 
-from codegen import linalg
 from codegen.dynamics import D_and_g, augmented_accelerations
 from codegen.functions import SymbolicModel, joint_diagonals
 from codegen.layout import RHO_ALLOWED, RHO_SIGNALS, plant_state_layout
@@ -54,8 +53,8 @@ def _terms(structure: Structure) -> ca.Function:
     a, s = list(sp.alpha), list(sp.sigma)
     D, g = D_and_g(r, sp, q, dq, th[s], p)
     Dh, gh = D_and_g(r, sp, q, dq, th[s], ph)
-    eta1 = (D - Dh) @ ddq[a] + g - gh
-    ddq_model = linalg.solve(Dh, th[a] - gh)
+    eta1 = D.times(ddq[a]) - Dh.times(ddq[a]) + g - gh
+    ddq_model = Dh.solve(th[a] - gh)
     return ca.Function("terms", [x, p, ph, p_sim], [eta1, ddq_model], ["x", "p_plant", "p_model", "p_sim"],
                        ["eta1", "ddq_model"])
 
