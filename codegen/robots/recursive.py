@@ -298,12 +298,15 @@ def crba(chain: SerialChain, q: ca.SX, point_mass: tuple[ca.SX, ca.SX] | None = 
             I = I + mp * (ca.dot(cp, cp) * ca.SX.eye(3) - cp @ cp.T)
         comp.append([m, h, I])
     for i in reversed(range(1, nj)):
-        R, p = X[i]
+        j = chain.joints[i]
+        p = X[i][1]
         m, h, I = comp[i]
-        # composite i moved into joint i-1's frame: h' = m p + R h, I' about the new origin
-        Rh = R @ h
-        I_rot = R @ I @ R.T
-        I_new = I_rot - _skew(p) @ _skew(Rh) - _skew(Rh) @ _skew(p) - m * _skew(p) @ _skew(p)
+        # composite i moved into joint i-1's frame: h' = m p + R h, and I' about the new origin,
+        # R I R^T - [p]x[Rh]x - [Rh]x[p]x - m [p]x[p]x with [a]x[b]x = b a^T - (a . b) 1, on one
+        # triangle; R = R0 R(axis, q_i) is applied one factor at a time
+        Rh, I_rot = _rotated(j, q[i], h, I)
+        I_new = _symmetric(lambda a, b: I_rot[a, b] - (Rh[a] * p[b] + p[a] * Rh[b]) - m * (p[a] * p[b])
+                           + (2 * ca.dot(p, Rh) + m * ca.dot(p, p) if a == b else 0))
         comp[i - 1] = [comp[i - 1][0] + m, comp[i - 1][1] + m * p + Rh, comp[i - 1][2] + I_new]
     M = ca.SX(nj, nj)
     for i in range(nj):
@@ -325,5 +328,36 @@ def crba(chain: SerialChain, q: ca.SX, point_mass: tuple[ca.SX, ca.SX] | None = 
     return M
 
 
-def _skew(v: ca.SX) -> ca.SX:
-    return ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
+def _symmetric(entry) -> ca.SX:
+    """The symmetric 3 x 3 matrix with lower-triangle entries ``entry(a, b)``, b <= a."""
+    S = ca.SX(3, 3)
+    for a in range(3):
+        for b in range(a + 1):
+            S[a, b] = S[b, a] = entry(a, b)
+    return S
+
+
+def _rotated(j: Joint, qi: ca.SX, h: ca.SX, I: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """R h and R I R^T for joint j's R = R0 R(axis, q_i) and a symmetric I: a coordinate axis's
+    rotation turns one plane of h and I (a handful of products of cos and sin), then the fixed R0."""
+    if j.revolute:
+        k = int(np.argmax(np.abs(j.axis)))
+        if abs(abs(j.axis[k]) - 1.0) < 1e-15:
+            c, s = ca.cos(qi), ca.sin(qi) if j.axis[k] > 0 else -ca.sin(qi)
+            a, b = (k + 1) % 3, (k + 2) % 3
+            h = ca.vertcat(*[{a: c * h[a] - s * h[b], b: s * h[a] + c * h[b], k: h[k]}[r] for r in range(3)])
+            cc, ss, cs = c * c, s * s, c * s
+            u = cs * I[a, b]
+            plane = {(a, a): cc * I[a, a] - 2 * u + ss * I[b, b], (b, b): ss * I[a, a] + 2 * u + cc * I[b, b],
+                     (b, a): cs * (I[a, a] - I[b, b]) + (cc - ss) * I[a, b],
+                     (a, k): c * I[a, k] - s * I[b, k], (b, k): s * I[a, k] + c * I[b, k], (k, k): I[k, k]}
+            I = _symmetric(lambda r, t: plane.get((r, t), plane.get((t, r))))
+        else:
+            Rq = _rotation(j.axis, ca.cos(qi), ca.sin(qi))
+            h, T = Rq @ h, Rq @ I
+            I = _symmetric(lambda r, t: ca.dot(T[r, :].T, Rq[t, :].T))
+    if np.array_equal(j.R, np.eye(3)):
+        return h, I
+    R0 = ca.SX(j.R)
+    T = R0 @ I
+    return R0 @ h, _symmetric(lambda r, t: ca.dot(T[r, :].T, R0[t, :].T))
