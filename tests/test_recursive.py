@@ -7,7 +7,8 @@ import numpy as np
 import pinocchio as pin  # the PyPI wheel `pin`, numeric only: the independent reference
 import pytest
 
-from codegen.robots.recursive import NotSerial, crba, frame_acceleration_bias, frame_pose, rnea, serial_chain
+from codegen.robots.recursive import (NotSerial, crba, frame_acceleration_bias, frame_point, frame_point_gradient,
+                                      frame_pose, rnea, serial_chain)
 from codegen.robots.urdf import urdf_arm
 
 LIMIT = 1e-10
@@ -91,20 +92,26 @@ def test_M_h_and_the_frame_pose_match_pinocchio_on_a_random_chain(seed):
 
 
 @pytest.mark.parametrize("seed", [1, 2])
-def test_the_frame_acceleration_at_rest_accelerations_is_the_derivative_of_its_jacobian(seed):
-    """J'(q, q') q' of the frame's origin against AD of J along q', with a slide in the chain, under
-    a gravity of any direction and size: the bias shares RNEA's forward pass and takes gravity out."""
+def test_the_frame_point_its_gradient_and_its_acceleration_bias_match_the_pose_and_AD(seed):
+    """The frame's origin by Horner's rule against the pose's, (dx/dq)^T g against AD's, and
+    g . J'(q, q') q' against AD of J along q', with a slide in the chain, a random g, and a gravity
+    of any direction and size: the bias shares RNEA's forward pass and takes gravity out."""
     urdf, joints = _random_chain(seed)
     chain = serial_chain(urdf, joints, "tool")
     n = len(joints)
-    q, dq, gravity = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("g", 3)
-    J = ca.jacobian(frame_pose(chain, q)[:3, 3], q)
-    f = ca.Function("f", [q, dq, gravity], [frame_acceleration_bias(chain, q, dq, gravity),
-                                            ca.jtimes(J @ dq, q, dq)])
+    q, dq, gravity, g = ca.SX.sym("q", n), ca.SX.sym("dq", n), ca.SX.sym("gravity", 3), ca.SX.sym("g", 3)
+    x = frame_pose(chain, q)[:3, 3]
+    J = ca.jacobian(x, q)
+    f = ca.Function("f", [q, dq, gravity, g],
+                    [frame_point(chain, q)[0], x, frame_point_gradient(chain, q, g), J.T @ g,
+                     frame_acceleration_bias(chain, q, dq, gravity, g), ca.dot(g, ca.jtimes(J @ dq, q, dq))])
     rng = np.random.default_rng(seed)
     for _ in range(100):
-        ours, ad = f(rng.uniform(-np.pi, np.pi, n), rng.normal(size=n) * 2, rng.normal(size=3) * 10)
-        np.testing.assert_allclose(np.array(ours), np.array(ad), rtol=1e-12, atol=1e-11)
+        point, pose, grad, grad_ad, bias, bias_ad = (np.array(v) for v in f(
+            rng.uniform(-np.pi, np.pi, n), rng.normal(size=n) * 2, rng.normal(size=3) * 10, rng.normal(size=3)))
+        np.testing.assert_allclose(point, pose, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(grad, grad_ad, rtol=1e-12, atol=1e-13)
+        np.testing.assert_allclose(bias, bias_ad, rtol=1e-12, atol=1e-11)
 
 
 def _branching() -> str:

@@ -228,18 +228,47 @@ def _motions(chain: SerialChain, X: list[tuple[ca.SX, ca.SX]], dq: ca.SX, ddq: c
     return out
 
 
-def frame_acceleration_bias(chain: SerialChain, q: ca.SX, dq: ca.SX, gravity: ca.SX) -> ca.SX:
-    """J'(q, q') q' of the frame's origin: its acceleration at q'' = 0 and no gravity, in the root's
-    frame. The forward pass is :func:`rnea`'s own at q'' = 0 (CSE shares it), whose accelerations
-    are linear in the root's: a root accelerating at -gravity adds R^T (-gravity) to the last
-    frame's, and that is taken off again here."""
-    X = _local(chain, q)
-    w, dw, a = _motions(chain, X, dq, ca.SX.zeros(len(chain.joints)), -gravity)[-1]
-    R_root = ca.SX.eye(3)
-    for R, _ in X:
-        R_root = R_root @ R
+def frame_point(chain: SerialChain, q: ca.SX) -> tuple[ca.SX, list[ca.SX]]:
+    """The frame's origin x in the root's frame and, for each joint i, x - o_i in joint i's own
+    frame, by Horner's rule from the frame inwards (v = p_i + R_i v): no product of rotations."""
+    v = ca.SX(chain.frame_p)
+    arms: list[ca.SX] = []
+    for R, p in reversed(_local(chain, q)):
+        arms.insert(0, v)
+        v = p + R @ v
+    return v, arms
+
+
+def _gradients_in_joint_frames(chain: SerialChain, q: ca.SX, grad: ca.SX) -> list[ca.SX]:
+    """A root-frame vector in each joint's frame, R_i^T ... R_1^T grad, root outwards."""
+    out = []
+    for R, _ in _local(chain, q):
+        grad = R.T @ grad
+        out.append(grad)
+    return out
+
+
+def frame_point_gradient(chain: SerialChain, q: ca.SX, grad: ca.SX) -> ca.SX:
+    """(dx/dq)^T grad, n x 1, for the frame's origin x and a root-frame vector grad: a hinge's entry
+    is grad . (z_i x (x - o_i)) and a slide's grad . z_i, each taken in joint i's own frame."""
+    _, arms = frame_point(chain, q)
+    out = []
+    for j, g, arm in zip(chain.joints, _gradients_in_joint_frames(chain, q, grad), arms):
+        z = ca.SX(j.axis)
+        out.append(ca.dot(g, ca.cross(z, arm)) if j.revolute else ca.dot(g, z))
+    return ca.vertcat(*out)
+
+
+def frame_acceleration_bias(chain: SerialChain, q: ca.SX, dq: ca.SX, gravity: ca.SX, grad: ca.SX) -> ca.SX:
+    """grad . J'(q, q') q' for the frame's origin and a root-frame vector grad: grad along the
+    origin's acceleration at q'' = 0 and no gravity. The forward pass is :func:`rnea`'s own at
+    q'' = 0 (CSE shares it), whose accelerations are linear in the root's: a root accelerating
+    at -gravity adds -gravity to the frame's, and grad . gravity takes it off again. grad is
+    carried into the last joint's frame rather than the acceleration into the root's."""
+    w, dw, a = _motions(chain, _local(chain, q), dq, ca.SX.zeros(len(chain.joints)), -gravity)[-1]
     c = ca.SX(chain.frame_p)
-    return R_root @ (a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))) + gravity
+    g = _gradients_in_joint_frames(chain, q, grad)[-1]
+    return ca.dot(g, a + ca.cross(dw, c) + ca.cross(w, ca.cross(w, c))) + ca.dot(grad, gravity)
 
 
 def rnea(chain: SerialChain, q: ca.SX, dq: ca.SX, ddq: ca.SX, gravity: ca.SX,

@@ -354,11 +354,12 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     p = ca.SX.sym("p", len(names))
     v = dict(zip(names, ca.vertsplit(p)))
     try:
-        chain = recursive.serial_chain(text, joints, contact)
+        chain: recursive.SerialChain | None = recursive.serial_chain(text, joints, contact)
     except recursive.NotSerial as exc:
         log.info("the joints are no serial chain (%s): the dynamics come from adam's tree algorithms", exc)
+        chain = None
         T, M, rigid = _tree_dynamics(text, joints, contact, q, dq, v)
-        x_bias = None
+        x = T[:3, 3]
     else:
         # The payload, a point mass at the contact frame's origin, rides on the last joint's body.
         payload = (v["payload"], ca.SX(chain.frame_p))
@@ -366,15 +367,14 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
         M = recursive.crba(chain, q, payload)
         gravity = ca.vertcat(0, 0, -v["g"])
         rigid = recursive.rnea(chain, q, dq, ca.SX.zeros(n), gravity, payload)
-        x_bias = recursive.frame_acceleration_bias(chain, q, dq, gravity)
-        x_jacobian = recursive.frame_jacobian(chain, q)
-    x, R = T[:3, 3], T[:3, :3]
+        x = recursive.frame_point(chain, q)[0]
+    R = T[:3, :3]
     friction = ca.vertcat(*(v[f"c{j}"] for j in range(1, n + 1))) * dq
     h = rigid + friction
     rows, normals, biases, gradients = [], [], [], []
     # Each row's normal: the gradient of its phi in the TCP, taken at a free point and moved to the TCP.
     point = ca.SX.sym("x", 3)
-    dx = (ca.jacobian(x, q) if x_bias is None else x_jacobian) @ dq
+    dx = (ca.jacobian(x, q) if chain is None else recursive.frame_jacobian(chain, q)) @ dq
     for k, s in enumerate(surfaces, 1):
         sp = {name: v[f"s{k}_{name}"] for name in SURFACES[s].params}
         rows += SURFACES[s].phi(x, R, sp)
@@ -382,9 +382,10 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
             H, grad = ca.hessian(row, point)
             normals.append(ca.substitute(grad, point, x))
             # J'^T q' of a row of the TCP alone: grad phi . x'' at q'' = 0, plus x'^T (d2 phi / dx2) x'.
-            if x_bias is not None:
-                biases.append(ca.substitute(ca.dot(grad, x_bias) + dx.T @ H @ dx, point, x))
-                gradients.append(ca.substitute(x_jacobian.T @ grad, point, x))
+            if chain is not None:
+                biases.append(ca.substitute(recursive.frame_acceleration_bias(chain, q, dq, gravity, grad)
+                                            + dx.T @ H @ dx, point, x))
+                gradients.append(ca.substitute(recursive.frame_point_gradient(chain, q, grad), point, x))
 
     f_M = ca.Function("M", [q, p], [M], {"cse": True})
     f_h = ca.Function("h", [q, dq, p], [h], {"cse": True})
@@ -393,7 +394,7 @@ def _build(urdf: str, joints: tuple[str, ...], tool: str, surfaces: tuple[str, .
     f_x = ca.Function("tcp", [q], [x], {"cse": True})
     f_normals = ca.Function("normals", [q, p], [ca.horzcat(*normals)], {"cse": True})
     # A row of the tool's orientation ("normal") depends on R too: its J and J'^T q' are left to AD.
-    touches = x_bias is not None and all(SURFACES[s].touches for s in surfaces)
+    touches = chain is not None and all(SURFACES[s].touches for s in surfaces)
     f_bias = ca.Function("bias", [q, dq, p], [ca.vertcat(*biases)], {"cse": True}) if touches else None
     f_J = ca.Function("J", [q, p], [ca.horzcat(*gradients)], {"cse": True}) if touches else None
     diag = {key: ca.Function(key, [p], [ca.vertcat(*(v[f"{key}{j}"] for j in range(1, n + 1)))])
