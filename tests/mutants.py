@@ -232,6 +232,8 @@ MUTANTS = (
            ("tests/test_recursive.py",)),
     Mutant("CRBA shifts a composite's inertia the wrong way", "codegen/robots/recursive.py",
            "- m * (p[a] * p[b])", "+ m * (p[a] * p[b])", ("tests/test_recursive.py",)),
+    Mutant("a joint along -e_k turns as one along +e_k", "codegen/robots/recursive.py",
+           "self.s = self.sin if joint.axis[k] > 0 else -self.sin", "self.s = self.sin", ("tests/test_recursive.py",)),
     Mutant("CRBA turns a composite's inertia the wrong way about its joint", "codegen/robots/recursive.py",
            "(b, a): cs * (I[a, a] - I[b, b])", "(b, a): cs * (I[b, b] - I[a, a])", ("tests/test_recursive.py",)),
     Mutant("a skewed joint axis turns the other way", "codegen/robots/recursive.py",

@@ -168,14 +168,60 @@ def _rotation(axis: np.ndarray, c: ca.SX, s: ca.SX) -> ca.SX:
     return c * ca.SX.eye(3) + s * K + (1 - c) * ca.SX(np.outer(axis, axis))
 
 
-def _local(chain: SerialChain, q: ca.SX) -> list[tuple[ca.SX, ca.SX]]:
+class Turn:
+    """Joint i's rotation in the previous joint's frame, R = R0 R(axis, q_i), applied to vectors
+    one factor at a time: a coordinate axis's R(axis, q_i) turns one plane (four products of cos
+    and sin), and the fixed R0 is skipped where it is the identity. ``T`` is R^T."""
+
+    def __init__(self, joint: Joint, qi: ca.SX, transposed: bool = False):
+        self.joint, self.qi, self.transposed = joint, qi, transposed
+        self.R0 = None if np.array_equal(joint.R, np.eye(3)) else ca.SX(joint.R)
+        self.plane: tuple[int, int, int] | None = None
+        if joint.revolute:
+            k = int(np.argmax(np.abs(joint.axis)))
+            self.c, self.sin = ca.cos(qi), ca.sin(qi)
+            if abs(abs(joint.axis[k]) - 1.0) < 1e-15:
+                # sine of the turn about +e_k: the axis may point along -e_k
+                self.s = self.sin if joint.axis[k] > 0 else -self.sin
+                self.plane = ((k + 1) % 3, (k + 2) % 3, k)
+
+    @property
+    def T(self) -> "Turn":
+        return Turn(self.joint, self.qi, not self.transposed)
+
+    @property
+    def matrix(self) -> ca.SX:
+        """R itself (R^T if transposed), for products of rotations."""
+        R = ca.SX(self.joint.R)
+        if self.joint.revolute:
+            R = R @ _rotation(self.joint.axis, self.c, self.sin)
+        return R.T if self.transposed else R
+
+    def _joint(self, v: ca.SX, sign: int) -> ca.SX:
+        """R(axis, sign q_i) v."""
+        if not self.joint.revolute:
+            return v
+        if self.plane is None:
+            Rq = _rotation(self.joint.axis, self.c, self.sin)
+            return (Rq.T if sign < 0 else Rq) @ v
+        a, b, k = self.plane
+        s = sign * self.s
+        turned = {a: self.c * v[a] - s * v[b], b: s * v[a] + self.c * v[b], k: v[k]}
+        return ca.vertcat(*(turned[r] for r in range(3)))
+
+    def __matmul__(self, v: ca.SX) -> ca.SX:
+        if self.transposed:
+            return self._joint(v if self.R0 is None else self.R0.T @ v, -1)
+        v = self._joint(v, 1)
+        return v if self.R0 is None else self.R0 @ v
+
+
+def _local(chain: SerialChain, q: ca.SX) -> list[tuple[Turn, ca.SX]]:
     """Each joint frame's rotation and origin in the previous one's: X_i = (R0_i R(axis_i, q_i), p0_i)."""
     out = []
     for i, j in enumerate(chain.joints):
-        if j.revolute:
-            out.append((ca.SX(j.R) @ _rotation(j.axis, ca.cos(q[i]), ca.sin(q[i])), ca.SX(j.p)))
-        else:
-            out.append((ca.SX(j.R), ca.SX(j.p) + ca.SX(j.R @ j.axis) * q[i]))
+        p = ca.SX(j.p) if j.revolute else ca.SX(j.p) + ca.SX(j.R @ j.axis) * q[i]
+        out.append((Turn(j, q[i]), p))
     return out
 
 
@@ -183,7 +229,7 @@ def frame_pose(chain: SerialChain, q: ca.SX) -> ca.SX:
     """The frame's 4 x 4 pose in the root's frame."""
     R, p = ca.SX.eye(3), ca.SX.zeros(3)
     for Ri, pi in _local(chain, q):
-        p, R = p + R @ pi, R @ Ri
+        p, R = p + R @ pi, R @ Ri.matrix
     p, R = p + R @ ca.SX(chain.frame_p), R @ ca.SX(chain.frame_R)
     return ca.vertcat(ca.horzcat(R, p), ca.SX([[0, 0, 0, 1]]))
 
@@ -195,7 +241,7 @@ def frame_jacobian(chain: SerialChain, q: ca.SX) -> ca.SX:
     R, p = ca.SX.eye(3), ca.SX.zeros(3)
     axes = []
     for j, (Ri, pi) in zip(chain.joints, _local(chain, q)):
-        p, R = p + R @ pi, R @ Ri
+        p, R = p + R @ pi, R @ Ri.matrix
         axes.append((R @ ca.SX(j.axis), p, j.revolute))
     x = p + R @ ca.SX(chain.frame_p)
     return ca.horzcat(*(ca.cross(z, x - o) if revolute else z for z, o, revolute in axes))
@@ -327,13 +373,12 @@ def crba(chain: SerialChain, q: ca.SX, point_mass: tuple[ca.SX, ca.SX] | None = 
             I = I + mp * (ca.dot(cp, cp) * ca.SX.eye(3) - cp @ cp.T)
         comp.append([m, h, I])
     for i in reversed(range(1, nj)):
-        j = chain.joints[i]
         p = X[i][1]
         m, h, I = comp[i]
         # composite i moved into joint i-1's frame: h' = m p + R h, and I' about the new origin,
         # R I R^T - [p]x[Rh]x - [Rh]x[p]x - m [p]x[p]x with [a]x[b]x = b a^T - (a . b) 1, on one
         # triangle; R = R0 R(axis, q_i) is applied one factor at a time
-        Rh, I_rot = _rotated(j, q[i], h, I)
+        Rh, I_rot = _rotated(X[i][0], h, I)
         I_new = _symmetric(lambda a, b: I_rot[a, b] - (Rh[a] * p[b] + p[a] * Rh[b]) - m * (p[a] * p[b])
                            + (2 * ca.dot(p, Rh) + m * ca.dot(p, p) if a == b else 0))
         comp[i - 1] = [comp[i - 1][0] + m, comp[i - 1][1] + m * p + Rh, comp[i - 1][2] + I_new]
@@ -366,27 +411,23 @@ def _symmetric(entry) -> ca.SX:
     return S
 
 
-def _rotated(j: Joint, qi: ca.SX, h: ca.SX, I: ca.SX) -> tuple[ca.SX, ca.SX]:
-    """R h and R I R^T for joint j's R = R0 R(axis, q_i) and a symmetric I: a coordinate axis's
-    rotation turns one plane of h and I (a handful of products of cos and sin), then the fixed R0."""
-    if j.revolute:
-        k = int(np.argmax(np.abs(j.axis)))
-        if abs(abs(j.axis[k]) - 1.0) < 1e-15:
-            c, s = ca.cos(qi), ca.sin(qi) if j.axis[k] > 0 else -ca.sin(qi)
-            a, b = (k + 1) % 3, (k + 2) % 3
-            h = ca.vertcat(*[{a: c * h[a] - s * h[b], b: s * h[a] + c * h[b], k: h[k]}[r] for r in range(3)])
-            cc, ss, cs = c * c, s * s, c * s
-            u = cs * I[a, b]
-            plane = {(a, a): cc * I[a, a] - 2 * u + ss * I[b, b], (b, b): ss * I[a, a] + 2 * u + cc * I[b, b],
-                     (b, a): cs * (I[a, a] - I[b, b]) + (cc - ss) * I[a, b],
-                     (a, k): c * I[a, k] - s * I[b, k], (b, k): s * I[a, k] + c * I[b, k], (k, k): I[k, k]}
-            I = _symmetric(lambda r, t: plane.get((r, t), plane.get((t, r))))
-        else:
-            Rq = _rotation(j.axis, ca.cos(qi), ca.sin(qi))
-            h, T = Rq @ h, Rq @ I
-            I = _symmetric(lambda r, t: ca.dot(T[r, :].T, Rq[t, :].T))
-    if np.array_equal(j.R, np.eye(3)):
-        return h, I
-    R0 = ca.SX(j.R)
-    T = R0 @ I
-    return R0 @ h, _symmetric(lambda r, t: ca.dot(T[r, :].T, R0[t, :].T))
+def _rotated(R: Turn, h: ca.SX, I: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """R h and R I R^T for a symmetric I, on one triangle: a coordinate axis's turn changes one
+    plane of I (a handful of products of cos and sin), then the fixed R0 acts."""
+    if R.plane is not None:
+        a, b, k = R.plane
+        c, s = R.c, R.s
+        cc, ss, cs = c * c, s * s, c * s
+        u = cs * I[a, b]
+        plane = {(a, a): cc * I[a, a] - 2 * u + ss * I[b, b], (b, b): ss * I[a, a] + 2 * u + cc * I[b, b],
+                 (b, a): cs * (I[a, a] - I[b, b]) + (cc - ss) * I[a, b],
+                 (a, k): c * I[a, k] - s * I[b, k], (b, k): s * I[a, k] + c * I[b, k], (k, k): I[k, k]}
+        I = _symmetric(lambda r, t: plane.get((r, t), plane.get((t, r))))
+    elif R.joint.revolute:
+        Rq = _rotation(R.joint.axis, R.c, R.sin)
+        T = Rq @ I
+        I = _symmetric(lambda r, t: ca.dot(T[r, :].T, Rq[t, :].T))
+    if R.R0 is not None:
+        T = R.R0 @ I
+        I = _symmetric(lambda r, t: ca.dot(T[r, :].T, R.R0[t, :].T))
+    return R @ h, I
