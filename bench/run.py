@@ -305,45 +305,56 @@ def _chain_scenario(lib, n: int):
     return x0, p, p_ctrl, p_hw, ref
 
 
-def _timed_structure(structure, scenario, samples: int, label: str, parts: bool = False) -> dict:
-    """Codegen and first-build time, op counts, library size and C time per closed-loop sample;
-    with ``parts``, also the law alone and the plant step alone in C, and the op split."""
+def _timed_structures(cases, samples: int, parts: bool = False, repeats: int = 7) -> list[dict]:
+    """Codegen and first-build time, op counts, library size and C time per closed-loop sample, per
+    ``(structure, scenario, label)`` case; with ``parts``, also the law alone and the plant step
+    alone in C, and the op split. Every case is built before any is timed, and the repeats of
+    the cases interleave: on this shared machine a loop timed right after a compile has run at
+    twice its time, and that now falls on all the cases alike, not on the one built last."""
     import tempfile
 
     from codegen.emit import generate
     from runtime.library import load
-    with tempfile.TemporaryDirectory() as d:
+    ready = []
+    for structure, scenario, label in cases:
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            generate(structure, Path(d))
+            t_gen = time.perf_counter() - t0
+        m = SymbolicModel.of(structure)
+        ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions(),
+               "controller_steady": controller(m, steady=True).n_instructions()}
+        said: list[str] = []
         t0 = time.perf_counter()
-        generate(structure, Path(d))
-        t_gen = time.perf_counter() - t0
-    m = SymbolicModel.of(structure)
-    ops = {"controller": controller(m).n_instructions(), "plant_rk4": plant_rk4(m).n_instructions(),
-           "controller_steady": controller(m, steady=True).n_instructions()}
-    said: list[str] = []
-    t0 = time.perf_counter()
-    lib = load(structure, say=said.append)
-    t_load = time.perf_counter() - t0 if said else None  # None: committed, or built by an earlier run
-    x0, p, p_ctrl, p_hw, ref1 = scenario(lib)
-    refs = np.repeat(ref1, samples, axis=0)
-    p_sim = np.array([1e-4, 20.0, 20.0])
-    lay = lib.manifest.layouts
-    times, out = timed(lambda: lib.simulate(samples, 1, x0, np.zeros(lay["state"].size),
-                                            np.zeros(lay["hardware_state"].size), refs, p, p, p_ctrl, p_sim,
-                                            p_hw), 7)
-    assert len(out[1]) == samples, f"{label}: the timing loop stopped early ({out[0]})"
-    row = {"n": m.robot.n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
-           "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"],
-           "library_bytes": lib.path.stat().st_size,
-           "c_sample_median_s": float(np.median(times)) / samples,
-           "c_sample_min_s": float(np.min(times)) / samples}
-    if parts:
-        x, xk = out[3], out[4]
-        meas = np.concatenate([x, np.ones(m.robot.m)])  # the plant's q, q', theta, theta' and lambda = lambda_d
-        calls = {"controller": [meas, ref1[0], xk, p, p_ctrl], "controller_steady": [meas, ref1[0], xk, p, p_ctrl],
-                 "plant_rk4": [x, np.zeros(m.robot.n), p, p_sim]}
-        row["c_call_ns"] = {fn: function_time(lib, fn, args) for fn, args in calls.items()}
-        row["ops_parts"] = op_split(m)
-    return row
+        lib = load(structure, say=said.append)
+        t_load = time.perf_counter() - t0 if said else None  # None: committed, or built by an earlier run
+        x0, p, p_ctrl, p_hw, ref1 = scenario(lib)
+        lay = lib.manifest.layouts
+        args = (samples, 1, x0, np.zeros(lay["state"].size), np.zeros(lay["hardware_state"].size),
+                np.repeat(ref1, samples, axis=0), p, p, p_ctrl, np.array([1e-4, 20.0, 20.0]), p_hw)
+        row = {"n": m.robot.n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
+               "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"], "library_bytes": lib.path.stat().st_size}
+        ready.append((row, m, lib, args, p, p_ctrl, ref1, label))
+    times: list[list[float]] = [[] for _ in ready]
+    outs: list[object] = [None] * len(ready)
+    for _ in range(repeats):
+        for k, (_, _, lib, args, *_rest) in enumerate(ready):
+            t0 = time.perf_counter()
+            outs[k] = lib.simulate(*args)
+            times[k].append(time.perf_counter() - t0)
+    rows = []
+    for (row, m, lib, args, p, p_ctrl, ref1, label), t, out in zip(ready, times, outs):
+        assert len(out[1]) == samples, f"{label}: the timing loop stopped early ({out[0]})"
+        row.update(c_sample_median_s=float(np.median(t)) / samples, c_sample_min_s=float(np.min(t)) / samples)
+        if parts:
+            x, xk = out[3], out[4]
+            meas = np.concatenate([x, np.ones(m.robot.m)])  # the plant's q, q', theta, theta' and lambda = lambda_d
+            calls = {"controller": [meas, ref1[0], xk, p, p_ctrl], "controller_steady": [meas, ref1[0], xk, p, p_ctrl],
+                     "plant_rk4": [x, np.zeros(m.robot.n), p, args[-2]]}
+            row["c_call_ns"] = {fn: function_time(lib, fn, a) for fn, a in calls.items()}
+            row["ops_parts"] = op_split(m)
+        rows.append(row)
+    return rows
 
 
 def function_time(lib, fn: str, inputs: list[np.ndarray], calls: int = 20000) -> dict:
@@ -376,8 +387,8 @@ def op_split(m: SymbolicModel) -> dict:
 def scaling(sizes=(2, 3, 4, 5, 7), samples: int = 2000) -> list[dict]:
     """Codegen and build time, op counts, library size and C time per sample for n-link chains."""
     from codegen.spec import Structure
-    return [_timed_structure(Structure(robot="planar", sigma=(n - 1,), n_xc=2, n_links=n, surfaces=("line",)),
-                             lambda lib, n=n: _chain_scenario(lib, n), samples, f"n={n}") for n in sizes]
+    return _timed_structures([(Structure(robot="planar", sigma=(n - 1,), n_xc=2, n_links=n, surfaces=("line",)),
+                               lambda lib, n=n: _chain_scenario(lib, n), f"n={n}") for n in sizes], samples)
 
 
 def _arm_scenario(lib, q_alpha: np.ndarray, q_sigma: np.ndarray):
@@ -410,13 +421,10 @@ def arm_scaling(samples: int = 2000) -> list[dict]:
             (Arm("panda_hand", (urdf / "panda_hand.urdf").read_text(), tuple(f"joint{i}" for i in range(1, 8)),
                  "tcp", (("finger_joint1", 0.02), ("finger_joint2", 0.02))),
              [0.0, 0.0, -2.2, 0.0, 1.9, 0.8], [0.3])]
-    rows = []
-    for arm, q_alpha, q_sigma in arms:
-        structure = Structure(robot="urdf", sigma=(1,), n_xc=2, surfaces=("plane",), arm=arm)
-        rows.append({"arm": arm.name, **_timed_structure(
-            structure, lambda lib, qa=q_alpha, qs=q_sigma: _arm_scenario(lib, np.array(qa), np.array(qs)),
-            samples, arm.name, parts=True)})
-    return rows
+    cases = [(Structure(robot="urdf", sigma=(1,), n_xc=2, surfaces=("plane",), arm=arm),
+              lambda lib, qa=q_alpha, qs=q_sigma: _arm_scenario(lib, np.array(qa), np.array(qs)), arm.name)
+             for arm, q_alpha, q_sigma in arms]
+    return [{"arm": arm.name, **row} for (arm, _, _), row in zip(arms, _timed_structures(cases, samples, parts=True))]
 
 
 def plot_scaling(rows: list[dict], path: Path) -> dict:
