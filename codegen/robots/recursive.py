@@ -247,7 +247,7 @@ def frame_jacobian(chain: SerialChain, q: ca.SX) -> ca.SX:
     return ca.horzcat(*(ca.cross(z, x - o) if revolute else z for z, o, revolute in axes))
 
 
-def _motions(chain: SerialChain, X: list[tuple[ca.SX, ca.SX]], dq: ca.SX, ddq: ca.SX | None,
+def _motions(chain: SerialChain, X: list[tuple[Turn, ca.SX]], dq: ca.SX, ddq: ca.SX | None,
              a0: ca.SX) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
     """Each joint frame's angular velocity w, angular acceleration w' and its origin's linear
     acceleration a, in its own frame: Newton-Euler's forward pass from a root accelerating at a0
