@@ -16,6 +16,7 @@ links rigidly attached to it.
 
 from __future__ import annotations
 
+import copy
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -187,7 +188,9 @@ class Turn:
 
     @property
     def T(self) -> "Turn":
-        return Turn(self.joint, self.qi, not self.transposed)
+        out = copy.copy(self)
+        out.transposed = not self.transposed
+        return out
 
     @property
     def matrix(self) -> ca.SX:
@@ -424,10 +427,13 @@ def _rotated(R: Turn, h: ca.SX, I: ca.SX) -> tuple[ca.SX, ca.SX]:
                  (a, k): c * I[a, k] - s * I[b, k], (b, k): s * I[a, k] + c * I[b, k], (k, k): I[k, k]}
         I = _symmetric(lambda r, t: plane.get((r, t), plane.get((t, r))))
     elif R.joint.revolute:
-        Rq = _rotation(R.joint.axis, R.c, R.sin)
-        T = Rq @ I
-        I = _symmetric(lambda r, t: ca.dot(T[r, :].T, Rq[t, :].T))
+        I = _similar(_rotation(R.joint.axis, R.c, R.sin), I)
     if R.R0 is not None:
-        T = R.R0 @ I
-        I = _symmetric(lambda r, t: ca.dot(T[r, :].T, R.R0[t, :].T))
+        I = _similar(R.R0, I)
     return R @ h, I
+
+
+def _similar(A: ca.SX, I: ca.SX) -> ca.SX:
+    """A I A^T for a symmetric I, on one triangle."""
+    T = A @ I
+    return _symmetric(lambda r, t: ca.dot(T[r, :].T, A[t, :].T))
