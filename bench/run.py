@@ -18,6 +18,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -305,14 +306,30 @@ def _chain_scenario(lib, n: int):
     return x0, p, p_ctrl, p_hw, ref
 
 
+# The timing scenarios' p_sim: 0.1 ms substeps, Baumgarte's a and b.
+P_SIM = np.array([1e-4, 20.0, 20.0])
+
+
+class _Ready(NamedTuple):
+    """A timing case once built: its row so far, model, library and scenario."""
+
+    row: dict
+    model: SymbolicModel
+    lib: Library
+    label: str
+    x0: np.ndarray
+    p: np.ndarray
+    p_ctrl: np.ndarray
+    p_hw: np.ndarray
+    ref: np.ndarray
+
+
 def _timed_structures(cases, samples: int, parts: bool = False, repeats: int = 7) -> list[dict]:
     """Codegen and first-build time, op counts, library size and C time per closed-loop sample, per
     ``(structure, scenario, label)`` case; with ``parts``, also the law alone and the plant step
     alone in C, and the op split. Every case is built before any is timed, and the repeats of
     the cases interleave: on this shared machine a loop timed right after a compile has run at
     twice its time, and that now falls on all the cases alike, not on the one built last."""
-    import tempfile
-
     from codegen.emit import generate
     from runtime.library import load
     ready = []
@@ -328,33 +345,32 @@ def _timed_structures(cases, samples: int, parts: bool = False, repeats: int = 7
         t0 = time.perf_counter()
         lib = load(structure, say=said.append)
         t_load = time.perf_counter() - t0 if said else None  # None: committed, or built by an earlier run
-        x0, p, p_ctrl, p_hw, ref1 = scenario(lib)
-        lay = lib.manifest.layouts
-        args = (samples, 1, x0, np.zeros(lay["state"].size), np.zeros(lay["hardware_state"].size),
-                np.repeat(ref1, samples, axis=0), p, p, p_ctrl, np.array([1e-4, 20.0, 20.0]), p_hw)
         row = {"n": m.robot.n, "structure": structure.name, "codegen_s": t_gen, "first_load_s": t_load,
                "ops": ops, "ops_total": ops["controller"] + ops["plant_rk4"], "library_bytes": lib.path.stat().st_size}
-        ready.append((row, m, lib, args, p, p_ctrl, ref1, label))
+        ready.append(_Ready(row, m, lib, label, *scenario(lib)))
     times: list[list[float]] = [[] for _ in ready]
     outs: list[object] = [None] * len(ready)
     for _ in range(repeats):
-        for k, (_, _, lib, args, *_rest) in enumerate(ready):
+        for k, c in enumerate(ready):
+            lay = c.lib.manifest.layouts
+            args = (samples, 1, c.x0, np.zeros(lay["state"].size), np.zeros(lay["hardware_state"].size),
+                    np.repeat(c.ref, samples, axis=0), c.p, c.p, c.p_ctrl, P_SIM, c.p_hw)
             t0 = time.perf_counter()
-            outs[k] = lib.simulate(*args)
+            outs[k] = c.lib.simulate(*args)
             times[k].append(time.perf_counter() - t0)
-    rows = []
-    for (row, m, lib, args, p, p_ctrl, ref1, label), t, out in zip(ready, times, outs):
-        assert len(out[1]) == samples, f"{label}: the timing loop stopped early ({out[0]})"
-        row.update(c_sample_median_s=float(np.median(t)) / samples, c_sample_min_s=float(np.min(t)) / samples)
+    for c, t, out in zip(ready, times, outs):
+        assert len(out[1]) == samples, f"{c.label}: the timing loop stopped early ({out[0]})"
+        c.row.update(c_sample_median_s=float(np.median(t)) / samples, c_sample_min_s=float(np.min(t)) / samples)
         if parts:
             x, xk = out[3], out[4]
-            meas = np.concatenate([x, np.ones(m.robot.m)])  # the plant's q, q', theta, theta' and lambda = lambda_d
-            calls = {"controller": [meas, ref1[0], xk, p, p_ctrl], "controller_steady": [meas, ref1[0], xk, p, p_ctrl],
-                     "plant_rk4": [x, np.zeros(m.robot.n), p, args[-2]]}
-            row["c_call_ns"] = {fn: function_time(lib, fn, a) for fn, a in calls.items()}
-            row["ops_parts"] = op_split(m)
-        rows.append(row)
-    return rows
+            # the plant's q, q', theta, theta' and lambda = lambda_d
+            meas = np.concatenate([x, np.ones(c.model.robot.m)])
+            law = [meas, c.ref[0], xk, c.p, c.p_ctrl]
+            calls = {"controller": law, "controller_steady": law,
+                     "plant_rk4": [x, np.zeros(c.model.robot.n), c.p, P_SIM]}
+            c.row["c_call_ns"] = {fn: function_time(c.lib, fn, a) for fn, a in calls.items()}
+            c.row["ops_parts"] = op_split(c.model)
+    return [c.row for c in ready]
 
 
 def function_time(lib, fn: str, inputs: list[np.ndarray], calls: int = 20000) -> dict:
