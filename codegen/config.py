@@ -14,6 +14,7 @@ from __future__ import annotations
 import difflib
 import enum
 import math
+import re
 import sys
 import tomllib
 import xml.etree.ElementTree as ET
@@ -378,6 +379,19 @@ class Guards:
 
 
 @dataclass(frozen=True)
+class Box:
+    """An explicit model's uncertainty: per parameter (``Robot.param_names``' order), the interval
+    [lower, upper] the true value lies in; lower == upper where the value is known."""
+
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+
+    def boxed(self, names: tuple[str, ...]) -> tuple[str, ...]:
+        """The parameters whose interval has a width: the ones a campaign draws."""
+        return tuple(k for k, lo, hi in zip(names, self.lower, self.upper) if hi > lo)
+
+
+@dataclass(frozen=True)
 class Config:
     """A whole scenario: plant, model, controller, references, start and simulation."""
 
@@ -408,6 +422,26 @@ class Config:
     notes: tuple[str, ...] = ()  # defaults taken from the URDF, and the designed gains, for the run's summary
     # gains = "design": K3's floor, K5 and the force PID wait for runtime.design.designed (they need the model)
     gains_design: bool = False
+    model: tuple[float, ...] | None = None  # an explicit [model]'s values; None: [plant]'s, off by mismatch
+    box: Box | None = None  # an explicit [model]'s uncertainty
+    model_file: str | None = None  # the file an explicit [model] came from (model = "identified.toml")
+
+    @property
+    def model_text(self) -> str:
+        """Where the controller's model comes from, for a title or a summary."""
+        if self.model is None:
+            return f"{self.mismatch:.0%} model mismatch (seed {self.seed})"
+        return f"model from {self.model_file}" if self.model_file else "model given in [model]"
+
+    @property
+    def uncertainty(self) -> float:
+        """The model's largest relative error: mismatch, or the widest side of an explicit box."""
+        if self.model is None:
+            return self.mismatch
+        if self.box is None:
+            return 0.0
+        return max((max(hi - v, v - lo) / abs(v) for v, lo, hi in zip(self.model, self.box.lower, self.box.upper)
+                    if v != 0), default=0.0)
 
     @property
     def contact_model(self) -> Contact | None:
@@ -449,7 +483,10 @@ class Config:
 
 
 def model_parameters(config: Config) -> np.ndarray:
-    """The controller's parameters: each uncertain one off by +-mismatch, sign drawn from the seed."""
+    """The controller's parameters: an explicit [model]'s, or else [plant]'s with each uncertain
+    one off by +-mismatch, the sign drawn from the seed."""
+    if config.model is not None:
+        return np.array(config.model)
     names = config.robot.param_names
     signs = np.random.default_rng(config.seed).choice([-1.0, 1.0], size=len(config.robot.uncertain))
     factor = dict(zip(config.robot.uncertain, 1 + config.mismatch * signs))
@@ -965,7 +1002,7 @@ def _surfaces(t: _Table, rows: list, catalogue: dict,
     and its contact (:func:`_contact`), once per constraint row it adds."""
     kinds, contacts = [], []
     for k, row in enumerate(rows, 1):
-        r = _Table(row, t.path, f"plant.surfaces[{k - 1}]")
+        r = _Table(row, t.path, f"{t.where}.surfaces[{k - 1}]")
         kind = r.raw("type")
         if kind not in catalogue:
             r.fail("type", f"must be one of {sorted(catalogue)}, got {kind!r}")
@@ -989,7 +1026,7 @@ def _shaped_plant(t: _Table, family: Family) -> _Plant:
     values: dict[str, float] = {"g": t.number("g", nonnegative=True)}  # 0: a horizontal plane
     for key, rows, names in (("links", links, LINK_PARAMS), ("joints", joints, JOINT_PARAMS)):
         for j, row in enumerate(rows, 1):
-            r = _Table(row, t.path, f"plant.{key}[{j - 1}]")
+            r = _Table(row, t.path, f"{t.where}.{key}[{j - 1}]")
             for p in names:
                 # link friction may be zero; everything else is a physical size
                 values[f"{p}{j}"] = r.number(p, positive=p != "c", nonnegative=True)
@@ -1051,7 +1088,7 @@ def _urdf_plant(t: _Table, family: Family) -> _Plant:
                                 "payload": t.number("payload", 0.0, nonnegative=True)}
     names, notes = [], []
     for j, row in enumerate(joints, 1):
-        r = _Table(row, t.path, f"plant.joints[{j - 1}]")
+        r = _Table(row, t.path, f"{t.where}.joints[{j - 1}]")
         names.append(_text(r, "name"))
         if names[-1] not in moving:
             close = did_you_mean(names[-1], moving)
@@ -1128,6 +1165,137 @@ class _Plant(NamedTuple):
     notes: tuple[str, ...] = ()
 
 
+class _Model(NamedTuple):
+    """What [model] says: a mismatch and its seed, or explicit values with their box and file."""
+
+    mismatch: float
+    seed: int
+    values: tuple[float, ...] | None = None
+    box: Box | None = None
+    file: str | None = None
+
+
+_MISMATCH_KEYS = ("mismatch", "seed")
+# What an explicit [model] takes from [plant] where it gives none: the arm and the task's surfaces.
+_SHARED_KEYS = ("urdf", "tool", "tcp", "tool_body", "locked", "surfaces")
+
+
+def _model_table(top: _Table) -> _Table:
+    """[model], or the [model] of the file ``model = "..."`` names (relative to the config)."""
+    raw = top.raw("model")
+    if not isinstance(raw, str):
+        return top.table("model")
+    path = top.path.parent / raw
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except OSError as exc:
+        top.fail("model", f"cannot read {raw!r} (relative to the config): {exc.strerror}")
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        top.fail("model", f"{raw}: not a valid TOML file: {exc}")
+    outer = _Table(data, path, "")
+    t = outer.table("model")
+    outer.done()
+    if not any(k not in _MISMATCH_KEYS for k in t.data):
+        t.fail("", "a model file gives the model's values (the keys of [plant]), not a mismatch")
+    return t
+
+
+def _model(top: _Table, reader, family: Family, plant_data: dict, plant: _Plant) -> _Model:
+    """[model]: ``mismatch`` and ``seed`` (the plant's values perturbed), or the model's own values
+    under [plant]'s keys, the arm and surfaces [plant]'s unless given, with an optional ``box``."""
+    t = _model_table(top)
+    if all(k in _MISMATCH_KEYS for k in t.data):
+        mismatch = t.number("mismatch", nonnegative=True)
+        if mismatch >= 1:
+            t.fail("mismatch", f"must be < 1 (a fraction), got {mismatch!r}")
+        seed = t.integer("seed", minimum=0, maximum=SEED_MAX)
+        t.done()
+        return _Model(mismatch, seed)
+    if t.has("seed"):
+        t.fail("seed", "draws the signs of mismatch, and this [model] gives its own values: drop it")
+    if t.number("mismatch", 0.0) != 0:
+        t.fail("mismatch", "perturbs [plant]'s values, and this [model] gives its own: drop it, or set it to 0")
+    given = {k: v for k, v in t.data.items() if k not in ("mismatch", "box")}
+    for key in _SHARED_KEYS:
+        if key not in given and key in plant_data:
+            given[key] = plant_data[key]
+            if key == "urdf" and t.path != top.path:  # [plant]'s path is relative to the config
+                given[key] = str((top.path.parent / plant_data[key]).resolve())
+    rows = given.get("joints")
+    if plant.arm is not None and isinstance(rows, list):
+        names = [row.get("name") if isinstance(row, dict) else row for row in rows]
+        if names != list(plant.arm.joints):
+            t.fail("joints", f"must name [plant]'s joints in its order, {list(plant.arm.joints)}: the model is of "
+                             f"the same arm, got {names}")
+    read = reader(_Table(given, t.path, "model"), family)
+    if read.robot.param_names != plant.robot.param_names or read.surfaces != plant.surfaces:
+        t.fail("surfaces", f"must be of [plant]'s kinds {list(plant.surfaces)}: the model is of the same task, "
+                           f"got {list(read.surfaces)}")
+    if read.arm != plant.arm:
+        t.fail(next((k for k in _SHARED_KEYS[:5] if k in t.data), "urdf"),
+               "must be [plant]'s: the model is of the same arm")
+    if ("surfaces" in t.data or "wall" in t.data) and not all(c.ideal for c in read.contact):
+        t.fail("surfaces" if "surfaces" in t.data else "wall",
+               "gives contact (stiffness, friction): that is the true surface's, in [plant]; the model is rigid")
+    box = _box(t, read.plant, plant.robot) if t.has("box") else None
+    return _Model(0.0, 0, read.plant, box, t.path.name if t.path != top.path else None)
+
+
+_SURFACE_PARAM = re.compile(r"s\d+_")  # s<k>_<param>: a surface's coordinates, of any sign
+_MAY_BE_ZERO = ("g", "payload")  # beside the link friction: a horizontal plane, no payload
+
+
+def _percent(t: _Table, key: str, text: str) -> float:
+    """A relative width, "10 %" or "10%", as a fraction."""
+    number = text.strip().removesuffix("%")
+    try:
+        fraction = float(number) / 100
+    except ValueError:
+        fraction = math.nan
+    if not text.strip().endswith("%") or not math.isfinite(fraction) or fraction < 0:
+        t.fail(key, f"must be a relative width such as \"10 %\", a half-width or [lowest, highest], got {text!r}")
+    return fraction
+
+
+def _box(t: _Table, values: tuple[float, ...], robot: Robot) -> Box:
+    """[model] box: per parameter an absolute half-width (a number), a relative one ("5 %") or
+    [lowest, highest] around the model's value; one relative width alone boxes every uncertain
+    parameter. A parameter the box does not name is known exactly."""
+    raw = t.raw("box")
+    value = dict(zip(robot.param_names, values))
+    if isinstance(raw, str):
+        raw = {k: raw for k in robot.uncertain}
+    if not isinstance(raw, dict) or not raw:
+        t.fail("box", f"must be a relative width for every uncertain parameter (\"10 %\") or a table of "
+                      f"parameters, got {raw!r}")
+    lower, upper = dict(value), dict(value)
+    for name, spec in raw.items():
+        key = f"box.{name}"
+        if name not in value:
+            close = did_you_mean(name, list(robot.param_names))
+            t.fail(key, "is not a parameter of this robot" + (f" (did you mean '{close}'?)" if close else "")
+                   + f"; its parameters: {list(robot.param_names)}")
+        v = value[name]
+        if isinstance(spec, str):
+            half = abs(v) * _percent(t, key, spec)
+            lo, hi = v - half, v + half
+        elif isinstance(spec, list):
+            if len(spec) != 2:
+                t.fail(key, f"must be [lowest, highest], got {spec!r}")
+            lo, hi = (t.number(key, value=x) for x in spec)
+            if not lo <= v <= hi:
+                t.fail(key, f"= {[lo, hi]!r} excludes the model's value {name} = {v!r}")
+        else:
+            half = t.number(key, value=spec, nonnegative=True)
+            lo, hi = v - half, v + half
+        # A physical size keeps its sign across the box; a surface's coordinates may take any.
+        strict = name not in (*robot.link_friction, *_MAY_BE_ZERO)
+        if not _SURFACE_PARAM.match(name) and (lo < 0 or strict and lo <= 0):
+            t.fail(key, f"reaches {lo:.6g}: {name} is a physical size and must stay {'> 0' if strict else '>= 0'}")
+        lower[name], upper[name] = lo, hi
+    return Box(tuple(lower[k] for k in robot.param_names), tuple(upper[k] for k in robot.param_names))
+
+
 def touching_rows(family: Family, surfaces: tuple[str, ...], m: int) -> tuple[bool, ...]:
     """Per constraint row, whether it puts the tool on a surface (not an orientation)."""
     if not family.shaped:
@@ -1147,12 +1315,7 @@ def parse(data: dict, path: Path) -> Config:
     robot, surfaces, plant, arm, contact, limits, notes = reader(top.table("plant"), family)
     n, m = robot.n, robot.m
 
-    model_t = top.table("model")
-    mismatch = model_t.number("mismatch", nonnegative=True)
-    if mismatch >= 1:
-        model_t.fail("mismatch", f"must be < 1 (a fraction), got {mismatch!r}")
-    seed = model_t.integer("seed", minimum=0, maximum=SEED_MAX)
-    model_t.done()
+    model = _model(top, reader, family, top.data["plant"], _Plant(robot, surfaces, plant, arm, contact))
 
     ctrl_t = top.table("control")
     sigma_auto = ctrl_t.raw("sigma") == "auto"
@@ -1201,10 +1364,11 @@ def parse(data: dict, path: Path) -> Config:
     targets = _targets(top.table("targets", {}), approach is not None)
     top.done()
     return Config(path=path, robot=robot, surfaces=surfaces, sigma=sigma, sigma_auto=sigma_auto, plant=plant,
-                  mismatch=mismatch, seed=seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
+                  mismatch=model.mismatch, seed=model.seed, control=control, guards=guards, force=force, baseline=baseline, q_d=q_d,
                   lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
                   sensors=sensors, actuators=actuators, targets=targets, arm=arm, contact=contact,
-                  approach=approach, joint_limits=limits, notes=notes, gains_design=design)
+                  approach=approach, joint_limits=limits, notes=notes, gains_design=design,
+                  model=model.values, box=model.box, model_file=model.file)
 
 
 def load_config(path: str | Path) -> Config:

@@ -569,10 +569,12 @@ def _sweep(args: argparse.Namespace) -> int:
     if robust:
         worst = max(robust, key=lambda r: r["position_error_max"])
         _, lib = draws.worker_state(str(Path(args.config).resolve()))
-        factors = draws.draw_factors(args.draws, len(config.robot.uncertain), args.box, args.sampler,
-                                     args.seed)[worst["draw"]]
-        plot_run(simulate(config, lib, p_plant=draws.p_plant_for(config, args.unmodelled_friction),
-                          p_model=draws.p_model_for(config, factors),
+        box = draws.campaign_box(config, args.box)
+        factors = draws.campaign_factors(config, args.draws, box, args.sampler, args.seed)[worst["draw"]]
+        moved = len(draws.drawn_parameters(config))
+        drawn, _ = draws.drawn_contact(draws.drawn_plant(config, factors[:moved], box), factors[moved:], box)
+        plot_run(simulate(drawn, lib, p_plant=draws.p_plant_for(drawn, args.unmodelled_friction),
+                          p_model=draws.p_model_for(config, factors[:moved]),
                           sensor_seed=draws.sensor_seed_for(config, worst["draw"])), out / "worst_draw.png")
         figures.append("worst_draw.png")
     for variant, s in summary["variants"].items():
@@ -821,8 +823,8 @@ def parser() -> argparse.ArgumentParser:
     _verb(sub, "bounds", _bounds, "check rho1..rho3 against the real uncertainty terms")
     p = _verb(sub, "sweep", _sweep, "Monte Carlo over the uncertainty box, on Dask; PASS/FAIL on the pass rate")
     p.add_argument("--draws", type=_positive_int, required=True)
-    p.add_argument("--box", type=_open_fraction, default=0.10, help="relative half-width of the box, in (0, 1) "
-                   "(default 0.10)")
+    p.add_argument("--box", type=_open_fraction, default=None, help="relative half-width of the box, in (0, 1) "
+                   "(default 0.10); a config whose [model] gives its values draws from its [model] box instead")
     p.add_argument("--sampler", default="random-sign", choices=SAMPLERS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--workers", type=_positive_int, default=None, help="local worker processes (default: all cores)")
@@ -843,7 +845,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue an interrupted search in --out")
     p.add_argument("--verify", type=_non_negative_int, default=50,
                    help="fresh draws the best candidate is checked on (default 50; 0: none)")
-    p.add_argument("--box", type=_open_fraction, default=0.10, help="relative half-width of the box (default 0.10)")
+    p.add_argument("--box", type=_open_fraction, default=None, help="relative half-width of the box (default "
+                   "0.10; an explicit [model] draws from its own box)")
     p.add_argument("--sampler", default="random-sign", choices=SAMPLERS)
     p.add_argument("--no-integral", action="store_true", help="keep [control] KI as it is (default: search it)")
     p.add_argument("--frontier", default=None, metavar="KEY=V1,V2,...",

@@ -39,7 +39,8 @@ def load_designed(path, say=None) -> Config:
 def designed(config: Config, lib: Library) -> Config:
     """``config`` with K3, K5 and the force PID set by the rule; a config with given gains, unchanged.
 
-    The model is the config's own (its mismatch draw), at the start the run would take.
+    The model is the config's own (its mismatch draw, or its explicit values), at the start the run
+    would take; K3's floor holds against its largest relative error (:attr:`Config.uncertainty`).
 
     Raises
     ------
@@ -68,7 +69,7 @@ def designed(config: Config, lib: Library) -> Config:
                          f"but the slowest link mode at the start, sqrt(min eig D^-1) = {link:.3g} rad/s, is below "
                          f"omega1 / {gains.LINK_RATIO_MIN:g} = {omega1 / gains.LINK_RATIO_MIN:.3g} rad/s: give K1 ... "
                          "K5, KI and the [force] PID by hand")
-    K3, capped = zip(*(gains.K3(K4, d, config.mismatch) for K4, d in zip(config.control.K4, np.diag(D_inv))))
+    K3, capped = zip(*(gains.K3(K4, d, config.uncertainty) for K4, d in zip(config.control.K4, np.diag(D_inv))))
     with_K5 = dataclasses.replace(config, control=dataclasses.replace(config.control, K3=K3, K5=K5))
     pids = [gains.force_pid(lp.T, lp.F, lp.K, lp.gamma, omega1) for lp in sigma_loops(with_K5, lib, p_model, q0)]
     force: PID = config.force  # gains = "design" reads [force] as a PID

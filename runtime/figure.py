@@ -75,8 +75,7 @@ def _torque_scale(ax, t, tau):
 
 
 def _save(fig, cfg, path: Path) -> None:
-    fig.suptitle(f"{cfg.path.name}: robust position/force control, {cfg.mismatch:.0%} model mismatch "
-                 f"(seed {cfg.seed}), generated C", fontsize=12)
+    fig.suptitle(f"{cfg.path.name}: robust position/force control, {cfg.model_text}, generated C", fontsize=12)
     # Fixed margins for the fixed grid: tight_layout took 0.5 s of the 1.2 s this figure cost.
     save_figure(fig, path, dpi=110, margins=MARGINS)
 

@@ -251,6 +251,7 @@ def run_record(result: SimulationResult, library_path: Path, model_hash: str) ->
         "model": dict(zip(names, map(float, res.p_model))),
         "mismatch": cfg.mismatch,
         "seed": cfg.seed,
+        "model_source": cfg.model_text,
         "alpha": [j + 1 for j in cfg.alpha],
         "sigma": [j + 1 for j in cfg.sigma],
         "K1": list(c.K1), "K2": list(c.K2), "K3": list(c.K3), "K4": list(c.K4), "K5": list(c.K5),

@@ -380,3 +380,22 @@ def test_a_search_without_its_checkpoint_is_refused_in_one_line(searched, short,
     (out / autotune.HISTORY).unlink()
     with pytest.raises(autotune.InputError, match=r"holds a history.csv without its history.sqlite"):
         autotune.tune(short, draws=2, budget=14, out=out, workers=1, verify=0, progress=False, resume=True)
+
+
+def test_a_search_on_an_explicit_model_draws_plants_from_its_box_and_keeps_its_model_file(short, tmp_path):
+    """The model file moves with tuned.toml; every draw (search and verify) is a plant of the box."""
+    from runtime.modelfile import model_document
+    config = load_config(short)
+    src = tmp_path / "task"
+    src.mkdir()
+    (src / "identified.toml").write_text(model_document(config, config.plant, {"k1": (9.0, 11.0)}))
+    text = short.read_text().replace("[model]\nmismatch = 0.10\nseed = 1\n", "")
+    (src / "hw4.toml").write_text('model = "identified.toml"\n' + text)
+    out = tmp_path / "out"
+    result = autotune.tune(src / "hw4.toml", draws=1, budget=2, out=out, workers=1, verify=1, progress=False)
+    assert result.summary["verify"]["draws"] == 1
+    tuned = load_config(out / "tuned.toml")
+    assert tuned.model == config.plant and tuned.box.boxed(tuned.robot.param_names) == ("k1",)
+    verify = (out / "verify" / "draws.csv").read_text().splitlines()
+    assert verify[0].split(",")[-2:] == ["d_k1", "detail"] and len(verify) == 2
+    assert '"box": 1.0' in (out / "tune.json").read_text()

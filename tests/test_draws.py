@@ -130,3 +130,54 @@ def test_a_campaign_spreads_the_contact_over_its_range_and_keeps_the_model_draws
     assert np.allclose(np.abs(f[:, :n]), 0.1)
     contact = f[:, n]
     assert np.all(np.abs(contact) <= 0.1) and len(np.unique(contact)) == 200 and np.std(contact) > 0.05
+
+
+def _identified(tmp_path, box: str):
+    """The paper task with its model given explicitly (the plant's values) and ``box``."""
+    text = PAPER.read_text().replace("[model]\nmismatch = 0.10\nseed = 1\n", "")
+    from runtime.modelfile import model_document
+    (tmp_path / "identified.toml").write_text(model_document(load_config(PAPER), load_config(PAPER).plant) + box)
+    path = tmp_path / "identified_task.toml"
+    path.write_text('model = "identified.toml"\n' + text)
+    return load_config(path)
+
+
+def test_an_explicit_model_draws_the_plant_across_its_box_and_keeps_the_model(tmp_path):
+    config = _identified(tmp_path, 'box = { k1 = [9.0, 12.0], t2 = "10 %" }\n')
+    names = config.robot.param_names
+    assert draws.drawn_parameters(config) == ("k1", "t2") and draws.n_factors(config) == 2
+    assert draws.campaign_box(config, None) == 1.0
+    for f, (k1, t2) in (((-1.0, -1.0), (9.0, 0.45)), ((1.0, 1.0), (12.0, 0.55)), ((0.0, 0.0), (10.5, 0.5))):
+        plant = dict(zip(names, draws.drawn_plant(config, np.array(f)).plant))
+        assert (plant["k1"], plant["t2"]) == pytest.approx((k1, t2), rel=1e-15)
+        assert all(plant[k] == v for k, v in zip(names, config.plant) if k not in ("k1", "t2"))
+        assert np.array_equal(draws.p_model_for(config, np.array(f)), np.array(config.model))
+    assert draws.columns(config)[-3:] == ["d_k1", "d_t2", "detail"]
+
+
+def test_a_draw_of_an_explicit_model_runs_on_its_drawn_plant(tmp_path):
+    """The row of factor +1 is the run of a config whose plant is the box's top end."""
+    from runtime.library import load
+    from runtime.loop import simulate
+    config = _identified(tmp_path, "box = { k1 = [9.0, 12.0] }\n")
+    lib = load(config.structure, say=lambda msg: None)
+    row = draws.draw_row(config, lib, 0, np.array([1.0]), box=1.0)
+    top = draws.drawn_plant(config, np.array([1.0]))
+    assert dict(zip(top.robot.param_names, top.plant))["k1"] == 12.0
+    direct = simulate(top, lib, sensor_seed=draws.sensor_seed_for(config, 0))
+    assert row["status"] == "ok" and row["d_k1"] == 1.0
+    assert row["position_error_max"] == direct.metrics["position_error_max"]
+    nominal = draws.draw_row(config, lib, 0, np.array([-1.0 / 3.0]), box=1.0)  # k1 = 10: the model's own
+    assert nominal["position_error_max"] != row["position_error_max"]
+
+
+def test_a_campaign_on_an_explicit_model_takes_its_box_only(tmp_path):
+    from runtime.errors import InputError
+    config = _identified(tmp_path, 'box = "10 %"\n')
+    with pytest.raises(InputError, match=r"--box: identified_task.toml's \[model\] gives its values and their box"):
+        draws.campaign_box(config, 0.2)
+    unboxed = _identified(tmp_path, "")
+    with pytest.raises(InputError, match=r"\[model\] gives no box, and a campaign draws the plant from it"):
+        draws.campaign_box(unboxed, None)
+    plain = load_config(PAPER)
+    assert draws.campaign_box(plain, None) == draws.DEFAULT_BOX and draws.campaign_box(plain, 0.3) == 0.3

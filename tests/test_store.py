@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import signal
 import subprocess
 import sys
@@ -156,3 +157,14 @@ def test_a_damaged_store_is_one_line(tmp_path, damage):
             store.Store(tmp_path, IDENTITY, EXPECTED, resume=True)
     else:  # emptied: it holds nothing, and starts again under its identity
         assert store.Store(tmp_path, IDENTITY, EXPECTED, resume=True).rows() == []
+
+
+def test_a_campaign_knows_its_model_file_by_content(tmp_path):
+    """An edited model file is another campaign (a resume is refused); a moved one is the same."""
+    (tmp_path / "identified.toml").write_text("[model]\nk1 = 1.0\n")
+    config = tmp_path / "task.toml"
+    config.write_text('model = "identified.toml"\n')
+    before = store.config_content(config)
+    assert before["model"] == {"sha256": hashlib.sha256(b"[model]\nk1 = 1.0\n").hexdigest()}
+    (tmp_path / "identified.toml").write_text("[model]\nk1 = 2.0\n")
+    assert store.config_content(config) != before

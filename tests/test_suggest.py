@@ -31,3 +31,16 @@ def test_affine_suggestion_is_a_config_fragment_the_config_accepts(tmp_path):
     data["control"].update(tomllib.loads(fragment)["control"])
     cfg = parse(data, PAPER)
     np.testing.assert_allclose(cfg.control.rho, np.array(s["rho"]), rtol=1e-5)
+
+
+def test_suggest_bounds_on_an_explicit_model_fits_on_plants_from_its_box(tmp_path):
+    from codegen.config import load_config
+    from runtime.modelfile import model_document
+    config = load_config(PAPER)
+    (tmp_path / "identified.toml").write_text(model_document(config, config.plant, {"t1": (0.4, 0.6)}))
+    path = tmp_path / "task.toml"
+    path.write_text('model = "identified.toml"\n' + PAPER.read_text().replace("[model]\nmismatch = 0.10\nseed = 1\n", ""))
+    s = suggest.suggest_bounds(str(path), 2, 0.2, 5, tmp_path / "out", workers=2, progress=False, rounds=1)
+    assert s["verify"]["draws"] == 2 and np.array(s["rho"]).shape == (3, 5)
+    header = (tmp_path / "out" / "fit0" / "draws.csv").read_text().splitlines()[0].split(",")
+    assert [c for c in header if c.startswith("d_")] == ["d_t1"]

@@ -44,7 +44,7 @@ from codegen.selection import load_chosen
 from runtime import interrupts, verdict
 from runtime.analyses import store, sweep
 from runtime.analyses.cluster import dask_client
-from runtime.analyses.draws import draw_factors, draw_row, passes, worker_state
+from runtime.analyses.draws import campaign_box, draw_factors, draw_row, drawn_parameters, passes, worker_state
 from runtime.design import load_designed
 from runtime.errors import InputError
 from runtime.outputs import atomic_path, label_axes, save_figure, write_json
@@ -240,16 +240,16 @@ def _ratios(rows: Sequence[Mapping], config: Config) -> tuple[float, float, int]
     return pos, force, sum(passes(r, config) for r in rows)
 
 
-def _check(draws: int, budget: int, verify: int, box: float) -> None:
+def _check(draws: int, budget: int, verify: int, box: float | None) -> None:
     for name, value, lowest in (("--draws", draws, 1), ("--budget", budget, 2), ("--verify", verify, 0)):
         if not (isinstance(value, int) and value >= lowest):
             raise InputError(f"{name} must be an integer >= {lowest}, got {value!r}")
-    if not 0 < box < 1:
+    if box is not None and not 0 < box < 1:
         raise InputError(f"--box must be in (0, 1), got {box!r}")
 
 
 def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int = 0, workers: int | None = None,
-         scheduler: str | None = None, resume: bool = False, verify: int = 50, box: float = 0.10,
+         scheduler: str | None = None, resume: bool = False, verify: int = 50, box: float | None = None,
          sampler: str = "random-sign", integral: bool = True, progress: bool = True,
          cost: Callable[[Sequence[Mapping], Config], float] = worst_case,
          report: Callable[[str], None] | None = None) -> TuneResult:
@@ -266,7 +266,8 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     workers, scheduler : a local Dask cluster of ``workers`` processes, or a scheduler's address.
     resume : continue the search checkpointed in ``out`` (the settings must match).
     verify : fresh draws the best candidate is run on at the end (0: none).
-    box, sampler : the uncertainty box and how draws fill it, as in ``sweep``.
+    box, sampler : the uncertainty box and how draws fill it, as in ``sweep`` (None: its default,
+        or an explicit model's [model] box).
     integral : also search KI (the integral action of ``[control] KI``).
     progress : a progress bar with the best cost so far, on stderr.
     cost : ``cost(rows, config) -> float`` over one candidate's draw rows (``sweep`` columns plus
@@ -292,6 +293,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
     config_path = Path(config_path).resolve()
     config = load_designed(config_path)  # gains = "design": the search starts from the rule's
     dims = space(config, integral)
+    given_box, box = box, campaign_box(config, box)
     out.mkdir(parents=True, exist_ok=True)
     # The search is of the config's content (as the campaign store judges it), not of its path.
     meta = {"config": store.config_content(config_path), "draws": draws, "budget": budget, "seed": seed, "box": box,
@@ -316,7 +318,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
         _save(state, state_path)
     write_json(meta, meta_path)
 
-    factors = draw_factors(draws, len(config.robot.uncertain), box, sampler, seed)
+    factors = draw_factors(draws, len(drawn_parameters(config)), box, sampler, seed)
     short = config.simulation.metrics_from + SHORT_HORIZON * (config.simulation.t_end - config.simulation.metrics_from)
     history = records.rows()
     cols = _history_columns(dims)
@@ -398,7 +400,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
             bar.close()
             say(f"searched {len(history)} candidates in {time.perf_counter() - started:.0f} s; re-ranking the "
                 f"{RERANK_TOP} best on {(1 + RERANK_FACTOR) * draws} draws")
-            extra = draw_factors(RERANK_FACTOR * draws, len(config.robot.uncertain), box, sampler, seed + 2)
+            extra = draw_factors(RERANK_FACTOR * draws, len(drawn_parameters(config)), box, sampler, seed + 2)
             finalists = rerank(client, config_path, config, dims, history, np.vstack([factors, extra]), cost,
                                progress)
     except KeyboardInterrupt:
@@ -411,7 +413,7 @@ def tune(config_path: str | Path, draws: int, budget: int, out: Path, seed: int 
         records.export_csv(history_path, cols)
     finally:
         records.close()
-    return _finish(config, config_path, dims, history, finalists, out, seed, verify, box, sampler, workers,
+    return _finish(config, config_path, dims, history, finalists, out, seed, verify, given_box, sampler, workers,
                    scheduler, progress, meta, say, entered)
 
 
@@ -451,14 +453,19 @@ def rerank(client, config_path: Path, config: Config, dims: Sequence[Dimension],
 def tuned_toml(config: Config, values: Mapping[str, float], header: str, where: Path) -> str:
     """``config``'s own TOML with the searched numbers replaced, its comments kept (tomlkit):
     a config ``simulate`` runs as it is from directory ``where``, to which a URDF arm's
-    ``[plant] urdf``, relative to its config, is made relative (an absolute one is kept)."""
+    ``[plant] urdf`` and a model file (``model = "..."``), relative to their config, are made
+    relative (an absolute one is kept)."""
     import tomlkit
 
     data = tomlkit.parse(config.path.read_text())
-    plant = data.get("plant")
-    if plant is not None and "urdf" in plant and not Path(str(plant["urdf"])).is_absolute():
-        urdf = (config.path.parent / str(plant["urdf"])).resolve()
-        plant["urdf"] = Path(os.path.relpath(urdf, where.resolve())).as_posix()
+
+    def relocate(table, key: str) -> None:
+        if table is not None and isinstance(table.get(key), str) and not Path(str(table[key])).is_absolute():
+            target = (config.path.parent / str(table[key])).resolve()
+            table[key] = Path(os.path.relpath(target, where.resolve())).as_posix()
+
+    relocate(data.get("plant"), "urdf")
+    relocate(data, "model")  # model = "identified.toml"
 
     def put(table, key: str, value, why: str = "tuned") -> None:
         """``value`` at ``key``, commented with what it replaced (the old comment may no longer hold)."""

@@ -6,6 +6,10 @@ controller's *model* within the box (the contact surface's included). The
 controller is then designed on that model as a user would: P1 from (21) and
 the force PID tuned on the model's linear sigma loop. A draw that fails is a
 row with its reason, not an exception.
+
+A config whose ``[model]`` gives its own values (an identified model) turns
+this round: the model is what it is, and each draw is a true plant from the
+model's ``box``, the question a user with a measured model asks.
 """
 
 from __future__ import annotations
@@ -18,7 +22,7 @@ from functools import lru_cache
 import numpy as np
 from scipy.stats import qmc
 
-from codegen.config import Config
+from codegen.config import Config, model_parameters
 from runtime import verdict
 from runtime.design import load_designed
 from runtime.errors import InputError
@@ -67,9 +71,34 @@ def contact_ranges(config: Config) -> list[tuple[int, str, float, float]]:
     return out
 
 
+DEFAULT_BOX = 0.10  # --box: the factors' half-width around [plant], where [model] is a mismatch
+
+
+def drawn_parameters(config: Config) -> tuple[str, ...]:
+    """What a draw moves: the model's uncertain parameters around [plant] (a mismatch), or the
+    plant's boxed ones across an explicit model's box (the model then stays as it is given)."""
+    if config.model is None:
+        return config.robot.uncertain
+    return config.box.boxed(config.robot.param_names) if config.box is not None else ()
+
+
+def campaign_box(config: Config, box: float | None) -> float:
+    """The factors' half-width: ``--box`` (default :data:`DEFAULT_BOX`) around [plant], or 1
+    across an explicit model's box, whose intervals give each parameter its own width."""
+    if config.model is None:
+        return DEFAULT_BOX if box is None else box
+    if box is not None:
+        raise InputError(f"--box: {config.path.name}'s [model] gives its values and their box, which sets each "
+                         "parameter's width: drop --box, or edit [model] box")
+    if not drawn_parameters(config):
+        raise InputError(f"{config.path.name}: [model] gives no box, and a campaign draws the plant from it: "
+                         "add one (box = \"10 %\", or a width per parameter)")
+    return 1.0
+
+
 def n_factors(config: Config) -> int:
-    """A draw's factors: one per uncertain model parameter, then one per contact range."""
-    return len(config.robot.uncertain) + len(contact_ranges(config))
+    """A draw's factors: one per drawn parameter (:func:`drawn_parameters`), then one per contact range."""
+    return len(drawn_parameters(config)) + len(contact_ranges(config))
 
 
 def drawn_contact(config: Config, factors: np.ndarray, box: float) -> tuple[Config, dict[str, float]]:
@@ -115,7 +144,7 @@ def campaign_factors(config: Config, n_draws: int, box: float, sampler: str, see
     """Every draw's factors (:func:`n_factors`): the model's by ``sampler``, then the contact
     ranges' spread over the range (uniformly where the model's are random-sign: a range is a
     span to cover, not a box of corners), from a seed of their own."""
-    model = draw_factors(n_draws, len(config.robot.uncertain), box, sampler, seed)
+    model = draw_factors(n_draws, len(drawn_parameters(config)), box, sampler, seed)
     n_contact = len(contact_ranges(config))
     if not n_contact:
         return model
@@ -139,7 +168,10 @@ def worker_state(config_path: str):
 
 
 def p_model_for(config: Config, factors: np.ndarray) -> np.ndarray:
-    """The model parameters of one draw: plant x (1 + factor) on the uncertain ones."""
+    """The model parameters of one draw: plant x (1 + factor) on the uncertain ones, or an
+    explicit model's own values."""
+    if config.model is not None:
+        return model_parameters(config)
     scale = dict(zip(config.robot.uncertain, 1.0 + np.asarray(factors)))
     return np.array([v * scale.get(k, 1.0) for k, v in zip(config.robot.param_names, config.plant)])
 
@@ -156,6 +188,21 @@ def p_plant_for(config: Config, unmodelled_friction: float) -> np.ndarray:
     friction (N m s/rad), which the model keeps at the config's values."""
     extra = {k: unmodelled_friction for k in config.robot.link_friction}
     return np.array([v + extra.get(k, 0.0) for k, v in zip(config.robot.param_names, config.plant)])
+
+
+
+def drawn_plant(config: Config, factors: np.ndarray, box: float = 1.0) -> Config:
+    """``config`` with its true plant a point of an explicit model's box: per drawn parameter
+    (:func:`drawn_parameters`), factor -box is its lowest end and +box its highest. The start and
+    the reference are then found on that plant, as on a robot. A mismatch's config is unchanged."""
+    if config.model is None or not len(factors):
+        return config
+    names = config.robot.param_names
+    plant = dict(zip(names, config.plant))
+    lower, upper = dict(zip(names, config.box.lower)), dict(zip(names, config.box.upper))
+    for k, f in zip(drawn_parameters(config), factors):
+        plant[k] = lower[k] + 0.5 * (1.0 + float(f) / box) * (upper[k] - lower[k])
+    return dataclasses.replace(config, plant=tuple(plant[k] for k in names))
 
 
 
@@ -198,24 +245,23 @@ def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str =
     from runtime.errors import ControllerFault
     from runtime.loop import simulate
 
-    uncertain = config.robot.uncertain
+    moved = drawn_parameters(config)
     factors = np.asarray(factors, dtype=float)
-    model_factors = factors[:len(uncertain)]
-    drawn, contact_values = drawn_contact(config, factors[len(uncertain):], box)
-    row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(uncertain, model_factors)},
+    model_factors = factors[:len(moved)]
+    drawn, contact_values = drawn_contact(drawn_plant(config, model_factors, box), factors[len(moved):], box)
+    row = {"draw": draw, "variant": variant, **{f"d_{k}": float(f) for k, f in zip(moved, model_factors)},
            **contact_values}
     try:
         cfg = variant_config(drawn, variant)
         if rho is not None:  # bounds under test (suggest-bounds)
             coeffs = np.asarray(rho, dtype=float).reshape(cfg.control.rho.shape)
             cfg = dataclasses.replace(cfg, control=dataclasses.replace(cfg.control, rho=coeffs))
-        p_plant = p_plant_for(config, unmodelled_friction)
+        p_plant, p_model = p_plant_for(cfg, unmodelled_friction), p_model_for(config, model_factors)
         if variant == "rigid":
             from runtime.analyses.baseline import simulate_rigid
-            result = simulate_rigid(cfg, lib, p_plant=p_plant, p_model=p_model_for(config, model_factors))
+            result = simulate_rigid(cfg, lib, p_plant=p_plant, p_model=p_model)
         else:
-            result = simulate(cfg, lib, p_plant=p_plant, p_model=p_model_for(config, model_factors),
-                              sensor_seed=sensor_seed_for(config, draw))
+            result = simulate(cfg, lib, p_plant=p_plant, p_model=p_model, sensor_seed=sensor_seed_for(config, draw))
         row.update(status="ok", detail="", t_stop=cfg.simulation.t_end,
                    **{k: result.metrics[k] for k in metric_keys(config)})
         if check_bounds and variant == "robust":  # rho = 0 bounds nothing
@@ -246,4 +292,4 @@ def draw_row(config: Config, lib, draw: int, factors: np.ndarray, variant: str =
 def columns(config: Config, check_bounds: bool = False) -> list[str]:
     drawn = [f"{key}_{row + 1}" for row, key, _, _ in contact_ranges(config)]
     return ["draw", "variant", "status", "t_stop", *metric_keys(config), *(BOUND_COLUMNS if check_bounds else ()),
-            *[f"d_{k}" for k in config.robot.uncertain], *drawn, "detail"]
+            *[f"d_{k}" for k in drawn_parameters(config)], *drawn, "detail"]

@@ -31,20 +31,20 @@ SCHEMA = 2  # 2: one records table, keyed by (id, variant), for sweeps and searc
 
 
 def config_content(config_path: str | Path) -> dict:
-    """The config as its reader sees it: the parsed TOML, with a URDF it names replaced by the
-    SHA-256 of that file's bytes (the arm's dynamics live there, not in the TOML)."""
+    """The config as its reader sees it: the parsed TOML, with a URDF and a model file it names
+    replaced by the SHA-256 of that file's bytes (the arm's dynamics and the model live there)."""
     path = Path(config_path)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
         raise InputError(f"{path}: cannot be read as a TOML config ({exc})") from None
-    plant = data.get("plant")
-    if isinstance(plant, dict) and isinstance(plant.get("urdf"), str):
-        urdf = (path.parent / plant["urdf"]).resolve()
-        try:
-            plant["urdf"] = {"sha256": hashlib.sha256(urdf.read_bytes()).hexdigest()}
-        except OSError as exc:
-            raise InputError(f"{path}: [plant.urdf] cannot be read ({exc})") from None
+    for table, key in ((data.get("plant"), "urdf"), (data, "model")):
+        if isinstance(table, dict) and isinstance(table.get(key), str):
+            name = "plant.urdf" if key == "urdf" else key
+            try:
+                table[key] = {"sha256": hashlib.sha256((path.parent / table[key]).read_bytes()).hexdigest()}
+            except OSError as exc:
+                raise InputError(f"{path}: [{name}] cannot be read ({exc})") from None
     return data
 
 

@@ -30,7 +30,7 @@ def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: 
     config = load_chosen(config_path)
 
     def sweep_with(rho, seed_, where):
-        table = run_sweep(config_path, draws, 0.10, "uniform", seed_, where, workers=workers, progress=progress,
+        table = run_sweep(config_path, draws, None, "uniform", seed_, where, workers=workers, progress=progress,
                           check_bounds=True, rho=rho, samples=True, resume=(where / "sweep.json").exists())
         rows = read_table(table)
         return [r for r in rows if r["status"] == "ok"], rows

@@ -21,7 +21,7 @@ from codegen.selection import load_chosen
 from runtime import interrupts, verdict
 from runtime.analyses import store
 from runtime.analyses.cluster import dask_client
-from runtime.analyses.draws import VARIANTS, campaign_factors, columns, draw_checks, metric_keys, run_draw
+from runtime.analyses.draws import VARIANTS, campaign_box, campaign_factors, columns, draw_checks, metric_keys, run_draw
 from runtime.errors import InputError
 from runtime.paths import package_version
 
@@ -35,13 +35,16 @@ class SweepInterrupted(KeyboardInterrupt):
 
 
 
-def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int, out: Path,
+def run_sweep(config_path: str, draws: int, box: float | None, sampler: str, seed: int, out: Path,
               variants: Iterable[str] = ("robust",), workers: int | None = None,
               scheduler: str | None = None, resume: bool = False, progress: bool = True,
               check_bounds: bool = False, rho: np.ndarray | None = None, samples: bool = False,
               unmodelled_friction: float = 0.0) -> Path:
     """Simulate every (draw, variant) not yet in the campaign's store, committing each as it
     finishes; ``out/draws.csv`` is exported from the store at the end and on an interrupt.
+
+    ``box`` is the relative half-width around [plant] (None: :data:`draws.DEFAULT_BOX`); a
+    config with an explicit model draws from its [model] box instead, and takes no ``box``.
 
     With ``samples`` (and ``check_bounds``), each draw's fitting samples go to
     ``out/samples/<draw>.npz``, written before its row, so a resumed sweep has them.
@@ -50,11 +53,12 @@ def run_sweep(config_path: str, draws: int, box: float, sampler: str, seed: int,
     from tqdm import tqdm
 
     for name, value, ok in (("--draws", draws, isinstance(draws, int) and draws >= 1),
-                            ("--box", box, 0 < box < 1),
+                            ("--box", box, box is None or 0 < box < 1),
                             ("--workers", workers, workers is None or (isinstance(workers, int) and workers >= 1))):
         if not ok:
             raise InputError(f"{name} must be {'in (0, 1)' if name == '--box' else 'an integer >= 1'}, got {value!r}")
     config = load_chosen(config_path)
+    box = campaign_box(config, box)
     if not unmodelled_friction >= 0:
         raise InputError(f"--unmodelled-friction must be >= 0 (N m s/rad), got {unmodelled_friction!r}")
     variants = list(variants)
