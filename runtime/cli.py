@@ -781,6 +781,111 @@ class _Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_BAD_INPUT)
 
 
+def _excite(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from runtime import excitation
+    from runtime.identification_figures import plot_trajectory
+    from runtime.outputs import atomic_path
+
+    config = _load(args.config)
+    out = _file_out(args.out, ".toml")
+    say = (lambda line: print(line, file=sys.stderr, flush=True)) if sys.stderr.isatty() else (lambda line: None)
+    centre = None if args.centre is None else _floats(args.centre, config.robot.n, "--centre")
+    d = excitation.design(config, harmonics=args.harmonics, period=args.period, margin=args.margin, centre=centre,
+                          seed=args.seed, say=say)
+    with atomic_path(out) as tmp:
+        tmp.write_text(excitation.excite_toml(d, config, args.repeats))
+    t = np.arange(excitation.SAMPLES_PER_PERIOD) * args.period / excitation.SAMPLES_PER_PERIOD
+    motion = excitation.motion(d.fourier, config, excitation.prior(config), t)
+    lim = excitation.limits(config, d.fourier.q0.copy(), args.margin)
+    figure = out.with_suffix(".png")
+    plot_trajectory(t, motion, lim.lower, lim.upper, lim.speed, lim.torque, figure,
+                    f"{config.path.name}: exciting trajectory, condition {d.condition:.4g} of the base regressor")
+    print(f"wrote {out} and {figure.name}: {args.harmonics} harmonics of {args.period:g} s, {args.repeats} periods; "
+          f"condition {d.condition:.4g} of the {len(d.independent)} base parameters' regressor; the tool stays "
+          f"{args.margin:g} off every surface (worst {-motion['phi'].max():.3g})")
+    return EXIT_PASS
+
+
+def _run_excitation(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from runtime import excitation
+    from runtime.outputs import atomic_path
+
+    config = _load(args.config)
+    fourier, repeats = excitation.read(Path(args.excite), config.robot.n)
+    out = _out_dir(args.out)
+    noise = _floats(args.torque_noise, config.robot.n, "--torque-noise")
+    if np.any(noise < 0):
+        raise _input_error(f"--torque-noise must be >= 0 (N m), got {args.torque_noise!r}")
+    log, truth = excitation.run(config, fourier, repeats, seed=args.seed, torque_noise=noise)
+    table = out / "log.csv"
+    cols = log.columns()
+    with atomic_path(table) as tmp:
+        np.savetxt(tmp, np.column_stack([c for _, c in cols]), delimiter=",", header=",".join(k for k, _ in cols),
+                   comments="", fmt="%.17g")
+    q_d = fourier.evaluate(log.t)[0]
+    print(f"wrote {table}: {len(log.t)} samples of {config.path.name}'s robot on the exciting trajectory, as its "
+          f"sensors read them; tracking within {np.abs(truth['q'] - q_d).max():.3g} rad, torque up to "
+          f"{np.abs(log.tau).max():.3g} N m")
+    return EXIT_PASS
+
+
+def _identify(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from runtime import identify
+    from runtime.identification_figures import plot_parameters
+    from runtime.outputs import atomic_path
+
+    config = _load(args.config)
+    identify.check_cutoff(args.cutoff, args.skip)
+    if not args.k > 0:
+        raise _input_error(f"--k must be > 0 (standard errors), got {args.k!r}")
+    out = _file_out(args.out, ".toml")
+    logs = [identify.read_log(Path(p), config) for p in args.logs]
+    ident = identify.identify(config, logs, cutoff=args.cutoff, skip=args.skip)
+    with atomic_path(out) as tmp:
+        tmp.write_text(identify.model_file(ident, args.k, " ".join(args.logs)))
+    for line in identify.report(ident):
+        print(line)
+    names = list(ident.identified)
+    v = dict(zip(config.robot.param_names, ident.values))
+    plant = dict(zip(config.robot.param_names, config.plant))
+    figure = out.with_suffix(".png")
+    if names:
+        plot_parameters(names, np.array([v[k] for k in names]), args.k * np.array(list(ident.identified.values())),
+                        np.array([plant[k] for k in names]), figure,
+                        f"{config.path.name}: identified parameters, +- {args.k:g} standard errors",
+                        "[plant] (the truth, where the log is simulated)")
+    print(f"wrote {out}{' and ' + figure.name if names else ''}: {len(names)} parameters identified "
+          f"({', '.join(names) or 'none'}), boxed +- {args.k:g} standard errors; use it with model = \"{out.name}\"")
+    return EXIT_PASS
+
+
+def _file_out(path: str, suffix: str) -> Path:
+    out = Path(path)
+    if out.is_dir():
+        raise _input_error(f"--out {path}: is a directory; name the {suffix} file to write")
+    if not out.parent.exists():
+        raise _input_error(f"--out {path}: its directory {out.parent} does not exist")
+    return out
+
+
+def _floats(text: str, n: int, option: str):
+    """One number for every joint, or ``n`` comma-separated."""
+    import numpy as np
+    try:
+        values = np.array([float(v) for v in str(text).split(",")])
+    except ValueError:
+        raise _input_error(f"{option} must be a number or {n} comma-separated numbers, got {text!r}") from None
+    if len(values) not in (1, n) or not np.all(np.isfinite(values)):
+        raise _input_error(f"{option} must be a number or {n} comma-separated finite numbers, got {text!r}")
+    return np.broadcast_to(values, (n,)).copy()
+
+
 def _verb(sub, name: str, run, help: str) -> argparse.ArgumentParser:
     """The parser of a verb that takes one config, and runs ``run(args)``."""
     p = sub.add_parser(name, help=help)
@@ -897,6 +1002,33 @@ def parser() -> argparse.ArgumentParser:
                    help="the share of missed deadlines that still passes (default 0.01)")
     p.add_argument("--compare", nargs="*", default=(), metavar="JSON",
                    help="other loops' realtime.json to draw beside this one (e.g. the C-only loop's)")
+    p = _verb(sub, "excite", _excite, "design an exciting trajectory for identification (free space, in the limits)")
+    p.add_argument("--out", required=True, help="the trajectory to write (excite.toml; a figure beside it)")
+    p.add_argument("--harmonics", type=_positive_int, default=4, help="Fourier harmonics per joint (default 4)")
+    p.add_argument("--period", type=float, default=10.0, help="the series' period, s (default 10)")
+    p.add_argument("--repeats", type=_positive_int, default=4, help="periods the experiment runs (default 4)")
+    p.add_argument("--margin", type=float, default=0.05, help="how far the tool stays off every surface (default 0.05)")
+    p.add_argument("--centre", default=None, metavar="Q",
+                   help="joint angles to excite around, comma-separated (default: the task's start, moved off "
+                        "its surfaces)")
+    p.add_argument("--seed", type=int, default=0, help="seeds the search's random starts")
+    p = _verb(sub, "run-excitation", _run_excitation,
+              "run an exciting trajectory on the config's simulated robot, and log what its sensors read")
+    p.add_argument("excite", help="the trajectory (excite.toml, from excite)")
+    p.add_argument("--out", required=True, help="output directory (log.csv)")
+    p.add_argument("--seed", type=int, default=1, help="seeds the sensors' and the drives' noise")
+    p.add_argument("--torque-noise", default="0.05", metavar="N",
+                   help="the drives' torque noise, N m per joint (one number or one per joint; default 0.05)")
+    sub_identify = sub.add_parser("identify", help="estimate the model's parameters from logs: identified.toml")
+    sub_identify.add_argument("config")
+    sub_identify.add_argument("logs", nargs="+", metavar="LOG", help="logs (log.csv, trajectory.csv or .npz)")
+    sub_identify.add_argument("--out", required=True, help="the model file to write (identified.toml)")
+    sub_identify.add_argument("--cutoff", type=float, default=8.0, help="the low-pass filter, Hz (default 8)")
+    sub_identify.add_argument("--skip", type=float, default=1.0, help="seconds left out at each log's start "
+                              "(default 1)")
+    sub_identify.add_argument("--k", type=float, default=2.0, help="the box's half-width in standard errors "
+                              "(default 2)")
+    sub_identify.set_defaults(run=_identify)
     p = _verb(sub, "precision", _precision, "compare the float and double controller builds")
     p.add_argument("--out", required=True, help="output directory")
     return top

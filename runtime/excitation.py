@@ -1,0 +1,432 @@
+"""An exciting trajectory for identification, and the experiment that runs it.
+
+The trajectory is a finite Fourier series per joint (Swevers et al. 1997),
+
+    q_i(t) = q0_i + sum_l  a_il / (w l) sin(w l t) - b_il / (w l) cos(w l t),   l = 1 .. L,
+
+periodic in 2 pi / w, starting at rest (sum_l a_il = 0 and sum_l l b_il = 0). Its
+coefficients minimise the condition number of the base-parameter regressor stacked over a
+period, with the columns scaled by the model's values (so that it weighs relative errors),
+within the joints' position and speed limits, the motors' torque limits (the model's inverse
+dynamics, with a margin) and a distance from every surface: identification runs in free space.
+
+The experiment (:func:`run`) is the simulated robot's: the config's true plant, free of its
+surfaces, under the position loop a drive's own controller would close, a PD on the motor
+angles around the model's feedforward (theta^d = q^d + K^-1 tau_link, tau = T theta''^d +
+F theta'^d + K (theta^d - q^d)). Its log is what the config's sensors read (quantised, noisy,
+late) and the torque the drives were commanded; the drives add a torque noise of their own,
+which the log does not see, as a real current loop does.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import tempfile
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from codegen.config import Config, model_parameters
+from codegen.identification import KNOWN, Regressor, base_parameters, regressor
+from runtime.errors import InputError
+
+SAMPLES_PER_PERIOD = 400  # where the limits are checked, and the regressor stacked (every 4th)
+TORQUE_MARGIN = 0.7       # of the torque limit the model's inverse dynamics may use: room for its error
+SPEED_DEFAULT = 1.5       # rad/s: a joint's speed limit where the URDF gives none
+RANGE_DEFAULT = 0.6       # rad: how far a joint without position limits may move off its centre
+MARGIN_DEFAULT = 0.05     # m (or the surface's unit): how far the tool stays off every surface
+
+
+@dataclass(frozen=True)
+class Fourier:
+    """A finite Fourier series per joint: ``q0`` (n), ``a`` and ``b`` (n x L), at ``omega`` rad/s."""
+
+    omega: float
+    q0: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+
+    @property
+    def period(self) -> float:
+        return 2 * math.pi / self.omega
+
+    def evaluate(self, t: np.ndarray, order: int = 2) -> list[np.ndarray]:
+        """q and its first ``order`` derivatives at ``t``, each len(t) x n."""
+        t = np.asarray(t, dtype=float)
+        L = self.a.shape[1]
+        wl = self.omega * np.arange(1, L + 1)
+        s, c = np.sin(np.outer(t, wl)), np.cos(np.outer(t, wl))
+        out = [self.q0 + s @ (self.a / wl).T - c @ (self.b / wl).T]
+        for k in range(1, order + 1):
+            # d^k/dt^k of (a sin - b cos) / wl: a phase of k quarter turns and a factor wl^(k-1)
+            ph = k * math.pi / 2
+            sk, ck = np.sin(np.outer(t, wl) + ph), np.cos(np.outer(t, wl) + ph)
+            out.append(sk @ (self.a * wl ** (k - 1)).T - ck @ (self.b * wl ** (k - 1)).T)
+        return out
+
+
+def at_rest(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(a, b) with their last harmonic set so that the series starts (and ends each period)
+    with q' = 0 and q'' = 0."""
+    a, b = a.copy(), b.copy()
+    L = a.shape[1]
+    a[:, -1] = -a[:, :-1].sum(axis=1)
+    b[:, -1] = -(b[:, :-1] * np.arange(1, L)).sum(axis=1) / L
+    return a, b
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What the trajectory must keep: per joint the position range and speed, the motors'
+    torque, and the tool's distance off the surfaces (phi <= -margin)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+    speed: np.ndarray
+    torque: np.ndarray
+    margin: float
+
+
+def limits(config: Config, centre: np.ndarray, margin: float = MARGIN_DEFAULT) -> Limits:
+    """The config's limits: a URDF's positions and speeds (or ``centre`` +- RANGE_DEFAULT and
+    SPEED_DEFAULT), [actuators] tau_max (else [control] tau_max, else none)."""
+    n = config.robot.n
+    lower, upper = centre - RANGE_DEFAULT, centre + RANGE_DEFAULT
+    speed = np.full(n, SPEED_DEFAULT)
+    for j, lim in enumerate(config.joint_limits):
+        if lim.lower is not None:
+            lower[j], upper[j] = lim.lower, lim.upper
+        if lim.velocity is not None:
+            speed[j] = lim.velocity
+    torque = np.full(n, np.inf)
+    if config.actuators is not None:
+        torque = np.where(np.array(config.actuators.tau_max) > 0, config.actuators.tau_max, np.inf)
+    return Limits(lower, upper, speed, torque, margin)
+
+
+@lru_cache(maxsize=4)
+def _functions(robot) -> tuple[ca.Function, ca.Function]:
+    """(q, q', q'', p) -> (link torque M q'' + h, phi), and the plant's free motion
+    (x, tau, p) -> x' with x = (q, q', theta, theta'), both compiled."""
+    n = robot.n
+    q, dq, ddq = (ca.SX.sym(k, n) for k in ("q", "dq", "ddq"))
+    theta, dtheta, tau = (ca.SX.sym(k, n) for k in ("theta", "dtheta", "tau"))
+    p = ca.SX.sym("p", robot.n_p)
+    M, h = robot.mass_matrix(q, p), robot.bias(q, dq, p)
+    K, T, F = robot.stiffness(p), robot.motor_inertia(p), robot.motor_friction(p)
+    inverse = ca.Function("inverse", [q, dq, ddq, p], [M @ ddq + h, robot.constraint(q, p)])
+    x = ca.vertcat(q, dq, theta, dtheta)
+    free = ca.Function("free", [x, tau, p], [ca.vertcat(dq, ca.solve(M, -h - K * (q - theta)), dtheta,
+                                                        (tau - F * dtheta - K * (theta - q)) / T)])
+    return _compiled(inverse), free
+
+
+def _compiled(f: ca.Function) -> ca.Function:
+    """``f`` as compiled C (gcc -O2), loaded back through CasADi."""
+    where = Path(tempfile.mkdtemp(prefix="fjr_excite_"))
+    source = f.generate(f"{f.name()}.c", {"with_header": False})
+    Path(source).rename(where / source)
+    so = where / f"{f.name()}.so"
+    subprocess.run(["gcc", "-O2", "-shared", "-fPIC", str(where / source), "-o", str(so)], check=True,
+                   capture_output=True)
+    return ca.external(f.name(), str(so))
+
+
+@dataclass(frozen=True)
+class Design:
+    """A designed trajectory: its series, the condition number, and the identification set-up
+    the condition was computed for."""
+
+    fourier: Fourier
+    condition: float
+    regressor: Regressor
+    independent: np.ndarray
+    P: np.ndarray
+
+
+def motion(fourier: Fourier, config: Config, p: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
+    """q, q', q'', theta, theta', theta'', tau and phi along the series at ``t`` (one period,
+    evenly spaced, so theta's rates come from periodic differences), by the model ``p``'s
+    inverse dynamics: theta = q + K^-1 (M q'' + h), tau = T theta'' + F theta' + K (theta - q)."""
+    inverse, _ = _functions(config.robot)
+    q, dq, ddq = fourier.evaluate(t, 2)
+    link, phi = (np.array(v).T for v in inverse.map(len(t))(q.T, dq.T, ddq.T, p))
+    K, T, F = _diagonals(config, p)
+    theta = q + link / K
+    h = t[1] - t[0]
+    dtheta = (np.roll(theta, -1, 0) - np.roll(theta, 1, 0)) / (2 * h)
+    ddtheta = (np.roll(theta, -1, 0) - 2 * theta + np.roll(theta, 1, 0)) / h**2
+    tau = T * ddtheta + F * dtheta + K * (theta - q)
+    return dict(q=q, dq=dq, ddq=ddq, theta=theta, dtheta=dtheta, ddtheta=ddtheta, tau=tau, phi=phi)
+
+
+def _diagonals(config: Config, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r = config.robot
+    ps = ca.SX.sym("p", r.n_p)
+    f = ca.Function("diagonals", [ps], [r.stiffness(ps), r.motor_inertia(ps), r.motor_friction(ps)])
+    return tuple(np.array(v).ravel() for v in f(p))
+
+
+def prior(config: Config) -> np.ndarray:
+    """What an identification starts from: the config's model, with the geometry and g (what it
+    takes as known, :data:`codegen.identification.KNOWN`) as [plant] gives them, the robot as measured."""
+    names = config.robot.param_names
+    return np.array([v if KNOWN.fullmatch(k) else m for k, v, m in zip(names, config.plant, model_parameters(config))])
+
+
+def identification_setup(config: Config, p: np.ndarray, seed: int = 0) -> tuple[Regressor, np.ndarray, np.ndarray]:
+    """The regressor, its base parameters' columns and P (:func:`codegen.identification.base_parameters`),
+    found on random free-space states around the model ``p``."""
+    reg = regressor(config.robot)
+    rng = np.random.default_rng(seed)
+    n, m = config.robot.n, config.robot.m
+    pi0, pk = reg.split(p)
+    f = reg.function.map(60)
+    Y = np.vstack(np.split(np.array(f(*[rng.normal(size=(n, 60)) for _ in range(6)], np.zeros((m, 60)),
+                                       rng.normal(size=(n, 60)), pi0, pk)[0]), 60, axis=1))
+    independent, P = base_parameters(Y, scale_of(pi0))
+    return reg, independent, P
+
+
+def scale_of(values: np.ndarray) -> np.ndarray:
+    """Each parameter's magnitude, for scaling its column; 1 where the value is 0 (a payload)."""
+    values = np.abs(np.asarray(values, dtype=float))
+    return np.where(values > 0, values, 1.0)
+
+
+def design(config: Config, harmonics: int = 4, period: float = 10.0, margin: float = MARGIN_DEFAULT,
+           centre: np.ndarray | None = None, seed: int = 0, evaluations: int = 4000,
+           say=lambda line: None) -> Design:
+    """The Fourier coefficients that minimise the base regressor's condition within the
+    limits (:func:`limits`), from ``seed``'s random starts; ``centre`` is where the search starts
+    (by default the task's start, moved off its surfaces)."""
+    from scipy.optimize import minimize
+    if harmonics < 2:
+        raise InputError(f"--harmonics must be >= 2 (the last one brings the series to rest), got {harmonics!r}")
+    if not period > 0:
+        raise InputError(f"--period must be > 0 (s), got {period!r}")
+    p = prior(config)
+    n, L = config.robot.n, harmonics
+    centre = _free_centre(config, p, margin) if centre is None else np.asarray(centre, dtype=float)
+    lim = limits(config, centre.copy(), margin)
+    reg, independent, P = identification_setup(config, p)
+    pi0, pk = reg.split(p)
+    beta_scale = scale_of(P @ pi0)
+    t = np.arange(SAMPLES_PER_PERIOD) * period / SAMPLES_PER_PERIOD
+    stack = reg.function.map(SAMPLES_PER_PERIOD // 4)
+    omega = 2 * math.pi / period
+
+    def series(x: np.ndarray) -> Fourier:
+        q0, free = x[:n], x[n:].reshape(2, n, L - 1)
+        a, b = at_rest(np.pad(free[0], ((0, 0), (0, 1))), np.pad(free[1], ((0, 0), (0, 1))))
+        return Fourier(omega, q0, a, b)
+
+    def cost(x: np.ndarray) -> float:
+        f = series(x)
+        mo = motion(f, config, p, t)
+        violation = (np.maximum(mo["q"] - lim.upper, 0).sum() + np.maximum(lim.lower - mo["q"], 0).sum()
+                     + np.maximum(np.abs(mo["dq"]) / lim.speed - 1, 0).sum()
+                     + np.maximum(np.abs(mo["tau"]) / (TORQUE_MARGIN * lim.torque) - 1, 0).sum()
+                     + np.maximum(mo["phi"] + lim.margin, 0).sum() / lim.margin)
+        if violation > 0:
+            return 1e3 + violation
+        k = slice(None, None, 4)
+        Y = np.array(stack(*(mo[key][k].T for key in ("q", "dq", "ddq", "theta", "dtheta", "ddtheta")),
+                           np.zeros((config.robot.m, SAMPLES_PER_PERIOD // 4)), mo["tau"][k].T, pi0, pk)[0])
+        Yb = np.vstack(np.split(Y, SAMPLES_PER_PERIOD // 4, axis=1))[:, independent] * beta_scale
+        s = np.linalg.svd(Yb, compute_uv=False)
+        return float(np.log10(s[0] / s[-1])) if s[-1] > 0 else 1e3
+
+    rng = np.random.default_rng(seed)
+    best = None
+    for start in range(3):
+        # A small motion about the centre: inside every limit, so the search starts feasible.
+        x0 = np.concatenate([centre, 0.05 * lim.speed.repeat(2 * (L - 1)) * rng.normal(size=2 * n * (L - 1)) / L])
+        r = minimize(cost, x0, method="Powell", options={"maxfev": evaluations // 3, "xtol": 1e-4, "ftol": 1e-6})
+        say(f"start {start + 1}/3: log10 cond = {r.fun:.3f} after {r.nfev} evaluations")
+        if best is None or r.fun < best.fun:
+            best = r
+    if best.fun >= 1e3:
+        raise InputError(f"{config.path.name}: no exciting trajectory keeps the limits (position, speed, "
+                         f"{TORQUE_MARGIN:.0%} of the torque, {margin} off the surfaces) from the centre "
+                         f"{np.round(centre, 3).tolist()}: give another --centre or a smaller --margin")
+    return Design(series(best.x), float(10 ** best.fun), reg, independent, P)
+
+
+def _free_centre(config: Config, p: np.ndarray, margin: float) -> np.ndarray:
+    """The task's start moved off its surfaces by 3 margins (along :func:`away_from_surface`)."""
+    from runtime.library import load
+    from runtime.loop import run_start
+    from runtime.references import away_from_surface
+    lib = load(config.structure, say=lambda msg: None)
+    q = run_start(config, lib, np.array(config.plant), np.zeros(1))[2][:config.robot.n]
+    return q + 3 * margin * away_from_surface(config.robot, q, p)
+
+
+def excite_toml(d: Design, config: Config, repeats: int) -> str:
+    """The trajectory as the [excite] table :func:`read` takes, with a header that says what it is."""
+    import tomlkit
+    doc = tomlkit.document()
+    doc.add(tomlkit.comment(f"An exciting trajectory for {config.path.name}: {d.fourier.a.shape[1]} harmonics of "
+                            f"{d.fourier.period:g} s, condition {d.condition:.4g} of the base regressor"))
+    doc.add(tomlkit.comment("(columns scaled by the model's values). Run it: fjr run-excitation CONFIG THIS --out DIR"))
+    table = tomlkit.table()
+    table["period"] = d.fourier.period
+    table["repeats"] = repeats
+    joints = tomlkit.array()
+    for j in range(config.robot.n):
+        row = tomlkit.inline_table()
+        row.update({"q0": float(d.fourier.q0[j]), "a": [float(v) for v in d.fourier.a[j]],
+                    "b": [float(v) for v in d.fourier.b[j]]})
+        joints.append(row)
+    table["joints"] = joints.multiline(True)
+    doc["excite"] = table
+    return tomlkit.dumps(doc)
+
+
+def read(path: Path, n: int) -> tuple[Fourier, int]:
+    """An [excite] file: its series and how many periods to run."""
+    import tomllib
+    try:
+        data = tomllib.loads(Path(path).read_text())
+        e = data["excite"]
+        period, repeats = float(e["period"]), int(e["repeats"])
+        rows = e["joints"]
+        q0 = np.array([float(r["q0"]) for r in rows])
+        a, b = (np.array([[float(v) for v in r[k]] for r in rows]) for k in ("a", "b"))
+    except (OSError, tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
+        raise InputError(f"{path}: not an exciting trajectory ([excite] period, repeats and joints with q0, a, b): "
+                         f"{exc}") from None
+    if len(rows) != n or a.shape != b.shape or a.ndim != 2 or period <= 0 or repeats < 1:
+        raise InputError(f"{path}: [excite] must give {n} joints, each with a and b of one length, a period > 0 "
+                         "and repeats >= 1")
+    return Fourier(2 * math.pi / period, q0, a, b), repeats
+
+
+@dataclass(frozen=True)
+class Log:
+    """An identification experiment's log, per sample: the time, the sensors' q, theta and lambda
+    (as the config's sensors read them) and the torque the drives were commanded."""
+
+    t: np.ndarray
+    q: np.ndarray
+    theta: np.ndarray
+    lam: np.ndarray
+    tau: np.ndarray
+
+    COLUMNS = ("q", "theta", "lambda", "tau")
+
+    def columns(self) -> list[tuple[str, np.ndarray]]:
+        """The CSV's columns: t, q<i>_meas, theta<i>_meas, lambda<k>_meas, tau<i> (1-based), as
+        ``simulate``'s trajectory.csv names them."""
+        cols = [("t", self.t)]
+        for name, data, suffix in (("q", self.q, "_meas"), ("theta", self.theta, "_meas"),
+                                   ("lambda", self.lam, "_meas"), ("tau", self.tau, "")):
+            cols += [(f"{name}{i + 1}{suffix}", data[:, i]) for i in range(data.shape[1])]
+        return cols
+
+
+def experiment_gains(config: Config, p: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The drive's loops: a PD on the motor angle (its rotor at OMEGA_MOTOR) and, on a joint whose
+    spring is softer than that loop (K < T OMEGA_MOTOR^2, the paper arm's, whose spring is also
+    softer than gravity's gradient), a link loop that moves theta's reference by
+    KQ (q^d - q) + KQ_D (q'^d - q'). On a stiff joint the motor loop alone holds the link, and a
+    link loop through the spring would excite it."""
+    K, T, _ = _diagonals(config, p)
+    kp = T * OMEGA_MOTOR**2
+    soft = K < kp
+    return kp, 2 * ZETA * T * OMEGA_MOTOR, np.where(soft, KQ, 0.0), np.where(soft, KQ_D, 0.0)
+
+
+OMEGA_MOTOR = 100.0  # rad/s: the motor loop on its rotor
+ZETA = 0.9
+KQ, KQ_D = 3.0, 1.5  # the link loop: rad of theta per rad, and per rad/s, of link error
+
+
+@lru_cache(maxsize=4)
+def _experiment_step(robot, substeps: int, h: float) -> ca.Function:
+    """:func:`_step`, compiled once per robot and sampling."""
+    return _compiled(_step(robot, substeps, h))
+
+
+def _step(robot, substeps: int, h: float) -> ca.Function:
+    """One sample of the experiment: (x, reference and feedforward, gains, torque noise, limits, p)
+    -> (x at the next sample, the commanded torque), RK4 over ``substeps``."""
+    _, free = _functions(robot)
+    n = robot.n
+    x = ca.SX.sym("x", 4 * n)
+    qd, dqd, thd, dthd, tff, noise, kp, kd, kq, kqd, tmax = (ca.SX.sym(k, n) for k in (
+        "qd", "dqd", "thd", "dthd", "tff", "noise", "kp", "kd", "kq", "kqd", "tmax"))
+    p = ca.SX.sym("p", robot.n_p)
+    q, dq, th, dth = ca.vertsplit(x, [0, n, 2 * n, 3 * n, 4 * n])
+    ref = thd + kq * (qd - q) + kqd * (dqd - dq)
+    tau = ca.fmin(ca.fmax(tff + kp * (ref - th) + kd * (dthd - dth), -tmax), tmax)
+    applied, dt = tau + noise, h / substeps
+    y = x
+    for _ in range(substeps):
+        k1 = free(y, applied, p)
+        k2 = free(y + dt / 2 * k1, applied, p)
+        k3 = free(y + dt / 2 * k2, applied, p)
+        k4 = free(y + dt * k3, applied, p)
+        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("experiment_step", [x, ca.vertcat(qd, dqd, thd, dthd, tff, noise), ca.vertcat(kp, kd, kq, kqd,
+                                                                                                    tmax), p], [y, tau])
+
+
+def run(config: Config, fourier: Fourier, repeats: int, seed: int, torque_noise: float | np.ndarray = 0.0,
+        p_plant: np.ndarray | None = None) -> tuple[Log, dict[str, np.ndarray]]:
+    """The experiment on the config's true plant (or ``p_plant``): its log, with the sensors'
+    noise and the drives' torque noise (N m, white, per joint) from ``seed``; and the true
+    states, for checks."""
+    sim, n, m = config.simulation, config.robot.n, config.robot.m
+    h = sim.control_period
+    per = round(fourier.period / h)
+    if abs(per * h - fourier.period) > 1e-9 * fourier.period:
+        raise InputError(f"the excitation's period {fourier.period!r} s is not a whole number of control periods "
+                         f"({h!r} s)")
+    p_plant = np.array(config.plant if p_plant is None else p_plant, dtype=float)
+    t1 = np.arange(per) * h
+    mo = motion(fourier, config, p_plant, t1)
+    N = per * repeats
+    rng = np.random.default_rng(seed)
+    noise = rng.normal(size=(N, n)) * np.broadcast_to(torque_noise, (n,))
+    u = np.hstack([np.tile(mo[k], (repeats, 1)) for k in ("q", "dq", "theta", "dtheta", "tau")] + [noise])
+    lim = limits(config, fourier.q0.copy())
+    gains = np.concatenate([*experiment_gains(config, p_plant), np.where(np.isfinite(lim.torque), lim.torque, 1e30)])
+    # At rest where the series starts: theta holds the true plant's gravity on its springs.
+    _, free = _functions(config.robot)
+    q0 = mo["q"][0]
+    x0 = np.concatenate([q0, np.zeros(n), _static_theta(config, q0, p_plant), np.zeros(n)])
+    step = _experiment_step(config.robot, sim.substeps, h)
+    loop = step.mapaccum("experiment", N, 1)
+    X, tau = (np.array(v).T for v in loop(x0, u.T, gains, p_plant))
+    X = np.vstack([x0, X[:-1]])  # the state at each sample, at which tau was commanded
+    truth = dict(q=X[:, :n], dq=X[:, n:2 * n], theta=X[:, 2 * n:3 * n], dtheta=X[:, 3 * n:], tau_applied=tau + noise)
+    t = np.arange(N) * h
+    meas = {}
+    for name, sensor, true in (("q", config.sensors.q, truth["q"]), ("theta", config.sensors.theta, truth["theta"]),
+                               ("lambda", config.sensors.lam, np.zeros((N, m)))):
+        meas[name] = read_sensor(true, sensor, rng)
+    return Log(t, meas["q"], meas["theta"], meas["lambda"], tau), truth
+
+
+def read_sensor(true: np.ndarray, sensor, rng: np.random.Generator) -> np.ndarray:
+    """What ``sensor`` reads of ``true`` (samples x channels): floor((x + bias + noise) / quantum)
+    quantum, ``delay`` samples late (the first sample held before)."""
+    x = true + sensor.bias + sensor.noise * rng.normal(size=true.shape)
+    if sensor.quantum > 0:
+        x = np.floor(x / sensor.quantum) * sensor.quantum
+    if sensor.delay:
+        x = np.vstack([np.repeat(x[:1], sensor.delay, axis=0), x[:-sensor.delay]])
+    return x
+
+
+def _static_theta(config: Config, q: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """theta holding q at rest: q + K^-1 h(q, 0)."""
+    inverse, _ = _functions(config.robot)
+    link = np.array(inverse(q, np.zeros_like(q), np.zeros_like(q), p)[0]).ravel()
+    return q + link / _diagonals(config, p)[0]

@@ -1,0 +1,262 @@
+"""``identify``: the model's parameters from logs, with their standard errors and a box.
+
+Per log: the sensors' known offsets are undone (a floor quantiser's half count, a bias, a
+delay of whole samples), q, theta, lambda and tau pass the same zero-phase low-pass filter
+(Butterworth, forwards and backwards), q's and theta's rates are its central differences,
+and the samples are thinned to four per filter period. The regressor
+(:mod:`codegen.identification`) of each sample, restricted to the base parameters, is stacked
+over every log, and weighted least squares solves it: a first, unweighted solve gives each
+equation's residual spread, whose inverse weighs it in the second. The standard errors are
+the weighted solve's covariance, made robust to the residuals' correlation in time
+(Newey-West, over ``HAC_LAGS`` thinned samples).
+
+Only base parameters are estimated: combinations of the unknowns that the equations can tell
+apart. A parameter that is one of them alone (a stiffness, a motor inertia, a friction) is
+identified; the others (a link's mass and centre of mass, where only their combinations enter)
+keep the model's value moved the least that fits the base parameters, and say so.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from codegen.config import Config
+from codegen.identification import KNOWN
+from runtime.errors import InputError
+from runtime.excitation import Log, identification_setup, prior, scale_of
+
+CUTOFF_DEFAULT = 8.0   # Hz: the low-pass filter, about three times the trajectory's top harmonic
+SKIP_DEFAULT = 1.0     # s: the start of each log left out (the drive's start and the filter's edge)
+HAC_LAGS = 12          # thinned samples over which residuals are taken as correlated
+COVERAGE_K = 2.0       # the box is +- COVERAGE_K standard errors: its calibration is in docs/how-to/identify.md
+IDENTIFIED_REL = 0.02  # a base parameter identified to better than this (relative standard error) counts
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The estimate: base parameters (their expression in the unknowns, value, standard error),
+    the parameter vector written to the model, which of its entries were identified and with
+    what standard error, the residual's RMS per equation and the samples used."""
+
+    config: Config
+    base_names: tuple[str, ...]
+    base: np.ndarray
+    base_se: np.ndarray
+    P: np.ndarray
+    unknowns: tuple[str, ...]
+    values: np.ndarray
+    identified: dict[str, float]  # parameter -> standard error
+    uncertain: tuple[str, ...]    # base parameters alone, but too uncertain: the model's value kept
+    residual_rms: np.ndarray      # per equation: (1) of each joint, then (2)
+    samples: int
+
+    def box(self, k: float = COVERAGE_K) -> dict[str, tuple[float, float]]:
+        """+- k standard errors around each identified parameter; around one too uncertain to
+        count, the model's own uncertainty (its mismatch, or its box)."""
+        v = dict(zip(self.config.robot.param_names, self.values))
+        out = {name: (v[name] - k * se, v[name] + k * se) for name, se in self.identified.items()}
+        spread = self.config.uncertainty
+        if spread > 0:
+            out.update({name: (v[name] * (1 - spread), v[name] * (1 + spread)) for name in self.uncertain})
+        return out
+
+
+def read_log(path: Path, config: Config) -> Log:
+    """A log in ``simulate``'s or ``run-excitation``'s CSV columns, or an npz of the same
+    names: t, q<i>_meas (or q<i>), theta<i>_meas (or theta<i>), lambda<k>_meas (or lambda<k>),
+    tau<i>."""
+    path = Path(path)
+    n, m = config.robot.n, config.robot.m
+    try:
+        if path.suffix == ".npz":
+            with np.load(path) as z:
+                data = {k: z[k] for k in z.files}
+        else:
+            with open(path) as f:
+                header = f.readline().strip().split(",")
+            table = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+            data = {name: table[:, i] for i, name in enumerate(header)}
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{path}: cannot be read as a log ({exc})") from None
+
+    def channel(name: str, count: int) -> np.ndarray:
+        cols = []
+        for i in range(1, count + 1):
+            key = next((k for k in (f"{name}{i}_meas", f"{name}{i}") if k in data), None)
+            if key is None:
+                raise InputError(f"{path}: has no column {name}{i}_meas or {name}{i} (a log needs t, q, theta, "
+                                 f"lambda and tau; this config's robot has {n} joints and {m} constraints)")
+            cols.append(np.asarray(data[key], dtype=float))
+        return np.column_stack(cols)
+
+    if "t" not in data:
+        raise InputError(f"{path}: has no column t")
+    log = Log(np.asarray(data["t"], dtype=float), channel("q", n), channel("theta", n), channel("lambda", m),
+              channel("tau", n))
+    for name, values in (("t", log.t), *zip(("q", "theta", "lambda", "tau"), (log.q, log.theta, log.lam, log.tau))):
+        if not np.all(np.isfinite(values)):
+            raise InputError(f"{path}: column {name} holds a NaN or an infinity")
+    h = np.diff(log.t)
+    if len(h) < 2 or np.any(np.abs(h - config.simulation.control_period) > 1e-6 * config.simulation.control_period):
+        raise InputError(f"{path}: t must step by the config's control_period ({config.simulation.control_period!r} s)")
+    return log
+
+
+def _undone(values: np.ndarray, sensor) -> np.ndarray:
+    """The sensor's known offsets taken out: half a count (floor quantisation) and the bias;
+    its delay is taken out by :func:`_aligned`."""
+    return values + 0.5 * sensor.quantum - sensor.bias
+
+
+def _aligned(log: Log, config: Config) -> dict[str, np.ndarray]:
+    """Each channel moved back by its sensor's delay, all cut to the samples every one covers."""
+    s = config.sensors
+    # A commanded torque holds from its sample to the next: at a sample, the drive has applied
+    # the mean of the one before and its own (half a sample each side).
+    tau = np.vstack([log.tau[:1], 0.5 * (log.tau[1:] + log.tau[:-1])])
+    chans = {"q": (_undone(log.q, s.q), s.q.delay), "theta": (_undone(log.theta, s.theta), s.theta.delay),
+             "lambda": (_undone(log.lam, s.lam), s.lam.delay), "tau": (tau, 0)}
+    end = len(log.t) - max(d for _, d in chans.values())
+    return {"t": log.t[:end], **{k: v[d:d + end] for k, (v, d) in chans.items()}}
+
+
+def samples(log: Log, config: Config, cutoff: float, skip: float) -> dict[str, np.ndarray]:
+    """The filtered, differentiated and thinned samples of one log."""
+    from scipy.signal import butter, sosfiltfilt
+    h = config.simulation.control_period
+    if not 0 < cutoff < 0.25 / h:
+        raise InputError(f"--cutoff must be in (0, {0.25 / h:g}) Hz (a quarter of the sampling rate), got {cutoff!r}")
+    a = _aligned(log, config)
+    sos = butter(4, cutoff, fs=1.0 / h, output="sos")
+    f = {k: sosfiltfilt(sos, v, axis=0) for k, v in a.items() if k != "t"}
+    out = {"t": a["t"], "q": f["q"], "theta": f["theta"], "lambda": f["lambda"], "tau": f["tau"]}
+    for k in ("q", "theta"):
+        out[f"d{k}"] = np.gradient(f[k], h, axis=0)
+        out[f"dd{k}"] = np.gradient(out[f"d{k}"], h, axis=0)
+    step = max(1, int(1.0 / (4 * cutoff * h)))
+    keep = (a["t"] >= a["t"][0] + skip) & (a["t"] <= a["t"][-1] - 0.5)
+    idx = np.flatnonzero(keep)[::step]
+    if len(idx) < 10:
+        raise InputError(f"log of {a['t'][-1] - a['t'][0]:.3g} s: too short to identify from after skipping "
+                         f"{skip} s and thinning to {4 * cutoff:g} samples per second")
+    return {k: v[idx] for k, v in out.items()}
+
+
+def identify(config: Config, logs: list[Log], cutoff: float = CUTOFF_DEFAULT, skip: float = SKIP_DEFAULT
+             ) -> Identification:
+    """Weighted least squares on the base regressor of every log (see the module's docstring).
+    The config's model is the prior (the scale of each unknown, and what is not identified);
+    the geometry and g are known, and taken from [plant], the robot as measured."""
+    reg, independent, P = identification_setup(config, prior(config))
+    pi0, pk = reg.split(prior(config))
+    n = config.robot.n
+    Ys, bs = [], []
+    for log in logs:
+        s = samples(log, config, cutoff, skip)
+        N = len(s["t"])
+        Y, b = reg.function.map(N)(*(s[k].T for k in ("q", "dq", "ddq", "theta", "dtheta", "ddtheta",
+                                                          "lambda", "tau")), pi0, pk)
+        Ys.append(np.array(Y).T.reshape(N, len(reg.names), 2 * n).transpose(0, 2, 1))
+        bs.append(np.array(b).T)
+    Y = np.concatenate(Ys)[:, :, independent]  # samples x 2n equations x r
+    b = np.concatenate(bs)                      # samples x 2n
+    beta0 = P @ pi0
+    col = scale_of(beta0)
+    X = Y * col
+    # First solve unweighted; each equation's residual spread then weighs it.
+    coef = np.linalg.lstsq(X.reshape(-1, X.shape[2]), b.ravel(), rcond=None)[0]
+    spread = np.sqrt(np.mean((b - X @ coef) ** 2, axis=0))
+    w = 1.0 / np.where(spread > 0, spread, 1.0)
+    Xw, bw = X * w[None, :, None], b * w[None, :]
+    A = Xw.reshape(-1, X.shape[2])
+    coef, *_ = np.linalg.lstsq(A, bw.ravel(), rcond=None)
+    e = bw - Xw @ coef
+    cov = _newey_west(Xw, e) * (col[:, None] * col[None, :])
+    beta, se = coef * col, np.sqrt(np.diag(cov))
+    values, identified, uncertain = _parameters(reg, P, independent, beta, se, pi0, pk, config)
+    names = tuple(_expression(reg.names, row) for row in P)
+    return Identification(config, names, beta, se, P, reg.names, values, identified, uncertain,
+                          np.sqrt(np.mean((b - Y @ beta) ** 2, axis=0)), len(b))
+
+
+def _newey_west(Xw: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """(A^T A)^-1 S (A^T A)^-1, S from each sample's score over HAC_LAGS lags (Bartlett weights)."""
+    A = Xw.reshape(-1, Xw.shape[2])
+    bread = np.linalg.inv(A.T @ A)
+    score = np.einsum("ser,se->sr", Xw, e)
+    S = score.T @ score
+    for lag in range(1, HAC_LAGS + 1):
+        G = score[lag:].T @ score[:-lag]
+        S += (1 - lag / (HAC_LAGS + 1)) * (G + G.T)
+    return bread @ S @ bread
+
+
+def _parameters(reg, P, independent, beta, se, pi0, pk, config):
+    """The parameter vector the model file gives, the identified entries' standard errors, and the
+    entries too uncertain to count: the unknowns move from the model's the least (relative to
+    their size) that fits beta, and a base parameter that is one unknown alone takes beta's value
+    where its relative standard error is below IDENTIFIED_REL, or else keeps the model's."""
+    s = scale_of(pi0)
+    pi = pi0 + s * (np.linalg.pinv(P * s) @ (beta - P @ pi0))
+    identified, uncertain = {}, []
+    for row, j in enumerate(independent):
+        name = reg.names[j]
+        if np.count_nonzero(np.abs(P[row]) > 1e-12) != 1 or name not in config.robot.param_names:
+            continue
+        if se[row] < IDENTIFIED_REL * abs(beta[row]):
+            identified[name] = float(se[row])
+        else:
+            pi[j] = pi0[j]
+            uncertain.append(name)
+    return reg.join(pi, pk), identified, tuple(uncertain)
+
+
+def _expression(names, row) -> str:
+    """A base parameter as its combination: "I1 + 1 m2" (coefficients to 4 figures)."""
+    terms = [(names[j], c) for j, c in enumerate(row) if abs(c) > 1e-12]
+    head, *rest = terms
+    text = head[0] if head[1] == 1.0 else f"{head[1]:.4g} {head[0]}"
+    for name, c in rest:
+        text += f" {'+' if c > 0 else '-'} {abs(c):.4g} {name}"
+    return text
+
+
+def report(ident: Identification) -> list[str]:
+    """The base parameters with their standard errors, which were identified, and the residuals."""
+    lines = [f"{len(ident.base)} base parameters of {len(ident.unknowns)} unknowns, on {ident.samples} samples:"]
+    width = max(len(n) for n in ident.base_names)
+    for name, v, se in zip(ident.base_names, ident.base, ident.base_se):
+        rel = f"{se / abs(v):.2%}" if v != 0 else "-"
+        lines.append(f"  {name:<{width}}  {v:12.6g} +- {se:.3g} ({rel})")
+    n = ident.config.robot.n
+    lines.append("residual RMS: link side (1) " + ", ".join(f"{r:.3g}" for r in ident.residual_rms[:n])
+                 + " N m; motor side (2) " + ", ".join(f"{r:.3g}" for r in ident.residual_rms[n:]) + " N m")
+    return lines
+
+
+def model_file(ident: Identification, k: float = COVERAGE_K, source: str = "") -> str:
+    """identified.toml: the report as comments, then [model] with the values and a box of +- k
+    standard errors on each identified parameter."""
+    from runtime.modelfile import model_document
+    combined = [name for name in ident.config.robot.param_names if not KNOWN.fullmatch(name)
+                and name not in ident.identified and name not in ident.uncertain]
+    header = "".join(f"# {line}\n" for line in [
+        f"Identified by `fjr identify {ident.config.path.name}{' ' + source if source else ''}`.", *report(ident),
+        f"The box is +- {k:g} standard errors of each identified parameter (relative error under "
+        f"{IDENTIFIED_REL:.0%}): {', '.join(ident.identified) or 'none'}.",
+        *([f"Too uncertain to count, so the model's values with its own {ident.config.uncertainty:.0%} box: "
+           f"{', '.join(ident.uncertain)}."] if ident.uncertain else []),
+        *([f"Not identifiable on their own (only their combinations above are), so the model's values moved the "
+           f"least that fits them, with no box: {', '.join(combined)}."] if combined else [])]) + "\n"
+    return model_document(ident.config, ident.values, ident.box(k), header)
+
+
+def check_cutoff(cutoff: float, skip: float) -> None:
+    if not (isinstance(cutoff, (int, float)) and math.isfinite(cutoff) and cutoff > 0):
+        raise InputError(f"--cutoff must be a frequency > 0 (Hz), got {cutoff!r}")
+    if not (isinstance(skip, (int, float)) and math.isfinite(skip) and skip >= 0):
+        raise InputError(f"--skip must be >= 0 (s), got {skip!r}")
