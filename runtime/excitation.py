@@ -36,7 +36,7 @@ from runtime.errors import InputError
 
 SAMPLES_PER_PERIOD = 400  # where the limits are checked, and the regressor stacked (every 4th)
 TORQUE_MARGIN = 0.7       # of the torque limit the model's inverse dynamics may use: room for its error
-SPEED_DEFAULT = 1.5       # rad/s: a joint's speed limit where the URDF gives none
+SPEED_DEFAULT = 3.0       # rad/s: a joint's speed limit where the URDF gives none
 RANGE_DEFAULT = 0.6       # rad: how far a joint without position limits may move off its centre
 MARGIN_DEFAULT = 0.05     # m (or the surface's unit): how far the tool stays off every surface
 
@@ -301,9 +301,11 @@ def read(path: Path, n: int) -> tuple[Fourier, int]:
     except (OSError, tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
         raise InputError(f"{path}: not an exciting trajectory ([excite] period, repeats and joints with q0, a, b): "
                          f"{exc}") from None
-    if len(rows) != n or a.shape != b.shape or a.ndim != 2 or period <= 0 or repeats < 1:
-        raise InputError(f"{path}: [excite] must give {n} joints, each with a and b of one length, a period > 0 "
-                         "and repeats >= 1")
+    if len(rows) != n:
+        raise InputError(f"{path}: [excite] joints has {len(rows)} entries, and the config's robot {n} joints")
+    if a.shape != b.shape or a.ndim != 2 or period <= 0 or repeats < 1:
+        raise InputError(f"{path}: [excite] must give each joint a and b of one length, a period > 0 and "
+                         "repeats >= 1")
     return Fourier(2 * math.pi / period, q0, a, b), repeats
 
 

@@ -33,7 +33,7 @@ CUTOFF_DEFAULT = 8.0   # Hz: the low-pass filter, about three times the trajecto
 SKIP_DEFAULT = 1.0     # s: the start of each log left out (the drive's start and the filter's edge)
 HAC_LAGS = 12          # thinned samples over which residuals are taken as correlated
 COVERAGE_K = 2.0       # the box is +- COVERAGE_K standard errors: its calibration is in docs/how-to/identify.md
-IDENTIFIED_REL = 0.02  # a base parameter identified to better than this (relative standard error) counts
+IDENTIFIED_REL = 0.05  # a base parameter alone counts as identified below this relative standard error
 
 
 @dataclass(frozen=True)
