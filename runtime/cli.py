@@ -798,7 +798,7 @@ def _excite(args: argparse.Namespace) -> int:
         tmp.write_text(excitation.excite_toml(d, config, args.repeats))
     t = np.arange(excitation.SAMPLES_PER_PERIOD) * args.period / excitation.SAMPLES_PER_PERIOD
     motion = excitation.motion(d.fourier, config, excitation.prior(config), t)
-    lim = excitation.limits(config, d.fourier.q0.copy(), args.margin)
+    lim = d.limits
     figure = out.with_suffix(".png")
     plot_trajectory(t, motion, lim.lower, lim.upper, lim.speed, lim.torque, figure,
                     f"{config.path.name}: exciting trajectory, condition {d.condition:.4g} of the base regressor")

@@ -39,6 +39,7 @@ TORQUE_MARGIN = 0.7       # of the torque limit the model's inverse dynamics may
 SPEED_DEFAULT = 3.0       # rad/s: a joint's speed limit where the URDF gives none
 RANGE_DEFAULT = 0.6       # rad: how far a joint without position limits may move off its centre
 MARGIN_DEFAULT = 0.05     # m (or the surface's unit): how far the tool stays off every surface
+SIGMA_WEIGHT = 3.0        # the weight of the mean log10 singular value beside log10 cond in what the search minimises
 
 
 @dataclass(frozen=True)
@@ -138,11 +139,12 @@ def _compiled(f: ca.Function) -> ca.Function:
 
 @dataclass(frozen=True)
 class Design:
-    """A designed trajectory: its series, the condition number, and the identification set-up
-    the condition was computed for."""
+    """A designed trajectory: its series, the condition number, the limits it keeps, and the
+    identification set-up the condition was computed for."""
 
     fourier: Fourier
     condition: float
+    limits: Limits
     regressor: Regressor
     independent: np.ndarray
     P: np.ndarray
@@ -225,6 +227,17 @@ def design(config: Config, harmonics: int = 4, period: float = 10.0, margin: flo
         a, b = at_rest(np.pad(free[0], ((0, 0), (0, 1))), np.pad(free[1], ((0, 0), (0, 1))))
         return Fourier(omega, q0, a, b)
 
+    def singular_values(f: Fourier, mo: dict[str, np.ndarray]) -> np.ndarray:
+        k = slice(None, None, 4)
+        Y = np.array(stack(*(mo[key][k].T for key in ("q", "dq", "ddq", "theta", "dtheta", "ddtheta")),
+                           np.zeros((config.robot.m, SAMPLES_PER_PERIOD // 4)), mo["tau"][k].T, pi0, pk)[0])
+        Yb = np.vstack(np.split(Y, SAMPLES_PER_PERIOD // 4, axis=1))[:, independent] * beta_scale
+        return np.linalg.svd(Yb, compute_uv=False)
+
+    def cost_condition(f: Fourier) -> float:
+        s = singular_values(f, motion(f, config, p, t))
+        return s[0] / s[-1]
+
     def cost(x: np.ndarray) -> float:
         f = series(x)
         mo = motion(f, config, p, t)
@@ -234,12 +247,12 @@ def design(config: Config, harmonics: int = 4, period: float = 10.0, margin: flo
                      + np.maximum(mo["phi"] + lim.margin, 0).sum() / lim.margin)
         if violation > 0:
             return 1e3 + violation
-        k = slice(None, None, 4)
-        Y = np.array(stack(*(mo[key][k].T for key in ("q", "dq", "ddq", "theta", "dtheta", "ddtheta")),
-                           np.zeros((config.robot.m, SAMPLES_PER_PERIOD // 4)), mo["tau"][k].T, pi0, pk)[0])
-        Yb = np.vstack(np.split(Y, SAMPLES_PER_PERIOD // 4, axis=1))[:, independent] * beta_scale
-        s = np.linalg.svd(Yb, compute_uv=False)
-        return float(np.log10(s[0] / s[-1])) if s[-1] > 0 else 1e3
+        s = singular_values(f, mo)
+        if s[-1] <= 0:
+            return 1e3
+        # The condition, and the mean log singular value (log det per parameter): a well-conditioned
+        # regressor of a motion too small to measure would identify nothing.
+        return float(np.log10(s[0] / s[-1]) - SIGMA_WEIGHT * np.mean(np.log10(s)))
 
     rng = np.random.default_rng(seed)
     best = None
@@ -247,14 +260,15 @@ def design(config: Config, harmonics: int = 4, period: float = 10.0, margin: flo
         # A small motion about the centre: inside every limit, so the search starts feasible.
         x0 = np.concatenate([centre, 0.05 * lim.speed.repeat(2 * (L - 1)) * rng.normal(size=2 * n * (L - 1)) / L])
         r = minimize(cost, x0, method="Powell", options={"maxfev": evaluations // 3, "xtol": 1e-4, "ftol": 1e-6})
-        say(f"start {start + 1}/3: log10 cond = {r.fun:.3f} after {r.nfev} evaluations")
+        say(f"start {start + 1}/3: cost {r.fun:.3f} after {r.nfev} evaluations")
         if best is None or r.fun < best.fun:
             best = r
     if best.fun >= 1e3:
         raise InputError(f"{config.path.name}: no exciting trajectory keeps the limits (position, speed, "
                          f"{TORQUE_MARGIN:.0%} of the torque, {margin} off the surfaces) from the centre "
                          f"{np.round(centre, 3).tolist()}: give another --centre or a smaller --margin")
-    return Design(series(best.x), float(10 ** best.fun), reg, independent, P)
+    f = series(best.x)
+    return Design(f, float(cost_condition(f)), lim, reg, independent, P)
 
 
 def _free_centre(config: Config, p: np.ndarray, margin: float) -> np.ndarray:

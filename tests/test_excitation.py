@@ -50,7 +50,7 @@ def test_the_designed_trajectory_keeps_every_limit_and_excites_better_than_its_s
     config, d = designed
     t = np.arange(ex.SAMPLES_PER_PERIOD) * d.fourier.period / ex.SAMPLES_PER_PERIOD
     mo = ex.motion(d.fourier, config, ex.prior(config), t)
-    lim = ex.limits(config, d.fourier.q0.copy())
+    lim = d.limits
     assert np.all(np.abs(mo["dq"]) <= ex.SPEED_DEFAULT)
     assert np.all(np.abs(mo["tau"]) <= ex.TORQUE_MARGIN * np.array(config.actuators.tau_max))
     # The paper's wall, x = a, in NumPy: the tip stays the margin off it.
