@@ -29,7 +29,7 @@ ARM_M4 := -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard
 ARM_EABI_CC ?= arm-none-eabi-gcc
 ARM_LINUX_CC ?= arm-linux-gnueabihf-gcc
 
-.PHONY: all venv generate build demo test test-slow docs docs-figures clean firmware firmware-arm firmware-arm-law precision harness bench realtime-c realtime mutants tolerances tune tune-frontier
+.PHONY: all venv generate build demo test test-slow docs docs-figures clean firmware firmware-arm firmware-arm-law precision harness bench identification-study realtime-c realtime mutants tolerances tune tune-frontier
 
 all: build
 
@@ -198,6 +198,12 @@ build/arm/paper_fig4_float: $(FW_SRC) generated/*.h $(FW_SCENARIO) $(FW_REF)
 bench: $(VENV)/.installed
 	$(MAKE) build
 	$(PY) -m bench.run
+
+# Identification on simulated robots 30 % off: accuracy, the hardware targets on the identified
+# models, and the boxes' coverage (bench/identification.py, docs/how-to/identify.md; about an hour).
+identification-study: $(VENV)/.installed
+	$(MAKE) build
+	$(PY) -m bench.identification --out build/identification
 
 # One generated function of any built library, timed per call (bench/run.py's arm rows).
 build/bench/function_timing: bench/c/function_timing.c bench/c/clock.h

@@ -61,6 +61,7 @@ nav:
       - MuJoCo as a second plant: how-to/mujoco.md
       - The 10 kHz loop: how-to/realtime.md
       - The loop's modes: how-to/modes.md
+      - Identify your robot's model: how-to/identify.md
       - Status bits and exit codes: how-to/status-bits.md
   - Reference:
       - Config keys: reference/config.md

@@ -200,8 +200,7 @@ def _parameters(reg, P, independent, beta, se, pi0, pk, config):
     entries too uncertain to count: the unknowns move from the model's the least (relative to
     their size) that fits beta, and a base parameter that is one unknown alone takes beta's value
     where its relative standard error is below IDENTIFIED_REL, or else keeps the model's."""
-    s = scale_of(pi0)
-    pi = pi0 + s * (np.linalg.pinv(P * s) @ (beta - P @ pi0))
+    pi = _consistent(reg, P, beta, pi0, pk)
     identified, uncertain = {}, []
     for row, j in enumerate(independent):
         name = reg.names[j]
@@ -213,6 +212,41 @@ def _parameters(reg, P, independent, beta, se, pi0, pk, config):
             pi[j] = pi0[j]
             uncertain.append(name)
     return reg.join(pi, pk), identified, tuple(uncertain)
+
+
+def _consistent(reg, P, beta, pi0, pk) -> np.ndarray:
+    """The unknowns nearest the model's (relative to their size) with P pi = beta that are a
+    physical body: each link's mass > 0, its centre of mass on the link (0 <= lc <= l) and its
+    inertia about the centre > 0, as the config's reader requires. The least-change solution,
+    and where it is no body, that nearest one found by SLSQP."""
+    from scipy.optimize import minimize
+    s = scale_of(pi0)
+    pi = pi0 + s * (np.linalg.pinv(P * s) @ (beta - P @ pi0))
+    known = dict(zip(reg.known, pk))
+    links = sorted({name[3:] for name in reg.names if name.startswith("mlc")})
+    if not links:
+        return pi
+    at = {name: i for i, name in enumerate(reg.names)}
+
+    def body(x: np.ndarray) -> np.ndarray:
+        """Each link's m, (l m - m lc) and (I - (m lc)^2 / m), all to be > 0 (scaled)."""
+        out = []
+        for j in links:
+            m, mlc, inertia = (x[at[f"{k}{j}"]] * s[at[f"{k}{j}"]] for k in ("m", "mlc", "I"))
+            length = known.get(f"l{j}", np.inf)
+            out += [m / s[at[f"m{j}"]], (length * m - mlc) / s[at[f"mlc{j}"]] if np.isfinite(length) else 1.0,
+                    (inertia - mlc**2 / m) / s[at[f"I{j}"]] if m > 0 else -1.0]
+        return np.array(out) - 1e-3
+    x = pi / s
+    if np.all(body(x) > 0):
+        return pi
+    r = minimize(lambda z: float(np.sum((z - pi0 / s) ** 2)), x, method="SLSQP",
+                 constraints=[{"type": "eq", "fun": lambda z: (P @ (z * s) - beta) / scale_of(beta)},
+                              {"type": "ineq", "fun": body}], options={"maxiter": 500, "ftol": 1e-14})
+    if not r.success or np.any(body(r.x) < -1e-9):
+        raise InputError("no physical bodies fit the identified link parameters (a mass, a centre of mass off its "
+                         f"link or a negative inertia): {r.message}; the log may not excite the links")
+    return r.x * s
 
 
 def _expression(names, row) -> str:

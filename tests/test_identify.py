@@ -123,3 +123,25 @@ def test_the_cli_runs_excite_run_and_identify_and_refuses_a_bad_cutoff(tmp_path)
     proc = run("identify", str(HARDWARE), str(tmp_path / "run" / "log.csv"), "--out", str(out), "--cutoff", "9000")
     assert proc.returncode == 2 and "--cutoff must be in (0, 2500) Hz" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_the_model_fills_what_the_log_cannot_tell_with_physical_bodies():
+    """Over plants and priors 30 % apart, the unknowns that enter only in combinations are
+    chosen to fit those combinations exactly and to be bodies the config's reader accepts."""
+    from runtime.excitation import identification_setup
+    config = load_config(HARDWARE)
+    reg, independent, P = identification_setup(config, np.array(config.plant))
+    constrained = 0
+    for seed in range(40):
+        plant, prior = _drawn(config, 100 + seed), _drawn(config, 200 + seed)
+        beta = P @ reg.split(plant)[0]
+        pi0, pk = reg.split(prior)
+        pi = idf._consistent(reg, P, beta, pi0, pk)
+        np.testing.assert_allclose(P @ pi, beta, rtol=1e-8, atol=1e-12)
+        v = dict(zip(config.robot.param_names, reg.join(pi, pk)))
+        for j in (1, 2):
+            assert v[f"m{j}"] > 0 and v[f"i{j}"] > 0 and 0 <= v[f"lc{j}"] <= v[f"l{j}"]
+        s = np.where(np.abs(pi0) > 0, np.abs(pi0), 1.0)
+        least = pi0 + s * (np.linalg.pinv(P * s) @ (beta - P @ pi0))
+        constrained += not np.allclose(pi, least)
+    assert constrained > 0  # the least-change fill alone gave an impossible body somewhere
