@@ -57,14 +57,16 @@ def test_a_written_model_reads_back_exactly(tmp_path, name, inline):
     assert read.model_file == (None if inline else "identified.toml")
 
 
-def test_a_model_equal_to_the_plant_runs_bit_identical_to_no_mismatch(tmp_path):
-    """The hardware task (quantised, noisy, late sensors): the same trajectory and metrics, byte
-    for byte, as [model] mismatch = 0; and the firmware header holds the same numbers."""
+@pytest.mark.parametrize("source", [HARDWARE, CONFIGS / "paper_fig4_contact.toml"], ids=["hardware", "contact"])
+def test_a_model_equal_to_the_plant_runs_bit_identical_to_no_mismatch(tmp_path, source):
+    """The hardware task (quantised, noisy, late sensors) and the compliant, rubbing wall
+    approached from free space: the same trajectory and metrics, byte for byte, as [model]
+    mismatch = 0; and the firmware header holds the same numbers."""
     zero = tmp_path / "zero"
     zero.mkdir()
-    plain = zero / HARDWARE.name
-    plain.write_text(HARDWARE.read_text().replace("mismatch = 0.10", "mismatch = 0.0"))
-    explicit = _explicit(tmp_path, HARDWARE)
+    plain = zero / source.name
+    plain.write_text(source.read_text().replace("mismatch = 0.10", "mismatch = 0.0"))
+    explicit = _explicit(tmp_path, source)
     outs = []
     for path, out in ((plain, tmp_path / "a"), (explicit, tmp_path / "b")):
         proc = subprocess.run([sys.executable, "-m", "runtime", "simulate", str(path), "--out", str(out)],
