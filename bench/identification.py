@@ -18,7 +18,6 @@ parameters' errors with their boxes, one plant per arm) and ``coverage.png`` int
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys

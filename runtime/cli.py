@@ -821,11 +821,15 @@ def _run_excitation(args: argparse.Namespace) -> int:
     if np.any(noise < 0):
         raise _input_error(f"--torque-noise must be >= 0 (N m), got {args.torque_noise!r}")
     log, truth = excitation.run(config, fourier, repeats, seed=args.seed, torque_noise=noise)
-    table = out / "log.csv"
+    table = out / f"log.{args.format}"
     cols = log.columns()
     with atomic_path(table) as tmp:
-        np.savetxt(tmp, np.column_stack([c for _, c in cols]), delimiter=",", header=",".join(k for k, _ in cols),
-                   comments="", fmt="%.17g")
+        if args.format == "npz":
+            with open(tmp, "wb") as f:
+                np.savez(f, **dict(cols))
+        else:
+            np.savetxt(tmp, np.column_stack([c for _, c in cols]), delimiter=",",
+                       header=",".join(k for k, _ in cols), comments="", fmt="%.17g")
     q_d = fourier.evaluate(log.t)[0]
     print(f"wrote {table}: {len(log.t)} samples of {config.path.name}'s robot on the exciting trajectory, as its "
           f"sensors read them; tracking within {np.abs(truth['q'] - q_d).max():.3g} rad, torque up to "
@@ -1015,10 +1019,12 @@ def parser() -> argparse.ArgumentParser:
     p = _verb(sub, "run-excitation", _run_excitation,
               "run an exciting trajectory on the config's simulated robot, and log what its sensors read")
     p.add_argument("excite", help="the trajectory (excite.toml, from excite)")
-    p.add_argument("--out", required=True, help="output directory (log.csv)")
+    p.add_argument("--out", required=True, help="output directory (log.csv or log.npz)")
     p.add_argument("--seed", type=int, default=1, help="seeds the sensors' and the drives' noise")
     p.add_argument("--torque-noise", default="0.05", metavar="N",
                    help="the drives' torque noise, N m per joint (one number or one per joint; default 0.05)")
+    p.add_argument("--format", choices=("csv", "npz"), default="csv",
+                   help="log.csv (default; trajectory.csv's column names) or log.npz (the same names, binary)")
     sub_identify = sub.add_parser("identify", help="estimate the model's parameters from logs: identified.toml")
     sub_identify.add_argument("config")
     sub_identify.add_argument("logs", nargs="+", metavar="LOG", help="logs (log.csv, trajectory.csv or .npz)")

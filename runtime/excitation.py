@@ -12,10 +12,12 @@ dynamics, with a margin) and a distance from every surface: identification runs 
 
 The experiment (:func:`run`) is the simulated robot's: the config's true plant, free of its
 surfaces, under the position loop a drive's own controller would close, a PD on the motor
-angles around the model's feedforward (theta^d = q^d + K^-1 tau_link, tau = T theta''^d +
-F theta'^d + K (theta^d - q^d)). Its log is what the config's sensors read (quantised, noisy,
-late) and the torque the drives were commanded; the drives add a torque noise of their own,
-which the log does not see, as a real current loop does.
+angles around the inverse dynamics' feedforward (theta^d = q^d + K^-1 tau_link, tau =
+T theta''^d + F theta'^d + K (theta^d - q^d)). The drive is tuned on the robot itself, as a
+vendor's is, so the feedforward is the true plant's: the experiment only has to move the arm
+as asked, and the estimate never sees it. Its log is what the config's sensors read
+(quantised, noisy, late) and the torque the drives were commanded; the drives add a torque
+noise of their own, which the log does not see, as a real current loop does.
 """
 
 from __future__ import annotations
@@ -411,10 +413,9 @@ def run(config: Config, fourier: Fourier, repeats: int, seed: int, torque_noise:
     rng = np.random.default_rng(seed)
     noise = rng.normal(size=(N, n)) * np.broadcast_to(torque_noise, (n,))
     u = np.hstack([np.tile(mo[k], (repeats, 1)) for k in ("q", "dq", "theta", "dtheta", "tau")] + [noise])
-    lim = limits(config, fourier.q0.copy())
-    gains = np.concatenate([*experiment_gains(config, p_plant), np.where(np.isfinite(lim.torque), lim.torque, 1e30)])
+    torque = limits(config, fourier.q0.copy()).torque  # the motors clip
+    gains = np.concatenate([*experiment_gains(config, p_plant), np.where(np.isfinite(torque), torque, 1e30)])
     # At rest where the series starts: theta holds the true plant's gravity on its springs.
-    _, free = _functions(config.robot)
     q0 = mo["q"][0]
     x0 = np.concatenate([q0, np.zeros(n), _static_theta(config, q0, p_plant), np.zeros(n)])
     step = _experiment_step(config.robot, sim.substeps, h)

@@ -28,9 +28,9 @@ def test_a_series_derivatives_are_its_rates_and_it_starts_and_repeats_at_rest():
     q, dq, ddq, dddq, ddddq = f.evaluate(t, 4)
     for lower, upper in ((q, dq), (dq, ddq), (ddq, dddq), (dddq, ddddq)):
         np.testing.assert_allclose(np.gradient(lower, h, axis=0)[2:-2], upper[2:-2], atol=1e-5 * np.abs(upper).max())
-    start, end = f.evaluate(np.array([0.0, f.period]), 2)[1:], None
-    np.testing.assert_allclose(start[0], 0, atol=1e-14)  # q'(0) = q'(T) = 0
-    np.testing.assert_allclose(start[1], 0, atol=1e-14)  # q''
+    dq_ends, ddq_ends = f.evaluate(np.array([0.0, f.period]), 2)[1:]
+    np.testing.assert_allclose(dq_ends, 0, atol=1e-14)  # q'(0) = q'(T) = 0
+    np.testing.assert_allclose(ddq_ends, 0, atol=1e-14)  # q''
     np.testing.assert_allclose(f.evaluate(np.array([0.0]))[0], f.evaluate(np.array([f.period]))[0], atol=1e-12)
 
 

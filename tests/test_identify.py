@@ -116,10 +116,16 @@ def test_the_cli_runs_excite_run_and_identify_and_refuses_a_bad_cutoff(tmp_path)
     assert proc.returncode == 0 and excite.exists() and excite.with_suffix(".png").exists(), proc.stderr
     proc = run("run-excitation", str(HARDWARE), str(excite), "--out", str(tmp_path / "run"))
     assert proc.returncode == 0, proc.stderr
+    proc = run("run-excitation", str(HARDWARE), str(excite), "--out", str(tmp_path / "run"), "--format", "npz")
+    assert proc.returncode == 0, proc.stderr
     out = tmp_path / "identified.toml"
     proc = run("identify", str(HARDWARE), str(tmp_path / "run" / "log.csv"), "--out", str(out))
     assert proc.returncode == 0 and "base parameters" in proc.stdout, proc.stderr
     assert "[model]" in out.read_text() and out.with_suffix(".png").exists()
+    config = load_config(HARDWARE)
+    from_csv, from_npz = (idf.read_log(tmp_path / "run" / f"log.{k}", config) for k in ("csv", "npz"))
+    for k in ("t", "q", "theta", "lam", "tau"):
+        np.testing.assert_array_equal(getattr(from_csv, k), getattr(from_npz, k))
     proc = run("identify", str(HARDWARE), str(tmp_path / "run" / "log.csv"), "--out", str(out), "--cutoff", "9000")
     assert proc.returncode == 2 and "--cutoff must be in (0, 2500) Hz" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
