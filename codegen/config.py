@@ -1195,7 +1195,7 @@ def _model_table(top: _Table) -> _Table:
     outer = _Table(data, path, "")
     t = outer.table("model")
     outer.done()
-    if not any(k not in _MISMATCH_KEYS for k in t.data):
+    if all(k in _MISMATCH_KEYS for k in t.data):
         t.fail("", "a model file gives the model's values (the keys of [plant]), not a mismatch")
     return t
 
@@ -1204,7 +1204,9 @@ def _model(top: _Table, reader, family: Family, plant_data: dict, plant: _Plant)
     """[model]: ``mismatch`` and ``seed`` (the plant's values perturbed), or the model's own values
     under [plant]'s keys, the arm and surfaces [plant]'s unless given, with an optional ``box``."""
     t = _model_table(top)
-    if all(k in _MISMATCH_KEYS for k in t.data):
+    # Explicit once it names a key of [plant] (or a box); otherwise a mismatch, whose typos get
+    # their did-you-mean.
+    if not any(k in plant_data or k == "box" for k in t.data):
         mismatch = t.number("mismatch", nonnegative=True)
         if mismatch >= 1:
             t.fail("mismatch", f"must be < 1 (a fraction), got {mismatch!r}")
