@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -123,7 +122,7 @@ def _design(arm: str, period: float, repeats: int) -> dict:
             "condition": d.condition}
 
 
-def study(arm: str, plants: int, runs: int, workers: int, out: Path, say) -> dict:
+def study(arm: str, plants: int, runs: int, workers: int, out: Path, say, coverage_seed: int = 100) -> dict:
     excite = _design(arm, 10.0, 4)
     say(f"{arm}: trajectory designed, condition {excite['condition']:.4g}")
     with ProcessPoolExecutor(workers) as pool:
@@ -132,7 +131,8 @@ def study(arm: str, plants: int, runs: int, workers: int, out: Path, say) -> dic
         jobs = [(arm, f["plant_seed"], f["model_file"], s, str(out / "tasks")) for f in fits for s in range(1, 7)]
         runs_t = list(pool.map(targets, *zip(*jobs)))
         say(f"{arm}: {len(runs_t)} runs on the identified models")
-        cover = list(pool.map(identified, [arm] * runs, [1] * runs, range(100, 100 + runs), [excite] * runs))
+        cover = list(pool.map(identified, [arm] * runs, [1] * runs, range(coverage_seed, coverage_seed + runs),
+                              [excite] * runs))
         say(f"{arm}: {runs} identifications of plant 1 with fresh noise")
     return {"excite": excite, "fits": fits, "targets": runs_t, "coverage": cover}
 
@@ -167,7 +167,7 @@ def plot(results: dict, out: Path) -> None:
     from runtime.identification_figures import plot_parameters
     import matplotlib.pyplot as plt
     from runtime.outputs import save_figure
-    from runtime.identify import COVERAGE_K
+    from runtime.identify import COVERAGE, COVERAGE_K
     for arm, r in results.items():
         fit = r["fits"][0]
         names = list(fit["identified"])
@@ -188,8 +188,7 @@ def plot(results: dict, out: Path) -> None:
         for i, k in enumerate(names):
             ax.text(x0 + i, 1, k, rotation=90, fontsize=7, ha="center", va="bottom", color="w")
         x0 += len(names) + 1
-    claimed = 100 * math.erf(COVERAGE_K / math.sqrt(2))
-    ax.axhline(claimed, color="k", ls="--", lw=1, label=f"claimed {claimed:.1f} %")
+    ax.axhline(100 * COVERAGE, color="k", ls="--", lw=1, label=f"claimed: {COVERAGE:.0%} (+- {COVERAGE_K:g} standard errors)")
     ax.set_ylim(0, 105)
     ax.set_ylabel("box holds the truth (% of runs)")
     ax.legend(fontsize=8, loc="lower right")
@@ -203,6 +202,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runs", type=int, default=100)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", default="build/identification")
+    p.add_argument("--coverage-seed", type=int, default=1000,
+                   help="the first noise seed of the coverage runs (COVERAGE_K was calibrated on seeds 100-199)")
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -211,7 +212,8 @@ def main(argv: list[str] | None = None) -> int:
     def say(line: str) -> None:
         print(f"[{time.perf_counter() - started:6.0f} s] {line}", file=sys.stderr, flush=True)
 
-    results = {arm: study(arm, args.plants, args.runs, args.workers, out, say) for arm in args.arms.split(",")}
+    results = {arm: study(arm, args.plants, args.runs, args.workers, out, say, args.coverage_seed)
+               for arm in args.arms.split(",")}
     report = {arm: summary(r) for arm, r in results.items()}
     (out / "identification.json").write_text(json.dumps({"summary": report, "results": results}, indent=1,
                                                         default=float) + "\n")

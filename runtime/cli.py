@@ -1032,8 +1032,8 @@ def parser() -> argparse.ArgumentParser:
     sub_identify.add_argument("--cutoff", type=float, default=8.0, help="the low-pass filter, Hz (default 8)")
     sub_identify.add_argument("--skip", type=float, default=1.0, help="seconds left out at each log's start "
                               "(default 1)")
-    sub_identify.add_argument("--k", type=float, default=2.0, help="the box's half-width in standard errors "
-                              "(default 2)")
+    sub_identify.add_argument("--k", type=float, default=2.5, help="the box's half-width in standard errors "
+                              "(default 2.5: it holds the truth in 95 %% of identifications)")
     sub_identify.set_defaults(run=_identify)
     p = _verb(sub, "precision", _precision, "compare the float and double controller builds")
     p.add_argument("--out", required=True, help="output directory")

@@ -32,7 +32,11 @@ from runtime.excitation import Log, identification_setup, prior, scale_of
 CUTOFF_DEFAULT = 8.0   # Hz: the low-pass filter, about three times the trajectory's top harmonic
 SKIP_DEFAULT = 1.0     # s: the start of each log left out (the drive's start and the filter's edge)
 HAC_LAGS = 12          # thinned samples over which residuals are taken as correlated
-COVERAGE_K = 2.0       # the box is +- COVERAGE_K standard errors: its calibration is in docs/how-to/identify.md
+# The box is +- COVERAGE_K standard errors, which held the truth in at least COVERAGE of the
+# simulated identifications of every parameter (calibrated in docs/how-to/identify.md: the
+# standard errors come out up to a fifth small, and 2 held it in 89 % of them for one).
+COVERAGE_K = 2.5
+COVERAGE = 0.95
 IDENTIFIED_REL = 0.05  # a base parameter alone counts as identified below this relative standard error
 
 
@@ -281,7 +285,8 @@ def model_file(ident: Identification, k: float = COVERAGE_K, source: str = "") -
     header = "".join(f"# {line}\n" for line in [
         f"Identified by `fjr identify {ident.config.path.name}{' ' + source if source else ''}`.", *report(ident),
         f"The box is +- {k:g} standard errors of each identified parameter (relative error under "
-        f"{IDENTIFIED_REL:.0%}): {', '.join(ident.identified) or 'none'}.",
+        f"{IDENTIFIED_REL:.0%}): {', '.join(ident.identified) or 'none'}"
+        + (f"; it holds the truth in {COVERAGE:.0%} of identifications." if k == COVERAGE_K else "."),
         *([f"Too uncertain to count, so the model's values with its own {ident.config.uncertainty:.0%} box: "
            f"{', '.join(ident.uncertain)}."] if ident.uncertain else []),
         *([f"Not identifiable on their own (only their combinations above are), so the model's values moved the "
