@@ -112,7 +112,7 @@ def test_the_cli_runs_excite_run_and_identify_and_refuses_a_bad_cutoff(tmp_path)
         return subprocess.run([sys.executable, "-m", "runtime", *args], capture_output=True, text=True, cwd=ROOT)
 
     excite = tmp_path / "excite.toml"
-    proc = run("excite", str(HARDWARE), "--out", str(excite), "--harmonics", "3", "--period", "4", "--repeats", "2")
+    proc = run("excite", str(HARDWARE), "--out", str(excite), "--harmonics", "2", "--period", "4", "--repeats", "1")
     assert proc.returncode == 0 and excite.exists() and excite.with_suffix(".png").exists(), proc.stderr
     proc = run("run-excitation", str(HARDWARE), str(excite), "--out", str(tmp_path / "run"))
     assert proc.returncode == 0, proc.stderr

@@ -57,7 +57,8 @@ def test_a_written_model_reads_back_exactly(tmp_path, name, inline):
     assert read.model_file == (None if inline else "identified.toml")
 
 
-@pytest.mark.parametrize("source", [HARDWARE, CONFIGS / "paper_fig4_contact.toml"], ids=["hardware", "contact"])
+@pytest.mark.parametrize("source", [HARDWARE, pytest.param(CONFIGS / "paper_fig4_contact.toml", marks=pytest.mark.slow)],
+                         ids=["hardware", "contact"])
 def test_a_model_equal_to_the_plant_runs_bit_identical_to_no_mismatch(tmp_path, source):
     """The hardware task (quantised, noisy, late sensors) and the compliant, rubbing wall
     approached from free space: the same trajectory and metrics, byte for byte, as [model]
