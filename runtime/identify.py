@@ -37,6 +37,8 @@ HAC_LAGS = 12          # thinned samples over which residuals are taken as corre
 # standard errors come out up to a fifth small, and 2 held it in 89 % of them for one).
 COVERAGE_K = 2.5
 COVERAGE = 0.95
+QUANTISATION_DRAWS = 6  # re-quantisations of the filtered angles, for the encoders' bias and spread
+QUANTISATION_SEED = 0
 IDENTIFIED_REL = 0.05  # a base parameter alone counts as identified below this relative standard error
 
 
@@ -128,8 +130,11 @@ def _aligned(log: Log, config: Config) -> dict[str, np.ndarray]:
     return {"t": log.t[:end], **{k: v[d:d + end] for k, (v, d) in chans.items()}}
 
 
-def samples(log: Log, config: Config, cutoff: float, skip: float) -> dict[str, np.ndarray]:
-    """The filtered, differentiated and thinned samples of one log."""
+def samples(log: Log, config: Config, cutoff: float, skip: float,
+            requantise: np.random.Generator | None = None) -> dict[str, np.ndarray]:
+    """The filtered, differentiated and thinned samples of one log; with ``requantise``, of the
+    filtered angles quantised again by their encoders (from a random fraction of a count),
+    as a draw of what the quantisers do to a signal like this one."""
     from scipy.signal import butter, sosfiltfilt
     h = config.simulation.control_period
     if not 0 < cutoff < 0.25 / h:
@@ -137,6 +142,11 @@ def samples(log: Log, config: Config, cutoff: float, skip: float) -> dict[str, n
     a = _aligned(log, config)
     sos = butter(4, cutoff, fs=1.0 / h, output="sos")
     f = {k: sosfiltfilt(sos, v, axis=0) for k, v in a.items() if k != "t"}
+    for k, sensor in (("q", config.sensors.q), ("theta", config.sensors.theta)):
+        if requantise is not None and sensor.quantum > 0:
+            Q = sensor.quantum
+            offset = requantise.uniform(0.0, Q, size=f[k].shape[1])
+            f[k] = sosfiltfilt(sos, np.floor((f[k] + offset) / Q) * Q + 0.5 * Q - offset, axis=0)
     out = {"t": a["t"], "q": f["q"], "theta": f["theta"], "lambda": f["lambda"], "tau": f["tau"]}
     for k in ("q", "theta"):
         out[f"d{k}"] = np.gradient(f[k], h, axis=0)
@@ -158,29 +168,44 @@ def identify(config: Config, logs: list[Log], cutoff: float = CUTOFF_DEFAULT, sk
     reg, independent, P = identification_setup(config, prior(config))
     pi0, pk = reg.split(prior(config))
     n = config.robot.n
-    Ys, bs = [], []
-    for log in logs:
-        s = samples(log, config, cutoff, skip)
-        N = len(s["t"])
-        Y, b = reg.function.map(N)(*(s[k].T for k in ("q", "dq", "ddq", "theta", "dtheta", "ddtheta",
-                                                          "lambda", "tau")), pi0, pk)
-        Ys.append(np.array(Y).T.reshape(N, len(reg.names), 2 * n).transpose(0, 2, 1))
-        bs.append(np.array(b).T)
-    Y = np.concatenate(Ys)[:, :, independent]  # samples x 2n equations x r
-    b = np.concatenate(bs)                      # samples x 2n
-    beta0 = P @ pi0
-    col = scale_of(beta0)
+
+    def stacked(requantise=None) -> tuple[np.ndarray, np.ndarray]:
+        """Y (samples x 2n equations x base parameters) and b (samples x 2n) of every log."""
+        Ys, bs = [], []
+        for log in logs:
+            s = samples(log, config, cutoff, skip, requantise)
+            N = len(s["t"])
+            Y, b = reg.function.map(N)(*(s[k].T for k in ("q", "dq", "ddq", "theta", "dtheta", "ddtheta",
+                                                              "lambda", "tau")), pi0, pk)
+            Ys.append(np.array(Y).T.reshape(N, len(reg.names), 2 * n).transpose(0, 2, 1))
+            bs.append(np.array(b).T)
+        return np.concatenate(Ys)[:, :, independent], np.concatenate(bs)
+
+    Y, b = stacked()
+    col = scale_of(P @ pi0)
     X = Y * col
     # First solve unweighted; each equation's residual spread then weighs it.
     coef = np.linalg.lstsq(X.reshape(-1, X.shape[2]), b.ravel(), rcond=None)[0]
     spread = np.sqrt(np.mean((b - X @ coef) ** 2, axis=0))
     w = 1.0 / np.where(spread > 0, spread, 1.0)
-    Xw, bw = X * w[None, :, None], b * w[None, :]
-    A = Xw.reshape(-1, X.shape[2])
-    coef, *_ = np.linalg.lstsq(A, bw.ravel(), rcond=None)
-    e = bw - Xw @ coef
+
+    def solve(Y: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        Xw, bw = Y * col * w[None, :, None], b * w[None, :]
+        coef = np.linalg.lstsq(Xw.reshape(-1, Xw.shape[2]), bw.ravel(), rcond=None)[0]
+        return coef * col, Xw, bw - Xw @ coef
+
+    beta, Xw, e = solve(Y, b)
     cov = _newey_west(Xw, e) * (col[:, None] * col[None, :])
-    beta, se = coef * col, np.sqrt(np.diag(cov))
+    if config.sensors.q.quantum > 0 or config.sensors.theta.quantum > 0:
+        # An encoder's error is the signal's own, not noise: a slow joint's deflection of a few
+        # counts reads the same wrong counts for seconds, and least squares shrinks its
+        # stiffness. Quantising the filtered angles again shows what that does here: its mean
+        # is taken off the estimate, its spread goes into the covariance.
+        rng = np.random.default_rng(QUANTISATION_SEED)
+        draws = np.array([solve(*stacked(rng))[0] for _ in range(QUANTISATION_DRAWS)])
+        beta = beta - (draws.mean(axis=0) - beta)
+        cov = cov + np.cov(draws.T) * (1 + 1 / QUANTISATION_DRAWS)
+    se = np.sqrt(np.diag(cov))
     values, identified, uncertain = _parameters(reg, P, independent, beta, se, pi0, pk, config)
     names = tuple(_expression(reg.names, row) for row in P)
     return Identification(config, names, beta, se, P, reg.names, values, identified, uncertain,
