@@ -189,9 +189,9 @@ def plot(results: dict, out: Path) -> None:
             ax.text(x0 + i, 1, k, rotation=90, fontsize=7, ha="center", va="bottom", color="w")
         x0 += len(names) + 1
     ax.axhline(100 * COVERAGE, color="k", ls="--", lw=1, label=f"claimed: {COVERAGE:.0%} (+- {COVERAGE_K:g} standard errors)")
-    ax.set_ylim(0, 105)
+    ax.set_ylim(0, 118)
     ax.set_ylabel("box holds the truth (% of runs)")
-    ax.legend(fontsize=8, loc="lower right")
+    ax.legend(fontsize=8, loc="upper center", ncol=3)
     save_figure(fig, out / "coverage.png", dpi=100)
 
 

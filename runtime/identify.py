@@ -33,8 +33,8 @@ CUTOFF_DEFAULT = 8.0   # Hz: the low-pass filter, about three times the trajecto
 SKIP_DEFAULT = 1.0     # s: the start of each log left out (the drive's start and the filter's edge)
 HAC_LAGS = 12          # thinned samples over which residuals are taken as correlated
 # The box is +- COVERAGE_K standard errors, which held the truth in at least COVERAGE of the
-# simulated identifications of every parameter (calibrated in docs/how-to/identify.md: the
-# standard errors come out up to a fifth small, and 2 held it in 89 % of them for one).
+# simulated identifications of every parameter (docs/how-to/identify.md: the standard errors
+# come out up to a fifth small, and +- 2 held the truth in 89 % of the runs for one of them).
 COVERAGE_K = 2.5
 COVERAGE = 0.95
 QUANTISATION_DRAWS = 6  # re-quantisations of the filtered angles, for the encoders' bias and spread
