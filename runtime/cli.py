@@ -291,9 +291,7 @@ def _export_mjcf(args: argparse.Namespace) -> int:
 
     config = _load(args.config)
     mjcf.describe(config)
-    out = Path(args.out)
-    if out.is_dir():
-        raise _input_error(f"--out {args.out}: is a directory; name the MJCF file to write")
+    out = _file_out(args.out, "MJCF")
     _, x0, model = start(config, load(config.structure))
     with atomic_path(out) as tmp:
         tmp.write_text(model.xml)
