@@ -169,10 +169,15 @@ def motion(fourier: Fourier, config: Config, p: np.ndarray, t: np.ndarray) -> di
 
 
 def _diagonals(config: Config, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    r = config.robot
-    ps = ca.SX.sym("p", r.n_p)
-    f = ca.Function("diagonals", [ps], [r.stiffness(ps), r.motor_inertia(ps), r.motor_friction(ps)])
-    return tuple(np.array(v).ravel() for v in f(p))
+    """K, T and F of ``p``."""
+    return tuple(np.array(v).ravel() for v in _diagonals_function(config.robot)(p))
+
+
+@lru_cache(maxsize=4)
+def _diagonals_function(robot) -> ca.Function:
+    """p -> (K, T, F), built once per robot: the design's search asks for it at every evaluation."""
+    ps = ca.SX.sym("p", robot.n_p)
+    return ca.Function("diagonals", [ps], [robot.stiffness(ps), robot.motor_inertia(ps), robot.motor_friction(ps)])
 
 
 def prior(config: Config) -> np.ndarray:
