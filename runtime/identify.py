@@ -165,8 +165,9 @@ def identify(config: Config, logs: list[Log], cutoff: float = CUTOFF_DEFAULT, sk
     """Weighted least squares on the base regressor of every log (see the module's docstring).
     The config's model is the prior (the scale of each unknown, and what is not identified);
     the geometry and g are known, and taken from [plant], the robot as measured."""
-    reg, independent, P = identification_setup(config, prior(config))
-    pi0, pk = reg.split(prior(config))
+    p0 = prior(config)
+    reg, independent, P = identification_setup(config, p0)
+    pi0, pk = reg.split(p0)
     n = config.robot.n
 
     def stacked(requantise=None) -> tuple[np.ndarray, np.ndarray]:
