@@ -86,7 +86,7 @@ demo: $(VENV)/.installed
 
 test: $(VENV)/.installed
 	$(MAKE) build
-	$(PY) -m pytest -m "not slow" -q
+	$(PY) -m pytest -m "not slow" -q -n auto
 
 # The documentation site, from docs/ into site/: every warning (a broken link or anchor, a page
 # not in the navigation, a docstring mkdocstrings cannot read) is an error.

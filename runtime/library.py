@@ -8,7 +8,9 @@ current generator would produce is refused.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import fcntl  # the build lock: POSIX, as the loop's clock_nanosleep and the C build are
 import json
 import os
 import shutil
@@ -239,6 +241,25 @@ def load(structure: Structure, precision: str = "double", say=None) -> Library:
         return Library(structure, precision=precision)
     say = say or (lambda msg: print(msg, file=sys.stderr, flush=True))
     where = paths.cache_dir() / model_hash(structure)
+    with _building(where):
+        return _load_or_build(structure, precision, where, committed, say)
+
+
+@contextlib.contextmanager
+def _building(where: Path):
+    """One process at a time on a cache entry (an advisory lock beside it): two that need the same
+    new library, a sweep's workers or two runs of one config, build it once, and neither reads
+    the other's half-written files or moves them aside as damaged."""
+    where.parent.mkdir(parents=True, exist_ok=True)
+    with open(where.with_name(f"{where.name}.lock"), "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _load_or_build(structure: Structure, precision: str, where: Path, committed: bool, say) -> Library:
     # A damaged, foreign or half-built entry (or C a killed generation left) is built once afresh.
     healable = (LibraryError, ValueError, KeyError, OSError) + (() if committed else (BuildError,))
     try:

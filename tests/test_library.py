@@ -169,3 +169,22 @@ def test_a_damaged_cache_entry_is_built_afresh_once_with_one_line(built_cache, t
     assert len(notes) == 1 and why in notes[0] and notes[0].endswith(": building it afresh"), proc.stderr
     again = _simulate(config, mine, tmp_path / "o2")  # healed: no second rebuild
     assert again.returncode in (0, 3) and "cannot be used" not in again.stderr and "compiling" not in again.stderr
+
+
+def test_two_processes_that_need_one_new_library_build_it_once(tmp_path):
+    """Started together on an empty cache, both load the library; one generates and builds it,
+    the other waits on the entry's lock and loads what was built."""
+    import os
+    import sys
+
+    from conftest import ROOT
+    script = ("from codegen.spec import Structure; from runtime.library import load; "
+              "lib = load(Structure('paper_two_link', (0,), 2), say=print); print('loaded', lib.name)")
+    env = {**os.environ, "FJR_CACHE": str(tmp_path / "cache")}
+    procs = [subprocess.Popen([sys.executable, "-c", script], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                              stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=600) for p in procs]
+    assert all(p.returncode == 0 for p in procs), [o[1] for o in outs]
+    printed = "".join(o[0] for o in outs)
+    assert printed.count("loaded fjr_paper_two_link_s1_c2") == 2
+    assert printed.count("generating it into") == 1 and "cannot be used" not in printed
