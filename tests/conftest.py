@@ -169,3 +169,18 @@ def interrupt_after_rows(args, table: Path, rows: int, timeout: float = 120,
     os.killpg(proc.pid, signal.SIGINT if sig is None else sig)
     out, err = proc.communicate(timeout=timeout)
     return subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+
+
+class PunctualClock:
+    """A clock for runtime.realtime.run on which every cycle takes 1 us and wakes exactly on time:
+    no deadline can be missed, however loaded the machine."""
+
+    def __init__(self):
+        self.t = 0
+
+    def now(self):
+        self.t += 1000
+        return self.t
+
+    def sleep_until(self, t_ns):
+        self.t = max(self.t, t_ns)

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from codegen.config import load_config
-from conftest import PAPER, ROOT
+from conftest import PAPER, ROOT, PunctualClock
 from runtime import realtime
 from runtime.controller import Controller
 from runtime.library import load
@@ -49,20 +49,6 @@ def test_a_short_run_has_coherent_statistics():
     assert s["missed_deadlines"] == int(loop.missed.sum()) and s["status"] == "ok"
 
 
-class _PunctualClock:
-    """A clock on which every cycle takes 1 us and wakes exactly on time: no deadline can be missed."""
-
-    def __init__(self):
-        self.t = 0
-
-    def now(self):
-        self.t += 1000
-        return self.t
-
-    def sleep_until(self, t_ns):
-        self.t = max(self.t, t_ns)
-
-
 @pytest.mark.parametrize("name", ["paper_fig4.toml", "paper_fig4_hardware.toml"])
 def test_with_no_deadline_missed_the_trajectory_is_simulate_bit_for_bit(name):
     config = load_config(ROOT / "configs" / name)
@@ -70,7 +56,7 @@ def test_with_no_deadline_missed_the_trajectory_is_simulate_bit_for_bit(name):
                                                                         metrics_from=0.0))
     cycles = 501
     controller, robot, ref = _setup(config, cycles)
-    loop = realtime.run(controller, robot.read, robot.write, ref, 10000, 0.0501, clock=_PunctualClock())
+    loop = realtime.run(controller, robot.read, robot.write, ref, 10000, 0.0501, clock=PunctualClock())
     assert loop.cycles == cycles and not loop.missed.any()
     offline, got = simulate(config), robot.result()
     for key in ("q", "dq", "theta", "dtheta", "lambda", "tau", "tau_applied", "q_meas", "lambda_meas",
@@ -87,7 +73,7 @@ def test_an_approach_off_its_wall_runs_as_simulate_does():
     config = dataclasses.replace(config, simulation=dataclasses.replace(config.simulation, t_end=0.05,
                                                                         metrics_from=0.0))
     controller, robot, ref = _setup(config, 501)
-    loop = realtime.run(controller, robot.read, robot.write, ref, 10000, 0.0501, clock=_PunctualClock())
+    loop = realtime.run(controller, robot.read, robot.write, ref, 10000, 0.0501, clock=PunctualClock())
     assert loop.cycles == 501 and not loop.missed.any()
     offline, got = simulate(config), robot.result()
     for key in ("q", "tau", "lambda", "slip", "friction"):
@@ -125,7 +111,7 @@ def _slow_on(read, clock, cycles, seconds):
 def _overrun(late: set[int], cycles: int, **options):
     """The paper scenario for ``cycles`` at 1 kHz on a punctual clock, the read taking 1.5 ms on ``late``."""
     controller, robot, ref = _setup(load_config(PAPER), cycles)
-    clock = _PunctualClock()
+    clock = PunctualClock()
     loop = realtime.run(controller, _slow_on(robot.read, clock, late, 0.0015), robot.write, ref, 1000,
                         cycles / 1000, clock=clock, **options)
     return loop, robot
