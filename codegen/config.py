@@ -11,8 +11,10 @@ chosen yet" (``sigma`` None); choosing it is a separate step,
 
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import enum
+import functools
 import math
 import re
 import sys
@@ -31,7 +33,8 @@ from codegen.robots import FAMILIES, Family
 from codegen.robots.planar import JOINT_PARAMS, LINK_PARAMS, SURFACES
 from codegen.robots.urdf import JOINT_PARAMS as URDF_JOINT_PARAMS
 from codegen.robots.urdf import SURFACES as URDF_SURFACES
-from codegen.robots.urdf import Arm, JointLimits, ToolBody, dynamics_only, joint_limits, mimics, movable
+from codegen.robots.urdf import (Arm, Inertial, JointLimits, ToolBody, dynamics_only, joint_limits, mimics,
+                                 movable, with_inertials)
 from codegen.contact import Contact
 from codegen.spec import Structure
 
@@ -313,6 +316,27 @@ class Approach:
     KI: tuple[float, ...]
 
 
+@dataclass(frozen=True)
+class Excitation:
+    """An identification experiment's reference ([reference] excitation): per joint a finite
+    Fourier series q_i(t) = q0_i + sum_l a_il / (w l) sin(w l t) - b_il / (w l) cos(w l t), of
+    ``period`` (w = 2 pi / period), run ``repeats`` times in free space under the drives' own
+    loop (:mod:`runtime.excitation`), which add ``torque_noise`` (N m, white, per joint) of
+    their own. ``file`` is where it came from, if a file."""
+
+    period: float
+    repeats: int
+    q0: tuple[float, ...]
+    a: tuple[tuple[float, ...], ...]
+    b: tuple[tuple[float, ...], ...]
+    torque_noise: tuple[float, ...]
+    file: str | None = None
+
+    @property
+    def t_end(self) -> float:
+        return self.period * self.repeats
+
+
 class ContactKind(enum.Enum):
     """How the true plant's surface meets the tool (the model's is always rigid)."""
 
@@ -425,6 +449,22 @@ class Config:
     model: tuple[float, ...] | None = None  # an explicit [model]'s values; None: [plant]'s, off by mismatch
     box: Box | None = None  # an explicit [model]'s uncertainty
     model_file: str | None = None  # the file an explicit [model] came from (model = "identified.toml")
+    excitation: Excitation | None = None  # an identification experiment: q_d and lambda_d are then ()
+    model_inertials: tuple[tuple[str, Inertial], ...] = ()  # [model.inertials]: a URDF arm's model's own, per link
+
+    @functools.cached_property
+    def model_arm(self) -> Arm | None:
+        """The law's arm: [plant]'s with the model's own link inertials, or None where it has none."""
+        if not self.model_inertials:
+            return None
+        return dataclasses.replace(self.arm, urdf=with_inertials(self.arm.urdf, self.model_inertials))
+
+    @property
+    def model_robot(self) -> Robot:
+        """The controller's robot: the plant's, or its arm with the model's own link inertials."""
+        if self.model_arm is None:
+            return self.robot
+        return FAMILIES["urdf"].build(0, self.surfaces, self.model_arm)
 
     @property
     def model_text(self) -> str:
@@ -479,7 +519,7 @@ class Config:
                          n_links=self.robot.n if shaped and self.arm is None else 0, surfaces=self.surfaces,
                          arm=self.arm, contact=self.contact_model,
                          compensation=self.control.friction.rows if self.control.friction else (),
-                         approach=self.approach is not None)
+                         approach=self.approach is not None, model_arm=self.model_arm)
 
 
 def model_parameters(config: Config) -> np.ndarray:
@@ -896,6 +936,73 @@ def _reference(t: _Table, alpha: tuple[int, ...] | None, n: int,
     return tuple(q_d), tuple(lam_d)
 
 
+DRIVE_NOISE = 0.05  # N m: the simulated drives' own torque noise in an experiment, unless torque_noise says
+
+
+def _excitation(t: _Table, n: int) -> Excitation:
+    """[reference] excitation: an exciting trajectory inline, or the file (relative to the config)
+    that gives one (:func:`excitation_file`). It is the whole reference."""
+    others = [k for k in t.data if k != "excitation"]
+    if others:
+        t.fail(others[0], "cannot be combined with excitation: an identification experiment runs its "
+                          "trajectory in free space, with no position or force task")
+    raw = t.raw("excitation")
+    if not isinstance(raw, str):
+        return excitation_table(t.table("excitation"), n)
+    path = t.path.parent / raw
+    if not path.is_file():
+        t.fail("excitation", f"{raw!r} (relative to the config) is not a file")
+    return excitation_file(path, n, raw)
+
+
+def excitation_file(path: Path, n: int, name: str | None = None) -> Excitation:
+    """The [reference] excitation of an exciting trajectory's file, as ``fjr excite`` writes it.
+
+    Raises
+    ------
+    ConfigError
+        With a one-line message naming the file and the key.
+    """
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8-sig"))
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read it: {exc.strerror}") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ConfigError(f"{Path(path).name}: not a valid TOML file: {exc}") from None
+    outer = _Table(data, Path(path), "")
+    inner = outer.table("reference")
+    excitation = excitation_table(inner.table("excitation"), n, str(path) if name is None else name)
+    inner.done()
+    outer.done()
+    return excitation
+
+
+def excitation_table(e: _Table, n: int, file: str | None = None) -> Excitation:
+    """One excitation table: period, repeats, joints (q0, a, b each) and torque_noise."""
+    rows = e.raw("joints")
+    if not isinstance(rows, list) or len(rows) != n:
+        e.fail("joints", f"must be a list of {n} tables, one per joint, each with q0, a and b")
+    q0, a, b = [], [], []
+    for i, raw in enumerate(rows):
+        j = _Table(raw, e.path, f"{e.where}.joints[{i}]")
+        q0.append(j.number("q0"))
+        for key, out in (("a", a), ("b", b)):
+            v = j.raw(key)
+            if not isinstance(v, list) or not v:
+                j.fail(key, f"must be a non-empty list of numbers (one per harmonic), got {v!r}")
+            out.append(tuple(j.number(key, value=x) for x in v))
+        if len(a[-1]) != len(b[-1]):
+            j.fail("b", f"must have as many harmonics as a ({len(a[-1])}), got {len(b[-1])}")
+        j.done()
+    if len({len(r) for r in a}) != 1:
+        e.fail("joints", f"must give every joint the same number of harmonics, got {[len(r) for r in a]}")
+    excitation = Excitation(period=e.number("period", positive=True), repeats=e.integer("repeats", minimum=1),
+                            q0=tuple(q0), a=tuple(a), b=tuple(b), file=file,
+                            torque_noise=e.vector("torque_noise", n, DRIVE_NOISE, nonnegative=True))
+    e.done()
+    return excitation
+
+
 def _approach(t: _Table, free: _Table, control: Control, n: int, lambda_d: tuple[PiecewiseLinear, ...],
               touching: tuple[bool, ...], contact: tuple[SurfaceContact, ...]) -> Approach:
     """[reference.approach], and the free-space law's gains in [control.free]."""
@@ -1173,6 +1280,7 @@ class _Model(NamedTuple):
     values: tuple[float, ...] | None = None
     box: Box | None = None
     file: str | None = None
+    inertials: tuple[tuple[str, Inertial], ...] = ()  # a URDF arm's model's own link inertials
 
 
 _MISMATCH_KEYS = ("mismatch", "seed")
@@ -1206,7 +1314,7 @@ def _model(top: _Table, reader, family: Family, plant_data: dict, plant: _Plant)
     t = _model_table(top)
     # Explicit once it names a key of [plant] (or a box); otherwise a mismatch, whose typos get
     # their did-you-mean.
-    if not any(k in plant_data or k == "box" for k in t.data):
+    if not any(k in plant_data or k in ("box", "inertials") for k in t.data):
         mismatch = t.number("mismatch", nonnegative=True)
         if mismatch >= 1:
             t.fail("mismatch", f"must be < 1 (a fraction), got {mismatch!r}")
@@ -1217,7 +1325,7 @@ def _model(top: _Table, reader, family: Family, plant_data: dict, plant: _Plant)
         t.fail("seed", "draws the signs of mismatch, and this [model] gives its own values: drop it")
     if t.number("mismatch", 0.0) != 0:
         t.fail("mismatch", "perturbs [plant]'s values, and this [model] gives its own: drop it, or set it to 0")
-    given = {k: v for k, v in t.data.items() if k not in ("mismatch", "box")}
+    given = {k: v for k, v in t.data.items() if k not in ("mismatch", "box", "inertials")}
     for key in _SHARED_KEYS:
         if key not in given and key in plant_data:
             given[key] = plant_data[key]
@@ -1240,7 +1348,42 @@ def _model(top: _Table, reader, family: Family, plant_data: dict, plant: _Plant)
         t.fail("surfaces" if "surfaces" in t.data else "wall",
                "gives contact (stiffness, friction): that is the true surface's, in [plant]; the model is rigid")
     box = _box(t, read.plant, plant.robot) if t.has("box") else None
-    return _Model(0.0, 0, read.plant, box, t.path.name if t.path != top.path else None)
+    inertials = _inertials(t.table("inertials"), plant.arm) if t.has("inertials") else ()
+    if inertials:
+        try:
+            # Built once here, so that a link the URDF lacks is named now, not at the first run.
+            family.build(0, plant.surfaces, dataclasses.replace(plant.arm, urdf=with_inertials(plant.arm.urdf,
+                                                                                                inertials)))
+        except ValueError as exc:
+            t.fail("inertials", f"{plant.arm.name}.urdf {exc}")
+    return _Model(0.0, 0, read.plant, box, t.path.name if t.path != top.path else None, inertials)
+
+
+def _inertials(t: _Table, arm: Arm | None) -> tuple[tuple[str, Inertial], ...]:
+    """[model.inertials]: per URDF link, the model's own ``mass`` (kg), ``com`` (m, in the link frame)
+    and ``inertia`` ([ixx, ixy, ixz, iyy, iyz, izz], kg m^2, about the centre of mass in the URDF's
+    inertial frame), each in place of the URDF's, for the law's arm (:class:`codegen.spec.Structure`)."""
+    if arm is None:
+        t.fail("", "overrides a URDF arm's link inertials; this robot's links are parameters under [plant]'s keys")
+    links = []
+    for name in sorted(t.data):
+        r = t.table(name)
+        given = [r.raw(k, None) for k in ("mass", "com", "inertia")]
+        r.done()  # first: a typo gets its hint, not "give mass"
+        if all(v is None for v in given):
+            r.fail("", "must give mass, com or inertia")
+        inertia = r.vector("inertia", 6, None, broadcast=False) if r.has("inertia") else None
+        if inertia is not None:
+            ixx, ixy, ixz, iyy, iyz, izz = inertia
+            eig = np.linalg.eigvalsh(np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]))
+            # A rigid body's principal moments are positive and each at most the sum of the other two.
+            if eig.min() <= 0 or 2 * eig.max() > eig.sum() * (1 + 1e-9):
+                r.fail("inertia", f"is not a rigid body's (principal moments {np.round(eig, 9).tolist()}: each > 0 "
+                                  "and at most the sum of the other two)")
+        links.append((name, Inertial(mass=r.number("mass", positive=True) if r.has("mass") else None,
+                                     com=r.vector("com", 3, broadcast=False) if r.has("com") else None,  # type: ignore[arg-type]
+                                     inertia=inertia)))  # type: ignore[arg-type]
+    return tuple(links)
 
 
 _SURFACE_PARAM = re.compile(r"s\d+_")  # s<k>_<param>: a surface's coordinates, of any sign
@@ -1337,13 +1480,14 @@ def parse(data: dict, path: Path) -> Config:
                    sim.control_period if design else None)
     alpha = None if sigma is None else tuple(j for j in range(n) if j not in sigma)
     ref_t = top.table("reference")
-    q_d, lam_d = _reference(ref_t, alpha, n, m)
+    excitation = _excitation(ref_t, n) if ref_t.has("excitation") else None
+    q_d, lam_d = ((), ()) if excitation else _reference(ref_t, alpha, n, m)
     approach = (_approach(ref_t.table("approach"), free_t, control, n, lam_d, touching, contact)
                 if ref_t.has("approach") else None)
     if design and approach is not None:
         ctrl_t.fail("gains", "= \"design\" designs at a start in contact; a task with [reference.approach] "
                     "starts in free space: give its gains")
-    if approach is None and free_t.data:
+    if approach is None and free_t.data and excitation is None:
         ctrl_t.fail("free", "sets the free-space law's gains, for a task with [reference.approach] only")
     ref_t.done()
 
@@ -1370,7 +1514,8 @@ def parse(data: dict, path: Path) -> Config:
                   lambda_d=lam_d, q_sigma_guess=q_sigma_guess, simulation=sim, estimator=estimator,
                   sensors=sensors, actuators=actuators, targets=targets, arm=arm, contact=contact,
                   approach=approach, joint_limits=limits, notes=notes, gains_design=design,
-                  model=model.values, box=model.box, model_file=model.file)
+                  model=model.values, box=model.box, model_file=model.file, excitation=excitation,
+                  model_inertials=model.inertials)
 
 
 def load_config(path: str | Path) -> Config:

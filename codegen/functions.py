@@ -26,7 +26,7 @@ class SymbolicModel:
     """A structure resolved into its robot, split and layouts."""
 
     structure: Structure
-    robot: Robot
+    robot: Robot  # the true plant's
     split: Split
     control: L.Layout
     simulation: L.Layout
@@ -38,10 +38,14 @@ class SymbolicModel:
     hardware: L.Layout
     hardware_state: L.Layout
     plant_state: L.Layout
+    law_robot: Robot  # the model's: the plant's, or its arm with the model's own link inertials
 
     @classmethod
     def of(cls, structure: Structure) -> "SymbolicModel":
-        robot = FAMILIES[structure.robot].build(structure.n_links, structure.surfaces, structure.arm)
+        family = FAMILIES[structure.robot]
+        robot = family.build(structure.n_links, structure.surfaces, structure.arm)
+        law_robot = (robot if structure.model_arm is None
+                     else family.build(structure.n_links, structure.surfaces, structure.model_arm))
         n, m = robot.n, robot.m
         if structure.contact is not None and len(structure.contact.compliant) != m:
             raise ValueError(f"{structure.name}: contact given for {len(structure.contact.compliant)} rows, "
@@ -60,7 +64,7 @@ class SymbolicModel:
                    state=L.state_layout(n, m, structure.n_xc, structure.approach, any(structure.compensation)),
                    hardware=L.hardware_layout(n, m),
                    hardware_state=L.hardware_state_layout(n, m),
-                   plant_state=L.plant_state_layout(n))
+                   plant_state=L.plant_state_layout(n), law_robot=law_robot)
 
     @property
     def n_x(self) -> int:
@@ -97,7 +101,7 @@ def _law(model: SymbolicModel, meas: ca.SX, ref: ca.SX, xk: ca.SX, p_model: ca.S
         est[L.ESTIMATOR.index("model")] = ca.SX(0)
         G = dataclasses.replace(G, estimator=ca.vertcat(*est))
     state_in = State(**dict(zip(model.state.names(), model.state.views(xk))))
-    out = control_law(model.robot, model.split, Measurement(*model.measurement.views(meas)),
+    out = control_law(model.law_robot, model.split, Measurement(*model.measurement.views(meas)),
                       Reference(*model.reference.views(ref)), state_in, p_model, G,
                       steady=steady, compensation=model.structure.compensation, approach=model.structure.approach)
     diag = ca.vertcat(*(getattr(out, name) for name in model.diagnostics.names()))
@@ -196,15 +200,16 @@ def constraint(model: SymbolicModel) -> ca.Function:
                      {"phi": r.constraint(q, p), "J": constraint_jacobian(r, q, p)})
 
 
-def static_theta(model: SymbolicModel) -> ca.Function:
-    """theta balancing (1) with q'' = 0: theta = q + K^-1 (h(q, q') + J lambda), (q, dq, lambda, p) -> theta."""
-    r = model.robot
+def static_theta(model: SymbolicModel, law: bool = False) -> ca.Function:
+    """theta balancing (1) with q'' = 0: theta = q + K^-1 (h(q, q') + J lambda), (q, dq, lambda, p) -> theta;
+    of the law's robot with ``law`` (the model's own link inertials), else of the plant's."""
+    r = model.law_robot if law else model.robot
     q = ca.SX.sym("q", r.n)
     dq = ca.SX.sym("dq", r.n)
     lam = ca.SX.sym("lambda", r.m)
     p = ca.SX.sym("p", r.n_p)
     theta = q + (r.bias(q, dq, p) + constraint_jacobian(r, q, p) @ lam) / r.stiffness(p)
-    return _function(f"{model.structure.name}_static_theta",
+    return _function(f"{model.structure.name}_static_theta" + ("_law" if law else ""),
                      {"q": q, "dq": dq, "lambda": lam, "p": p}, {"theta": theta})
 
 

@@ -204,7 +204,7 @@ def choose_sigma(config: Config) -> Config:
         If the desired motion leaves the surface, or no candidate keeps
         Assumptions 2 and 3 along it.
     """
-    if config.sigma is not None:
+    if config.sigma is not None or config.excitation is not None:  # an experiment has no task to choose for
         return config
     try:
         sigma = choose(config)

@@ -49,6 +49,9 @@ class Structure:
     approach : bool
         The task starts in free space: a free-space law until the contact detector
         fires, then the constrained law (:func:`codegen.control.control_law`).
+    model_arm : Arm, optional
+        For a URDF arm whose model overrides link inertials: the law's arm, ``arm`` with
+        those inertials in its URDF (the same joints, tool and kinematics); None is ``arm``.
     """
 
     robot: str
@@ -60,6 +63,7 @@ class Structure:
     contact: Contact | None = None
     compensation: tuple[bool, ...] = ()
     approach: bool = False
+    model_arm: Arm | None = None
 
     @property
     def name(self) -> str:
@@ -70,8 +74,10 @@ class Structure:
         contact = f"_k{self.contact.label}" if self.contact is not None else ""
         compensation = "_fc" if any(self.compensation) else ""
         approach = "_ap" if self.approach else ""
+        # A model's own inertials: the law's URDF digest, so that two models of one arm build apart.
+        model = f"_m{hashlib.sha256(self.model_arm.urdf.encode()).hexdigest()[:6]}" if self.model_arm else ""
         return (f"{PREFIX}_{robot}_s{''.join(str(j + 1) for j in self.sigma)}_c{self.n_xc}"
-                f"{contact}{compensation}{approach}")
+                f"{contact}{compensation}{approach}{model}")
 
 
 def _module_file(root: Path, module: str) -> Path | None:
@@ -139,6 +145,8 @@ def model_hash(structure: Structure) -> str:
         del fields["compensation"]
     if not fields["approach"]:  # and before the approach from free space
         del fields["approach"]
+    if fields["model_arm"] is None:  # and before a model's own link inertials
+        del fields["model_arm"]
     if not FAMILIES[structure.robot].shaped:
         # A fixed robot's hash is as it was before shaped families existed.
         del fields["n_links"], fields["surfaces"]

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: e09361fa792cd60e
+ * Model hash: 8969a88e4e02e58c
  * SX operations: controller 668, controller_steady 467, plant_rk4 627, plant_output 170, sample 1301, sample_steady 1101, constraint 29, static_theta 67, joint_diagonals 12
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "e09361fa792cd60e"
+#define FJR_PAPER_TWO_LINK_S2_C2_MODEL_HASH "8969a88e4e02e58c"
 #define FJR_PAPER_TWO_LINK_S2_C2_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_NA 1        /* position-controlled joints, n - m */

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 356c1f4e84ff9690
+ * Model hash: 000bd6743c64601a
  * SX operations: controller 1148, controller_steady 541, plant_rk4 641, plant_output 99, sample 1780, sample_steady 1174, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 #include "fjr_real.h"

@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=paper_two_link sigma=[2] (1-based) n_xc=2
- * Model hash: 356c1f4e84ff9690
+ * Model hash: 000bd6743c64601a
  * SX operations: controller 1148, controller_steady 541, plant_rk4 641, plant_output 99, sample 1780, sample_steady 1174, constraint 29, static_theta 67, joint_diagonals 12, contact_signals 136, contact_signals_map 11
  */
 /* Controller and plant API for fjr_paper_two_link_s2_c2_kcf_fc_ap.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "356c1f4e84ff9690"
+#define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_MODEL_HASH "000bd6743c64601a"
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_N 2          /* joints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_M 1          /* constraints */
 #define FJR_PAPER_TWO_LINK_S2_C2_KCF_FC_AP_NA 1        /* position-controlled joints, n - m */

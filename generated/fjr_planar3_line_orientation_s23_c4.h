@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 0b5e744b016acccb
+ * Model hash: 11d9c1070b8dbef6
  * SX operations: controller 1618, controller_steady 1047, plant_rk4 2624, plant_output 677, sample 4264, sample_steady 3694, constraint 54, static_theta 399, joint_diagonals 18
  */
 #include "fjr_real.h"

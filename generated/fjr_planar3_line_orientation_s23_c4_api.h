@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[2, 3] (1-based) n_xc=4
- * Model hash: 0b5e744b016acccb
+ * Model hash: 11d9c1070b8dbef6
  * SX operations: controller 1618, controller_steady 1047, plant_rk4 2624, plant_output 677, sample 4264, sample_steady 3694, constraint 54, static_theta 399, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_orientation_s23_c4.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "0b5e744b016acccb"
+#define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_MODEL_HASH "11d9c1070b8dbef6"
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_N 3          /* joints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_M 2          /* constraints */
 #define FJR_PLANAR3_LINE_ORIENTATION_S23_C4_NA 1        /* position-controlled joints, n - m */

@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: f03f77f653ad4314
+ * Model hash: d36e83a45e323538
  * SX operations: controller 1588, controller_steady 1028, plant_rk4 2405, plant_output 626, sample 4012, sample_steady 3453, constraint 53, static_theta 397, joint_diagonals 18
  */
 #include "fjr_real.h"

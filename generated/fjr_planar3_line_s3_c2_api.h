@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: f03f77f653ad4314
+ * Model hash: d36e83a45e323538
  * SX operations: controller 1588, controller_steady 1028, plant_rk4 2405, plant_output 626, sample 4012, sample_steady 3453, constraint 53, static_theta 397, joint_diagonals 18
  */
 /* Controller and plant API for fjr_planar3_line_s3_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "f03f77f653ad4314"
+#define FJR_PLANAR3_LINE_S3_C2_MODEL_HASH "d36e83a45e323538"
 #define FJR_PLANAR3_LINE_S3_C2_N 3          /* joints */
 #define FJR_PLANAR3_LINE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR3_LINE_S3_C2_NA 2        /* position-controlled joints, n - m */

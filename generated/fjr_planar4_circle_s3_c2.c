@@ -2,7 +2,7 @@
  * CasADi functions of the control law and plant.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 48c67e8c2526a6fa
+ * Model hash: 6b6bcae9d45c66c3
  * SX operations: controller 2691, controller_steady 1734, plant_rk4 4534, plant_output 1179, sample 7272, sample_steady 6316, constraint 73, static_theta 766, joint_diagonals 24
  */
 #include "fjr_real.h"

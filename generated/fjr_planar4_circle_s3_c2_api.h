@@ -2,7 +2,7 @@
  * Controller API, from codegen/templates/api.h.
  * Generator: codegen (this repository), CasADi 3.7.2
  * Inputs: robot=planar sigma=[3] (1-based) n_xc=2
- * Model hash: 48c67e8c2526a6fa
+ * Model hash: 6b6bcae9d45c66c3
  * SX operations: controller 2691, controller_steady 1734, plant_rk4 4534, plant_output 1179, sample 7272, sample_steady 6316, constraint 73, static_theta 766, joint_diagonals 24
  */
 /* Controller and plant API for fjr_planar4_circle_s3_c2.
@@ -26,7 +26,7 @@
 extern "C" {
 #endif
 
-#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "48c67e8c2526a6fa"
+#define FJR_PLANAR4_CIRCLE_S3_C2_MODEL_HASH "6b6bcae9d45c66c3"
 #define FJR_PLANAR4_CIRCLE_S3_C2_N 4          /* joints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_M 1          /* constraints */
 #define FJR_PLANAR4_CIRCLE_S3_C2_NA 3        /* position-controlled joints, n - m */

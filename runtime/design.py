@@ -17,6 +17,7 @@ import numpy as np
 from codegen import gains
 from codegen.config import PID, Config, model_parameters
 from codegen.dynamics import D_and_g, Split
+from codegen.functions import SymbolicModel, static_theta
 from codegen.selection import load_chosen
 from runtime.errors import InputError
 from runtime.library import Library, load
@@ -31,7 +32,7 @@ def load_designed(path, say=None) -> Config:
     ``say`` receives the build's progress lines.
     """
     config = load_chosen(path)
-    if not config.gains_design:
+    if not config.gains_design or config.excitation is not None:  # an experiment runs on the drives' loop
         return config
     return designed(config, load(config.structure, say=say))
 
@@ -56,7 +57,8 @@ def designed(config: Config, lib: Library) -> Config:
     q0 = x0[:n]
     # The deflection is affine in lambda: its largest over lambda^d's range is at one of its ends.
     lambda_min, lambda_max = (np.array([f(p.value) for p in config.lambda_d]) for f in (min, max))
-    theta, theta_low = (lib.static_theta(q0, np.zeros(n), lam, p_model)[0].copy() for lam in (lambda_max, lambda_min))
+    static = _static_theta(config, lib)
+    theta, theta_low = (static(q0, lam, p_model) for lam in (lambda_max, lambda_min))
     deflection = np.maximum(np.abs(theta - q0), np.abs(theta_low - q0))
     J_s_inv = np.linalg.inv(lib.phi_J(q0, p_model)[1][list(sigma), :])
     K = lib.joint_diagonals(p_model)[0]
@@ -84,9 +86,19 @@ def designed(config: Config, lib: Library) -> Config:
     return dataclasses.replace(with_K5, force=pid, gains_design=False, notes=config.notes + tuple(notes))
 
 
+def _static_theta(config: Config, lib: Library):
+    """(q, lambda, p) -> the model's theta at rest at q under lambda: the library's, or with the
+    model's own link inertials (which the library has only in its law) the CasADi VM's, built once."""
+    zero = np.zeros(config.robot.n)
+    if config.model_arm is None:
+        return lambda q, lam, p: lib.static_theta(q, zero, lam, p)[0].copy()
+    f = static_theta(SymbolicModel.of(config.structure), law=True)
+    return lambda q, lam, p: np.array(f(q, zero, lam, p)).ravel()
+
+
 def _D(config: Config, q: np.ndarray, theta: np.ndarray, p: np.ndarray) -> np.ndarray:
     """The model's D (12) at rest at q (theta's sigma entries held), by the CasADi VM."""
-    robot, sigma = config.robot, config.chosen_sigma
+    robot, sigma = config.model_robot, config.chosen_sigma
     x = ca.SX.sym("q", robot.n)
     D, _ = D_and_g(robot, Split.from_sigma(robot.n, sigma), x, ca.DM.zeros(robot.n), theta[list(sigma)], p)
     return np.array(ca.Function("D", [x], [D.matrix])(q))

@@ -82,4 +82,14 @@ def model_document(config: Config, values: Sequence[float], box: Mapping[str, tu
     """A model file's text: ``header`` (comment lines), then [model]."""
     doc = tomlkit.document()
     doc["model"] = model_table(config, values, box)
+    if config.model_inertials:  # the model's own link inertials, which the values were estimated with
+        inertials = tomlkit.table(is_super_table=True)
+        for name, given in config.model_inertials:
+            link = tomlkit.table()
+            for key in ("mass", "com", "inertia"):
+                value = getattr(given, key)
+                if value is not None:
+                    link[key] = value if key == "mass" else list(value)
+            inertials[name] = link
+        doc["model"]["inertials"] = inertials
     return header + tomlkit.dumps(doc)

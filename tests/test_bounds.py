@@ -185,3 +185,25 @@ def test_affine_fit_never_exceeds_the_constant_bound_on_its_samples():
     row = bounds.fit_bound(2, S, 0.2, affine=True)
     assert np.max(S[:, 1:] @ row) <= 1.2 * S[:, 0].max() * (1 + 2e-6)
     assert np.all(S[:, 1:] @ row >= 1.2 * S[:, 0] - 1e-9)
+
+
+def test_eta1_of_a_model_with_its_own_link_inertials_is_their_difference():
+    """With the plant's and the model's parameters equal, eta1 (20) is zero, unless the model's
+    arm has its own link inertials: then it is D - D^ and g - g^ of the two arms."""
+    from codegen.robots.urdf import Inertial, with_inertials
+    from conftest import ROOT
+    config = load_config(ROOT / "configs" / "ur5_table_hardware.toml")
+    plain = config.structure
+    heavier = dataclasses.replace(plain, model_arm=dataclasses.replace(
+        plain.arm, urdf=with_inertials(plain.arm.urdf, (("link3", Inertial(mass=3.0)),))))
+    p = np.array(config.plant)
+    rng = np.random.default_rng(2)
+    n = config.robot.n
+    p_sim = np.concatenate([[1e-4, 20.0, 20.0], np.zeros(bounds.SymbolicModel.of(plain).simulation.size - 3)])
+    for _ in range(5):
+        q = rng.uniform(-1, 1, n)
+        x = np.concatenate([q, np.zeros(n), q + 0.01 * rng.normal(size=n), np.zeros(n)])
+        same = np.array(bounds._terms(plain)(x, p, p, p_sim)[0])
+        off = np.array(bounds._terms(heavier)(x, p, p, p_sim)[0])
+        np.testing.assert_allclose(same, 0.0, atol=1e-12)
+        assert np.abs(off).max() > 1e-6

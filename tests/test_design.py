@@ -123,3 +123,22 @@ def test_joints_softer_than_the_loops_are_refused_in_one_line(tmp_path):
                                                 "stiffer than its loops, but the slowest link mode at the start, "
                                                 "sqrt(min eig D^-1) = 0.")
     assert "is below omega1 / 4 = 5 rad/s: give K1 ... K5, KI and the [force] PID by hand" in line
+
+
+def test_the_design_rules_D_is_the_models_arm():
+    """With [model.inertials] the rule's D (12) is that of the model's arm, not the plant's."""
+    from codegen.config import load_config
+    from codegen.robots import FAMILIES
+    from codegen.robots.urdf import Inertial, with_inertials
+    from conftest import ROOT
+    from runtime.design import _D
+    config = load_config(ROOT / "configs" / "ur5_table_hardware.toml")
+    heavier = (("link2", Inertial(mass=12.0)),)
+    arm = dataclasses.replace(config.arm, urdf=with_inertials(config.arm.urdf, heavier))
+    model = dataclasses.replace(config, model_inertials=heavier)
+    as_plant = dataclasses.replace(config, arm=arm, robot=FAMILIES["urdf"].build(0, config.surfaces, arm))
+    q, p = np.full(config.robot.n, 0.3), np.array(config.plant)
+    theta = q + 1e-3
+    np.testing.assert_array_equal(_D(model, q, theta, p), _D(as_plant, q, theta, p))
+    D, D_plant = _D(model, q, theta, p), _D(config, q, theta, p)
+    assert np.abs(D - D_plant).max() > 0.01 * np.abs(D_plant).max()

@@ -93,3 +93,47 @@ def test_fused_sample_is_output_then_law_then_rk4(model, envelope, steady):
         for a, b in ((lam, lam_o), (phi, phi_o), (guard, guard_o), (tau, tau_l), (xk_next, xk_l),
                      (diag, diag_l), (flags, flags_l), (x_next, x_r)):
             np.testing.assert_array_equal(a, b)
+
+
+def test_a_models_own_link_inertials_are_the_laws_and_not_the_plants():
+    """A structure whose model overrides link inertials: its law is the law of the arm with those
+    inertials, bit for bit, and its plant the plant of the arm as the URDF has it."""
+    import dataclasses
+
+    from codegen.config import load_config
+    from codegen.functions import SymbolicModel
+    from codegen.robots.urdf import Inertial, with_inertials
+    from codegen.spec import model_hash
+    from conftest import ROOT
+    config = load_config(ROOT / "configs" / "ur5_table_hardware.toml")
+    plain = config.structure
+    arm = dataclasses.replace(plain.arm, urdf=with_inertials(plain.arm.urdf, (("link3", Inertial(mass=3.0)),)))
+    both = SymbolicModel.of(dataclasses.replace(plain, model_arm=arm))
+    law_of, plant_of = SymbolicModel.of(dataclasses.replace(plain, arm=arm)), SymbolicModel.of(plain)
+    assert both.structure.name != plain.name and both.structure.name.startswith(plain.name + "_m")
+    assert model_hash(both.structure) != model_hash(plain)
+    rng = np.random.default_rng(7)
+    p = np.array(config.plant)
+    n = both.robot.n
+    f, g = controller(both), controller(law_of)
+    finite = 0
+    for _ in range(20):
+        q = rng.uniform(-1, 1, n)
+        meas = np.concatenate([q, rng.normal(size=n), q + 1e-3 * rng.normal(size=n), rng.normal(size=n), [5.0]])
+        xk, p_ctrl = rng.uniform(0, 1, both.state.size), rng.uniform(0.5, 2, both.control.size)
+        p_ctrl[both.control["start_time"].offset] = 0.0  # past the start, where the law is all model
+        p_ctrl[both.control["tau_max"].offset:both.control["tau_max"].stop] = 1e6  # and none of it clipped
+        xk[both.state["started"].offset], xk[both.state["t"].offset] = 1.0, 1.0
+        args = (meas, rng.normal(size=both.reference.size), xk, p * rng.uniform(0.9, 1.1, p.size), p_ctrl)
+        out, ref = f(*args), g(*args)
+        for a, b in zip(out, ref):
+            np.testing.assert_array_equal(np.array(a), np.array(b))
+        diag = np.array(out[2])  # theta^d and the rest, which no torque limit clips
+        finite += np.isfinite(diag).all()
+        x = np.concatenate([q, rng.normal(size=n), q, rng.normal(size=n)])
+        tau, p_sim = rng.normal(size=n), np.concatenate([[1e-4], [20.0, 20.0], np.zeros(both.simulation.size - 3)])
+        np.testing.assert_array_equal(np.array(plant_rk4(both)(x, tau, p, p_sim)),
+                                      np.array(plant_rk4(plant_of)(x, tau, p, p_sim)))
+    assert finite >= 15
+    # The law differs from the plant's arm's: the override reaches it.
+    assert not np.array_equal(np.array(controller(plant_of)(*args)[2]), diag)

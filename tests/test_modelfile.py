@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from codegen.config import ConfigError, load_config, model_parameters
+from codegen.robots.urdf import Inertial
 from conftest import HARDWARE, ROOT
 from runtime.modelfile import model_document
 
@@ -179,3 +180,69 @@ def test_a_relative_box_covers_every_uncertain_parameter(tmp_path):
             assert (lo, hi) == pytest.approx((0.95 * v, 1.05 * v), rel=1e-15)
         else:
             assert lo == hi == v
+
+
+def test_a_urdf_arms_model_may_give_its_own_link_inertials(tmp_path):
+    """[model.inertials] reaches the law's arm, not the plant's, names the library apart, and
+    comes back through a written model file."""
+    path = _explicit(tmp_path, CONFIGS / "ur5_table.toml")
+    model = tmp_path / "identified.toml"
+    model.write_text(model.read_text() + "\n[model.inertials.link6]\nmass = 0.3\ncom = [0.0, 0.0, 0.08]\n")
+    config = load_config(path)
+    plain = load_config(CONFIGS / "ur5_table.toml")
+    assert config.arm == plain.arm and config.model_arm.urdf != plain.arm.urdf
+    assert config.model_inertials == (("link6", Inertial(mass=0.3, com=(0.0, 0.0, 0.08))),)
+    assert '<mass value="0.3" />' in config.model_arm.urdf and config.structure.name != plain.structure.name
+    assert config.model_robot is not config.robot and config.robot.n == config.model_robot.n
+    (tmp_path / "again.toml").write_text(model_document(config, config.plant))
+    again = load_config(_with_model(path, "again.toml"))
+    assert again.model_arm == config.model_arm
+
+
+def _with_model(path, name):
+    out = path.with_name("again_" + path.name)
+    out.write_text(path.read_text().replace('model = "identified.toml"', f'model = "{name}"', 1))
+    return out
+
+
+@pytest.mark.parametrize("inertial, message", [
+    ("[model.inertials.lnk6]\nmass = 0.3\n", r"\[model.inertials\] ur5.urdf has no link 'lnk6' \(did you mean 'link6'"),
+    ("[model.inertials.link6]\nmass = -0.3\n", r"\[model.inertials.link6.mass\] must be > 0"),
+    ("[model.inertials.link6]\nmas = 0.3\n", r"\[model.inertials.link6.mas\] is not a known key \(did you mean 'mass'"),
+    ("[model.inertials.link6]\ninertia = [1.0, 0.0, 0.0, 1.0, 0.0, 3.0]\n",
+     r"\[model.inertials.link6.inertia\] is not a rigid body's"),
+    ("[model.inertials.link6]\ncom = [0.0, 0.1]\n", r"\[model.inertials.link6.com\] must have 3 entries"),
+])
+def test_a_bad_link_inertial_is_one_line_naming_the_key(tmp_path, inertial, message):
+    path = _explicit(tmp_path, CONFIGS / "ur5_table.toml")
+    model = tmp_path / "identified.toml"
+    model.write_text(model.read_text() + "\n" + inertial)
+    with pytest.raises(ConfigError, match=message) as err:
+        load_config(path)
+    assert "\n" not in str(err.value)
+
+
+def test_link_inertials_are_a_urdf_arms_only(tmp_path):
+    path = _explicit(tmp_path, HARDWARE)
+    model = tmp_path / "identified.toml"
+    model.write_text(model.read_text() + "\n[model.inertials.link2]\nmass = 0.3\n")
+    with pytest.raises(ConfigError, match=r"\[model.inertials\] overrides a URDF arm's link inertials"):
+        load_config(path)
+
+
+@pytest.mark.slow
+def test_the_urdfs_own_inertials_given_in_the_model_run_bit_identical(tmp_path):
+    """[model.inertials] equal to the URDF's: a library of its own (a law of the model's arm),
+    and the same trajectory, byte for byte, as the explicit model without them."""
+    path = _explicit(tmp_path, CONFIGS / "ur5_table_hardware.toml")
+    model = tmp_path / "identified.toml"
+    same = tmp_path / "same.toml"
+    same.write_text(model.read_text() + "\n[model.inertials.link3]\nmass = 2.33\ncom = [-0.24225, 0.0, 0.0265]\n"
+                    "inertia = [0.001864, 0.0, 0.0, 0.0307684267, 0.0, 0.0307684267]\n")
+    overridden = _with_model(path, "same.toml")
+    assert load_config(overridden).structure.name != load_config(path).structure.name
+    for config, out in ((path, tmp_path / "a"), (overridden, tmp_path / "b")):
+        proc = subprocess.run([sys.executable, "-m", "runtime", "simulate", str(config), "--out", str(out)],
+                              capture_output=True, text=True, cwd=ROOT)
+        assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "a" / "trajectory.csv").read_bytes() == (tmp_path / "b" / "trajectory.csv").read_bytes()

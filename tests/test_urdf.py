@@ -11,7 +11,8 @@ import pinocchio as pin  # the PyPI wheel `pin`, numeric only: the independent r
 import pytest
 
 from codegen.dynamics import constraint_jacobian
-from codegen.robots.urdf import SURFACES, ToolBody, attach_tool, lock_joints, param_names, urdf_arm
+from codegen.robots.urdf import (SURFACES, Inertial, ToolBody, attach_tool, dynamics_only, lock_joints, param_names,
+                                 urdf_arm, with_inertials)
 
 URDF = Path(__file__).resolve().parent.parent / "configs" / "urdf"
 UR5 = (URDF / "ur5.urdf").read_text()
@@ -622,3 +623,37 @@ def test_the_recursive_J_and_J_dot_equal_those_by_AD(surfaces):
 def test_an_orientation_row_leaves_the_constraint_bias_to_AD():
     robot = urdf_arm(UR5, UR5_JOINTS, "tool0", ("plane", "normal"))
     assert robot.constraint_bias is None and robot.constraint_gradient is None
+
+
+def test_a_models_own_inertials_are_pinocchios_on_the_urdf_edited_by_hand():
+    """with_inertials' link3 (centre of mass and inertia) and link6 (mass), against Pinocchio on
+    the UR5's text with the same numbers typed into its <inertial> elements."""
+    given = (("link3", Inertial(com=(-0.2, 0.01, 0.03), inertia=(0.002, 0.0001, 0.0, 0.03, 0.0, 0.031))),
+             ("link6", Inertial(mass=0.3)))
+    robot = urdf_arm(with_inertials(dynamics_only(UR5), given), UR5_JOINTS, "tool0", ("plane",))
+    by_hand = (UR5.replace('<origin xyz="-0.24225 0 0.0265" rpy="0 0 0"/>', '<origin xyz="-0.2 0.01 0.03" rpy="0 0 0"/>')
+               .replace('<inertia ixx="0.001864" ixy="0" ixz="0" iyy="0.0307684267" iyz="0" izz="0.0307684267"/>',
+                        '<inertia ixx="0.002" ixy="0.0001" ixz="0" iyy="0.03" iyz="0" izz="0.031"/>')
+               .replace('<mass value="0.1879"/>', '<mass value="0.3"/>'))
+    assert by_hand.count("0.0001") == 1 and '<mass value="0.3"/>' in by_hand
+    model, data, _ = _pinocchio(by_hand)
+    plain, plain_data, _ = _pinocchio(UR5)
+    f = _dynamics(robot)
+    p = _params(robot, s1_nz=1.0)
+    rng = np.random.default_rng(3)
+    for _ in range(10):
+        q, dq = rng.uniform(-np.pi, np.pi, robot.n), rng.normal(size=robot.n)
+        M, h = (np.array(v) for v in f(q, dq, p))
+        upper = pin.crba(model, data, q)
+        np.testing.assert_allclose(M, np.triu(upper) + np.triu(upper, 1).T, rtol=0, atol=LIMIT)
+        np.testing.assert_allclose(h.ravel(), pin.rnea(model, data, q, dq, np.zeros(robot.n)), rtol=0, atol=LIMIT)
+        assert np.abs(M - pin.crba(plain, plain_data, q)).max() > 1e-3  # the edit moved M
+
+
+def test_inertials_for_a_missing_link_or_without_mass_are_refused():
+    with pytest.raises(ValueError, match=r"has no link 'lnk6' \(did you mean 'link6'\?\)"):
+        with_inertials(dynamics_only(UR5), (("lnk6", Inertial(mass=1.0)),))
+    with pytest.raises(ValueError, match=r"link 'tool0' has no <inertial>: give its mass and inertia"):
+        with_inertials(dynamics_only(UR5), (("tool0", Inertial(mass=1.0)),))
+    text = with_inertials(dynamics_only(UR5), (("tool0", Inertial(mass=0.5, inertia=(1e-3, 0, 0, 1e-3, 0, 1e-3))),))
+    assert 'name="tool0">\n    <inertial>' in text and '<mass value="0.5" />' in text

@@ -242,6 +242,57 @@ class ToolBody:
     inertia: tuple[float, float, float]
 
 
+@dataclass(frozen=True)
+class Inertial:
+    """A link's inertial as a model gives it in place of its URDF's: the mass (kg), the centre of
+    mass (m, in the link frame) and the inertia about it (kg m^2: ixx, ixy, ixz, iyy, iyz, izz in
+    the inertial frame, the URDF's <inertial><origin rpy>). None keeps the URDF's value."""
+
+    mass: float | None = None
+    com: tuple[float, float, float] | None = None
+    inertia: tuple[float, float, float, float, float, float] | None = None
+
+
+INERTIA_KEYS = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+
+
+def with_inertials(urdf: str, links: tuple[tuple[str, Inertial], ...]) -> str:
+    """The URDF with each named link's <inertial> values replaced (:class:`Inertial`); a link
+    without one gets one at its frame, which then needs a mass and an inertia.
+
+    Raises
+    ------
+    ValueError
+        For a link the URDF does not have, or one without an inertial given no mass and inertia.
+    """
+    root = ET.fromstring(urdf)
+    by_name = {el.get("name"): el for el in root.findall("link")}
+    for name, given in links:
+        link = by_name.get(name)
+        if link is None:
+            raise ValueError(f"has no link {name!r}{_closest(name, list(by_name))}")
+        inertial = link.find("inertial")
+        if inertial is None:
+            if given.mass is None or given.inertia is None:
+                raise ValueError(f"link {name!r} has no <inertial>: give its mass and inertia")
+            inertial = ET.SubElement(link, "inertial")
+            ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
+            ET.SubElement(inertial, "mass", value="0")
+            ET.SubElement(inertial, "inertia", **dict.fromkeys(INERTIA_KEYS, "0"))
+        for tag in ("origin", "mass", "inertia"):
+            if inertial.find(tag) is None:
+                ET.SubElement(inertial, tag, **({"xyz": "0 0 0"} if tag == "origin" else {}))
+        if given.mass is not None:
+            inertial.find("mass").set("value", repr(float(given.mass)))
+        if given.com is not None:
+            inertial.find("origin").set("xyz", " ".join(repr(float(v)) for v in given.com))
+        if given.inertia is not None:
+            for key, v in zip(INERTIA_KEYS, given.inertia):
+                inertial.find("inertia").set(key, repr(float(v)))
+    ET.indent(root)
+    return ET.tostring(root, encoding="unicode") + "\n"
+
+
 def attach_tool(urdf: str, frame: str, body: ToolBody | None, tcp: tuple[float, float, float]) -> tuple[str, str]:
     """The URDF with ``body`` fixed to ``frame`` and a frame at ``tcp`` (m, in ``frame``), and that frame's name.
 

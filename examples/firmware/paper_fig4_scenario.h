@@ -1,5 +1,5 @@
 /* GENERATED FILE - DO NOT EDIT. Written by `python -m runtime export-scenario paper_fig4.toml`.
- * The scenario of paper_fig4.toml resolved for fjr_paper_two_link_s2_c2_api.h (model hash e09361fa792cd60e).
+ * The scenario of paper_fig4.toml resolved for fjr_paper_two_link_s2_c2_api.h (model hash 8969a88e4e02e58c).
  */
 #ifndef SCENARIO_H
 #define SCENARIO_H
@@ -30,7 +30,7 @@
 #define SC_KNOTS 6
 
 static const char SC_CSV_HEADER[] = "t,q1,q2,dq1,dq2,theta1,theta2,dtheta1,dtheta2,lambda1,tau1,tau2,qd1,dqd1,ddqd1,lambda_d1,rho1,rho2,rho3,phi1,thetad1,thetad2,status";
-static const char SC_MODEL_HASH_EXPECTED[] = "e09361fa792cd60e";
+static const char SC_MODEL_HASH_EXPECTED[] = "8969a88e4e02e58c";
 
 static const casadi_real SC_P_PLANT[SC_NP] = {FJR_R(1.0), FJR_R(1.0), FJR_R(0.08333333333333333), FJR_R(0.08333333333333333), FJR_R(1.0), FJR_R(1.0), FJR_R(0.5), FJR_R(0.5), FJR_R(9.81), FJR_R(10.0), FJR_R(10.0), FJR_R(0.5), FJR_R(0.5), FJR_R(0.1), FJR_R(0.1), FJR_R(1.2), FJR_R(0.1), FJR_R(0.1)};
 static const casadi_real SC_P_MODEL[SC_NP] = {FJR_R(0.9), FJR_R(1.1), FJR_R(0.09166666666666667), FJR_R(0.09166666666666667), FJR_R(0.9), FJR_R(0.9), FJR_R(0.55), FJR_R(0.55), FJR_R(8.829), FJR_R(9.0), FJR_R(11.0), FJR_R(0.45), FJR_R(0.45), FJR_R(0.11000000000000001), FJR_R(0.09000000000000001), FJR_R(1.08), FJR_R(0.1), FJR_R(0.1)};

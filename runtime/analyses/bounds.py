@@ -52,7 +52,7 @@ def _terms(structure: Structure) -> ca.Function:
     ddq, _ = augmented_accelerations(r, q, dq, th, p, baum)
     a, s = list(sp.alpha), list(sp.sigma)
     D, g = D_and_g(r, sp, q, dq, th[s], p)
-    Dh, gh = D_and_g(r, sp, q, dq, th[s], ph)
+    Dh, gh = D_and_g(model.law_robot, sp, q, dq, th[s], ph)
     eta1 = D.times(ddq[a]) - Dh.times(ddq[a]) + g - gh
     ddq_model = Dh.solve(th[a] - gh)
     return ca.Function("terms", [x, p, ph, p_sim], [eta1, ddq_model], ["x", "p_plant", "p_model", "p_sim"],
