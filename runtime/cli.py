@@ -96,11 +96,22 @@ def _out_dir(text: str) -> Path:
 REACH_HORIZON = 100.0
 
 
-def _load(path):
+def _load(path, experiment: bool = False):
     """Read a config, choose its sigma and design its gains if it asks: every verb but
-    select-joints and pose works on a config ready to run."""
+    select-joints and pose works on a config ready to run. An identification experiment's
+    config ([reference] excitation) only where ``experiment``."""
     from runtime.design import load_designed
-    return load_designed(path)
+    config = load_designed(path)
+    if not experiment:
+        _refuse_experiment(config)
+    return config
+
+
+def _refuse_experiment(config) -> None:
+    if config.excitation is not None:
+        raise _input_error(f"{config.path.name}: [reference] excitation is an identification experiment, which "
+                           "fjr simulate and realtime run (and run-excitation, identify read); this verb needs a "
+                           "task's [reference] (q and lambda)")
 
 
 def _check_reachable(config, lib=None) -> None:
@@ -144,7 +155,9 @@ def _progress(done: int, total: int) -> None:
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    config = _load(args.config)
+    config = _load(args.config, experiment=True)
+    if config.excitation is not None:
+        return _simulate_experiment(args, config)
     if args.no_figure:
         return _simulate_drawing(args, config, None)
     from runtime.painter import Painter
@@ -378,6 +391,7 @@ def _select_joints(args: argparse.Namespace) -> int:
     # Read, not chosen: with sigma = "auto" the table is wanted most when no
     # candidate is sound, and choosing would then refuse the config.
     config = load_config(args.config)
+    _refuse_experiment(config)
     try:
         candidates = selection.evaluate(config)
     except SurfaceError as exc:
@@ -394,6 +408,7 @@ def _pose(args: argparse.Namespace) -> int:
     from runtime.analyses import pose
 
     config = load_config(args.config)
+    _refuse_experiment(config)
     near = None
     if args.near is not None:
         try:
@@ -465,9 +480,12 @@ def _bounds(args: argparse.Namespace) -> int:
         worst = f"{r['worst_ratio']:.3g}" + (" (rho = 0, term not)" if math.isinf(r["worst_ratio"]) else "")
         print(f"  {name} vs {what:<22} held in {r['held_fraction']:.2%} of samples; worst ratio "
               f"{worst} at t={r['worst_t']:.4g} s; {since}")
-        print(f"  {'':<29}after metrics_from = {config.simulation.metrics_from:g} s: held in "
-              f"{r['held_fraction_after_metrics_from']:.2%}; worst ratio {r['worst_ratio_after_metrics_from']:.3g}"
-              f" at t={r['worst_t_after_metrics_from']:.4g} s")
+        after = f"  {'':<29}after metrics_from = {config.simulation.metrics_from:g} s: "
+        if result.t[-1] < config.simulation.metrics_from:  # nothing measured there: say so, not nan
+            print(after + f"no samples (the run stopped at t={result.t[-1]:.4g} s)")
+            continue
+        print(after + f"held in {r['held_fraction_after_metrics_from']:.2%}; worst ratio "
+              f"{r['worst_ratio_after_metrics_from']:.3g} at t={r['worst_t_after_metrics_from']:.4g} s")
     if stopped:
         print(f"stopped: {stopped}; the figures above cover the run up to it", file=sys.stderr)
         return EXIT_STOPPED
@@ -704,13 +722,8 @@ def _realtime(args: argparse.Namespace) -> int:
     import numpy as np
 
     from runtime import realtime
-    from runtime.controller import Controller
-    from runtime.library import load
-    from runtime.outputs import write_csv, write_json
-    from runtime.references import reference_array
-    from runtime.loop import controller_at_start
 
-    config = _load(args.config)
+    config = _load(args.config, experiment=True)
     out = _out_dir(args.out)
     if sys.platform != "linux":
         raise _input_error("realtime needs Linux (clock_nanosleep with TIMER_ABSTIME)")
@@ -723,29 +736,60 @@ def _realtime(args: argparse.Namespace) -> int:
             others[Path(p).stem] = json.loads(Path(p).read_text())
         except (OSError, ValueError) as exc:
             raise _input_error(f"--compare {p}: cannot be read as a realtime.json ({exc})") from None
-    lib = load(config.structure)
-    realtime.check_memory(config, lib, cycles)
     sim = config.simulation
-    x0, res = controller_at_start(config, lib)
-    ref, _ = reference_array(config, np.arange(cycles) * sim.control_period)
-    controller = Controller(lib, res.p_model, res.p_ctrl)
-    robot = realtime.SimulatedRobot(config, lib, res, controller, x0, ref, config.sensors.seed)
+    if config.excitation is None:
+        from runtime.controller import Controller
+        from runtime.library import load
+        from runtime.loop import controller_at_start
+        from runtime.outputs import write_csv
+        from runtime.references import reference_array
+        lib = load(config.structure)
+        realtime.check_memory(config, lib, cycles)
+        x0, res = controller_at_start(config, lib)
+        ref, _ = reference_array(config, np.arange(cycles) * sim.control_period)
+        controller = Controller(lib, res.p_model, res.p_ctrl)
+        robot = realtime.SimulatedRobot(config, lib, res, controller, x0, ref, config.sensors.seed)
+        what = "the simulated robot"
+
+        def write_trajectory(path: Path) -> list:
+            write_csv(robot.result(), path)
+            return []
+    else:
+        from runtime import excitation, experiment
+        e = config.excitation
+        if cycles > round(e.t_end / sim.control_period):
+            raise _input_error(f"--duration {args.duration:g} s at --rate {args.rate:g} Hz is longer than the "
+                               f"experiment ({e.t_end:g} s: {e.repeats} x {e.period:g} s at {sim.control_period:g} s "
+                               "a cycle)")
+        p_plant = np.array(config.plant)
+        rows, x0 = excitation.setpoints(config, excitation.Fourier.of(e), p_plant)
+        ref = np.tile(rows, (-(-cycles // len(rows)), 1))[:cycles]
+        controller = experiment.Drive(config, p_plant)
+        robot = experiment.ExperimentRobot(config, x0, p_plant, cycles, config.sensors.seed)
+        what = "the simulated robot, free of its surfaces, on its drives' loop (the exciting trajectory)"
+
+        def write_trajectory(path: Path) -> list:
+            log, truth = robot.log()
+            experiment.write_table(experiment.columns(log, truth), path)
+            if len(log.t) == 0:
+                return []
+            return experiment.checks(config, experiment.metrics(config, log, truth))
     notes = realtime.prepare(args.priority, args.cpu, args.lock_memory)
     if abs(args.rate * sim.control_period - 1) > 1e-9:
         notes.append(f"--rate {args.rate:g} Hz is not 1/control_period ({1 / sim.control_period:g} Hz): the simulated "
                      f"robot still advances {sim.control_period:g} s per cycle")
     for note in notes:
         print(f"note: {note}", file=sys.stderr)
-    print(f"realtime {config.path.name}: {cycles} cycles at {args.rate:g} Hz against the simulated robot "
+    print(f"realtime {config.path.name}: {cycles} cycles at {args.rate:g} Hz against {what} "
           f"(policy {args.policy}, stop after {args.max_misses} consecutive misses) ...", flush=True)
     loop = realtime.run(controller, robot.read, robot.write, ref, args.rate, args.duration, policy=args.policy,
                         max_misses=args.max_misses, spin_us=args.spin)
     loop.notes = notes
     stats = loop.statistics()
-    result = robot.result()
+    from runtime.outputs import write_json
     with interrupts.deferred() as stop:  # the files of one run together
         write_json(stats, out / "realtime.json")
-        write_csv(result, out / "trajectory.csv")
+        checks = write_trajectory(out / "trajectory.csv")
         realtime.plot(stats, others, out / "latency.png")
     if stop.requested:
         print(f"interrupted: realtime.json, trajectory.csv and latency.png in {out} were finished first",
@@ -759,13 +803,16 @@ def _realtime(args: argparse.Namespace) -> int:
     print(f"cycles {stats['cycles']}/{cycles}, missed deadlines {stats['missed_deadlines']} "
           f"({stats['missed_fraction']:.3%}), longest run {stats['longest_consecutive_misses']}, "
           f"latency over {realtime.HISTOGRAM_US} us: {stats['latency_histogram_us']['overflow']}")
+    for c in checks:
+        print(c.line())
     print(f"wrote realtime.json, trajectory.csv and latency.png in {out}/")
     if loop.status != "ok":
         print(f"stopped: {loop.status}: {loop.detail}; τ = 0 sent, {stats['cycles']} cycles kept", file=sys.stderr)
         return EXIT_STOPPED
-    if stats["missed_fraction"] > args.miss_budget:
-        print(f"verdict: FAIL, {stats['missed_fraction']:.3%} of deadlines missed, above --miss-budget "
-              f"{args.miss_budget:.3%}")
+    missed = [c.label for c in checks if not c.passed]
+    if stats["missed_fraction"] > args.miss_budget or missed:
+        print(f"verdict: FAIL, {stats['missed_fraction']:.3%} of deadlines missed (budget {args.miss_budget:.3%})"
+              + (f"; the experiment missed: {', '.join(missed)}" if missed else ""))
         return EXIT_MISSED
     print(f"verdict: PASS, {stats['missed_fraction']:.3%} of deadlines missed (budget {args.miss_budget:.3%})")
     return EXIT_PASS
@@ -793,9 +840,9 @@ def _excite(args: argparse.Namespace) -> int:
     d = excitation.design(config, harmonics=args.harmonics, period=args.period, margin=args.margin, centre=centre,
                           seed=args.seed, say=say)
     with atomic_path(out) as tmp:
-        tmp.write_text(excitation.excite_toml(d, config, args.repeats))
+        tmp.write_text(excitation.excite_toml(d, config, args.repeats, out.name))
     t = np.arange(excitation.SAMPLES_PER_PERIOD) * args.period / excitation.SAMPLES_PER_PERIOD
-    motion = excitation.motion(d.fourier, config, excitation.prior(config), t)
+    motion = excitation.motion(d.fourier, config, excitation.prior(config), t, config.model_robot)
     lim = d.limits
     figure = out.with_suffix(".png")
     plot_trajectory(t, motion, lim.lower, lim.upper, lim.speed, lim.torque, figure,
@@ -806,29 +853,66 @@ def _excite(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+def _simulate_experiment(args: argparse.Namespace, config) -> int:
+    """``simulate`` on an identification experiment: the log, its targets and the trajectory's figure."""
+    from runtime import excitation, experiment, verdict
+    from runtime.identification_figures import plot_trajectory
+    from runtime.outputs import write_json, write_run
+
+    if args.plant != "own":
+        raise _input_error(f"--plant {args.plant}: an identification experiment runs on the config's own plant only")
+    out = _out_dir(args.out)
+    e = config.excitation
+    print(f"running {config.path.name}'s exciting trajectory ({e.repeats} periods of {e.period:g} s) on its "
+          "simulated robot, in free space ...", flush=True)
+    log, truth = excitation.experiment(config)
+    m = experiment.metrics(config, log, truth)
+    checks = experiment.checks(config, m)
+    for c in checks:
+        print(c.line())
+    print(verdict.summary_line(checks), flush=True)
+    lower, upper, speed, torque = experiment.robot_limits(config)
+    steps = [(f"trajectory.{args.format}", lambda path: experiment.write_table(
+                 experiment.columns(log, truth), path, args.decimate, args.precision)),
+             ("metrics.json", lambda path: write_json({**m, "verdict": verdict.record(checks)}, path))]
+    if not args.no_figure:
+        every = max(1, len(log.t) // 20000)
+        motion = {"q": truth["q"][::every], "dq": truth["dq"][::every], "tau": log.tau[::every]}
+        steps.append(("figure.png", lambda path: plot_trajectory(
+            log.t[::every], motion, lower, upper, speed, torque, path,
+            f"{config.path.name}: the exciting trajectory on the simulated robot", "t (s)")))
+    written = write_run(out, steps, ("run.json", lambda path, w: write_json(
+        {"config": str(config.path), "excitation": e.file, "samples": len(log.t), "files": list(w.files),
+         "verdict": "PASS" if verdict.passed(checks) else "FAIL"}, path)))
+    track = max(v for k, v in m.items() if k.startswith("tracking_error_max_"))
+    print(f"wrote {', '.join(written.files)} in {out}/: {len(log.t)} samples; tracking within {track:.3g} rad, "
+          f"the tool {m['surface_distance_min']:.3g} off its surfaces at the closest")
+    return EXIT_PASS if verdict.passed(checks) else EXIT_MISSED
+
+
 def _run_excitation(args: argparse.Namespace) -> int:
+    import dataclasses
+
     import numpy as np
 
-    from runtime import excitation
+    from codegen.config import excitation_file
+    from runtime import excitation, experiment
     from runtime.outputs import atomic_path
 
-    config = _load(args.config)
-    fourier, repeats = excitation.read(Path(args.excite), config.robot.n)
+    config = _load(args.config, experiment=True)
+    e = excitation_file(Path(args.excite), config.robot.n)
     out = _out_dir(args.out)
-    noise = _floats(args.torque_noise, config.robot.n, "--torque-noise")
-    if np.any(noise < 0):
-        raise _input_error(f"--torque-noise must be >= 0 (N m), got {args.torque_noise!r}")
-    log, truth = excitation.run(config, fourier, repeats, seed=args.seed, torque_noise=noise)
+    if args.torque_noise is not None:
+        noise = _floats(args.torque_noise, config.robot.n, "--torque-noise")
+        if np.any(noise < 0):
+            raise _input_error(f"--torque-noise must be >= 0 (N m), got {args.torque_noise!r}")
+        e = dataclasses.replace(e, torque_noise=tuple(noise))
+    log, truth = excitation.run(config, excitation.Fourier.of(e), e.repeats, seed=args.seed,
+                                torque_noise=np.array(e.torque_noise))
     table = out / f"log.{args.format}"
-    cols = log.columns()
     with atomic_path(table) as tmp:
-        if args.format == "npz":
-            with open(tmp, "wb") as f:
-                np.savez(f, **dict(cols))
-        else:
-            np.savetxt(tmp, np.column_stack([c for _, c in cols]), delimiter=",",
-                       header=",".join(k for k, _ in cols), comments="", fmt="%.17g")
-    q_d = fourier.evaluate(log.t)[0]
+        experiment.write_table(log.columns(), tmp)
+    q_d = excitation.Fourier.of(e).evaluate(log.t)[0]
     print(f"wrote {table}: {len(log.t)} samples of {config.path.name}'s robot on the exciting trajectory, as its "
           f"sensors read them; tracking within {np.abs(truth['q'] - q_d).max():.3g} rad, torque up to "
           f"{np.abs(log.tau).max():.3g} N m")
@@ -842,7 +926,7 @@ def _identify(args: argparse.Namespace) -> int:
     from runtime.identification_figures import plot_parameters
     from runtime.outputs import atomic_path
 
-    config = _load(args.config)
+    config = _load(args.config, experiment=True)
     identify.check_cutoff(args.cutoff, args.skip)
     if not args.k > 0:
         raise _input_error(f"--k must be > 0 (standard errors), got {args.k!r}")
@@ -1019,8 +1103,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("excite", help="the trajectory (excite.toml, from excite)")
     p.add_argument("--out", required=True, help="output directory (log.csv or log.npz)")
     p.add_argument("--seed", type=int, default=1, help="seeds the sensors' and the drives' noise")
-    p.add_argument("--torque-noise", default="0.05", metavar="N",
-                   help="the drives' torque noise, N m per joint (one number or one per joint; default 0.05)")
+    p.add_argument("--torque-noise", default=None, metavar="N",
+                   help="the drives' torque noise, N m per joint (one number or one per joint; default: the "
+                        "file's torque_noise, else 0.05)")
     p.add_argument("--format", choices=("csv", "npz"), default="csv",
                    help="log.csv (default; trajectory.csv's column names) or log.npz (the same names, binary)")
     sub_identify = sub.add_parser("identify", help="estimate the model's parameters from logs: identified.toml")

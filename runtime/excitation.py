@@ -4,7 +4,7 @@ The trajectory is a finite Fourier series per joint (Swevers et al. 1997),
 
     q_i(t) = q0_i + sum_l  a_il / (w l) sin(w l t) - b_il / (w l) cos(w l t),   l = 1 .. L,
 
-periodic in 2 pi / w, starting at rest (sum_l a_il = 0 and sum_l l b_il = 0). Its
+periodic in 2 pi / w, starting at rest to its jerk (:func:`at_rest`), motors included. Its
 coefficients minimise the condition number of the base-parameter regressor stacked over a
 period, with the columns scaled by the model's values (so that it weighs relative errors),
 within the joints' position and speed limits, the motors' torque limits (the model's inverse
@@ -23,6 +23,7 @@ noise of their own, which the log does not see, as a real current loop does.
 from __future__ import annotations
 
 import math
+import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass
@@ -32,12 +33,16 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from codegen.config import Config, model_parameters
+from codegen.config import DRIVE_NOISE, Config, Excitation, model_parameters
+from codegen.dynamics import rk4
 from codegen.identification import KNOWN, Regressor, base_parameters, regressor
+from codegen.robot import Robot
 from runtime.errors import InputError
 
 SAMPLES_PER_PERIOD = 400  # where the limits are checked, and the regressor stacked (every 4th)
 TORQUE_MARGIN = 0.7       # of the torque limit the model's inverse dynamics may use: room for its error
+SPEED_MARGIN = 0.9        # of the speed limit the trajectory may reach at the points it is checked on: room
+                          # between them, and for the drives' tracking error (a drive faults at its limit)
 SPEED_DEFAULT = 3.0       # rad/s: a joint's speed limit where the URDF gives none
 RANGE_DEFAULT = 0.6       # rad: how far a joint without position limits may move off its centre
 MARGIN_DEFAULT = 0.05     # m (or the surface's unit): how far the tool stays off every surface
@@ -57,6 +62,12 @@ class Fourier:
     def period(self) -> float:
         return 2 * math.pi / self.omega
 
+    @classmethod
+    def of(cls, excitation: Excitation) -> "Fourier":
+        """The series of a config's [reference] excitation."""
+        return cls(2 * math.pi / excitation.period, np.array(excitation.q0), np.array(excitation.a),
+                   np.array(excitation.b))
+
     def evaluate(self, t: np.ndarray, order: int = 2) -> list[np.ndarray]:
         """q and its first ``order`` derivatives at ``t``, each len(t) x n."""
         t = np.asarray(t, dtype=float)
@@ -73,12 +84,18 @@ class Fourier:
 
 
 def at_rest(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(a, b) with their last harmonic set so that the series starts (and ends each period)
-    with q' = 0 and q'' = 0."""
+    """(a, b) with the last two harmonics of a and the last of b set so that the series starts
+    (and ends each period) at rest to its jerk: sum_l a_l = 0 (q' = 0), sum_l l b_l = 0
+    (q'' = 0) and sum_l l^2 a_l = 0 (q''' = 0). Behind a spring, theta' = K^-1 M q''' at rest,
+    so with the jerk zero the motors start at rest too, and no drive meets a step of speed."""
     a, b = a.copy(), b.copy()
     L = a.shape[1]
-    a[:, -1] = -a[:, :-1].sum(axis=1)
-    b[:, -1] = -(b[:, :-1] * np.arange(1, L)).sum(axis=1) / L
+    l = np.arange(1, L + 1)
+    s0, s2 = a[:, :-2].sum(axis=1), (a[:, :-2] * l[:-2] ** 2).sum(axis=1)
+    # a_(L-1) + a_L = -s0 and (L-1)^2 a_(L-1) + L^2 a_L = -s2
+    a[:, -1] = ((L - 1) ** 2 * s0 - s2) / (L**2 - (L - 1) ** 2)
+    a[:, -2] = -s0 - a[:, -1]
+    b[:, -1] = -(b[:, :-1] * l[:-1]).sum(axis=1) / L
     return a, b
 
 
@@ -105,10 +122,7 @@ def limits(config: Config, centre: np.ndarray, margin: float = MARGIN_DEFAULT) -
             lower[j], upper[j] = lim.lower, lim.upper
         if lim.velocity is not None:
             speed[j] = lim.velocity
-    torque = np.full(n, np.inf)
-    if config.actuators is not None:
-        torque = np.where(np.array(config.actuators.tau_max) > 0, config.actuators.tau_max, np.inf)
-    return Limits(lower, upper, speed, torque, margin)
+    return Limits(lower, upper, speed, torque_limits(config), margin)
 
 
 @lru_cache(maxsize=4)
@@ -134,9 +148,21 @@ def _compiled(f: ca.Function) -> ca.Function:
     source = f.generate(f"{f.name()}.c", {"with_header": False})
     Path(source).rename(where / source)
     so = where / f"{f.name()}.so"
-    subprocess.run(["gcc", "-O2", "-shared", "-fPIC", str(where / source), "-o", str(so)], check=True,
-                   capture_output=True)
-    return ca.external(f.name(), str(so))
+    try:
+        subprocess.run(["gcc", "-O2", "-shared", "-fPIC", str(where / source), "-o", str(so)], check=True,
+                       capture_output=True)
+        return ca.external(f.name(), str(so))
+    finally:
+        shutil.rmtree(where)  # the library stays mapped once loaded
+
+
+def surface_distance(config: Config, q: np.ndarray, p: np.ndarray | None = None) -> np.ndarray:
+    """The tool's distance off each surface, -phi, at the rows of ``q`` (samples x n), on the
+    parameters ``p`` (the config's true plant by default)."""
+    inverse, _ = _functions(config.robot)
+    zero = np.zeros((config.robot.n, len(q)))
+    _, phi = inverse.map(len(q))(np.asarray(q).T, zero, zero, np.array(config.plant) if p is None else p)
+    return -np.array(phi).T
 
 
 @dataclass(frozen=True)
@@ -152,11 +178,13 @@ class Design:
     P: np.ndarray
 
 
-def motion(fourier: Fourier, config: Config, p: np.ndarray, t: np.ndarray) -> dict[str, np.ndarray]:
+def motion(fourier: Fourier, config: Config, p: np.ndarray, t: np.ndarray,
+           robot: Robot | None = None) -> dict[str, np.ndarray]:
     """q, q', q'', theta, theta', theta'', tau and phi along the series at ``t`` (one period,
-    evenly spaced, so theta's rates come from periodic differences), by the model ``p``'s
-    inverse dynamics: theta = q + K^-1 (M q'' + h), tau = T theta'' + F theta' + K (theta - q)."""
-    inverse, _ = _functions(config.robot)
+    evenly spaced, so theta's rates come from periodic differences), by ``p``'s inverse dynamics
+    on ``robot`` (the plant's by default; :attr:`Config.model_robot` for the model's):
+    theta = q + K^-1 (M q'' + h), tau = T theta'' + F theta' + K (theta - q)."""
+    inverse, _ = _functions(config.robot if robot is None else robot)
     q, dq, ddq = fourier.evaluate(t, 2)
     link, phi = (np.array(v).T for v in inverse.map(len(t))(q.T, dq.T, ddq.T, p))
     K, T, F = _diagonals(config, p)
@@ -190,7 +218,7 @@ def prior(config: Config) -> np.ndarray:
 def identification_setup(config: Config, p: np.ndarray, seed: int = 0) -> tuple[Regressor, np.ndarray, np.ndarray]:
     """The regressor, its base parameters' columns and P (:func:`codegen.identification.base_parameters`),
     found on random free-space states around the model ``p``."""
-    reg = regressor(config.robot)
+    reg = regressor(config.model_robot)  # the link inertials it takes as known are the model's
     rng = np.random.default_rng(seed)
     n, m = config.robot.n, config.robot.m
     pi0, pk = reg.split(p)
@@ -214,8 +242,8 @@ def design(config: Config, harmonics: int = 4, period: float = 10.0, margin: flo
     limits (:func:`limits`), from ``seed``'s random starts; ``centre`` is where the search starts
     (by default the task's start, moved off its surfaces)."""
     from scipy.optimize import minimize
-    if harmonics < 2:
-        raise InputError(f"--harmonics must be >= 2 (the last one brings the series to rest), got {harmonics!r}")
+    if harmonics < 3:
+        raise InputError(f"--harmonics must be >= 3 (the last two bring the series to rest), got {harmonics!r}")
     if not period > 0:
         raise InputError(f"--period must be > 0 (s), got {period!r}")
     p = prior(config)
@@ -230,8 +258,8 @@ def design(config: Config, harmonics: int = 4, period: float = 10.0, margin: flo
     omega = 2 * math.pi / period
 
     def series(x: np.ndarray) -> Fourier:
-        q0, free = x[:n], x[n:].reshape(2, n, L - 1)
-        a, b = at_rest(np.pad(free[0], ((0, 0), (0, 1))), np.pad(free[1], ((0, 0), (0, 1))))
+        q0, a_free, b_free = x[:n], x[n:n * (L - 1)].reshape(n, L - 2), x[n * (L - 1):].reshape(n, L - 1)
+        a, b = at_rest(np.pad(a_free, ((0, 0), (0, 2))), np.pad(b_free, ((0, 0), (0, 1))))
         return Fourier(omega, q0, a, b)
 
     def singular_values(f: Fourier, mo: dict[str, np.ndarray]) -> np.ndarray:
@@ -242,14 +270,14 @@ def design(config: Config, harmonics: int = 4, period: float = 10.0, margin: flo
         return np.linalg.svd(Yb, compute_uv=False)
 
     def cost_condition(f: Fourier) -> float:
-        s = singular_values(f, motion(f, config, p, t))
+        s = singular_values(f, motion(f, config, p, t, config.model_robot))
         return s[0] / s[-1]
 
     def cost(x: np.ndarray) -> float:
         f = series(x)
-        mo = motion(f, config, p, t)
+        mo = motion(f, config, p, t, config.model_robot)
         violation = (np.maximum(mo["q"] - lim.upper, 0).sum() + np.maximum(lim.lower - mo["q"], 0).sum()
-                     + np.maximum(np.abs(mo["dq"]) / lim.speed - 1, 0).sum()
+                     + np.maximum(np.abs(mo["dq"]) / (SPEED_MARGIN * lim.speed) - 1, 0).sum()
                      + np.maximum(np.abs(mo["tau"]) / (TORQUE_MARGIN * lim.torque) - 1, 0).sum()
                      + np.maximum(mo["phi"] + lim.margin, 0).sum() / lim.margin)
         if violation > 0:
@@ -263,9 +291,10 @@ def design(config: Config, harmonics: int = 4, period: float = 10.0, margin: flo
 
     rng = np.random.default_rng(seed)
     best = None
+    scale = np.concatenate([lim.speed.repeat(L - 2), lim.speed.repeat(L - 1)])  # a's free part, then b's
     for start in range(3):
         # A small motion about the centre: inside every limit, so the search starts feasible.
-        x0 = np.concatenate([centre, 0.05 * lim.speed.repeat(2 * (L - 1)) * rng.normal(size=2 * n * (L - 1)) / L])
+        x0 = np.concatenate([centre, 0.05 * scale * rng.normal(size=scale.size) / L])
         r = minimize(cost, x0, method="Powell", options={"maxfev": evaluations // 3, "xtol": 1e-4, "ftol": 1e-6})
         say(f"start {start + 1}/3: cost {r.fun:.3f} after {r.nfev} evaluations")
         if best is None or r.fun < best.fun:
@@ -288,16 +317,20 @@ def _free_centre(config: Config, p: np.ndarray, margin: float) -> np.ndarray:
     return q + 3 * margin * away_from_surface(config.robot, q, p)
 
 
-def excite_toml(d: Design, config: Config, repeats: int) -> str:
-    """The trajectory as the [excite] table :func:`read` takes, with a header that says what it is."""
+def excite_toml(d: Design, config: Config, repeats: int, name: str = "excite.toml") -> str:
+    """The trajectory as a [reference] excitation (:func:`codegen.config.excitation_file` reads it),
+    with a header that says what it is and how to run it."""
     import tomlkit
     doc = tomlkit.document()
     doc.add(tomlkit.comment(f"An exciting trajectory for {config.path.name}: {d.fourier.a.shape[1]} harmonics of "
                             f"{d.fourier.period:g} s, condition {d.condition:.4g} of the base regressor"))
-    doc.add(tomlkit.comment("(columns scaled by the model's values). Run it: fjr run-excitation CONFIG THIS --out DIR"))
+    doc.add(tomlkit.comment("(columns scaled by the model's values). Run it: fjr run-excitation CONFIG THIS --out DIR,"))
+    doc.add(tomlkit.comment(f'or in a config\'s [reference]: excitation = "{name}", and fjr simulate it.'))
     table = tomlkit.table()
     table["period"] = d.fourier.period
     table["repeats"] = repeats
+    table["torque_noise"] = DRIVE_NOISE
+    table["torque_noise"].comment("N m, the simulated drives' own noise, which the log does not see")
     joints = tomlkit.array()
     for j in range(config.robot.n):
         row = tomlkit.inline_table()
@@ -305,29 +338,10 @@ def excite_toml(d: Design, config: Config, repeats: int) -> str:
                     "b": [float(v) for v in d.fourier.b[j]]})
         joints.append(row)
     table["joints"] = joints.multiline(True)
-    doc["excite"] = table
+    reference = tomlkit.table(is_super_table=True)
+    reference["excitation"] = table
+    doc["reference"] = reference
     return tomlkit.dumps(doc)
-
-
-def read(path: Path, n: int) -> tuple[Fourier, int]:
-    """An [excite] file: its series and how many periods to run."""
-    import tomllib
-    try:
-        data = tomllib.loads(Path(path).read_text())
-        e = data["excite"]
-        period, repeats = float(e["period"]), int(e["repeats"])
-        rows = e["joints"]
-        q0 = np.array([float(r["q0"]) for r in rows])
-        a, b = (np.array([[float(v) for v in r[k]] for r in rows]) for k in ("a", "b"))
-    except (OSError, tomllib.TOMLDecodeError, KeyError, TypeError, ValueError) as exc:
-        raise InputError(f"{path}: not an exciting trajectory ([excite] period, repeats and joints with q0, a, b): "
-                         f"{exc}") from None
-    if len(rows) != n:
-        raise InputError(f"{path}: [excite] joints has {len(rows)} entries, and the config's robot {n} joints")
-    if a.shape != b.shape or a.ndim != 2 or period <= 0 or repeats < 1:
-        raise InputError(f"{path}: [excite] must give each joint a and b of one length, a period > 0 and "
-                         "repeats >= 1")
-    return Fourier(2 * math.pi / period, q0, a, b), repeats
 
 
 @dataclass(frozen=True)
@@ -388,16 +402,49 @@ def _step(robot, substeps: int, h: float) -> ca.Function:
     q, dq, th, dth = ca.vertsplit(x, [0, n, 2 * n, 3 * n, 4 * n])
     ref = thd + kq * (qd - q) + kqd * (dqd - dq)
     tau = ca.fmin(ca.fmax(tff + kp * (ref - th) + kd * (dthd - dth), -tmax), tmax)
-    applied, dt = tau + noise, h / substeps
-    y = x
-    for _ in range(substeps):
-        k1 = free(y, applied, p)
-        k2 = free(y + dt / 2 * k1, applied, p)
-        k3 = free(y + dt / 2 * k2, applied, p)
-        k4 = free(y + dt * k3, applied, p)
-        y = y + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    y = _free_rk4(free, x, tau + noise, p, h, substeps)
     return ca.Function("experiment_step", [x, ca.vertcat(qd, dqd, thd, dthd, tff, noise), ca.vertcat(kp, kd, kq, kqd,
                                                                                                     tmax), p], [y, tau])
+
+
+def _free_rk4(free: ca.Function, x: ca.SX, tau: ca.SX, p: ca.SX, h: float, substeps: int) -> ca.SX:
+    """x after one sample of ``h`` with tau held: ``substeps`` RK4 steps of the free plant."""
+    for _ in range(substeps):
+        x = rk4(lambda y: free(y, tau, p), x, h / substeps)
+    return x
+
+
+@lru_cache(maxsize=4)
+def plant_step(robot, substeps: int, h: float) -> ca.Function:
+    """One sample of the free plant alone, compiled: (x, tau, p) -> x at the next sample; for a
+    loop that closes the drives' loop itself (:class:`runtime.experiment.Drive`)."""
+    _, free = _functions(robot)
+    x, tau, p = ca.SX.sym("x", 4 * robot.n), ca.SX.sym("tau", robot.n), ca.SX.sym("p", robot.n_p)
+    return _compiled(ca.Function("plant_step", [x, tau, p], [_free_rk4(free, x, tau, p, h, substeps)]))
+
+
+def setpoints(config: Config, fourier: Fourier, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The drives' setpoints at each sample of one period, rows [q^d, q'^d, theta^d, theta'^d,
+    tau_ff] by ``p``'s inverse dynamics (the drives are tuned on the robot: the true plant's), and
+    the state the experiment starts in."""
+    h = config.simulation.control_period
+    per = round(fourier.period / h)
+    if abs(per * h - fourier.period) > 1e-9 * fourier.period:
+        raise InputError(f"the excitation's period {fourier.period!r} s is not a whole number of control periods "
+                         f"({h!r} s)")
+    mo = motion(fourier, config, p, np.arange(per) * h)
+    # On the trajectory where it starts: the link at rest, theta holding the true plant's gravity on
+    # its springs, and theta' = K^-1 M q''' there, zero for a series at rest to its jerk (at_rest).
+    x0 = np.concatenate([mo["q"][0], np.zeros(config.robot.n), mo["theta"][0], mo["dtheta"][0]])
+    return np.hstack([mo[k] for k in ("q", "dq", "theta", "dtheta", "tau")]), x0
+
+
+def torque_limits(config: Config) -> np.ndarray:
+    """[actuators] tau_max per joint, where the motors clip (inf where none)."""
+    torque = np.full(config.robot.n, np.inf)
+    if config.actuators is not None:
+        torque = np.where(np.array(config.actuators.tau_max) > 0, config.actuators.tau_max, np.inf)
+    return torque
 
 
 def run(config: Config, fourier: Fourier, repeats: int, seed: int, torque_noise: float | np.ndarray = 0.0,
@@ -407,22 +454,14 @@ def run(config: Config, fourier: Fourier, repeats: int, seed: int, torque_noise:
     states, for checks."""
     sim, n, m = config.simulation, config.robot.n, config.robot.m
     h = sim.control_period
-    per = round(fourier.period / h)
-    if abs(per * h - fourier.period) > 1e-9 * fourier.period:
-        raise InputError(f"the excitation's period {fourier.period!r} s is not a whole number of control periods "
-                         f"({h!r} s)")
     p_plant = np.array(config.plant if p_plant is None else p_plant, dtype=float)
-    t1 = np.arange(per) * h
-    mo = motion(fourier, config, p_plant, t1)
-    N = per * repeats
+    rows, x0 = setpoints(config, fourier, p_plant)
+    N = len(rows) * repeats
     rng = np.random.default_rng(seed)
     noise = rng.normal(size=(N, n)) * np.broadcast_to(torque_noise, (n,))
-    u = np.hstack([np.tile(mo[k], (repeats, 1)) for k in ("q", "dq", "theta", "dtheta", "tau")] + [noise])
-    torque = limits(config, fourier.q0.copy()).torque  # the motors clip
+    u = np.hstack([np.tile(rows, (repeats, 1)), noise])
+    torque = torque_limits(config)
     gains = np.concatenate([*experiment_gains(config, p_plant), np.where(np.isfinite(torque), torque, 1e30)])
-    # At rest where the series starts: theta holds the true plant's gravity on its springs.
-    q0 = mo["q"][0]
-    x0 = np.concatenate([q0, np.zeros(n), _static_theta(config, q0, p_plant), np.zeros(n)])
     step = _experiment_step(config.robot, sim.substeps, h)
     loop = step.mapaccum("experiment", N, 1)
     X, tau = (np.array(v).T for v in loop(x0, u.T, gains, p_plant))
@@ -436,6 +475,14 @@ def run(config: Config, fourier: Fourier, repeats: int, seed: int, torque_noise:
     return Log(t, meas["q"], meas["theta"], meas["lambda"], tau), truth
 
 
+def experiment(config: Config) -> tuple[Log, dict[str, np.ndarray]]:
+    """:func:`run` on a config whose [reference] is an excitation, with its sensors' seed."""
+    e = config.excitation
+    if e is None:
+        raise InputError(f"{config.path.name}: [reference] is a task, not an excitation")
+    return run(config, Fourier.of(e), e.repeats, seed=config.sensors.seed, torque_noise=np.array(e.torque_noise))
+
+
 def read_sensor(true: np.ndarray, sensor, rng: np.random.Generator) -> np.ndarray:
     """What ``sensor`` reads of ``true`` (samples x channels): floor((x + bias + noise) / quantum)
     quantum, ``delay`` samples late (the first sample held before)."""
@@ -445,10 +492,3 @@ def read_sensor(true: np.ndarray, sensor, rng: np.random.Generator) -> np.ndarra
     if sensor.delay:
         x = np.vstack([np.repeat(x[:1], sensor.delay, axis=0), x[:-sensor.delay]])
     return x
-
-
-def _static_theta(config: Config, q: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """theta holding q at rest: q + K^-1 h(q, 0)."""
-    inverse, _ = _functions(config.robot)
-    link = np.array(inverse(q, np.zeros_like(q), np.zeros_like(q), p)[0]).ravel()
-    return q + link / _diagonals(config, p)[0]

@@ -583,3 +583,9 @@ def test_ctrl_c_inside_casadi_is_an_interrupt(monkeypatch, capsys, tmp_path):
     monkeypatch.setattr(cli, "_simulate", broken)
     with pytest.raises(SystemError, match="a real one"):
         cli.main(["simulate", str(PAPER), "--out", str(tmp_path)])
+
+
+def test_bounds_on_a_run_stopped_before_metrics_from_says_so_and_prints_no_nan(tmp_path):
+    proc = _run("bounds", str(_diverging(tmp_path)))
+    assert proc.returncode == 1 and "nan" not in proc.stdout
+    assert proc.stdout.count("after metrics_from = 3 s: no samples (the run stopped at t=1.66") == 3

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 
 import paper_numpy as pn
-from codegen.config import Sensor, load_config
+from codegen.config import DRIVE_NOISE, ConfigError, Sensor, excitation_file, load_config
 from conftest import HARDWARE, ROOT
 from runtime import excitation as ex
 from runtime.errors import InputError
@@ -28,9 +29,8 @@ def test_a_series_derivatives_are_its_rates_and_it_starts_and_repeats_at_rest():
     q, dq, ddq, dddq, ddddq = f.evaluate(t, 4)
     for lower, upper in ((q, dq), (dq, ddq), (ddq, dddq), (dddq, ddddq)):
         np.testing.assert_allclose(np.gradient(lower, h, axis=0)[2:-2], upper[2:-2], atol=1e-5 * np.abs(upper).max())
-    dq_ends, ddq_ends = f.evaluate(np.array([0.0, f.period]), 2)[1:]
-    np.testing.assert_allclose(dq_ends, 0, atol=1e-14)  # q'(0) = q'(T) = 0
-    np.testing.assert_allclose(ddq_ends, 0, atol=1e-14)  # q''
+    for ends in f.evaluate(np.array([0.0, f.period]), 3)[1:]:
+        np.testing.assert_allclose(ends, 0, atol=1e-12)  # the rates to the jerk, at 0 and at the period
     np.testing.assert_allclose(f.evaluate(np.array([0.0]))[0], f.evaluate(np.array([f.period]))[0], atol=1e-12)
 
 
@@ -60,19 +60,27 @@ def test_the_designed_trajectory_keeps_every_limit_and_excites_better_than_its_s
     assert 1 < d.condition < 1e4
 
 
-def test_an_excite_file_reads_back_as_written(designed, tmp_path):
+def test_an_excite_file_reads_back_as_written_and_as_a_configs_reference(designed, tmp_path):
     config, d = designed
     path = tmp_path / "excite.toml"
     path.write_text(ex.excite_toml(d, config, repeats=3))
-    f, repeats = ex.read(path, config.robot.n)
-    assert repeats == 3 and f.omega == pytest.approx(d.fourier.omega, rel=1e-15)
+    e = excitation_file(path, config.robot.n)
+    f = ex.Fourier.of(e)
+    assert e.repeats == 3 and f.omega == pytest.approx(d.fourier.omega, rel=1e-15)
+    assert e.torque_noise == (DRIVE_NOISE,) * 2 and e.t_end == pytest.approx(3 * d.fourier.period)
     for k in ("q0", "a", "b"):
         np.testing.assert_array_equal(getattr(f, k), getattr(d.fourier, k))
-    with pytest.raises(InputError, match=r"\[excite\] joints has 2 entries, and the config's robot 3 joints"):
-        ex.read(path, 3)
-    path.write_text("[excite]\nperiod = 5.0\n")
-    with pytest.raises(InputError, match=r"not an exciting trajectory \(\[excite\] period, repeats and joints"):
-        ex.read(path, 2)
+    task = tmp_path / "experiment.toml"
+    text = HARDWARE.read_text()
+    start, end = text.index("[reference]"), text.index("[initial]")
+    task.write_text(text[:start] + '[reference]\nexcitation = "excite.toml"\n\n' + text[end:])
+    c = load_config(task)
+    assert c.excitation == dataclasses.replace(e, file="excite.toml") and c.q_d == () and c.lambda_d == ()
+    with pytest.raises(ConfigError, match=r"\[reference.excitation.joints\] must be a list of 3 tables"):
+        excitation_file(path, 3)
+    path.write_text("[reference.excitation]\nperiod = 5.0\n")
+    with pytest.raises(ConfigError, match=r"\[reference.excitation.joints\] is missing"):
+        excitation_file(path, 2)
 
 
 def test_the_experiment_follows_the_trajectory_and_its_plant_obeys_the_motor_equation(designed):
@@ -82,7 +90,10 @@ def test_the_experiment_follows_the_trajectory_and_its_plant_obeys_the_motor_equ
     config, d = designed
     log, truth = ex.run(config, d.fourier, 1, seed=3, torque_noise=0.05)
     q_d = d.fourier.evaluate(log.t)[0]
-    assert np.abs(truth["q"] - q_d)[5000:].max() < 0.02  # after the start's transient
+    # From the first sample: the motors start on the trajectory, so no drive meets a step of speed.
+    assert np.abs(truth["q"] - q_d).max() < 1e-3
+    assert np.all(np.abs(log.tau) < np.array(config.actuators.tau_max))
+    np.testing.assert_array_equal(truth["dq"][0], 0.0)
     K, T, F = pn.KTF(np.array(config.plant))
     h = config.simulation.control_period
     th, dth = truth["theta"], truth["dtheta"]
@@ -101,7 +112,7 @@ def test_a_period_off_the_control_grid_is_refused(designed):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--harmonics", "1"], "--harmonics must be >= 2"),
+    (["--harmonics", "2"], "--harmonics must be >= 3"),
     (["--period", "-1"], "--period must be > 0"),
     (["--centre", "0.1,0.2,0.3"], "--centre must be a number or 2 comma-separated"),
 ])
