@@ -130,32 +130,42 @@ def _aligned(log: Log, config: Config) -> dict[str, np.ndarray]:
     return {"t": log.t[:end], **{k: v[d:d + end] for k, (v, d) in chans.items()}}
 
 
-def samples(log: Log, config: Config, cutoff: float, skip: float,
-            requantise: np.random.Generator | None = None) -> dict[str, np.ndarray]:
-    """The filtered, differentiated and thinned samples of one log; with ``requantise``, of the
-    filtered angles quantised again by their encoders (from a random fraction of a count),
-    as a draw of what the quantisers do to a signal like this one."""
+def filtered(log: Log, config: Config, cutoff: float) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """One log aligned (:func:`_aligned`) and each channel through the zero-phase low-pass
+    filter: the times, the filtered channels, and the filter (second-order sections)."""
     from scipy.signal import butter, sosfiltfilt
     h = config.simulation.control_period
     if not 0 < cutoff < 0.25 / h:
         raise InputError(f"--cutoff must be in (0, {0.25 / h:g}) Hz (a quarter of the sampling rate), got {cutoff!r}")
     a = _aligned(log, config)
     sos = butter(4, cutoff, fs=1.0 / h, output="sos")
-    f = {k: sosfiltfilt(sos, v, axis=0) for k, v in a.items() if k != "t"}
+    return a["t"], {k: sosfiltfilt(sos, v, axis=0) for k, v in a.items() if k != "t"}, sos
+
+
+def samples(log: Log, config: Config, cutoff: float, skip: float, requantise: np.random.Generator | None = None,
+            once: tuple[np.ndarray, dict[str, np.ndarray], np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """The filtered, differentiated and thinned samples of one log; with ``requantise``, of the
+    filtered angles quantised again by their encoders (from a random fraction of a count),
+    as a draw of what the quantisers do to a signal like this one. ``once`` is the log's
+    :func:`filtered`, when it is at hand (each draw filters only the angles again)."""
+    from scipy.signal import sosfiltfilt
+    h = config.simulation.control_period
+    t, f, sos = filtered(log, config, cutoff) if once is None else once
+    f = dict(f)
     for k, sensor in (("q", config.sensors.q), ("theta", config.sensors.theta)):
         if requantise is not None and sensor.quantum > 0:
             Q = sensor.quantum
             offset = requantise.uniform(0.0, Q, size=f[k].shape[1])
             f[k] = sosfiltfilt(sos, np.floor((f[k] + offset) / Q) * Q + 0.5 * Q - offset, axis=0)
-    out = {"t": a["t"], "q": f["q"], "theta": f["theta"], "lambda": f["lambda"], "tau": f["tau"]}
+    out = {"t": t, "q": f["q"], "theta": f["theta"], "lambda": f["lambda"], "tau": f["tau"]}
     for k in ("q", "theta"):
         out[f"d{k}"] = np.gradient(f[k], h, axis=0)
         out[f"dd{k}"] = np.gradient(out[f"d{k}"], h, axis=0)
     step = max(1, int(1.0 / (4 * cutoff * h)))
-    keep = (a["t"] >= a["t"][0] + skip) & (a["t"] <= a["t"][-1] - 0.5)
+    keep = (t >= t[0] + skip) & (t <= t[-1] - 0.5)
     idx = np.flatnonzero(keep)[::step]
     if len(idx) < 10:
-        raise InputError(f"log of {a['t'][-1] - a['t'][0]:.3g} s: too short to identify from after skipping "
+        raise InputError(f"log of {t[-1] - t[0]:.3g} s: too short to identify from after skipping "
                          f"{skip} s and thinning to {4 * cutoff:g} samples per second")
     return {k: v[idx] for k, v in out.items()}
 
@@ -170,11 +180,13 @@ def identify(config: Config, logs: list[Log], cutoff: float = CUTOFF_DEFAULT, sk
     pi0, pk = reg.split(p0)
     n = config.robot.n
 
+    once = [filtered(log, config, cutoff) for log in logs]
+
     def stacked(requantise=None) -> tuple[np.ndarray, np.ndarray]:
         """Y (samples x 2n equations x base parameters) and b (samples x 2n) of every log."""
         Ys, bs = [], []
-        for log in logs:
-            s = samples(log, config, cutoff, skip, requantise)
+        for log, f in zip(logs, once):
+            s = samples(log, config, cutoff, skip, requantise, f)
             N = len(s["t"])
             Y, b = reg.function.map(N)(*(s[k].T for k in ("q", "dq", "ddq", "theta", "dtheta", "ddtheta",
                                                               "lambda", "tau")), pi0, pk)

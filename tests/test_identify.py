@@ -107,12 +107,12 @@ def test_a_bad_log_is_one_line_naming_what_is_wrong(experiment, tmp_path, edit, 
         idf.read_log(path, config)
 
 
-def test_the_cli_runs_excite_run_and_identify_and_refuses_a_bad_cutoff(tmp_path):
+def test_the_cli_runs_excite_run_simulate_and_identify_and_refuses_a_bad_cutoff(tmp_path):
     def run(*args):
         return subprocess.run([sys.executable, "-m", "runtime", *args], capture_output=True, text=True, cwd=ROOT)
 
     excite = tmp_path / "excite.toml"
-    proc = run("excite", str(HARDWARE), "--out", str(excite), "--harmonics", "2", "--period", "4", "--repeats", "1")
+    proc = run("excite", str(HARDWARE), "--out", str(excite), "--harmonics", "3", "--period", "4", "--repeats", "1")
     assert proc.returncode == 0 and excite.exists() and excite.with_suffix(".png").exists(), proc.stderr
     proc = run("run-excitation", str(HARDWARE), str(excite), "--out", str(tmp_path / "run"))
     assert proc.returncode == 0, proc.stderr
@@ -126,6 +126,21 @@ def test_the_cli_runs_excite_run_and_identify_and_refuses_a_bad_cutoff(tmp_path)
     from_csv, from_npz = (idf.read_log(tmp_path / "run" / f"log.{k}", config) for k in ("csv", "npz"))
     for k in ("t", "q", "theta", "lam", "tau"):
         np.testing.assert_array_equal(getattr(from_csv, k), getattr(from_npz, k))
+    # The same experiment as a config's [reference], simulated: the log run-excitation wrote, sample for sample.
+    text = HARDWARE.read_text()
+    task = tmp_path / "experiment.toml"
+    task.write_text(text[:text.index("[reference]")] + '[reference]\nexcitation = "excite.toml"\n\n'
+                    + text[text.index("[initial]"):])
+    proc = run("simulate", str(task), "--out", str(tmp_path / "sim"))
+    assert proc.returncode == 0 and "verdict: PASS" in proc.stdout, proc.stderr
+    simulated = idf.read_log(tmp_path / "sim" / "trajectory.csv", config)
+    for k in ("t", "q", "theta", "lam", "tau"):
+        np.testing.assert_array_equal(getattr(simulated, k), getattr(from_csv, k))
+    assert {"metrics.json", "figure.png", "run.json"} <= {p.name for p in (tmp_path / "sim").iterdir()}
+    for verb in (("sweep", "--draws", "2", "--out", str(tmp_path / "sweep")), ("bounds",)):
+        proc = run(verb[0], str(task), *verb[1:])
+        assert proc.returncode == 2 and "[reference] excitation is an identification experiment" in proc.stderr
+        assert len(proc.stderr.strip().splitlines()) == 1
     proc = run("identify", str(HARDWARE), str(tmp_path / "run" / "log.csv"), "--out", str(out), "--cutoff", "9000")
     assert proc.returncode == 2 and "--cutoff must be in (0, 2500) Hz" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
