@@ -41,7 +41,10 @@ def suggest_bounds(config_path: str, draws: int, margin: float, seed: int, out: 
         where = out / f"fit{k}"
         ok, _ = sweep_with(rho, seed, where)
         if not ok:
-            raise InputError(f"fit round {k}: no draw completed with rho={rho}; nothing to fit bounds to")
+            raise InputError(f"fit round {k}: no draw completed with "
+                             + ("the config's rho1..rho3" if rho is None else f"rho = {np.round(rho, 4).tolist()}")
+                             + "; nothing to fit bounds to: the law does not hold these draws with them (try "
+                             "`fjr tune` on the box first, or a smaller box)")
         worst = [max(r[f"{n}_worst"] for r in ok) for n in ("rho1", "rho2", "rho3")]
         history.append({"rho": None if rho is None else rho.tolist(), "worst_ratio": worst, "completed": len(ok),
                         "largest_terms": [max(r[f"{n}_term"] for r in ok) for n in ("rho1", "rho2", "rho3")]})
