@@ -7,7 +7,9 @@ For each arm (the paper's, the UR5), on the hardware task's sensors:
   sees), each excited, logged and identified: the relative errors of T, F, K and of the
   link-side base parameters;
 * **targets**: the hardware task on each of those plants, its controller built on the
-  identified model (``model = "identified.toml"``), over sensor seeds 1-6;
+  identified model (``model = "identified.toml"``), over sensor seeds 1-6, with the config's
+  own gains; and for a plant those do not hold, with the gains ``fjr tune`` finds on the
+  identified box (:data:`TUNE_BUDGET` candidates);
 * **coverage**: one such plant identified again and again with fresh sensor and drive noise:
   per identified parameter, how often its box (+- k standard errors) holds the truth.
 
@@ -87,20 +89,13 @@ def identified(arm: str, plant_seed: int, noise_seed: int, excite: dict) -> dict
     }
 
 
-def targets(arm: str, plant_seed: int, model_file: str, sensor_seed: int, where: str) -> dict:
-    """The hardware task on the drawn plant with its controller on the identified model."""
-    from codegen.config import load_config
+def _run_task(task: Path) -> dict:
+    """One hardware task simulated and judged: passed, and the targets it missed."""
     from runtime import verdict
     from runtime.design import load_designed
     from runtime.errors import ControllerFault
     from runtime.library import load
     from runtime.loop import simulate
-    config = load_config(CONFIGS[arm])
-    folder = Path(where) / f"{arm}_{plant_seed}_{sensor_seed}"
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "identified.toml").write_text(model_file)
-    task = folder / "task.toml"
-    task.write_text(plant_config_text(config, drawn_plant(config, plant_seed), sensor_seed, "identified.toml"))
     cfg = load_designed(task, say=lambda msg: None)
     lib = load(cfg.structure, say=lambda msg: None)
     try:
@@ -108,8 +103,47 @@ def targets(arm: str, plant_seed: int, model_file: str, sensor_seed: int, where:
     except ControllerFault as fault:
         metrics, stopped = (fault.result.metrics if fault.result is not None else {}), type(fault).__name__
     checks = verdict.checks(metrics, cfg, stopped=stopped) if metrics else []
-    return {"plant_seed": plant_seed, "sensor_seed": sensor_seed, "passed": bool(checks) and verdict.passed(checks),
+    return {"passed": bool(checks) and verdict.passed(checks),
             "failed": [c.key for c in checks if not c.passed] if checks else ["stopped"]}
+
+
+def targets(arm: str, plant_seed: int, model_file: str, sensor_seed: int, where: str) -> dict:
+    """The hardware task on the drawn plant with its controller on the identified model."""
+    from codegen.config import load_config
+    config = load_config(CONFIGS[arm])
+    folder = Path(where) / f"{arm}_{plant_seed}_{sensor_seed}"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "identified.toml").write_text(model_file)
+    task = folder / "task.toml"
+    task.write_text(plant_config_text(config, drawn_plant(config, plant_seed), sensor_seed, "identified.toml"))
+    return {"plant_seed": plant_seed, "sensor_seed": sensor_seed, **_run_task(task)}
+
+
+TUNE_BUDGET = 60  # candidates of `fjr tune` on a plant the config's own gains do not hold
+
+
+def tuned_targets(arm: str, plant_seed: int, where: str) -> dict:
+    """For a plant the config's hand-set gains do not hold: ``fjr tune`` on the identified box
+    (2 draws a candidate, 6 fresh ones to verify), then the hardware task with the tuned gains
+    over sensor seeds 1-6, as for :func:`targets`."""
+    import subprocess
+
+    import tomlkit
+    folder = Path(where) / f"{arm}_{plant_seed}_1"
+    proc = subprocess.run([sys.executable, "-m", "runtime", "tune", "task.toml", "--draws", "2", "--budget",
+                           str(TUNE_BUDGET), "--verify", "6", "--workers", "1", "--out", "tune"],
+                          cwd=folder, capture_output=True, text=True)
+    tuned = folder / "tune" / "tuned.toml"
+    if not tuned.exists():
+        return {"plant_seed": plant_seed, "tuned": False, "why": proc.stderr.strip()[-300:], "runs": []}
+    runs = []
+    for seed in range(1, 7):
+        data = tomlkit.parse(tuned.read_text())
+        data["sensors"]["seed"] = seed
+        task = tuned.parent / f"seed{seed}.toml"
+        task.write_text(tomlkit.dumps(data))
+        runs.append({"sensor_seed": seed, **_run_task(task)})
+    return {"plant_seed": plant_seed, "tuned": True, "tune_exit": proc.returncode, "runs": runs}
 
 
 def _design(arm: str, period: float, repeats: int) -> dict:
@@ -130,11 +164,16 @@ def study(arm: str, plants: int, runs: int, workers: int, out: Path, say, covera
         say(f"{arm}: {plants} plants identified")
         jobs = [(arm, f["plant_seed"], f["model_file"], s, str(out / "tasks")) for f in fits for s in range(1, 7)]
         runs_t = list(pool.map(targets, *zip(*jobs)))
-        say(f"{arm}: {len(runs_t)} runs on the identified models")
+        say(f"{arm}: {len(runs_t)} runs on the identified models, {sum(r['passed'] for r in runs_t)} passed")
+        failing = sorted({r["plant_seed"] for r in runs_t if not r["passed"]})
+        tuned = list(pool.map(tuned_targets, [arm] * len(failing), failing, [str(out / "tasks")] * len(failing)))
+        if failing:
+            say(f"{arm}: plants {failing} tuned on their identified boxes: "
+                f"{sum(r['passed'] for t in tuned for r in t['runs'])} of {6 * len(failing)} runs passed")
         cover = list(pool.map(identified, [arm] * runs, [1] * runs, range(coverage_seed, coverage_seed + runs),
                               [excite] * runs))
         say(f"{arm}: {runs} identifications of plant 1 with fresh noise")
-    return {"excite": excite, "fits": fits, "targets": runs_t, "coverage": cover}
+    return {"excite": excite, "fits": fits, "targets": runs_t, "tuned": tuned, "coverage": cover}
 
 
 def summary(result: dict) -> dict:
@@ -159,6 +198,9 @@ def summary(result: dict) -> dict:
         "motor_not_identified": motor_missing,
         "targets_passed": sum(r["passed"] for r in result["targets"]), "targets_runs": len(result["targets"]),
         "targets_failed": [r for r in result["targets"] if not r["passed"]],
+        "tuned_plants": [t["plant_seed"] for t in result["tuned"]],
+        "tuned_passed": sum(r["passed"] for t in result["tuned"] for r in t["runs"]),
+        "tuned_runs": 6 * len(result["tuned"]),
         "coverage": {k: {"held": sum(v), "runs": len(v)} for k, v in counts.items()},
     }
 

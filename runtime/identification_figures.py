@@ -15,8 +15,9 @@ from runtime.outputs import save_figure  # noqa: E402
 
 
 def plot_trajectory(t: np.ndarray, motion: dict[str, np.ndarray], lower: np.ndarray, upper: np.ndarray,
-                    speed: np.ndarray, torque: np.ndarray, path: Path, title: str) -> None:
-    """q, q' and the model's motor torque per joint over one period, with the limits dashed."""
+                    speed: np.ndarray, torque: np.ndarray, path: Path, title: str,
+                    xlabel: str = "t (s), one period") -> None:
+    """q, q' and the motor torque per joint, with the limits dashed."""
     n = motion["q"].shape[1]
     fig, axes = plt.subplots(3, 1, figsize=(9, 7.5), sharex=True)
     for ax, key, lo, hi, unit in ((axes[0], "q", lower, upper, "rad"), (axes[1], "dq", -speed, speed, "rad/s"),
@@ -29,7 +30,7 @@ def plot_trajectory(t: np.ndarray, motion: dict[str, np.ndarray], lower: np.ndar
         ax.set_ylabel(f"{key} ({unit})")
         ax.grid(alpha=0.3)
     axes[0].legend(ncol=min(n, 6), fontsize=8, loc="upper right")
-    axes[2].set_xlabel("t (s), one period")
+    axes[2].set_xlabel(xlabel)
     fig.suptitle(title, fontsize=11)
     save_figure(fig, path, dpi=100)
 
