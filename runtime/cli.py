@@ -77,18 +77,23 @@ def _digits(text: str) -> int:
 def _out_dir(text: str) -> Path:
     """``--out`` as a directory, made if missing and checked writable before any work; an existing
     file is refused."""
-    import tempfile
-
     out = Path(text)
     if out.exists() and not out.is_dir():
         raise _input_error(f"--out {text}: is an existing file; name a directory (it is made if missing)")
+    _writable(out, text)
+    return out
+
+
+def _writable(folder: Path, text: str) -> None:
+    """``folder`` made if missing, and a file written in it and removed; else one line on --out ``text``."""
+    import tempfile
+
     try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out):
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
             pass
     except OSError as exc:
         raise _input_error(f"--out {text}: cannot write there ({exc.strerror or exc})") from None
-    return out
 
 
 # The reach check follows the motion in 0.01 s Newton steps, about 0.3 ms each:
@@ -345,9 +350,7 @@ def _export_scenario(args: argparse.Namespace) -> int:
         raise ConfigError(f"{config.path.name}: export-scenario writes q^d as one sinusoid per position joint, but "
                           f"with sigma = \"auto\" the position joints {[j + 1 for j in config.alpha]} follow a motion "
                           f"solved on the surface; give the reference on the position joints instead")
-    out = Path(args.out)
-    if out.is_dir():
-        raise _input_error(f"--out {args.out}: is a directory; name the header file to write")
+    out = _file_out(args.out, "header")
     lib = load(config.structure)
     try:
         result = simulate(config, lib)
@@ -409,6 +412,7 @@ def _pose(args: argparse.Namespace) -> int:
 
     config = load_config(args.config)
     _refuse_experiment(config)
+    out = _file_out(args.out, ".toml")
     near = None
     if args.near is not None:
         try:
@@ -420,7 +424,6 @@ def _pose(args: argparse.Namespace) -> int:
           f"{[j + 1 for j in found.sigma]}: |det J_sigma| / prod |J_i| = {found.J_sigma_ratio:.3g}, "
           f"|det D| / prod |D_ii| = {found.D_ratio:.3g}")
     print("\n".join(pose.margins_text(config, found)))
-    out = Path(args.out)
     pose.write(config, found, out)
     try:
         _check_reachable(load_config(out))
@@ -667,6 +670,7 @@ def _compare(args: argparse.Namespace) -> int:
     from runtime.figure import plot_side_by_side
     from runtime.loop import simulate
 
+    out = _file_out(args.out, ".png")
     results = []
     for path in args.configs:
         config = _load(path)
@@ -675,8 +679,8 @@ def _compare(args: argparse.Namespace) -> int:
         except ControllerFault as fault:
             print(f"{config.path.name}: {fault}; drawing the {len(fault.result.t)} samples before it", file=sys.stderr)
             results.append(fault.result)
-    plot_side_by_side(results, Path(args.out))
-    print(f"wrote {args.out}")
+    plot_side_by_side(results, out)
+    print(f"wrote {out}")
     return EXIT_PASS
 
 
@@ -849,7 +853,7 @@ def _excite(args: argparse.Namespace) -> int:
                     f"{config.path.name}: exciting trajectory, condition {d.condition:.4g} of the base regressor")
     print(f"wrote {out} and {figure.name}: {args.harmonics} harmonics of {args.period:g} s, {args.repeats} periods; "
           f"condition {d.condition:.4g} of the {len(d.independent)} base parameters' regressor; the tool stays "
-          f"{args.margin:g} off every surface (worst {-motion['phi'].max():.3g})")
+          f"{args.margin:g} m off every surface (worst {-motion['phi'].max():.3g} m)")
     return EXIT_PASS
 
 
@@ -952,11 +956,12 @@ def _identify(args: argparse.Namespace) -> int:
 
 
 def _file_out(path: str, suffix: str) -> Path:
+    """``--out`` as a file: its directory made if missing and checked writable before any work,
+    as :func:`_out_dir` does for a directory; an existing directory is refused."""
     out = Path(path)
     if out.is_dir():
         raise _input_error(f"--out {path}: is a directory; name the {suffix} file to write")
-    if not out.parent.exists():
-        raise _input_error(f"--out {path}: its directory {out.parent} does not exist")
+    _writable(out.parent, path)
     return out
 
 

@@ -243,6 +243,10 @@ CLI_CASES = [
      "not exported, the scenario does not reach t_end: contact lost"),
     ("--out naming a file", lambda p: ["simulate", str(PAPER), "--out", str(PAPER)], 2,
      f"--out {PAPER}: is an existing file"),
+    ("a header --out under a file", lambda p: ["export-scenario", str(PAPER), "--out", str(PAPER / "s.h")], 2,
+     f"--out {PAPER / 's.h'}: cannot write there"),
+    ("a figure --out naming a directory", lambda p: ["compare", str(PAPER), "--out", str(p)], 2,
+     ": is a directory; name the .png file to write"),
     ("t_end = 1e5", lambda p: ["simulate", str(_config(p, [("t_end = 10.0", "t_end = 1e5")])), "--out", str(p / "o")],
      2, "[simulation] t_end = 100000 s keeps 1,000,000,002 samples"),
     ("lc1 beyond l1", lambda p: ["simulate", str(_config(p, [("lc1 = 0.5 ", "lc1 = 1.5 ")])), "--out", str(p / "o")],
@@ -296,6 +300,14 @@ def test_each_case_through_the_cli(tmp_path, name, argv, status, message):
     if status == 2 and args[0] == "simulate":
         assert not (tmp_path / "o" / "trajectory.csv").exists(), "bad input must be refused before writing"
     assert time.perf_counter() - start < 60, "a refusal should come quickly (the scheduler within seconds)"
+
+
+@pytest.mark.parametrize("verb,name", [("export-scenario", "scenario.h"), ("compare", "compare.png")])
+def test_a_file_out_in_a_missing_directory_makes_it(tmp_path, verb, name):
+    out = tmp_path / "new" / "deeper" / name
+    proc = _run(verb, str(PAPER), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert out.stat().st_size > 0 and f"wrote {out}" in proc.stdout
 
 
 def test_two_constraints_are_judged_each_on_its_own(tmp_path):
