@@ -420,6 +420,8 @@ MUTANTS = (
            "    except OSError as exc:\n        raise _input_error(f\"--out {text}: cannot write there",
            "    except PermissionError as exc:\n        raise _input_error(f\"--out {text}: cannot write there",
            ("tests/test_faults.py::test_an_out_that_cannot_be_written_is_refused_before_the_run",)),
+    Mutant("a file --out leaves its directory unmade", "runtime/cli.py", "    _writable(out.parent, path)\n", "",
+           ("tests/test_cli.py::test_a_file_out_in_a_missing_directory_makes_it",)),
     Mutant("a search's interrupt leaves no history.csv", "runtime/analyses/autotune.py",
            "        with interrupts.atomic():  # the export is written whole even if Ctrl-C comes again\n"
            "            records.export_csv(history_path, cols)\n", "",
