@@ -890,7 +890,7 @@ def _simulate_experiment(args: argparse.Namespace, config) -> int:
          "verdict": "PASS" if verdict.passed(checks) else "FAIL"}, path)))
     track = max(v for k, v in m.items() if k.startswith("tracking_error_max_"))
     print(f"wrote {', '.join(written.files)} in {out}/: {len(log.t)} samples; tracking within {track:.3g} rad, "
-          f"the tool {m['surface_distance_min']:.3g} off its surfaces at the closest")
+          f"the tool {m['surface_distance_min']:.3g} m off its surfaces at the closest")
     return EXIT_PASS if verdict.passed(checks) else EXIT_MISSED
 
 

@@ -56,7 +56,7 @@ def checks(config: Config, m: dict[str, float]) -> list[Check]:
         if np.isfinite(limit):
             out.append(Check(f"tau_clipped_share_{j + 1}", f"tau{j + 1} at its limit, share", m[f"tau_clipped_share_{j + 1}"],
                              0.0, "%"))
-    out.append(Check("surface_distance_min", "tool off its surfaces, min", m["surface_distance_min"], 0.0,
+    out.append(Check("surface_distance_min", "tool off its surfaces, min", m["surface_distance_min"], 0.0, "m",
                      above=True))
     return out
 
