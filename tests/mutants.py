@@ -492,7 +492,7 @@ MUTANTS = (
            "a[:, -1] = ((L - 1) ** 2 * s0 - s2) / (L**2 - (L - 1) ** 2)",
            "a[:, -1] = ((L - 1) ** 2 * s0) / (L**2 - (L - 1) ** 2)", ("tests/test_excitation.py",)),
     Mutant("an experiment may touch its surface", "runtime/experiment.py",
-           'm["surface_distance_min"], 0.0,\n                     above=True)', 'm["surface_distance_min"], -1.0,\n                     above=True)',
+           'm["surface_distance_min"], 0.0, "m",', 'm["surface_distance_min"], -1.0, "m",',
            ("tests/test_experiment.py",)),
     Mutant("an experiment counts no clipped torque", "runtime/experiment.py",
            "np.mean(np.abs(log.tau[:, j]) >= torque[j])", "np.mean(np.abs(log.tau[:, j]) > torque[j])",
