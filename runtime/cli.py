@@ -875,7 +875,7 @@ def _simulate_experiment(args: argparse.Namespace, config) -> int:
     for c in checks:
         print(c.line())
     print(verdict.summary_line(checks), flush=True)
-    lower, upper, speed, torque = experiment.robot_limits(config)
+    lower, upper, speed, torque = excitation.robot_limits(config)
     steps = [(f"trajectory.{args.format}", lambda path: experiment.write_table(
                  experiment.columns(log, truth), path, args.decimate, args.precision)),
              ("metrics.json", lambda path: write_json({**m, "verdict": verdict.record(checks)}, path))]

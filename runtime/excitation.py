@@ -112,17 +112,25 @@ class Limits:
 
 
 def limits(config: Config, centre: np.ndarray, margin: float = MARGIN_DEFAULT) -> Limits:
-    """The config's limits: a URDF's positions and speeds (or ``centre`` +- RANGE_DEFAULT and
-    SPEED_DEFAULT), [actuators] tau_max (else [control] tau_max, else none)."""
+    """The trajectory's limits: the robot's own (:func:`robot_limits`), and where it has none
+    ``centre`` +- RANGE_DEFAULT and SPEED_DEFAULT."""
+    lower, upper, speed, torque = robot_limits(config)
+    bounded = np.isfinite(lower)
+    return Limits(np.where(bounded, lower, centre - RANGE_DEFAULT), np.where(bounded, upper, centre + RANGE_DEFAULT),
+                  np.where(np.isfinite(speed), speed, SPEED_DEFAULT), torque, margin)
+
+
+def robot_limits(config: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The robot's own lower and upper positions and speeds per joint (a URDF's), and its
+    torques (:func:`torque_limits`); inf where it has none."""
     n = config.robot.n
-    lower, upper = centre - RANGE_DEFAULT, centre + RANGE_DEFAULT
-    speed = np.full(n, SPEED_DEFAULT)
+    lower, upper, speed = np.full(n, -np.inf), np.full(n, np.inf), np.full(n, np.inf)
     for j, lim in enumerate(config.joint_limits):
         if lim.lower is not None:
             lower[j], upper[j] = lim.lower, lim.upper
         if lim.velocity is not None:
             speed[j] = lim.velocity
-    return Limits(lower, upper, speed, torque_limits(config), margin)
+    return lower, upper, speed, torque_limits(config)
 
 
 @lru_cache(maxsize=4)

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from codegen.config import Config
-from runtime.excitation import (Fourier, Log, experiment_gains, plant_step, read_sensor, surface_distance,
-                                torque_limits)
+from runtime.excitation import (Fourier, Log, experiment_gains, plant_step, read_sensor, robot_limits,
+                                surface_distance, torque_limits)
 from runtime.verdict import Check
 
 
@@ -43,16 +43,17 @@ def metrics(config: Config, log: Log, truth: dict[str, np.ndarray]) -> dict[str,
 def checks(config: Config, m: dict[str, float]) -> list[Check]:
     """The experiment's targets on its :func:`metrics`: the robot's own limits, where it has them."""
     out = []
-    for j, lim in enumerate(config.joint_limits or [None] * config.robot.n):
+    lower, upper, speed, torque = robot_limits(config)
+    for j in range(config.robot.n):
         k = f"q{j + 1}"
-        if lim is not None and lim.lower is not None:
-            out += [Check(f"position_min_{k}", f"{k} min (URDF lower limit)", m[f"position_min_{k}"], lim.lower,
+        if np.isfinite(lower[j]):
+            out += [Check(f"position_min_{k}", f"{k} min (URDF lower limit)", m[f"position_min_{k}"], lower[j],
                           "rad", above=True),
-                    Check(f"position_max_{k}", f"{k} max (URDF upper limit)", m[f"position_max_{k}"], lim.upper,
+                    Check(f"position_max_{k}", f"{k} max (URDF upper limit)", m[f"position_max_{k}"], upper[j],
                           "rad")]
-        if lim is not None and lim.velocity is not None:
-            out.append(Check(f"speed_max_{k}", f"speed {k}' max (URDF)", m[f"speed_max_{k}"], lim.velocity, "rad/s"))
-    for j, limit in enumerate(torque_limits(config)):
+        if np.isfinite(speed[j]):
+            out.append(Check(f"speed_max_{k}", f"speed {k}' max (URDF)", m[f"speed_max_{k}"], speed[j], "rad/s"))
+    for j, limit in enumerate(torque):
         if np.isfinite(limit):
             out.append(Check(f"tau_clipped_share_{j + 1}", f"tau{j + 1} at its limit, share", m[f"tau_clipped_share_{j + 1}"],
                              0.0, "%"))
@@ -78,18 +79,6 @@ def write_table(cols: list[tuple[str, np.ndarray]], path: Path, every: int = 1, 
         return
     np.savetxt(path, np.column_stack([c[::every] for _, c in cols]), delimiter=",",
                header=",".join(k for k, _ in cols), comments="", fmt=f"%.{digits or 17}g")
-
-
-def robot_limits(config: Config) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """The robot's own lower and upper positions, speeds and torques per joint (inf where none)."""
-    n = config.robot.n
-    lower, upper, speed = np.full(n, -np.inf), np.full(n, np.inf), np.full(n, np.inf)
-    for j, lim in enumerate(config.joint_limits):
-        if lim.lower is not None:
-            lower[j], upper[j] = lim.lower, lim.upper
-        if lim.velocity is not None:
-            speed[j] = lim.velocity
-    return lower, upper, speed, torque_limits(config)
 
 
 class Drive:

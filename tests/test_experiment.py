@@ -10,7 +10,7 @@ import pytest
 import paper_numpy as pn
 from codegen.config import ConfigError, Excitation, load_config
 from conftest import HARDWARE, ROOT, PunctualClock
-from runtime import experiment
+from runtime import excitation, experiment
 
 UR5 = ROOT / "configs" / "ur5_table_hardware.toml"
 JOINT = '{q0 = 0.4, a = [0.1, -0.1], b = [0.05, -0.025]}'
@@ -94,7 +94,7 @@ def test_a_urdf_arms_limits_are_its_experiments_targets():
     failed = {c.key for c in experiment.checks(config, m) if not c.passed}
     # Inside or on the upper limit holds; past it fails, and a tool on its surface (distance 0) fails.
     assert failed == {"position_min_q3", "speed_max_q5", "surface_distance_min"}
-    lower, upper, speed, torque = experiment.robot_limits(config)
+    lower, upper, speed, torque = excitation.robot_limits(config)
     np.testing.assert_array_equal(lower, [v.lower for v in lim])
     np.testing.assert_array_equal(torque, config.actuators.tau_max)
 
